@@ -1,0 +1,7 @@
+file(GLOB AREALIGHT_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+foreach(src IN LISTS AREALIGHT_BENCH_SOURCES)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_compile_options(${name} PRIVATE ${AREALIGHT_WARNINGS})
+  target_link_libraries(${name} PRIVATE arealight_renderer nlohmann_json::nlohmann_json)
+endforeach()

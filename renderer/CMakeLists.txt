@@ -1,0 +1,20 @@
+# arealight_core: images, scenes, settings. No GL: unit tests and the HTTP side may link it alone.
+file(GLOB AREALIGHT_CORE_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/image/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/scene/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/settings.cpp)
+add_library(arealight_core STATIC ${AREALIGHT_CORE_SOURCES})
+target_include_directories(arealight_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_options(arealight_core PRIVATE ${AREALIGHT_WARNINGS})
+target_compile_definitions(arealight_core PUBLIC GLM_FORCE_CXX17 GLM_ENABLE_EXPERIMENTAL)
+target_link_libraries(arealight_core PUBLIC glm::glm PRIVATE PkgConfig::OIIO nlohmann_json::nlohmann_json)
+
+# arealight_renderer: the GL context, the passes, the pipeline and the CPU reference.
+file(GLOB AREALIGHT_RENDERER_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/gl/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/passes/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/reference/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/pipeline.cpp)
+add_library(arealight_renderer STATIC ${AREALIGHT_RENDERER_SOURCES})
+target_compile_options(arealight_renderer PRIVATE ${AREALIGHT_WARNINGS})
+target_link_libraries(arealight_renderer PUBLIC arealight_core PRIVATE arealight_shaders PkgConfig::EPOXY embree Threads::Threads)

@@ -1,0 +1,69 @@
+// One frame of the multiresolution area-lighting pipeline. Owns the shared render targets; runs
+// the passes; returns the image, the stage timings and frame statistics. GL thread only.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "renderer/image/image.h"
+#include "renderer/scene/scene.h"
+#include "renderer/settings.h"
+
+namespace arealight {
+
+namespace gl {
+class Context;
+}
+
+struct StageTiming {
+  std::string name;  // gbuffer, voxelize, light_samples, discontinuity, refine, gather, upsample,
+                     // compose, readback
+  double ms = 0.0;
+};
+
+struct FrameStats {
+  int vpl_count = 0;
+  double marked_fraction = 0.0;  // marked texels of the multiresolution buffer / (W x H)
+  std::vector<double> level_fraction;  // share of pixels whose lighting came from each level
+};
+
+struct Frame {
+  Image image;     // RGBA8, sRGB: the requested view, tone mapped where it is radiance
+  Image radiance;  // RGBA32F linear radiance before tone mapping (final view only)
+  std::vector<StageTiming> timings;
+  FrameStats stats;
+  double total_ms() const;
+};
+
+// GPU copies of one scene's geometry, materials and textures. Created by Pipeline::upload;
+// refreshed by Pipeline::render when the scene's geometry or texture versions change.
+class GpuScene;
+
+class Pipeline {
+ public:
+  explicit Pipeline(gl::Context& context);
+  ~Pipeline();
+  Pipeline(const Pipeline&) = delete;
+  Pipeline& operator=(const Pipeline&) = delete;
+
+  std::shared_ptr<GpuScene> upload(const Scene& scene);
+  // Renders `scene` (whose GPU copy is `gpu`) from `camera`. Throws std::runtime_error on GL
+  // failure; settings must have passed validate().
+  Frame render(GpuScene& gpu, const Scene& scene, const Camera& camera,
+               const RenderSettings& settings);
+  // Convenience for one-off renders (uploads, renders, drops the GPU copy).
+  Frame render(const Scene& scene, const Camera& camera, const RenderSettings& settings);
+
+  gl::Context& context() { return context_; }
+
+ private:
+  struct Impl;
+  gl::Context& context_;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Bytes of GPU memory a GpuScene holds (for the daemon's budget).
+std::size_t gpu_bytes(const GpuScene& gpu);
+
+}  // namespace arealight

@@ -1,0 +1,66 @@
+// Every tunable of the technique, with its default in exactly one place. The command line and the
+// HTTP API both fill this struct and call validate().
+#pragma once
+
+#include <string>
+
+namespace arealight {
+
+enum class RenderMode { multires, full };
+enum class View {
+  final,
+  albedo,
+  normal,
+  depth,
+  emission,
+  levels,           // each pixel coloured by the level whose lighting it used (multires)
+  refinement,       // the multiresolution buffer with its marked texels (multires)
+  discontinuities,  // depth and normal discontinuity marks (multires)
+};
+enum class Visibility { none, voxel };
+enum class VoxelSpace { frustum, world };
+enum class March { jitter, dda };
+
+struct RenderSettings {
+  int width = 512;
+  int height = 512;
+  int vpls = 256;  // virtual point lights over all area lights (a 16x16 grid for one light)
+  RenderMode mode = RenderMode::multires;
+  int levels = 6;                 // multiresolution levels 0..levels
+  float depth_threshold = 0.1f;   // relative depth step that marks a discontinuity at level 1
+  float normal_threshold = 0.1f;  // 1 - cos of the normal turn that marks a crease
+  Visibility visibility = Visibility::voxel;
+  VoxelSpace voxels = VoxelSpace::frustum;
+  int voxel_res = 128;
+  int march_samples = 8;
+  March march = March::jitter;
+  float exposure = 1.0f;
+  View view = View::final;
+};
+
+namespace limits {
+inline constexpr int kMaxVpls = 4096;
+inline constexpr int kMaxSize = 8192;
+inline constexpr int kMaxLevels = 8;
+inline constexpr int kMinVoxelRes = 16;
+inline constexpr int kMaxVoxelRes = 512;
+inline constexpr int kMaxMarchSamples = 64;
+}  // namespace limits
+
+// Checks ranges. On failure returns false, with `field` the setting's name as the API spells it
+// (e.g. "vpls") and `message` saying what is allowed.
+bool validate(const RenderSettings& s, std::string& field, std::string& message);
+
+// Names as the command line and the API spell them; parse_* return false for an unknown name.
+const char* to_string(RenderMode m);
+const char* to_string(View v);
+const char* to_string(Visibility v);
+const char* to_string(VoxelSpace v);
+const char* to_string(March m);
+bool parse(const std::string& s, RenderMode& out);
+bool parse(const std::string& s, View& out);
+bool parse(const std::string& s, Visibility& out);
+bool parse(const std::string& s, VoxelSpace& out);
+bool parse(const std::string& s, March& out);
+
+}  // namespace arealight

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Installs every Debian package that arealight's build, tests and programs need (skipping what is
+# already present), then configures and builds the project (Release, warnings as errors).
+#   scripts/setup.sh            install + build
+#   scripts/setup.sh --deps     install only
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake pkg-config ninja-build
+  # headless GL: EGL + Mesa (llvmpipe, surfaceless and device platforms), GL loading
+  libegl-dev libegl-mesa0 libgl1-mesa-dri libgbm1 libepoxy-dev
+  # math, scenes, images
+  libglm-dev libtinygltf-dev libopenimageio-dev openimageio-tools
+  # HTTP and JSON
+  libcpp-httplib-dev nlohmann-json3-dev libssl-dev zlib1g-dev libbrotli-dev
+  # shader validation, tests, benchmarks
+  glslang-tools googletest libgtest-dev libgmock-dev libbenchmark-dev
+  # CPU reference
+  libembree-dev
+  # test tooling: HTTP client, video encoder, browser
+  curl ffmpeg python3
+)
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+if ((${#missing[@]})); then
+  echo "setup: installing ${missing[*]}"
+  SUDO=""
+  if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+[ "${1:-}" = "--deps" ] && exit 0
+
+build="${BUILD_DIR:-$root/build}"
+cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DAREALIGHT_WERROR=ON >/dev/null
+cmake --build "$build" --parallel "$(nproc)"

@@ -1,0 +1,21 @@
+# arealight: the command-line face of the renderer.
+file(GLOB AREALIGHT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+add_executable(arealight ${AREALIGHT_CLI_SOURCES})
+target_compile_options(arealight PRIVATE ${AREALIGHT_WARNINGS})
+target_link_libraries(arealight PRIVATE arealight_renderer nlohmann_json::nlohmann_json)
+
+# arealightd: the HTTP render service. Its library (everything but main) is shared with the tests.
+file(GLOB AREALIGHT_DAEMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/daemon/*.cpp)
+list(FILTER AREALIGHT_DAEMON_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+if(AREALIGHT_DAEMON_SOURCES)
+  add_library(arealight_daemon STATIC ${AREALIGHT_DAEMON_SOURCES})
+  target_compile_options(arealight_daemon PRIVATE ${AREALIGHT_WARNINGS})
+  target_link_libraries(arealight_daemon PUBLIC arealight_renderer PkgConfig::HTTPLIB
+                        nlohmann_json::nlohmann_json Threads::Threads)
+  target_compile_definitions(arealight_daemon PUBLIC AREALIGHT_PROTO_DIR="${PROJECT_SOURCE_DIR}/proto")
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/daemon/main.cpp)
+    add_executable(arealightd ${CMAKE_CURRENT_SOURCE_DIR}/daemon/main.cpp)
+    target_compile_options(arealightd PRIVATE ${AREALIGHT_WARNINGS})
+    target_link_libraries(arealightd PRIVATE arealight_daemon)
+  endif()
+endif()
