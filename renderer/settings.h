@@ -16,6 +16,7 @@ enum class View {
   levels,           // each pixel coloured by the level whose lighting it used (multires)
   refinement,       // the multiresolution buffer with its marked texels (multires)
   discontinuities,  // depth and normal discontinuity marks (multires)
+  irradiance,       // linear irradiance gathered from the VPLs (no albedo), for checks
 };
 enum class Visibility { none, voxel };
 enum class VoxelSpace { frustum, world };

@@ -120,6 +120,9 @@ struct Scene {
   std::vector<Animation> animations;
   std::vector<AreaLight> lights;
   Bounds bounds;
+  // Bumped whenever vertices, indices, primitives or materials change (add_rect_light bumps it),
+  // so GPU copies can refresh.
+  std::uint64_t geometry_version = 1;
 
   std::size_t triangle_count() const { return indices.size() / 3; }
   // Recomputes bounds from the vertices and the light list (with areas) from the emissive

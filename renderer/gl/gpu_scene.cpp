@@ -1,0 +1,97 @@
+#include "renderer/gl/gpu_scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+
+namespace arealight {
+namespace {
+
+int mip_count(int w, int h) {
+  int levels = 1;
+  while ((w >> levels) > 0 || (h >> levels) > 0) ++levels;
+  return levels;
+}
+
+}  // namespace
+
+void GpuScene::upload_geometry(const Scene& scene) {
+  vertices_ = gl::make_buffer(GLsizeiptr(scene.vertices.size() * sizeof(Vertex)),
+                              scene.vertices.data(), 0);
+  indices_ = gl::make_buffer(GLsizeiptr(scene.indices.size() * sizeof(std::uint32_t)),
+                             scene.indices.data(), 0);
+  vao_ = gl::make_vertex_array();
+  const GLuint vao = vao_.id();
+  glVertexArrayVertexBuffer(vao, 0, vertices_.id(), 0, sizeof(Vertex));
+  glVertexArrayElementBuffer(vao, indices_.id());
+  const GLuint offsets[3] = {offsetof(Vertex, position), offsetof(Vertex, normal), offsetof(Vertex, uv)};
+  const GLint sizes[3] = {3, 3, 2};
+  for (GLuint a = 0; a < 3; ++a) {
+    glEnableVertexArrayAttrib(vao, a);
+    glVertexArrayAttribFormat(vao, a, sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
+    glVertexArrayAttribBinding(vao, a, 0);
+  }
+  geometry_bytes_ = scene.vertices.size() * sizeof(Vertex) + scene.indices.size() * 4;
+  geometry_version_ = scene.geometry_version;
+}
+
+void GpuScene::upload_texture(const Scene& scene, std::size_t index, bool emissive) {
+  const Texture& tex = scene.textures[index];
+  const Image& im = tex.image;
+  if (im.empty()) {
+    textures_[index].reset();
+    texture_bytes_[index] = 0;
+    return;
+  }
+  const int levels = mip_count(im.width, im.height);
+  const bool linear_float = emissive || im.is_float();
+  const GLenum internal = linear_float ? GL_RGBA16F : (tex.srgb ? GL_SRGB8_ALPHA8 : GL_RGBA8);
+  gl::Texture t = gl::make_texture_2d(internal, im.width, im.height, levels);
+  const GLuint id = t.id();
+  glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTextureParameteri(id, GL_TEXTURE_WRAP_S, GL_REPEAT);
+  glTextureParameteri(id, GL_TEXTURE_WRAP_T, GL_REPEAT);
+  // Images are stored top row first; glTF's uv (0,0) is the image's top-left, which GL addresses
+  // as t = 0 when the first row uploaded is the top row. So no flip is needed.
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  if (im.is_float()) {
+    glTextureSubImage2D(id, 0, 0, 0, im.width, im.height, GL_RGBA, GL_FLOAT, im.rgba32f.data());
+  } else if (linear_float) {
+    // Light textures: decode sRGB on the CPU so mips average linear radiance.
+    std::vector<float> lin(im.rgba8.size());
+    for (std::size_t i = 0; i < im.rgba8.size(); ++i) {
+      const float c = float(im.rgba8[i]) / 255.0f;
+      lin[i] = (tex.srgb && i % 4 != 3) ? srgb_to_linear(c) : c;
+    }
+    glTextureSubImage2D(id, 0, 0, 0, im.width, im.height, GL_RGBA, GL_FLOAT, lin.data());
+  } else {
+    glTextureSubImage2D(id, 0, 0, 0, im.width, im.height, GL_RGBA, GL_UNSIGNED_BYTE, im.rgba8.data());
+  }
+  glGenerateTextureMipmap(id);
+  textures_[index] = std::move(t);
+  const std::size_t texel_bytes = linear_float ? 8 : 4;
+  texture_bytes_[index] = std::size_t(double(im.pixel_count() * texel_bytes) * 4.0 / 3.0);
+}
+
+void GpuScene::sync(const Scene& scene) {
+  if (geometry_version_ != scene.geometry_version || !vao_) upload_geometry(scene);
+  std::vector<bool> emissive(scene.textures.size(), false);
+  for (const Material& m : scene.materials) {
+    if (m.emissive_texture >= 0 && std::size_t(m.emissive_texture) < emissive.size()) {
+      emissive[std::size_t(m.emissive_texture)] = true;
+    }
+  }
+  textures_.resize(scene.textures.size());
+  texture_versions_.resize(scene.textures.size(), 0);
+  texture_bytes_.resize(scene.textures.size(), 0);
+  for (std::size_t i = 0; i < scene.textures.size(); ++i) {
+    if (texture_versions_[i] != scene.textures[i].version) {
+      upload_texture(scene, i, emissive[i]);
+      texture_versions_[i] = scene.textures[i].version;
+    }
+  }
+  bytes_ = geometry_bytes_;
+  for (std::size_t b : texture_bytes_) bytes_ += b;
+}
+
+}  // namespace arealight

@@ -1,0 +1,41 @@
+// GPU copies of a scene: one vertex/index buffer pair, and a texture per scene texture. Colour
+// textures are sRGB8 with mips; light (emissive) textures are linear RGBA16F with a full mip chain,
+// so their mips average radiance exactly.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "renderer/gl/objects.h"
+#include "renderer/scene/scene.h"
+
+namespace arealight {
+
+class GpuScene {
+ public:
+  explicit GpuScene(const Scene& scene) { sync(scene); }
+  // Re-uploads what changed since the last call (geometry version, texture versions).
+  void sync(const Scene& scene);
+
+  GLuint vertex_array() const { return vao_.id(); }
+  GLuint texture(int index) const {
+    return index >= 0 && std::size_t(index) < textures_.size() ? textures_[std::size_t(index)].id() : 0;
+  }
+  std::size_t bytes() const { return bytes_; }
+
+ private:
+  void upload_geometry(const Scene& scene);
+  void upload_texture(const Scene& scene, std::size_t index, bool emissive);
+
+  gl::Buffer vertices_;
+  gl::Buffer indices_;
+  gl::VertexArray vao_;
+  std::vector<gl::Texture> textures_;
+  std::vector<std::uint64_t> texture_versions_;
+  std::vector<std::size_t> texture_bytes_;
+  std::uint64_t geometry_version_ = 0;
+  std::size_t geometry_bytes_ = 0;
+  std::size_t bytes_ = 0;
+};
+
+}  // namespace arealight

@@ -1,0 +1,57 @@
+#include "renderer/passes/compose.h"
+
+#include "renderer/gl/program.h"
+#include "renderer/passes/gbuffer.h"
+
+namespace arealight {
+
+void ComposeTargets::resize(int w, int h) {
+  if (w == width && h == height && fbo) return;
+  width = w;
+  height = h;
+  radiance = gl::make_texture_2d(GL_RGBA32F, w, h, 1);
+  display = gl::make_texture_2d(GL_RGBA8, w, h, 1);
+  fbo = gl::make_framebuffer();
+  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT0, radiance.id(), 0);
+  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT1, display.id(), 0);
+  const GLenum bufs[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+  glNamedFramebufferDrawBuffers(fbo.id(), 2, bufs);
+}
+
+namespace {
+// Must match the VIEW_* constants of shaders/compose.frag.
+int view_code(View v) {
+  switch (v) {
+    case View::final: return 0;
+    case View::albedo: return 1;
+    case View::normal: return 2;
+    case View::depth: return 3;
+    case View::emission: return 4;
+    case View::levels: return 5;
+    case View::refinement: return 6;
+    case View::discontinuities: return 7;
+    case View::irradiance: return 8;
+  }
+  return 0;
+}
+}  // namespace
+
+void run_compose(gl::ProgramCache& programs, const ComposeInputs& in, ComposeTargets& out) {
+  glBindFramebuffer(GL_FRAMEBUFFER, out.fbo.id());
+  glViewport(0, 0, out.width, out.height);
+  gl::Program& prog = programs.get({"fullscreen.vert", "compose.frag"});
+  prog.use();
+  glBindTextureUnit(0, in.gbuffer->position.id());
+  glBindTextureUnit(1, in.gbuffer->normal.id());
+  glBindTextureUnit(2, in.gbuffer->albedo.id());
+  glBindTextureUnit(3, in.gbuffer->emission.id());
+  glBindTextureUnit(4, in.irradiance);
+  glBindTextureUnit(5, in.specular);
+  glBindTextureUnit(6, in.aux);
+  glUniform1i(prog.uniform("u_view"), view_code(in.view));
+  glUniform1f(prog.uniform("u_exposure"), in.exposure);
+  glUniform1f(prog.uniform("u_max_depth"), in.max_depth);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+}
+
+}  // namespace arealight

@@ -1,0 +1,69 @@
+#include "renderer/passes/gather.h"
+
+#include <string>
+
+#include "renderer/gl/program.h"
+#include "renderer/passes/gbuffer.h"
+
+namespace arealight {
+
+void LightingTargets::resize(int w, int h, bool with_stencil) {
+  if (w == width && h == height && fbo && (bool(depth_stencil) == with_stencil)) return;
+  width = w;
+  height = h;
+  irradiance = gl::make_texture_2d(GL_RGBA32F, w, h, 1);
+  specular = gl::make_texture_2d(GL_RGBA32F, w, h, 1);
+  fbo = gl::make_framebuffer();
+  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT0, irradiance.id(), 0);
+  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT1, specular.id(), 0);
+  const GLenum bufs[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+  glNamedFramebufferDrawBuffers(fbo.id(), 2, bufs);
+  depth_stencil.reset();
+  if (with_stencil) {
+    depth_stencil = gl::make_texture_2d(GL_DEPTH24_STENCIL8, w, h, 1);
+    glNamedFramebufferTexture(fbo.id(), GL_DEPTH_STENCIL_ATTACHMENT, depth_stencil.id(), 0);
+  }
+}
+
+namespace {
+
+gl::Program& bind_gather(gl::ProgramCache& programs, const GatherInputs& in, bool multires) {
+  gl::Program& prog = programs.get({"fullscreen.vert", "gather.frag"},
+                                   multires ? std::vector<std::string>{"MULTIRES"} : std::vector<std::string>{});
+  prog.use();
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.vpl_buffer);
+  glBindTextureUnit(0, in.gbuffer->position.id());
+  glBindTextureUnit(1, in.gbuffer->normal.id());
+  glBindTextureUnit(2, in.gbuffer->albedo.id());
+  glUniform1i(prog.uniform("u_vpl_count"), in.vpl_count);
+  glUniform3f(prog.uniform("u_eye"), in.eye.x, in.eye.y, in.eye.z);
+  return prog;
+}
+
+}  // namespace
+
+void run_gather_full(gl::ProgramCache& programs, const GatherInputs& in, LightingTargets& out) {
+  glBindFramebuffer(GL_FRAMEBUFFER, out.fbo.id());
+  glViewport(0, 0, out.width, out.height);
+  bind_gather(programs, in, false);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+}
+
+void run_gather_multires(gl::ProgramCache& programs, const GatherInputs& in, const LevelRects& rects,
+                         LightingTargets& out) {
+  glBindFramebuffer(GL_FRAMEBUFFER, out.fbo.id());
+  glViewport(0, 0, out.width, out.height);
+  const float zero[4] = {0, 0, 0, 0};
+  glClearBufferfv(GL_COLOR, 0, zero);
+  glClearBufferfv(GL_COLOR, 1, zero);
+  gl::Program& prog = bind_gather(programs, in, true);
+  glUniform1i(prog.uniform("u_level_count"), int(rects.size()));
+  glUniform4iv(prog.uniform("u_level_rect"), GLsizei(rects.size()), &rects[0].x);
+  glEnable(GL_STENCIL_TEST);
+  glStencilFunc(GL_EQUAL, 1, 0xFF);
+  glStencilOp(GL_KEEP, GL_KEEP, GL_KEEP);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glDisable(GL_STENCIL_TEST);
+}
+
+}  // namespace arealight

@@ -1,0 +1,115 @@
+#include "renderer/passes/gbuffer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/type_ptr.hpp>
+
+#include "renderer/gl/gpu_scene.h"
+#include "renderer/gl/program.h"
+
+namespace arealight {
+
+void GBuffer::resize(int w, int h) {
+  if (w == width && h == height && fbo) return;
+  width = w;
+  height = h;
+  levels = 1;
+  while ((w >> levels) > 0 || (h >> levels) > 0) ++levels;
+  position = gl::make_texture_2d(GL_RGBA32F, w, h, levels);
+  normal = gl::make_texture_2d(GL_RGBA16F, w, h, levels);
+  albedo = gl::make_texture_2d(GL_RGBA16F, w, h, levels);
+  emission = gl::make_texture_2d(GL_RGBA16F, w, h, 1);
+  depth = gl::make_texture_2d(GL_DEPTH24_STENCIL8, w, h, 1);
+  for (GLuint t : {position.id(), normal.id(), albedo.id()}) {
+    glTextureParameteri(t, GL_TEXTURE_MIN_FILTER, GL_NEAREST_MIPMAP_NEAREST);
+  }
+  fbo = gl::make_framebuffer();
+  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT0, position.id(), 0);
+  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT1, normal.id(), 0);
+  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT2, albedo.id(), 0);
+  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT3, emission.id(), 0);
+  glNamedFramebufferTexture(fbo.id(), GL_DEPTH_STENCIL_ATTACHMENT, depth.id(), 0);
+  const GLenum bufs[4] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
+                          GL_COLOR_ATTACHMENT3};
+  glNamedFramebufferDrawBuffers(fbo.id(), 4, bufs);
+}
+
+CameraMatrices camera_matrices(const Camera& camera, const Bounds& bounds, float aspect) {
+  CameraMatrices m;
+  m.eye = camera.eye;
+  glm::vec3 up = camera.up;
+  const glm::vec3 fwd = camera.target - camera.eye;
+  if (glm::length(glm::cross(glm::normalize(fwd), glm::normalize(up))) < 1e-4f) up = {0, 0, 1};
+  m.view = glm::lookAt(camera.eye, camera.target, up);
+  // Fit the depth range to the scene: the farthest corner of the bounds, and a near plane a
+  // small fraction of it (never beyond what the camera asked for).
+  float far_d = 0.0f;
+  for (int i = 0; i < 8; ++i) {
+    const glm::vec3 c((i & 1) ? bounds.max.x : bounds.min.x, (i & 2) ? bounds.max.y : bounds.min.y,
+                      (i & 4) ? bounds.max.z : bounds.min.z);
+    far_d = std::max(far_d, glm::length(c - camera.eye));
+  }
+  m.zfar = std::max(far_d * 1.05f, 1e-3f);
+  m.znear = std::clamp(m.zfar * 1e-4f, 1e-4f, std::max(camera.znear, 1e-4f));
+  m.proj = glm::perspective(glm::radians(camera.yfov_deg), aspect, m.znear, m.zfar);
+  m.view_proj = m.proj * m.view;
+  return m;
+}
+
+void run_gbuffer(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
+                 const CameraMatrices& cam, GBuffer& gb) {
+  glBindFramebuffer(GL_FRAMEBUFFER, gb.fbo.id());
+  glViewport(0, 0, gb.width, gb.height);
+  const float zero[4] = {0, 0, 0, 0};
+  for (int i = 0; i < 4; ++i) glClearBufferfv(GL_COLOR, i, zero);
+  glClearBufferfi(GL_DEPTH_STENCIL, 0, 1.0f, 0);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  gl::Program& prog = programs.get({"gbuffer.vert", "gbuffer.frag"});
+  prog.use();
+  glUniformMatrix4fv(prog.uniform("u_view_proj"), 1, GL_FALSE, glm::value_ptr(cam.view_proj));
+  glUniformMatrix4fv(prog.uniform("u_view"), 1, GL_FALSE, glm::value_ptr(cam.view));
+  glBindVertexArray(gpu.vertex_array());
+  const Material kDefault{};
+  for (const Primitive& p : scene.primitives) {
+    if (p.index_count == 0) continue;
+    const Material& m = (p.material >= 0 && std::size_t(p.material) < scene.materials.size())
+                            ? scene.materials[std::size_t(p.material)]
+                            : kDefault;
+    if (m.double_sided) {
+      glDisable(GL_CULL_FACE);
+    } else {
+      glEnable(GL_CULL_FACE);
+      glCullFace(GL_BACK);
+    }
+    glUniform4fv(prog.uniform("u_base_color"), 1, glm::value_ptr(m.base_color_factor));
+    glUniform1f(prog.uniform("u_metallic"), m.metallic);
+    glUniform1f(prog.uniform("u_roughness"), m.roughness);
+    const glm::vec3 e = m.emissive_factor * m.emissive_strength;
+    glUniform3f(prog.uniform("u_emission"), e.r, e.g, e.b);
+    glUniform1i(prog.uniform("u_double_sided"), m.double_sided);
+    const GLuint base = gpu.texture(m.base_color_texture);
+    const GLuint mr = gpu.texture(m.metallic_roughness_texture);
+    const GLuint em = gpu.texture(m.emissive_texture);
+    glUniform1i(prog.uniform("u_has_base_tex"), base != 0);
+    glUniform1i(prog.uniform("u_has_mr_tex"), mr != 0);
+    glUniform1i(prog.uniform("u_has_emissive_tex"), em != 0);
+    glBindTextureUnit(0, base);
+    glBindTextureUnit(1, mr);
+    glBindTextureUnit(2, em);
+    glDrawElements(GL_TRIANGLES, GLsizei(p.index_count), GL_UNSIGNED_INT,
+                   reinterpret_cast<const void*>(std::uintptr_t(p.first_index) * 4));
+  }
+  glDisable(GL_CULL_FACE);
+  glDisable(GL_DEPTH_TEST);
+  glBindVertexArray(0);
+}
+
+void build_gbuffer_mips(GBuffer& gb) {
+  glGenerateTextureMipmap(gb.position.id());
+  glGenerateTextureMipmap(gb.normal.id());
+  glGenerateTextureMipmap(gb.albedo.id());
+}
+
+}  // namespace arealight

@@ -1,0 +1,47 @@
+// G-buffer: the scene rasterised from the camera into world position + linear depth, normal +
+// roughness, base colour + metallic, and emission. Targets have a full mip chain so the
+// multiresolution levels can read their own resolution.
+#pragma once
+
+#include <glm/glm.hpp>
+
+#include "renderer/gl/objects.h"
+#include "renderer/scene/scene.h"
+
+namespace arealight {
+
+class GpuScene;
+namespace gl {
+class ProgramCache;
+}
+
+struct GBuffer {
+  int width = 0, height = 0, levels = 1;
+  gl::Texture position;  // RGBA32F
+  gl::Texture normal;    // RGBA16F
+  gl::Texture albedo;    // RGBA16F
+  gl::Texture emission;  // RGBA16F
+  gl::Texture depth;     // DEPTH24_STENCIL8
+  gl::Framebuffer fbo;
+
+  void resize(int w, int h);
+};
+
+struct CameraMatrices {
+  glm::mat4 view{1.0f};
+  glm::mat4 proj{1.0f};
+  glm::mat4 view_proj{1.0f};
+  glm::vec3 eye{0.0f};
+  float znear = 0.01f, zfar = 100.0f;
+};
+
+// Near and far planes fitted to the scene's bounds.
+CameraMatrices camera_matrices(const Camera& camera, const Bounds& bounds, float aspect);
+
+void run_gbuffer(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
+                 const CameraMatrices& cam, GBuffer& gb);
+
+// Downsamples the G-buffer into its mips (for the coarse levels of the multiresolution buffer).
+void build_gbuffer_mips(GBuffer& gb);
+
+}  // namespace arealight

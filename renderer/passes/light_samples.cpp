@@ -1,0 +1,303 @@
+#include "renderer/passes/light_samples.h"
+
+#include <epoxy/gl.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "renderer/gl/gpu_scene.h"
+#include "renderer/gl/program.h"
+
+namespace arealight {
+namespace {
+
+float luminance(glm::vec3 c) { return 0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b; }
+
+glm::vec4 texel_linear(const Texture& t, int x, int y) {
+  const Image& im = t.image;
+  x = std::clamp(x, 0, im.width - 1);
+  y = std::clamp(y, 0, im.height - 1);
+  const std::size_t i = (std::size_t(y) * std::size_t(im.width) + std::size_t(x)) * 4;
+  if (im.is_float()) return {im.rgba32f[i], im.rgba32f[i + 1], im.rgba32f[i + 2], im.rgba32f[i + 3]};
+  glm::vec4 c;
+  for (int k = 0; k < 4; ++k) {
+    const float v = float(im.rgba8[i + std::size_t(k)]) / 255.0f;
+    c[k] = (t.srgb && k < 3) ? srgb_to_linear(v) : v;
+  }
+  return c;
+}
+
+// Mean over the texel rectangle covering uv cell [u0,u1) x [v0,v1) (repeating coordinates).
+glm::vec3 cell_mean(const Texture& t, float u0, float v0, float u1, float v1) {
+  const Image& im = t.image;
+  const int x0 = int(std::floor(std::min(u0, u1) * float(im.width)));
+  const int x1 = std::max(x0 + 1, int(std::ceil(std::max(u0, u1) * float(im.width))));
+  const int y0 = int(std::floor(std::min(v0, v1) * float(im.height)));
+  const int y1 = std::max(y0 + 1, int(std::ceil(std::max(v0, v1) * float(im.height))));
+  glm::dvec3 sum(0.0);
+  for (int y = y0; y < y1; ++y) {
+    for (int x = x0; x < x1; ++x) {
+      const int wx = ((x % im.width) + im.width) % im.width;
+      const int wy = ((y % im.height) + im.height) % im.height;
+      sum += glm::dvec3(glm::vec3(texel_linear(t, wx, wy)));
+    }
+  }
+  return glm::vec3(sum / double((x1 - x0) * (y1 - y0)));
+}
+
+const Texture* light_texture(const Scene& scene, const Material& m) {
+  if (m.emissive_texture < 0 || std::size_t(m.emissive_texture) >= scene.textures.size()) return nullptr;
+  const Texture& t = scene.textures[std::size_t(m.emissive_texture)];
+  return t.image.empty() ? nullptr : &t;
+}
+
+const Material& light_material(const Scene& scene, int light) {
+  static const Material kNone{};
+  const AreaLight& l = scene.lights[std::size_t(light)];
+  const int m = scene.primitives[std::size_t(l.primitive)].material;
+  return m >= 0 && std::size_t(m) < scene.materials.size() ? scene.materials[std::size_t(m)] : kNone;
+}
+
+struct Quad {
+  glm::vec3 p0, e1, e2;           // corner and edges
+  glm::vec2 uv0, uv1, uv2, uv3;  // at p0, p0+e1, p0+e2, p0+e1+e2
+  glm::vec3 normal;
+};
+
+// Two triangles with four distinct corners forming a parallelogram.
+bool as_quad(const Scene& scene, const Primitive& prim, Quad& q) {
+  if (prim.index_count != 6) return false;
+  std::vector<const Vertex*> corners;
+  for (std::uint32_t i = 0; i < 6; ++i) {
+    const Vertex& v = scene.vertices[scene.indices[prim.first_index + i]];
+    bool seen = false;
+    for (const Vertex* c : corners) seen = seen || glm::length(c->position - v.position) < 1e-6f;
+    if (!seen) corners.push_back(&v);
+  }
+  if (corners.size() != 4) return false;
+  for (int a = 0; a < 4; ++a) {
+    for (int b = 0; b < 4; ++b) {
+      for (int c = b + 1; c < 4; ++c) {
+        if (a == b || a == c) continue;
+        const int d = 6 - a - b - c;
+        const glm::vec3 p0 = corners[std::size_t(a)]->position;
+        const glm::vec3 e1 = corners[std::size_t(b)]->position - p0;
+        const glm::vec3 e2 = corners[std::size_t(c)]->position - p0;
+        const float scale = std::max(glm::length(e1), glm::length(e2));
+        if (glm::length(p0 + e1 + e2 - corners[std::size_t(d)]->position) > 1e-4f * scale) continue;
+        q = {p0, e1, e2, corners[std::size_t(a)]->uv, corners[std::size_t(b)]->uv,
+             corners[std::size_t(c)]->uv, corners[std::size_t(d)]->uv, glm::vec3(0.0f)};
+        glm::vec3 n = glm::cross(e1, e2);
+        if (glm::length(n) <= 0.0f) return false;
+        n = glm::normalize(n);
+        if (glm::dot(n, corners[0]->normal) < 0.0f) n = -n;
+        q.normal = n;
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
+float radical_inverse2(std::uint32_t bits) {
+  bits = (bits << 16u) | (bits >> 16u);
+  bits = ((bits & 0x55555555u) << 1u) | ((bits & 0xAAAAAAAAu) >> 1u);
+  bits = ((bits & 0x33333333u) << 2u) | ((bits & 0xCCCCCCCCu) >> 2u);
+  bits = ((bits & 0x0F0F0F0Fu) << 4u) | ((bits & 0xF0F0F0F0u) >> 4u);
+  bits = ((bits & 0x00FF00FFu) << 8u) | ((bits & 0xFF00FF00u) >> 8u);
+  return float(bits) * 2.3283064365386963e-10f;
+}
+
+void place_on_quad(const Quad& q, const Texture* tex, int light, int n, LightSampling& out) {
+  // The grid follows the texture's aspect so each VPL cell is one texel of a mip level.
+  const float aspect = tex != nullptr ? float(tex->image.width) / float(tex->image.height)
+                                      : glm::length(q.e1) / std::max(glm::length(q.e2), 1e-12f);
+  // e1 runs along u when the texture's u changes along it.
+  const bool e1_is_u = std::abs(q.uv1.x - q.uv0.x) >= std::abs(q.uv2.x - q.uv0.x);
+  const float along_e1 = e1_is_u ? aspect : 1.0f / aspect;
+  int g1 = std::max(1, int(std::lround(std::sqrt(float(n) * along_e1))));
+  g1 = std::min(g1, n);
+  const int g2 = std::max(1, n / g1);
+  const float area = glm::length(glm::cross(q.e1, q.e2));
+  const float cell_area = area / float(g1 * g2);
+  float lod = 0.0f;
+  if (tex != nullptr) {
+    const int gu = e1_is_u ? g1 : g2, gv = e1_is_u ? g2 : g1;
+    const float du = std::abs((e1_is_u ? q.uv1.x - q.uv0.x : q.uv2.x - q.uv0.x)) * float(tex->image.width) / float(gu);
+    const float dv = std::abs((e1_is_u ? q.uv2.y - q.uv0.y : q.uv1.y - q.uv0.y)) * float(tex->image.height) / float(gv);
+    lod = std::max(0.0f, std::log2(std::max({du, dv, 1.0f})));
+  }
+  LightSampling::Range r{light, std::uint32_t(out.vpls.size()), std::uint32_t(g1 * g2), g1, g2};
+  for (int j = 0; j < g2; ++j) {
+    for (int i = 0; i < g1; ++i) {
+      const float s = (float(i) + 0.5f) / float(g1), t = (float(j) + 0.5f) / float(g2);
+      const glm::vec3 p = q.p0 + s * q.e1 + t * q.e2;
+      const glm::vec2 uv = (1 - s) * (1 - t) * q.uv0 + s * (1 - t) * q.uv1 + (1 - s) * t * q.uv2 + s * t * q.uv3;
+      out.vpls.push_back({glm::vec4(p, cell_area), glm::vec4(q.normal, lod), glm::vec4(0.0f),
+                          glm::vec4(uv, float(light), 0.0f)});
+    }
+  }
+  out.ranges.push_back(r);
+}
+
+void place_on_mesh(const Scene& scene, const Primitive& prim, const Texture* tex, int light, int n,
+                   LightSampling& out) {
+  const std::uint32_t tris = prim.index_count / 3;
+  std::vector<double> cdf(tris);
+  double total = 0.0, uv_total = 0.0;
+  for (std::uint32_t t = 0; t < tris; ++t) {
+    const Vertex& a = scene.vertices[scene.indices[prim.first_index + 3 * t]];
+    const Vertex& b = scene.vertices[scene.indices[prim.first_index + 3 * t + 1]];
+    const Vertex& c = scene.vertices[scene.indices[prim.first_index + 3 * t + 2]];
+    total += 0.5 * double(glm::length(glm::cross(b.position - a.position, c.position - a.position)));
+    const glm::vec2 du = b.uv - a.uv, dv = c.uv - a.uv;
+    uv_total += 0.5 * std::abs(double(du.x * dv.y - du.y * dv.x));
+    cdf[t] = total;
+  }
+  if (total <= 0.0) return;
+  float lod = 0.0f;
+  if (tex != nullptr && uv_total > 0.0) {
+    const double texels = uv_total * double(tex->image.width) * double(tex->image.height) / n;
+    lod = std::max(0.0f, 0.5f * float(std::log2(std::max(texels, 1.0))));
+  }
+  LightSampling::Range r{light, std::uint32_t(out.vpls.size()), std::uint32_t(n), 0, 0};
+  for (int k = 0; k < n; ++k) {
+    const double target = (double(k) + 0.5) / double(n) * total;
+    const std::uint32_t t = std::uint32_t(std::lower_bound(cdf.begin(), cdf.end(), target) - cdf.begin());
+    const std::uint32_t ti = std::min(t, tris - 1);
+    const double lo = ti > 0 ? cdf[ti - 1] : 0.0;
+    const float u = float(std::clamp((target - lo) / std::max(cdf[ti] - lo, 1e-30), 0.0, 1.0));
+    const float v = radical_inverse2(std::uint32_t(k));
+    const float su = std::sqrt(u);
+    const float b0 = 1.0f - su, b1 = v * su, b2 = 1.0f - b0 - b1;
+    const Vertex& a = scene.vertices[scene.indices[prim.first_index + 3 * ti]];
+    const Vertex& b = scene.vertices[scene.indices[prim.first_index + 3 * ti + 1]];
+    const Vertex& c = scene.vertices[scene.indices[prim.first_index + 3 * ti + 2]];
+    glm::vec3 nrm = glm::cross(b.position - a.position, c.position - a.position);
+    nrm = glm::length(nrm) > 0.0f ? glm::normalize(nrm) : a.normal;
+    const glm::vec3 shading = b0 * a.normal + b1 * b.normal + b2 * c.normal;
+    if (glm::dot(nrm, shading) < 0.0f) nrm = -nrm;
+    const glm::vec3 p = b0 * a.position + b1 * b.position + b2 * c.position;
+    const glm::vec2 uv = b0 * a.uv + b1 * b.uv + b2 * c.uv;
+    out.vpls.push_back({glm::vec4(p, float(total / n)), glm::vec4(nrm, lod), glm::vec4(0.0f),
+                        glm::vec4(uv, float(light), 0.0f)});
+  }
+  out.ranges.push_back(r);
+}
+
+}  // namespace
+
+glm::vec3 light_mean_radiance(const Scene& scene, int light) {
+  const Material& m = light_material(scene, light);
+  glm::vec3 l = m.emissive_factor * m.emissive_strength;
+  if (const Texture* t = light_texture(scene, m)) l *= cell_mean(*t, 0.0f, 0.0f, 1.0f, 1.0f);
+  return l;
+}
+
+LightSampling place_vpls(const Scene& scene, int total) {
+  LightSampling out;
+  const std::size_t nl = scene.lights.size();
+  if (nl == 0 || total <= 0) return out;
+  std::vector<double> power(nl);
+  double sum = 0.0;
+  for (std::size_t i = 0; i < nl; ++i) {
+    power[i] = double(scene.lights[i].area) * double(luminance(light_mean_radiance(scene, int(i))));
+    sum += power[i];
+  }
+  // Largest-remainder allocation; every light with power gets at least one VPL.
+  std::vector<int> count(nl, 0);
+  int given = 0;
+  std::vector<std::pair<double, std::size_t>> rest;
+  for (std::size_t i = 0; i < nl; ++i) {
+    if (power[i] <= 0.0) continue;
+    const double share = double(total) * power[i] / sum;
+    count[i] = std::max(1, int(share));
+    given += count[i];
+    rest.push_back({share - std::floor(share), i});
+  }
+  std::sort(rest.begin(), rest.end(), [](auto& a, auto& b) { return a.first > b.first; });
+  for (std::size_t k = 0; given < total && !rest.empty(); k = (k + 1) % rest.size(), ++given) {
+    ++count[rest[k].second];
+  }
+  for (std::size_t i = 0; i < nl; ++i) {
+    if (count[i] <= 0) continue;
+    const Primitive& prim = scene.primitives[std::size_t(scene.lights[i].primitive)];
+    const Texture* tex = light_texture(scene, light_material(scene, int(i)));
+    Quad q;
+    if (as_quad(scene, prim, q)) {
+      place_on_quad(q, tex, int(i), count[i], out);
+    } else {
+      place_on_mesh(scene, prim, tex, int(i), count[i], out);
+    }
+  }
+  for (VplRecord& v : out.vpls) {
+    v.radiance = glm::vec4(light_mean_radiance(scene, int(v.uv_light.z)), 1.0f);
+  }
+  return out;
+}
+
+void fill_vpl_radiance_cpu(const Scene& scene, LightSampling& sampling) {
+  for (const LightSampling::Range& r : sampling.ranges) {
+    const Material& m = light_material(scene, r.light);
+    const Texture* tex = light_texture(scene, m);
+    const glm::vec3 base = m.emissive_factor * m.emissive_strength;
+    for (std::uint32_t k = r.first; k < r.first + r.count; ++k) {
+      VplRecord& v = sampling.vpls[k];
+      glm::vec3 l = base;
+      if (tex != nullptr) {
+        // The footprint of mip level `lod` around the VPL's texture coordinate.
+        const float texels = std::exp2(std::floor(v.normal_lod.w + 0.5f));
+        const float hu = 0.5f * texels / float(tex->image.width);
+        const float hv = 0.5f * texels / float(tex->image.height);
+        const float cu = (std::floor(v.uv_light.x / (2 * hu)) + 0.5f) * 2 * hu;
+        const float cv = (std::floor(v.uv_light.y / (2 * hv)) + 0.5f) * 2 * hv;
+        l *= cell_mean(*tex, cu - hu, cv - hv, cu + hu, cv + hv);
+      }
+      v.radiance = glm::vec4(l, 1.0f);
+    }
+  }
+}
+
+LightSamplesPass::~LightSamplesPass() {
+  if (buffer_ != 0) glDeleteBuffers(1, &buffer_);
+}
+
+void LightSamplesPass::run(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
+                           const LightSampling& sampling) {
+  const std::size_t n = std::max<std::size_t>(sampling.vpls.size(), 1);
+  if (n > capacity_) {
+    if (buffer_ != 0) glDeleteBuffers(1, &buffer_);
+    glCreateBuffers(1, &buffer_);
+    glNamedBufferStorage(buffer_, GLsizeiptr(n * sizeof(VplRecord)), nullptr, GL_DYNAMIC_STORAGE_BIT);
+    capacity_ = n;
+  }
+  if (sampling.vpls.empty()) return;
+  glNamedBufferSubData(buffer_, 0, GLsizeiptr(sampling.vpls.size() * sizeof(VplRecord)),
+                       sampling.vpls.data());
+  gl::Program& prog = programs.get({"vpl_radiance.comp"});
+  prog.use();
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, buffer_);
+  for (const LightSampling::Range& r : sampling.ranges) {
+    const Material& m = light_material(scene, r.light);
+    const GLuint tex = light_texture(scene, m) != nullptr ? gpu.texture(m.emissive_texture) : 0;
+    glBindTextureUnit(0, tex);
+    glUniform1i(prog.uniform("u_has_texture"), tex != 0);
+    const glm::vec3 e = m.emissive_factor * m.emissive_strength;
+    glUniform3f(prog.uniform("u_emission"), e.r, e.g, e.b);
+    glUniform1ui(prog.uniform("u_first"), r.first);
+    glUniform1ui(prog.uniform("u_count"), r.count);
+    glDispatchCompute((r.count + 63) / 64, 1, 1);
+  }
+  glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+}
+
+std::vector<VplRecord> read_vpls(const LightSamplesPass& pass, std::size_t count) {
+  std::vector<VplRecord> out(std::min(count, pass.capacity()));
+  if (!out.empty()) {
+    glGetNamedBufferSubData(pass.buffer(), 0, GLsizeiptr(out.size() * sizeof(VplRecord)), out.data());
+  }
+  return out;
+}
+
+}  // namespace arealight

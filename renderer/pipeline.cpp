@@ -1,0 +1,145 @@
+#include "renderer/pipeline.h"
+
+#include <epoxy/gl.h>
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+
+#include "renderer/gl/context.h"
+#include "renderer/gl/gpu_scene.h"
+#include "renderer/gl/program.h"
+#include "renderer/gl/timer.h"
+#include "renderer/passes/compose.h"
+#include "renderer/passes/gather.h"
+#include "renderer/passes/gbuffer.h"
+#include "renderer/passes/light_samples.h"
+
+namespace arealight {
+
+double Frame::total_ms() const {
+  double t = 0.0;
+  for (const StageTiming& s : timings) t += s.ms;
+  return t;
+}
+
+std::size_t gpu_bytes(const GpuScene& gpu) { return gpu.bytes(); }
+
+struct Pipeline::Impl {
+  explicit Impl(bool software) : timers(software) {}
+  gl::ProgramCache programs;
+  gl::StageTimers timers;
+  GBuffer gbuffer;
+  LightingTargets full_lighting;
+  ComposeTargets composed;
+  LightSamplesPass light_samples;
+  gl::VertexArray empty_vao = gl::make_vertex_array();  // core profile draws need a bound VAO
+};
+
+Pipeline::Pipeline(gl::Context& context)
+    : context_(context), impl_(std::make_unique<Impl>(context.info().software)) {}
+
+Pipeline::~Pipeline() = default;
+
+std::shared_ptr<GpuScene> Pipeline::upload(const Scene& scene) {
+  return std::make_shared<GpuScene>(scene);
+}
+
+namespace {
+
+// GL's rows run bottom to top; images run top to bottom.
+template <typename T>
+void flip_rows(std::vector<T>& px, int w, int h) {
+  const std::size_t row = std::size_t(w) * 4;
+  std::vector<T> tmp(row);
+  for (int y = 0; y < h / 2; ++y) {
+    T* a = px.data() + std::size_t(y) * row;
+    T* b = px.data() + std::size_t(h - 1 - y) * row;
+    std::memcpy(tmp.data(), a, row * sizeof(T));
+    std::memcpy(a, b, row * sizeof(T));
+    std::memcpy(b, tmp.data(), row * sizeof(T));
+  }
+}
+
+Image read_u8(GLuint tex, int w, int h) {
+  Image im = Image::make_u8(w, h);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glGetTextureImage(tex, 0, GL_RGBA, GL_UNSIGNED_BYTE, GLsizei(im.rgba8.size()), im.rgba8.data());
+  flip_rows(im.rgba8, w, h);
+  return im;
+}
+
+Image read_f32(GLuint tex, int w, int h) {
+  Image im = Image::make_f32(w, h);
+  glGetTextureImage(tex, 0, GL_RGBA, GL_FLOAT, GLsizei(im.rgba32f.size() * sizeof(float)),
+                    im.rgba32f.data());
+  flip_rows(im.rgba32f, w, h);
+  return im;
+}
+
+}  // namespace
+
+Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
+                       const RenderSettings& settings) {
+  Impl& s = *impl_;
+  Frame frame;
+  const int w = settings.width, h = settings.height;
+  gpu.sync(scene);
+  const CameraMatrices cam = camera_matrices(camera, scene.bounds, float(w) / float(h));
+
+  {
+    gl::StageTimers::Scope t(s.timers, "gbuffer");
+    s.gbuffer.resize(w, h);
+    run_gbuffer(s.programs, scene, gpu, cam, s.gbuffer);
+  }
+  glBindVertexArray(s.empty_vao.id());
+  LightSampling sampling;
+  {
+    gl::StageTimers::Scope t(s.timers, "light_samples");
+    sampling = place_vpls(scene, settings.vpls);
+    s.light_samples.run(s.programs, scene, gpu, sampling);
+  }
+  frame.stats.vpl_count = int(sampling.vpls.size());
+  GatherInputs gather_in{&s.gbuffer, s.light_samples.buffer(), frame.stats.vpl_count, cam.eye};
+
+  ComposeInputs compose_in;
+  compose_in.gbuffer = &s.gbuffer;
+  compose_in.view = settings.view;
+  compose_in.exposure = settings.exposure;
+  compose_in.max_depth = cam.zfar;
+  {
+    gl::StageTimers::Scope t(s.timers, "gather");
+    s.full_lighting.resize(w, h, false);
+    run_gather_full(s.programs, gather_in, s.full_lighting);
+  }
+  compose_in.irradiance = s.full_lighting.irradiance.id();
+  compose_in.specular = s.full_lighting.specular.id();
+  frame.stats.marked_fraction = 1.0;
+  frame.stats.level_fraction = {1.0};
+  {
+    gl::StageTimers::Scope t(s.timers, "compose");
+    s.composed.resize(w, h);
+    run_compose(s.programs, compose_in, s.composed);
+  }
+  {
+    gl::StageTimers::Scope t(s.timers, "readback");
+    frame.image = read_u8(s.composed.display.id(), w, h);
+    if (settings.view == View::final || settings.view == View::irradiance) {
+      frame.radiance = read_f32(s.composed.radiance.id(), w, h);
+    }
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  frame.timings = s.timers.collect();
+  const GLenum err = glGetError();
+  if (err != GL_NO_ERROR) {
+    throw std::runtime_error("GL error " + std::to_string(err) + " during the frame");
+  }
+  return frame;
+}
+
+Frame Pipeline::render(const Scene& scene, const Camera& camera, const RenderSettings& settings) {
+  std::shared_ptr<GpuScene> gpu = upload(scene);
+  return render(*gpu, scene, camera, settings);
+}
+
+}  // namespace arealight

@@ -1,0 +1,121 @@
+#include "renderer/scene/demo.h"
+
+#include <algorithm>
+#include <cmath>
+#include <glm/gtc/matrix_transform.hpp>
+
+namespace arealight {
+namespace {
+
+int add_material(Scene& s, const std::string& name, glm::vec3 colour, float roughness,
+                 float metallic = 0.0f) {
+  Material m;
+  m.name = name;
+  m.base_color_factor = glm::vec4(colour, 1.0f);
+  m.roughness = roughness;
+  m.metallic = metallic;
+  s.materials.push_back(m);
+  return int(s.materials.size()) - 1;
+}
+
+// A quad with corners c0..c3 counter-clockwise seen from the side its normal faces.
+void add_quad(Scene& s, const std::string& name, int material, glm::vec3 c0, glm::vec3 c1,
+              glm::vec3 c2, glm::vec3 c3) {
+  const glm::vec3 n = glm::normalize(glm::cross(c1 - c0, c3 - c0));
+  const auto base = std::uint32_t(s.vertices.size());
+  const glm::vec2 uv[4] = {{0, 1}, {1, 1}, {1, 0}, {0, 0}};
+  const glm::vec3 c[4] = {c0, c1, c2, c3};
+  for (int i = 0; i < 4; ++i) s.vertices.push_back({c[i], n, uv[i]});
+  Primitive p;
+  p.name = name;
+  p.first_index = std::uint32_t(s.indices.size());
+  p.index_count = 6;
+  p.material = material;
+  for (std::uint32_t i : {0u, 1u, 2u, 0u, 2u, 3u}) s.indices.push_back(base + i);
+  s.primitives.push_back(p);
+}
+
+// A box standing on the floor: centre (x, z), half sizes, height, rotation about +Y in degrees.
+void add_box(Scene& s, const std::string& name, int material, glm::vec2 centre, glm::vec2 half,
+             float height, float degrees) {
+  const glm::mat4 m = glm::rotate(glm::translate(glm::mat4(1.0f), {centre.x, 0.0f, centre.y}),
+                                  glm::radians(degrees), {0, 1, 0});
+  auto p = [&](float x, float y, float z) { return glm::vec3(m * glm::vec4(x, y, z, 1.0f)); };
+  const float a = half.x, b = half.y, hgt = height;
+  add_quad(s, name + "/top", material, p(-a, hgt, b), p(a, hgt, b), p(a, hgt, -b), p(-a, hgt, -b));
+  add_quad(s, name + "/front", material, p(-a, 0, b), p(a, 0, b), p(a, hgt, b), p(-a, hgt, b));
+  add_quad(s, name + "/back", material, p(a, 0, -b), p(-a, 0, -b), p(-a, hgt, -b), p(a, hgt, -b));
+  add_quad(s, name + "/left", material, p(-a, 0, -b), p(-a, 0, b), p(-a, hgt, b), p(-a, hgt, -b));
+  add_quad(s, name + "/right", material, p(a, 0, b), p(a, 0, -b), p(a, hgt, -b), p(a, hgt, b));
+}
+
+glm::vec3 hsv(float h, float sat, float v) {
+  const glm::vec3 k = glm::clamp(glm::abs(glm::mod(h * 6.0f + glm::vec3(0, 4, 2), 6.0f) - 3.0f) - 1.0f,
+                                 0.0f, 1.0f);
+  return v * glm::mix(glm::vec3(1.0f), k, sat);
+}
+
+}  // namespace
+
+Image make_test_pattern(int size) {
+  Image im = Image::make_u8(size, size);
+  // Top two thirds: seven colour bars; below: a hue sweep over a brightness ramp.
+  const glm::vec3 bars[7] = {{1, 1, 1}, {1, 1, 0}, {0, 1, 1}, {0, 1, 0},
+                             {1, 0, 1}, {1, 0, 0}, {0, 0, 1}};
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) {
+      const float u = (float(x) + 0.5f) / float(size), v = (float(y) + 0.5f) / float(size);
+      glm::vec3 c;
+      if (v < 2.0f / 3.0f) {
+        c = bars[std::min(6, int(u * 7.0f))];
+      } else {
+        c = hsv(u, 1.0f, 0.25f + 0.75f * (v - 2.0f / 3.0f) * 3.0f);
+      }
+      std::uint8_t* px = &im.rgba8[(std::size_t(y) * std::size_t(size) + std::size_t(x)) * 4];
+      for (int k = 0; k < 3; ++k) px[k] = std::uint8_t(std::lround(std::clamp(c[k], 0.0f, 1.0f) * 255.0f));
+      px[3] = 255;
+    }
+  }
+  return im;
+}
+
+Scene make_demo_scene() {
+  Scene s;
+  s.name = "demo";
+  // The room spans x in [-1, 1], y in [0, 2], z in [-1, 1]; it is open towards +Z.
+  const int wall = add_material(s, "wall", {0.78f, 0.78f, 0.76f}, 0.9f);
+  const int floor_m = add_material(s, "floor", {0.72f, 0.68f, 0.62f}, 0.55f);
+  const int left = add_material(s, "left_wall", {0.75f, 0.55f, 0.5f}, 0.9f);
+  const int right = add_material(s, "right_wall", {0.5f, 0.7f, 0.55f}, 0.9f);
+  const int box = add_material(s, "box", {0.8f, 0.8f, 0.8f}, 0.6f);
+  const int glossy = add_material(s, "glossy_box", {0.85f, 0.85f, 0.9f}, 0.3f);
+  add_quad(s, "floor", floor_m, {-1, 0, 1}, {1, 0, 1}, {1, 0, -1}, {-1, 0, -1});
+  add_quad(s, "ceiling", wall, {-1, 2, -1}, {1, 2, -1}, {1, 2, 1}, {-1, 2, 1});
+  add_quad(s, "back_wall", wall, {-1, 0, -1}, {1, 0, -1}, {1, 2, -1}, {-1, 2, -1});
+  add_quad(s, "left_wall", left, {-1, 0, 1}, {-1, 0, -1}, {-1, 2, -1}, {-1, 2, 1});
+  add_quad(s, "right_wall", right, {1, 0, -1}, {1, 0, 1}, {1, 2, 1}, {1, 2, -1});
+  add_box(s, "tall_box", box, {0.35f, -0.35f}, {0.24f, 0.24f}, 1.1f, 20.0f);
+  add_box(s, "short_box", glossy, {-0.2f, 0.3f}, {0.25f, 0.25f}, 0.5f, -18.0f);
+
+  // The video screen: a 16:9 quad just in front of the left wall, facing into the room, so the
+  // floor, the right wall and the boxes' sides the camera sees take on its colours.
+  Texture pattern;
+  pattern.name = "test_pattern";
+  pattern.image = make_test_pattern(256);
+  pattern.srgb = true;
+  s.textures.push_back(std::move(pattern));
+  s.add_rect_light("screen", {-0.97f, 1.1f, -0.15f}, {1, 0, 0}, {0, 1, 0}, {1.5f, 0.84f},
+                   glm::vec3(1.0f), 4.0f, 0);
+
+  Camera cam;
+  cam.name = "default";
+  cam.eye = {0.35f, 1.05f, 3.3f};
+  cam.target = {0.0f, 0.9f, 0.0f};
+  cam.up = {0, 1, 0};
+  cam.yfov_deg = 38.0f;
+  s.cameras.push_back(cam);
+  s.finalize();
+  return s;
+}
+
+}  // namespace arealight

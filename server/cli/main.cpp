@@ -1,0 +1,261 @@
+// arealight: the command-line face of the renderer.
+//   arealight render [options]     render one frame to a file (default: the demo scene)
+//   arealight info                 print the GL context the renderer gets
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "renderer/gl/context.h"
+#include "renderer/log.h"
+#include "renderer/pipeline.h"
+#include "renderer/scene/demo.h"
+#include "renderer/scene/gltf.h"
+#include "renderer/settings.h"
+
+namespace arealight {
+namespace {
+
+constexpr const char* kUsage = R"(usage: arealight <command> [options]
+
+commands:
+  render   render one frame to an image file
+  info     print the GL context (platform, vendor, renderer, version)
+
+render options:
+  --scene FILE           .glb or .gltf (default: the built-in demo scene)
+  --camera NAME          a camera of the scene
+  --eye X,Y,Z --target X,Y,Z [--up X,Y,Z] [--fov DEG]
+                         an explicit camera (default: the scene's first camera, else one
+                         framing the scene's bounds)
+  --size WxH             image size (default 512x512)
+  --vpls N               virtual point lights (default 256, at most 4096)
+  --mode multires|full   lighting hierarchy or every pixel at full resolution (default multires)
+  --levels N             multiresolution levels (default 6)
+  --depth-threshold X    depth discontinuity threshold (default 0.1)
+  --normal-threshold X   normal discontinuity threshold (default 0.1)
+  --visibility none|voxel
+  --voxels frustum|world --voxel-res N --march-samples K --march jitter|dda
+  --exposure X           (default 1)
+  --view final|albedo|normal|depth|emission|irradiance|levels|refinement|discontinuities
+  -o FILE                output .png, .jpg or .exr (EXR holds linear radiance; default render.png)
+  --timings FILE.json    stage name to milliseconds
+  --gpu N                EGL device index
+)";
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+glm::vec3 parse_vec3(const std::string& flag, const std::string& v) {
+  glm::vec3 out;
+  char extra = 0;
+  if (std::sscanf(v.c_str(), "%f,%f,%f%c", &out.x, &out.y, &out.z, &extra) != 3) {
+    throw UsageError(flag + " wants X,Y,Z (three comma-separated numbers), got '" + v + "'");
+  }
+  return out;
+}
+
+double parse_number(const std::string& flag, const std::string& v) {
+  char* end = nullptr;
+  const double d = std::strtod(v.c_str(), &end);
+  if (v.empty() || *end != '\0') throw UsageError(flag + " wants a number, got '" + v + "'");
+  return d;
+}
+
+int parse_int(const std::string& flag, const std::string& v) {
+  char* end = nullptr;
+  const long n = std::strtol(v.c_str(), &end, 10);
+  if (v.empty() || *end != '\0' || n < -1000000000L || n > 1000000000L) {
+    throw UsageError(flag + " wants a whole number, got '" + v + "'");
+  }
+  return int(n);
+}
+
+template <typename E>
+E parse_enum(const std::string& flag, const std::string& v) {
+  E out{};
+  if (!parse(v, out)) throw UsageError(flag + ": unknown value '" + v + "'");
+  return out;
+}
+
+struct RenderArgs {
+  std::string scene_path;
+  std::string camera_name;
+  std::optional<glm::vec3> eye, target, up;
+  std::optional<float> fov;
+  RenderSettings settings;
+  std::string output = "render.png";
+  std::string timings_path;
+  int gpu = -1;
+};
+
+RenderArgs parse_render_args(const std::vector<std::string>& args) {
+  RenderArgs r;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&]() -> const std::string& {
+      if (i + 1 >= args.size()) throw UsageError(a + " needs a value");
+      return args[++i];
+    };
+    RenderSettings& s = r.settings;
+    if (a == "--scene") r.scene_path = value();
+    else if (a == "--camera") r.camera_name = value();
+    else if (a == "--eye") r.eye = parse_vec3(a, value());
+    else if (a == "--target") r.target = parse_vec3(a, value());
+    else if (a == "--up") r.up = parse_vec3(a, value());
+    else if (a == "--fov") r.fov = float(parse_number(a, value()));
+    else if (a == "--size") {
+      const std::string& v = value();
+      char extra = 0;
+      if (std::sscanf(v.c_str(), "%dx%d%c", &s.width, &s.height, &extra) != 2) {
+        throw UsageError("--size wants WxH (e.g. 512x512), got '" + v + "'");
+      }
+    } else if (a == "--vpls") s.vpls = parse_int(a, value());
+    else if (a == "--mode") s.mode = parse_enum<RenderMode>(a, value());
+    else if (a == "--levels") s.levels = parse_int(a, value());
+    else if (a == "--depth-threshold") s.depth_threshold = float(parse_number(a, value()));
+    else if (a == "--normal-threshold") s.normal_threshold = float(parse_number(a, value()));
+    else if (a == "--visibility") s.visibility = parse_enum<Visibility>(a, value());
+    else if (a == "--voxels") s.voxels = parse_enum<VoxelSpace>(a, value());
+    else if (a == "--voxel-res") s.voxel_res = parse_int(a, value());
+    else if (a == "--march-samples") s.march_samples = parse_int(a, value());
+    else if (a == "--march") s.march = parse_enum<March>(a, value());
+    else if (a == "--exposure") s.exposure = float(parse_number(a, value()));
+    else if (a == "--view") s.view = parse_enum<View>(a, value());
+    else if (a == "-o" || a == "--output") r.output = value();
+    else if (a == "--timings") r.timings_path = value();
+    else if (a == "--gpu") r.gpu = parse_int(a, value());
+    else throw UsageError("unknown option '" + a + "'");
+  }
+  if (r.eye.has_value() != r.target.has_value()) {
+    throw UsageError("--eye and --target go together");
+  }
+  if (r.eye && !r.camera_name.empty()) throw UsageError("--camera and --eye/--target exclude each other");
+  std::string field, message;
+  if (!validate(r.settings, field, message)) throw UsageError("--" + field + ": " + message);
+  ImageFormat f;
+  if (!image_format_from_path(r.output, f)) {
+    throw UsageError("-o " + r.output + ": the name must end in .png, .jpg/.jpeg or .exr");
+  }
+  return r;
+}
+
+Camera choose_camera(const Scene& scene, const RenderArgs& r) {
+  const float aspect = float(r.settings.width) / float(r.settings.height);
+  Camera cam;
+  if (!r.camera_name.empty()) {
+    for (const Camera& c : scene.cameras) {
+      if (c.name == r.camera_name) return c;
+    }
+    std::string names;
+    for (const Camera& c : scene.cameras) names += (names.empty() ? "" : ", ") + c.name;
+    throw UsageError("--camera " + r.camera_name + ": no such camera (the scene has: " +
+                     (names.empty() ? "none" : names) + ")");
+  }
+  if (r.eye) {
+    cam.name = "command line";
+    cam.eye = *r.eye;
+    cam.target = *r.target;
+    if (r.up) cam.up = *r.up;
+    if (r.fov) cam.yfov_deg = *r.fov;
+    if (glm::length(cam.target - cam.eye) <= 0.0f) throw UsageError("--eye and --target are the same point");
+    return cam;
+  }
+  cam = scene.cameras.empty() ? frame_bounds(scene.bounds, r.fov.value_or(45.0f), aspect) : scene.cameras[0];
+  if (r.fov) cam.yfov_deg = *r.fov;
+  return cam;
+}
+
+int cmd_render(const std::vector<std::string>& args) {
+  const RenderArgs r = parse_render_args(args);
+  Scene scene;
+  if (r.scene_path.empty()) {
+    scene = make_demo_scene();
+  } else {
+    const GltfResult res = load_gltf_file(r.scene_path, scene);
+    if (!res.ok) {
+      std::cerr << "arealight: " << r.scene_path << ": " << res.error << "\n";
+      return 1;
+    }
+    for (const std::string& w : res.warnings) log_warn(r.scene_path + ": " + w);
+  }
+  const Camera cam = choose_camera(scene, r);
+  gl::ContextOptions opts;
+  opts.gpu_index = r.gpu;
+  std::unique_ptr<gl::Context> ctx = gl::Context::create(opts);
+  Pipeline pipeline(*ctx);
+  const Frame frame = pipeline.render(scene, cam, r.settings);
+
+  ImageFormat fmt;
+  image_format_from_path(r.output, fmt);
+  std::string error;
+  const Image& out = (fmt == ImageFormat::exr && !frame.radiance.empty()) ? frame.radiance : frame.image;
+  if (!write_image_file(r.output, out, error)) {
+    std::cerr << "arealight: writing " << r.output << ": " << error << "\n";
+    return 1;
+  }
+  std::ostringstream line;
+  line << "wrote " << r.output << " (" << r.settings.width << "x" << r.settings.height << ", "
+       << frame.stats.vpl_count << " VPLs, " << to_string(r.settings.mode) << ")";
+  for (const StageTiming& t : frame.timings) line << " " << t.name << "=" << t.ms << "ms";
+  std::cout << line.str() << "\n";
+  if (!r.timings_path.empty()) {
+    nlohmann::json j = nlohmann::json::object();
+    for (const StageTiming& t : frame.timings) j[t.name] = t.ms;
+    std::ofstream f(r.timings_path);
+    f << j.dump(2) << "\n";
+    if (!f) {
+      std::cerr << "arealight: cannot write " << r.timings_path << "\n";
+      return 1;
+    }
+  }
+  return 0;
+}
+
+int cmd_info(const std::vector<std::string>& args) {
+  gl::ContextOptions opts;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--gpu" && i + 1 < args.size()) opts.gpu_index = parse_int("--gpu", args[++i]);
+    else throw UsageError("unknown option '" + args[i] + "'");
+  }
+  std::unique_ptr<gl::Context> ctx = gl::Context::create(opts);
+  const gl::ContextInfo& info = ctx->info();
+  std::cout << "platform: " << info.platform << "\ndevice: " << info.device << "\nvendor: "
+            << info.vendor << "\nrenderer: " << info.renderer << "\nversion: " << info.version
+            << "\nsoftware: " << (info.software ? "yes" : "no") << "\n";
+  return 0;
+}
+
+}  // namespace
+}  // namespace arealight
+
+int main(int argc, char** argv) {
+  using namespace arealight;
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (args.empty() || args[0] == "-h" || args[0] == "--help" || args[0] == "help") {
+    std::cout << kUsage;
+    return args.empty() ? 2 : 0;
+  }
+  const std::string cmd = args[0];
+  args.erase(args.begin());
+  try {
+    if (cmd == "render") return cmd_render(args);
+    if (cmd == "info") return cmd_info(args);
+    std::cerr << "arealight: unknown command '" << cmd << "'\n\n" << kUsage;
+    return 2;
+  } catch (const UsageError& e) {
+    std::cerr << "arealight " << cmd << ": " << e.what() << "\n(see arealight --help)\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "arealight " << cmd << ": " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,68 @@
+#version 450 core
+// Compose: the lighting modulated by the surface colour, plus emission; tone mapped for display.
+// Also draws the per-pixel debug views.
+#include "common.glsl"
+#include "tonemap.glsl"
+
+layout(binding = 0) uniform sampler2D u_position;
+layout(binding = 1) uniform sampler2D u_normal;
+layout(binding = 2) uniform sampler2D u_albedo;
+layout(binding = 3) uniform sampler2D u_emission;
+layout(binding = 4) uniform sampler2D u_irradiance;
+layout(binding = 5) uniform sampler2D u_specular;
+layout(binding = 6) uniform sampler2D u_aux;  // levels: level used (r); discontinuities: marks (rg)
+uniform int u_view;  // VIEW_* below
+uniform float u_exposure;
+uniform float u_max_depth;
+uniform int u_level_count;
+
+const int VIEW_FINAL = 0;
+const int VIEW_ALBEDO = 1;
+const int VIEW_NORMAL = 2;
+const int VIEW_DEPTH = 3;
+const int VIEW_EMISSION = 4;
+const int VIEW_LEVELS = 5;
+const int VIEW_DISCONTINUITIES = 7;
+const int VIEW_IRRADIANCE = 8;
+
+layout(location = 0) out vec4 out_radiance;  // linear
+layout(location = 1) out vec4 out_display;   // sRGB-encoded
+
+vec3 level_colour(int level) {
+  const vec3 palette[8] = vec3[8](vec3(1.0, 0.1, 0.1), vec3(1.0, 0.6, 0.0), vec3(1.0, 1.0, 0.1),
+                                  vec3(0.2, 0.9, 0.2), vec3(0.1, 0.8, 0.9), vec3(0.2, 0.3, 1.0),
+                                  vec3(0.7, 0.2, 0.9), vec3(1.0, 1.0, 1.0));
+  return palette[clamp(level, 0, 7)];
+}
+
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  vec4 pos = texelFetch(u_position, p, 0);
+  vec4 nr = texelFetch(u_normal, p, 0);
+  vec4 alb = texelFetch(u_albedo, p, 0);
+  vec3 emission = texelFetch(u_emission, p, 0).rgb;
+  bool covered = pos.w > 0.0;
+  vec3 radiance = vec3(0.0);
+  if (covered) {
+    vec3 e = texelFetch(u_irradiance, p, 0).rgb;
+    vec3 s = texelFetch(u_specular, p, 0).rgb;
+    radiance = alb.rgb * (1.0 - alb.a) / PI * e + s + emission;
+  }
+  vec3 display = linear_to_srgb(tonemap_aces(radiance * u_exposure));
+  if (u_view == VIEW_ALBEDO) display = linear_to_srgb(alb.rgb);
+  else if (u_view == VIEW_NORMAL) display = covered ? nr.xyz * 0.5 + 0.5 : vec3(0.0);
+  else if (u_view == VIEW_DEPTH) display = vec3(covered ? 1.0 - pos.w / u_max_depth : 0.0);
+  else if (u_view == VIEW_EMISSION) display = linear_to_srgb(tonemap_aces(emission * u_exposure));
+  else if (u_view == VIEW_IRRADIANCE) {
+    radiance = covered ? texelFetch(u_irradiance, p, 0).rgb : vec3(0.0);
+    display = linear_to_srgb(tonemap_aces(radiance / PI * u_exposure));
+  } else if (u_view == VIEW_LEVELS) {
+    float lv = texelFetch(u_aux, p, 0).r;
+    display = covered ? level_colour(int(lv + 0.5)) * (0.35 + 0.65 * linear_to_srgb(tonemap_aces(radiance)).g) : vec3(0.0);
+  } else if (u_view == VIEW_DISCONTINUITIES) {
+    vec2 m = texelFetch(u_aux, p, 0).rg;
+    display = vec3(m.x, m.y, 0.0) + (covered ? vec3(0.15) : vec3(0.0));
+  }
+  out_radiance = vec4(radiance, covered ? 1.0 : 0.0);
+  out_display = vec4(display, 1.0);
+}

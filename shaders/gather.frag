@@ -1,0 +1,67 @@
+#version 450 core
+// Gather: every shaded texel sums all VPLs: radiance * cos(surface) * cos(light) * area / d^2,
+// kept as irradiance (the diffuse term, albedo applied at compose) and specular radiance.
+// MULTIRES: the fragment is a texel of the flattened multiresolution buffer; its level's
+// G-buffer mip is read. Otherwise it is a full-resolution pixel.
+#include "common.glsl"
+#include "brdf.glsl"
+
+layout(std430, binding = 0) readonly buffer Vpls { Vpl vpls[]; };
+layout(binding = 0) uniform sampler2D u_position;  // world xyz, linear depth (0: background)
+layout(binding = 1) uniform sampler2D u_normal;    // normal, roughness
+layout(binding = 2) uniform sampler2D u_albedo;    // base colour, metallic
+uniform int u_vpl_count;
+uniform vec3 u_eye;
+#ifdef MULTIRES
+uniform int u_level_count;
+uniform ivec4 u_level_rect[9];  // x, y, width, height of each level in the flattened buffer
+#endif
+
+layout(location = 0) out vec4 out_irradiance;
+layout(location = 1) out vec4 out_specular;
+
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  int level = 0;
+  ivec2 texel = p;
+#ifdef MULTIRES
+  for (int l = 0; l < u_level_count; ++l) {
+    ivec4 r = u_level_rect[l];
+    if (p.x >= r.x && p.x < r.x + r.z && p.y >= r.y && p.y < r.y + r.w) {
+      level = l;
+      texel = p - r.xy;
+      break;
+    }
+  }
+#endif
+  vec4 pos = texelFetch(u_position, texel, level);
+  if (pos.w <= 0.0) {
+    out_irradiance = vec4(0.0);
+    out_specular = vec4(0.0);
+    return;
+  }
+  vec4 nr = texelFetch(u_normal, texel, level);
+  vec4 alb = texelFetch(u_albedo, texel, level);
+  vec3 x = pos.xyz;
+  vec3 n = normalize(nr.xyz);
+  vec3 v = normalize(u_eye - x);
+  vec3 f0 = specular_f0(alb.rgb, alb.a);
+  vec3 irradiance = vec3(0.0);
+  vec3 specular = vec3(0.0);
+  for (int i = 0; i < u_vpl_count; ++i) {
+    Vpl vpl = vpls[i];
+    vec3 d = vpl.position_area.xyz - x;
+    float d2 = dot(d, d);
+    vec3 l = d * inversesqrt(max(d2, 1e-12));
+    float cos_s = dot(n, l);
+    float cos_l = -dot(vpl.normal_lod.xyz, l);
+    if (cos_s <= 0.0 || cos_l <= 0.0) continue;
+    float area = vpl.position_area.w;
+    // Clamp d^2 to the patch's own area: closer than that the point-light model blows up.
+    vec3 e = vpl.radiance.rgb * (area * cos_s * cos_l / max(d2, 0.5 * area));
+    irradiance += e;
+    specular += e * specular_brdf(n, v, l, nr.w, f0);
+  }
+  out_irradiance = vec4(irradiance, 1.0);
+  out_specular = vec4(specular, 1.0);
+}
