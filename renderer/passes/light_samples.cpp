@@ -60,9 +60,9 @@ const Material& light_material(const Scene& scene, int light) {
 }
 
 struct Quad {
-  glm::vec3 p0, e1, e2;           // corner and edges
-  glm::vec2 uv0, uv1, uv2, uv3;  // at p0, p0+e1, p0+e2, p0+e1+e2
-  glm::vec3 normal;
+  glm::vec3 p0{0.0f}, e1{0.0f}, e2{0.0f};          // corner and edges
+  glm::vec2 uv0{0.0f}, uv1{0.0f}, uv2{0.0f}, uv3{0.0f};  // at p0, p0+e1, p0+e2, p0+e1+e2
+  glm::vec3 normal{0.0f};
 };
 
 // Two triangles with four distinct corners forming a parallelogram.
@@ -116,8 +116,19 @@ void place_on_quad(const Quad& q, const Texture* tex, int light, int n, LightSam
   // e1 runs along u when the texture's u changes along it.
   const bool e1_is_u = std::abs(q.uv1.x - q.uv0.x) >= std::abs(q.uv2.x - q.uv0.x);
   const float along_e1 = e1_is_u ? aspect : 1.0f / aspect;
-  int g1 = std::max(1, int(std::lround(std::sqrt(float(n) * along_e1))));
-  g1 = std::min(g1, n);
+  // Prefer a divisor of n near the ideal column count, so exactly n VPLs are placed; fall back
+  // to the nearest grid (a few VPLs fewer) when no divisor is within a factor of 1.5.
+  const float ideal = std::clamp(std::sqrt(float(n) * along_e1), 1.0f, float(n));
+  int g1 = std::max(1, int(std::lround(ideal)));
+  float best = 1e9f;
+  for (int d = 1; d <= n; ++d) {
+    if (n % d != 0) continue;
+    const float off = std::abs(std::log(float(d) / ideal));
+    if (off < best) {
+      best = off;
+      if (off < std::log(1.5f)) g1 = d;
+    }
+  }
   const int g2 = std::max(1, n / g1);
   const float area = glm::length(glm::cross(q.e1, q.e2));
   const float cell_area = area / float(g1 * g2);
@@ -200,9 +211,11 @@ LightSampling place_vpls(const Scene& scene, int total) {
   const std::size_t nl = scene.lights.size();
   if (nl == 0 || total <= 0) return out;
   std::vector<double> power(nl);
+  std::vector<glm::vec3> mean(nl);
   double sum = 0.0;
   for (std::size_t i = 0; i < nl; ++i) {
-    power[i] = double(scene.lights[i].area) * double(luminance(light_mean_radiance(scene, int(i))));
+    mean[i] = light_mean_radiance(scene, int(i));
+    power[i] = double(scene.lights[i].area) * double(luminance(mean[i]));
     sum += power[i];
   }
   // Largest-remainder allocation; every light with power gets at least one VPL.
@@ -232,7 +245,7 @@ LightSampling place_vpls(const Scene& scene, int total) {
     }
   }
   for (VplRecord& v : out.vpls) {
-    v.radiance = glm::vec4(light_mean_radiance(scene, int(v.uv_light.z)), 1.0f);
+    v.radiance = glm::vec4(mean[std::size_t(v.uv_light.z)], 1.0f);
   }
   return out;
 }
