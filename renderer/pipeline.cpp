@@ -11,9 +11,13 @@
 #include "renderer/gl/program.h"
 #include "renderer/gl/timer.h"
 #include "renderer/passes/compose.h"
+#include "renderer/passes/discontinuity.h"
 #include "renderer/passes/gather.h"
 #include "renderer/passes/gbuffer.h"
 #include "renderer/passes/light_samples.h"
+#include "renderer/passes/multires.h"
+#include "renderer/passes/refine.h"
+#include "renderer/passes/upsample.h"
 
 namespace arealight {
 
@@ -31,7 +35,11 @@ struct Pipeline::Impl {
   gl::StageTimers timers;
   GBuffer gbuffer;
   LightingTargets full_lighting;
+  DiscontinuityPyramid pyramid;
+  LightingTargets gathered;   // flattened multiresolution buffer, with the refinement stencil
+  LightingTargets upsampled;  // flattened, filled coarsest to finest
   ComposeTargets composed;
+  ComposeTargets refinement;  // the refinement view (flattened size)
   LightSamplesPass light_samples;
   gl::VertexArray empty_vao = gl::make_vertex_array();  // core profile draws need a bound VAO
 };
@@ -87,10 +95,12 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
   gpu.sync(scene);
   const CameraMatrices cam = camera_matrices(camera, scene.bounds, float(w) / float(h));
 
+  const bool multires = settings.mode == RenderMode::multires;
   {
     gl::StageTimers::Scope t(s.timers, "gbuffer");
     s.gbuffer.resize(w, h);
     run_gbuffer(s.programs, scene, gpu, cam, s.gbuffer);
+    if (multires) build_gbuffer_mips(s.gbuffer);
   }
   glBindVertexArray(s.empty_vao.id());
   LightSampling sampling;
@@ -100,32 +110,78 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
     s.light_samples.run(s.programs, scene, gpu, sampling);
   }
   frame.stats.vpl_count = int(sampling.vpls.size());
-  GatherInputs gather_in{&s.gbuffer, s.light_samples.buffer(), frame.stats.vpl_count, cam.eye};
+  const GatherInputs gather_in{&s.gbuffer, s.light_samples.buffer(), frame.stats.vpl_count, cam.eye};
 
   ComposeInputs compose_in;
   compose_in.gbuffer = &s.gbuffer;
   compose_in.view = settings.view;
   compose_in.exposure = settings.exposure;
   compose_in.max_depth = cam.zfar;
-  {
-    gl::StageTimers::Scope t(s.timers, "gather");
-    s.full_lighting.resize(w, h, false);
-    run_gather_full(s.programs, gather_in, s.full_lighting);
+  const MultiresLayout layout = make_multires_layout(w, h, settings.levels);
+  if (multires) {
+    {
+      gl::StageTimers::Scope t(s.timers, "discontinuity");
+      s.pyramid.resize(w, h, layout.levels());
+      run_discontinuity(s.programs, s.gbuffer, {settings.depth_threshold, settings.normal_threshold},
+                        s.pyramid);
+    }
+    {
+      gl::StageTimers::Scope t(s.timers, "refine");
+      s.gathered.resize(layout.width, layout.height, true);
+      run_refine(s.programs, layout, s.pyramid, settings.normal_spread, s.gathered);
+    }
+    std::vector<std::uint64_t> counts;
+    {
+      gl::StageTimers::Scope t(s.timers, "gather");
+      counts = run_gather_multires(s.programs, gather_in, layout, s.gathered);
+    }
+    {
+      gl::StageTimers::Scope t(s.timers, "upsample");
+      s.upsampled.resize(layout.width, layout.height, false);
+      run_upsample(s.programs, layout, s.pyramid, settings.normal_spread, s.gathered, s.upsampled);
+    }
+    double marked = 0.0, pixels = 0.0;
+    for (std::size_t L = 0; L < counts.size(); ++L) {
+      marked += double(counts[L]);
+      pixels += double(counts[L]) * double(1ull << (2 * L));
+    }
+    frame.stats.marked_fraction = marked / (double(w) * double(h));
+    for (std::size_t L = 0; L < counts.size(); ++L) {
+      frame.stats.level_fraction.push_back(
+          pixels > 0.0 ? double(counts[L]) * double(1ull << (2 * L)) / pixels : 0.0);
+    }
+    compose_in.irradiance = s.upsampled.irradiance.id();
+    compose_in.specular = s.upsampled.specular.id();
+    compose_in.layout = &layout;
+    compose_in.aux = settings.view == View::discontinuities ? s.pyramid.marks.id() : s.gathered.irradiance.id();
+  } else {
+    {
+      gl::StageTimers::Scope t(s.timers, "gather");
+      s.full_lighting.resize(w, h, false);
+      run_gather_full(s.programs, gather_in, s.full_lighting);
+    }
+    compose_in.irradiance = s.full_lighting.irradiance.id();
+    compose_in.specular = s.full_lighting.specular.id();
+    frame.stats.marked_fraction = 1.0;
+    frame.stats.level_fraction = {1.0};
   }
-  compose_in.irradiance = s.full_lighting.irradiance.id();
-  compose_in.specular = s.full_lighting.specular.id();
-  frame.stats.marked_fraction = 1.0;
-  frame.stats.level_fraction = {1.0};
+  const bool refinement_view = multires && settings.view == View::refinement;
   {
     gl::StageTimers::Scope t(s.timers, "compose");
-    s.composed.resize(w, h);
-    run_compose(s.programs, compose_in, s.composed);
+    if (refinement_view) {
+      s.refinement.resize(layout.width, layout.height);
+      run_refinement_view(s.programs, s.gathered.irradiance.id(), settings.exposure, s.refinement);
+    } else {
+      s.composed.resize(w, h);
+      run_compose(s.programs, compose_in, s.composed);
+    }
   }
   {
     gl::StageTimers::Scope t(s.timers, "readback");
-    frame.image = read_u8(s.composed.display.id(), w, h);
+    const ComposeTargets& out = refinement_view ? s.refinement : s.composed;
+    frame.image = read_u8(out.display.id(), out.width, out.height);
     if (settings.view == View::final || settings.view == View::irradiance) {
-      frame.radiance = read_f32(s.composed.radiance.id(), w, h);
+      frame.radiance = read_f32(out.radiance.id(), out.width, out.height);
     }
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);

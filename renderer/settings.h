@@ -30,6 +30,9 @@ struct RenderSettings {
   int levels = 6;                 // multiresolution levels 0..levels
   float depth_threshold = 0.1f;   // relative depth step that marks a discontinuity at level 1
   float normal_threshold = 0.1f;  // 1 - cos of the normal turn that marks a crease
+  // A coarse footprint whose normals span more than this (per component) is refined, so curved
+  // surfaces get resolution even without a crease between neighbouring pixels.
+  float normal_spread = 0.4f;
   Visibility visibility = Visibility::voxel;
   VoxelSpace voxels = VoxelSpace::frustum;
   int voxel_res = 128;

@@ -10,11 +10,15 @@ layout(binding = 2) uniform sampler2D u_albedo;
 layout(binding = 3) uniform sampler2D u_emission;
 layout(binding = 4) uniform sampler2D u_irradiance;
 layout(binding = 5) uniform sampler2D u_specular;
-layout(binding = 6) uniform sampler2D u_aux;  // levels: level used (r); discontinuities: marks (rg)
+// levels view: the gathered multiresolution buffer (alpha > 0 where gathered);
+// discontinuities view: the level-0 marks (depth edge, normal edge).
+layout(binding = 6) uniform sampler2D u_aux;
 uniform int u_view;  // VIEW_* below
 uniform float u_exposure;
 uniform float u_max_depth;
 uniform int u_level_count;
+uniform ivec4 u_level_rect[9];
+uniform vec3 u_level_palette[9];
 
 const int VIEW_FINAL = 0;
 const int VIEW_ALBEDO = 1;
@@ -28,11 +32,13 @@ const int VIEW_IRRADIANCE = 8;
 layout(location = 0) out vec4 out_radiance;  // linear
 layout(location = 1) out vec4 out_display;   // sRGB-encoded
 
-vec3 level_colour(int level) {
-  const vec3 palette[8] = vec3[8](vec3(1.0, 0.1, 0.1), vec3(1.0, 0.6, 0.0), vec3(1.0, 1.0, 0.1),
-                                  vec3(0.2, 0.9, 0.2), vec3(0.1, 0.8, 0.9), vec3(0.2, 0.3, 1.0),
-                                  vec3(0.7, 0.2, 0.9), vec3(1.0, 1.0, 1.0));
-  return palette[clamp(level, 0, 7)];
+// The level whose gathered texel covers pixel p (-1: none).
+int level_used(ivec2 p) {
+  for (int l = 0; l < u_level_count; ++l) {
+    ivec2 t = min(p >> l, u_level_rect[l].zw - 1);
+    if (texelFetch(u_aux, u_level_rect[l].xy + t, 0).a > 0.0) return l;
+  }
+  return -1;
 }
 
 void main() {
@@ -57,8 +63,8 @@ void main() {
     radiance = covered ? texelFetch(u_irradiance, p, 0).rgb : vec3(0.0);
     display = linear_to_srgb(tonemap_aces(radiance / PI * u_exposure));
   } else if (u_view == VIEW_LEVELS) {
-    float lv = texelFetch(u_aux, p, 0).r;
-    display = covered ? level_colour(int(lv + 0.5)) * (0.35 + 0.65 * linear_to_srgb(tonemap_aces(radiance)).g) : vec3(0.0);
+    int l = covered ? level_used(p) : -1;
+    display = l >= 0 ? u_level_palette[l] : vec3(0.0);
   } else if (u_view == VIEW_DISCONTINUITIES) {
     vec2 m = texelFetch(u_aux, p, 0).rg;
     display = vec3(m.x, m.y, 0.0) + (covered ? vec3(0.15) : vec3(0.0));

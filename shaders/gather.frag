@@ -13,8 +13,8 @@ layout(binding = 2) uniform sampler2D u_albedo;    // base colour, metallic
 uniform int u_vpl_count;
 uniform vec3 u_eye;
 #ifdef MULTIRES
-uniform int u_level_count;
-uniform ivec4 u_level_rect[9];  // x, y, width, height of each level in the flattened buffer
+#include "multires.glsl"
+uniform int u_level;  // drawn once per level, over that level's block
 #endif
 
 layout(location = 0) out vec4 out_irradiance;
@@ -25,14 +25,8 @@ void main() {
   int level = 0;
   ivec2 texel = p;
 #ifdef MULTIRES
-  for (int l = 0; l < u_level_count; ++l) {
-    ivec4 r = u_level_rect[l];
-    if (p.x >= r.x && p.x < r.x + r.z && p.y >= r.y && p.y < r.y + r.w) {
-      level = l;
-      texel = p - r.xy;
-      break;
-    }
-  }
+  level = u_level;
+  texel = p - u_level_rect[level].xy;
 #endif
   vec4 pos = texelFetch(u_position, texel, level);
   if (pos.w <= 0.0) {

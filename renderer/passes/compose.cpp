@@ -2,6 +2,7 @@
 
 #include "renderer/gl/program.h"
 #include "renderer/passes/gbuffer.h"
+#include "renderer/passes/multires.h"
 
 namespace arealight {
 
@@ -51,6 +52,20 @@ void run_compose(gl::ProgramCache& programs, const ComposeInputs& in, ComposeTar
   glUniform1i(prog.uniform("u_view"), view_code(in.view));
   glUniform1f(prog.uniform("u_exposure"), in.exposure);
   glUniform1f(prog.uniform("u_max_depth"), in.max_depth);
+  glUniform3fv(prog.uniform("u_level_palette"), 9, &kLevelPalette[0][0]);
+  glUniform1i(prog.uniform("u_level_count"), 0);
+  if (in.layout != nullptr) set_layout_uniforms(prog.id(), *in.layout);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+}
+
+void run_refinement_view(gl::ProgramCache& programs, unsigned gathered_irradiance, float exposure,
+                         ComposeTargets& out) {
+  glBindFramebuffer(GL_FRAMEBUFFER, out.fbo.id());
+  glViewport(0, 0, out.width, out.height);
+  gl::Program& prog = programs.get({"fullscreen.vert", "refinement_view.frag"});
+  prog.use();
+  glBindTextureUnit(0, gathered_irradiance);
+  glUniform1f(prog.uniform("u_exposure"), exposure);
   glDrawArrays(GL_TRIANGLES, 0, 3);
 }
 

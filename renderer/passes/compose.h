@@ -8,6 +8,7 @@
 namespace arealight {
 
 struct GBuffer;
+struct MultiresLayout;
 namespace gl {
 class ProgramCache;
 }
@@ -24,12 +25,22 @@ struct ComposeInputs {
   const GBuffer* gbuffer = nullptr;
   unsigned irradiance = 0;  // full-resolution lighting (gathered or upsampled)
   unsigned specular = 0;
-  unsigned aux = 0;  // levels view: level used; discontinuities view: marks
+  unsigned aux = 0;  // levels view: the gathered flattened buffer; discontinuities view: marks
+  const MultiresLayout* layout = nullptr;  // levels view
   View view = View::final;
   float exposure = 1.0f;
   float max_depth = 1.0f;
 };
 
+// Colours of the levels view, level 0 first (so tests and docs can read the view back).
+inline constexpr float kLevelPalette[9][3] = {
+    {1.0f, 0.1f, 0.1f}, {1.0f, 0.6f, 0.0f}, {1.0f, 1.0f, 0.1f}, {0.2f, 0.9f, 0.2f}, {0.1f, 0.8f, 0.9f},
+    {0.2f, 0.3f, 1.0f}, {0.7f, 0.2f, 0.9f}, {1.0f, 1.0f, 1.0f}, {0.5f, 0.5f, 0.5f}};
+
 void run_compose(gl::ProgramCache& programs, const ComposeInputs& in, ComposeTargets& out);
+
+// The refinement view: `out` sized like the flattened buffer.
+void run_refinement_view(gl::ProgramCache& programs, unsigned gathered_irradiance, float exposure,
+                         ComposeTargets& out);
 
 }  // namespace arealight

@@ -4,6 +4,7 @@
 
 #include "renderer/gl/program.h"
 #include "renderer/passes/gbuffer.h"
+#include "renderer/passes/multires.h"
 
 namespace arealight {
 
@@ -49,21 +50,38 @@ void run_gather_full(gl::ProgramCache& programs, const GatherInputs& in, Lightin
   glDrawArrays(GL_TRIANGLES, 0, 3);
 }
 
-void run_gather_multires(gl::ProgramCache& programs, const GatherInputs& in, const LevelRects& rects,
-                         LightingTargets& out) {
+std::vector<std::uint64_t> run_gather_multires(gl::ProgramCache& programs, const GatherInputs& in,
+                                               const MultiresLayout& layout, LightingTargets& out) {
   glBindFramebuffer(GL_FRAMEBUFFER, out.fbo.id());
   glViewport(0, 0, out.width, out.height);
   const float zero[4] = {0, 0, 0, 0};
   glClearBufferfv(GL_COLOR, 0, zero);
   glClearBufferfv(GL_COLOR, 1, zero);
   gl::Program& prog = bind_gather(programs, in, true);
-  glUniform1i(prog.uniform("u_level_count"), int(rects.size()));
-  glUniform4iv(prog.uniform("u_level_rect"), GLsizei(rects.size()), &rects[0].x);
+  set_layout_uniforms(prog.id(), layout);
   glEnable(GL_STENCIL_TEST);
   glStencilFunc(GL_EQUAL, 1, 0xFF);
   glStencilOp(GL_KEEP, GL_KEEP, GL_KEEP);
-  glDrawArrays(GL_TRIANGLES, 0, 3);
+  std::vector<gl::Query> queries;
+  for (int L = 0; L < layout.levels(); ++L) {
+    const glm::ivec4 r = layout.rects[std::size_t(L)];
+    glViewport(r.x, r.y, r.z, r.w);
+    glUniform1i(prog.uniform("u_level"), L);
+    GLuint q = 0;
+    glCreateQueries(GL_SAMPLES_PASSED, 1, &q);
+    queries.emplace_back(q);
+    glBeginQuery(GL_SAMPLES_PASSED, q);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glEndQuery(GL_SAMPLES_PASSED);
+  }
   glDisable(GL_STENCIL_TEST);
+  std::vector<std::uint64_t> counts;
+  for (const gl::Query& q : queries) {
+    GLuint64 n = 0;
+    glGetQueryObjectui64v(q.id(), GL_QUERY_RESULT, &n);
+    counts.push_back(n);
+  }
+  return counts;
 }
 
 }  // namespace arealight

@@ -3,6 +3,7 @@
 // stencil of the flattened buffer (the stencil test is what skips the work).
 #pragma once
 
+#include <cstdint>
 #include <glm/glm.hpp>
 #include <vector>
 
@@ -11,6 +12,7 @@
 namespace arealight {
 
 struct GBuffer;
+struct MultiresLayout;
 namespace gl {
 class ProgramCache;
 }
@@ -25,9 +27,6 @@ struct LightingTargets {
   void resize(int w, int h, bool with_stencil);
 };
 
-// Placement of level L of the flattened multiresolution buffer: x, y, width, height.
-using LevelRects = std::vector<glm::ivec4>;
-
 struct GatherInputs {
   const GBuffer* gbuffer = nullptr;
   unsigned vpl_buffer = 0;
@@ -37,8 +36,9 @@ struct GatherInputs {
 
 // Full resolution: every pixel of `out` (sized like the G-buffer).
 void run_gather_full(gl::ProgramCache& programs, const GatherInputs& in, LightingTargets& out);
-// Multiresolution: texels of `out` (the flattened buffer) whose stencil equals 1.
-void run_gather_multires(gl::ProgramCache& programs, const GatherInputs& in, const LevelRects& rects,
-                         LightingTargets& out);
+// Multiresolution: texels of `out` (the flattened buffer) whose stencil equals 1, one draw per
+// level. Returns the number of texels gathered at each level (occlusion queries).
+std::vector<std::uint64_t> run_gather_multires(gl::ProgramCache& programs, const GatherInputs& in,
+                                               const MultiresLayout& layout, LightingTargets& out);
 
 }  // namespace arealight

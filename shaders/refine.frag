@@ -1,0 +1,16 @@
+#version 450 core
+// Refinement: drawn once per level over its block of the flattened buffer; fragments that are not
+// discarded set the stencil to 1. A texel of level L is used when its footprint holds no
+// discontinuity but its parent's does; the coarsest level wherever it has none; level 0 at the
+// discontinuities themselves. Texels seeing only background are never used.
+#include "multires.glsl"
+uniform int u_level;
+
+void main() {
+  ivec2 t = ivec2(gl_FragCoord.xy) - u_level_rect[u_level].xy;
+  if (!footprint_covered(t, u_level)) discard;
+  int coarsest = u_level_count - 1;
+  bool parent_discontinuous = u_level == coarsest || discontinuous(t / 2, u_level + 1);
+  bool used = parent_discontinuous && (u_level == 0 || !discontinuous(t, u_level));
+  if (!used) discard;
+}
