@@ -19,6 +19,8 @@ PACKAGES=(
   libembree-dev
   # test tooling: HTTP client, video encoder, browser
   curl ffmpeg python3
+  # benchmark charts
+  gnuplot-nox
 )
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

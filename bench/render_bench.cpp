@@ -1,0 +1,259 @@
+// render_bench: frames per second and per-stage time of the multiresolution pipeline against the
+// full-resolution gather, over image sizes and VPL counts, with the error of multires against
+// full. Prints a table, writes JSON and (with gnuplot) a PNG chart of fps against VPL count.
+//
+//   render_bench [--scene FILE] [--sizes 256,512] [--vpls 64,128,256,512,1024] [--frames 10]
+//                [--warmup 2] [--visibility none|voxel|both] [--json FILE] [--chart FILE.png]
+//                [--max-seconds S]   (skip a configuration whose first full frame is slower)
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "renderer/gl/context.h"
+#include "renderer/pipeline.h"
+#include "renderer/scene/demo.h"
+#include "renderer/scene/gltf.h"
+
+namespace arealight {
+namespace {
+
+std::vector<int> parse_list(const std::string& s) {
+  std::vector<int> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) out.push_back(std::atoi(item.c_str()));
+  return out;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double max_rgb(const Image& im) {
+  double m = 0.0;
+  for (std::size_t i = 0; i < im.rgba32f.size(); ++i) {
+    if (i % 4 != 3) m = std::max(m, double(im.rgba32f[i]));
+  }
+  return m;
+}
+
+struct Run {
+  std::map<std::string, double> stage_ms;  // medians
+  std::vector<std::string> stage_order;
+  double frame_ms = 0.0;
+  double marked = 0.0;
+  Frame last;
+};
+
+Run measure(Pipeline& p, GpuScene& gpu, const Scene& scene, const Camera& cam,
+            const RenderSettings& rs, int warmup, int frames) {
+  Run r;
+  for (int i = 0; i < warmup; ++i) p.render(gpu, scene, cam, rs);
+  std::map<std::string, std::vector<double>> samples;
+  std::vector<double> totals;
+  for (int i = 0; i < frames; ++i) {
+    Frame f = p.render(gpu, scene, cam, rs);
+    for (const StageTiming& t : f.timings) {
+      if (!samples.count(t.name)) r.stage_order.push_back(t.name);
+      samples[t.name].push_back(t.ms);
+    }
+    totals.push_back(f.total_ms());
+    r.marked = f.stats.marked_fraction;
+    r.last = std::move(f);
+  }
+  for (auto& [name, v] : samples) r.stage_ms[name] = median(v);
+  r.frame_ms = median(totals);
+  return r;
+}
+
+}  // namespace
+}  // namespace arealight
+
+int main(int argc, char** argv) {
+  using namespace arealight;
+  std::string scene_path, json_path = "render_bench.json", chart_path = "render_bench.png";
+  std::string visibility_arg = "none";
+  std::vector<int> sizes = {256, 512}, vpl_counts = {64, 128, 256, 512, 1024};
+  int frames = 10, warmup = 2;
+  double max_seconds = 30.0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::cerr << "render_bench: " << a << " needs a value\n";
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--scene") scene_path = value();
+    else if (a == "--sizes") sizes = parse_list(value());
+    else if (a == "--vpls") vpl_counts = parse_list(value());
+    else if (a == "--frames") frames = std::max(1, std::atoi(value().c_str()));
+    else if (a == "--warmup") warmup = std::max(0, std::atoi(value().c_str()));
+    else if (a == "--visibility") visibility_arg = value();
+    else if (a == "--json") json_path = value();
+    else if (a == "--chart") chart_path = value();
+    else if (a == "--max-seconds") max_seconds = std::atof(value().c_str());
+    else {
+      std::cerr << "render_bench: unknown option " << a << "\n";
+      return 2;
+    }
+  }
+  std::vector<Visibility> visibilities;
+  if (visibility_arg == "both") visibilities = {Visibility::none, Visibility::voxel};
+  else {
+    Visibility v;
+    if (!parse(visibility_arg, v)) {
+      std::cerr << "render_bench: --visibility none|voxel|both\n";
+      return 2;
+    }
+    visibilities = {v};
+  }
+
+  Scene scene;
+  std::string scene_name = "demo";
+  if (scene_path.empty()) {
+    scene = make_demo_scene();
+  } else {
+    const GltfResult r = load_gltf_file(scene_path, scene);
+    if (!r.ok) {
+      std::cerr << "render_bench: " << scene_path << ": " << r.error << "\n";
+      return 1;
+    }
+    scene_name = scene_path.substr(scene_path.find_last_of('/') + 1);
+  }
+  std::unique_ptr<gl::Context> ctx = gl::Context::create();
+  Pipeline pipeline(*ctx);
+  std::shared_ptr<GpuScene> gpu = pipeline.upload(scene);
+  const gl::ContextInfo& info = ctx->info();
+
+  nlohmann::json out;
+  out["device"] = {{"vendor", info.vendor}, {"renderer", info.renderer}, {"version", info.version},
+                   {"platform", info.platform}};
+  out["scene"] = scene_name;
+  out["triangles"] = scene.triangle_count();
+  out["frames"] = frames;
+  out["rows"] = nlohmann::json::array();
+
+  std::printf("device: %s (%s)\nscene: %s, %zu triangles; median of %d frames after %d warm-up\n\n",
+              info.renderer.c_str(), info.version.c_str(), scene_name.c_str(), scene.triangle_count(),
+              frames, warmup);
+  std::printf("%-6s %-5s %-10s %-8s %9s %8s %8s %9s %9s  %s\n", "size", "vpls", "visibility", "mode",
+              "frame_ms", "fps", "speedup", "psnr_lin", "psnr_img", "stages (ms)");
+  std::fflush(stdout);
+  for (Visibility vis : visibilities) {
+    for (int size : sizes) {
+      for (int vpls : vpl_counts) {
+        RenderSettings rs;
+        rs.width = rs.height = size;
+        rs.vpls = vpls;
+        rs.visibility = vis;
+        const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
+        rs.mode = RenderMode::full;
+        const auto t0 = std::chrono::steady_clock::now();
+        pipeline.render(*gpu, scene, cam, rs);
+        const double first_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (first_s > max_seconds) {
+          std::printf("%-6d %-5d %-10s skipped: a full frame took %.1f s (> --max-seconds %.0f)\n", size,
+                      vpls, to_string(vis), first_s, max_seconds);
+          continue;
+        }
+        const Run full = measure(pipeline, *gpu, scene, cam, rs, warmup, frames);
+        rs.mode = RenderMode::multires;
+        const Run multi = measure(pipeline, *gpu, scene, cam, rs, warmup, frames);
+        const double peak = std::max(max_rgb(full.last.radiance), 1e-6);
+        const double psnr_lin = psnr_rgb(multi.last.radiance, full.last.radiance, peak);
+        const double psnr_img = psnr_rgb(multi.last.image, full.last.image, 1.0);
+        for (const Run* r : {&full, &multi}) {
+          const bool is_multi = r == &multi;
+          std::ostringstream stages;
+          nlohmann::json st = nlohmann::json::object();
+          for (const std::string& n : r->stage_order) {
+            stages << n << "=" << std::fixed;
+            stages.precision(1);
+            stages << r->stage_ms.at(n) << " ";
+            st[n] = r->stage_ms.at(n);
+          }
+          const double fps = 1000.0 / std::max(r->frame_ms, 1e-6);
+          const double speedup = is_multi ? full.frame_ms / std::max(multi.frame_ms, 1e-6) : 1.0;
+          std::printf("%-6d %-5d %-10s %-8s %9.2f %8.2f %8.2f %9s %9s  %s\n", size, vpls, to_string(vis),
+                      is_multi ? "multires" : "full", r->frame_ms, fps, speedup,
+                      is_multi ? std::to_string(psnr_lin).substr(0, 5).c_str() : "-",
+                      is_multi ? std::to_string(psnr_img).substr(0, 5).c_str() : "-", stages.str().c_str());
+          std::fflush(stdout);
+          nlohmann::json row = {{"size", size},
+                                {"vpls", vpls},
+                                {"visibility", to_string(vis)},
+                                {"mode", is_multi ? "multires" : "full"},
+                                {"frame_ms", r->frame_ms},
+                                {"fps", fps},
+                                {"speedup_vs_full", speedup},
+                                {"marked_fraction", r->marked},
+                                {"stages_ms", st}};
+          if (is_multi) {
+            row["psnr_linear_db"] = psnr_lin;
+            row["psnr_image_db"] = psnr_img;
+          }
+          out["rows"].push_back(row);
+        }
+      }
+    }
+  }
+  std::ofstream(json_path) << out.dump(2) << "\n";
+  std::printf("\nwrote %s\n", json_path.c_str());
+
+  // The paper's plot: frames per second against VPL count, one line per size and mode.
+  if (!chart_path.empty()) {
+    const std::string dat = chart_path + ".dat";
+    std::ofstream d(dat);
+    std::vector<std::string> series;
+    for (Visibility vis : visibilities) {
+      for (int size : sizes) {
+        for (const char* mode : {"multires", "full"}) {
+          bool any = false;
+          std::ostringstream block;
+          for (const auto& row : out["rows"]) {
+            if (row["size"] == size && row["mode"] == mode && row["visibility"] == to_string(vis)) {
+              block << row["vpls"].get<int>() << " " << row["fps"].get<double>() << "\n";
+              any = true;
+            }
+          }
+          if (!any) continue;
+          d << block.str() << "\n\n";
+          series.push_back(std::string(mode) + " " + std::to_string(size) + "^2" +
+                           (visibilities.size() > 1 ? std::string(", ") + to_string(vis) : ""));
+        }
+      }
+    }
+    d.close();
+    std::ostringstream gp;
+    gp << "set terminal pngcairo size 900,600; set output '" << chart_path << "';"
+       << "set title 'arealight: frames per second against VPL count (" << info.renderer << ")';"
+       << "set xlabel 'VPLs'; set ylabel 'frames per second'; set logscale xy; set grid;"
+       << "set key outside right; plot ";
+    for (std::size_t i = 0; i < series.size(); ++i) {
+      gp << (i ? ", " : "") << "'" << dat << "' index " << i << " with linespoints lw 2 title '"
+         << series[i] << "'";
+    }
+    const std::string cmd = "gnuplot -e \"" + gp.str() + "\" 2>&1";
+    if (series.empty() || std::system(cmd.c_str()) != 0) {
+      std::printf("chart not drawn (is gnuplot installed?)\n");
+    } else {
+      std::remove(dat.c_str());
+      std::printf("wrote %s\n", chart_path.c_str());
+    }
+  }
+  return 0;
+}
