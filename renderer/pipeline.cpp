@@ -18,6 +18,7 @@
 #include "renderer/passes/multires.h"
 #include "renderer/passes/refine.h"
 #include "renderer/passes/upsample.h"
+#include "renderer/passes/voxelize.h"
 
 namespace arealight {
 
@@ -40,6 +41,7 @@ struct Pipeline::Impl {
   LightingTargets upsampled;  // flattened, filled coarsest to finest
   ComposeTargets composed;
   ComposeTargets refinement;  // the refinement view (flattened size)
+  VoxelGrid voxels;
   LightSamplesPass light_samples;
   gl::VertexArray empty_vao = gl::make_vertex_array();  // core profile draws need a bound VAO
 };
@@ -110,7 +112,16 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
     s.light_samples.run(s.programs, scene, gpu, sampling);
   }
   frame.stats.vpl_count = int(sampling.vpls.size());
-  const GatherInputs gather_in{&s.gbuffer, s.light_samples.buffer(), frame.stats.vpl_count, cam.eye};
+  GatherInputs gather_in{&s.gbuffer, s.light_samples.buffer(), frame.stats.vpl_count, cam.eye};
+  if (settings.visibility == Visibility::voxel) {
+    gl::StageTimers::Scope t(s.timers, "voxelize");
+    run_voxelize(s.programs, scene, gpu, cam, float(w) / float(h), settings.voxels, settings.voxel_res,
+                 s.voxels);
+    glBindVertexArray(s.empty_vao.id());
+    gather_in.voxels = &s.voxels;
+    gather_in.march = settings.march;
+    gather_in.march_samples = settings.march_samples;
+  }
 
   ComposeInputs compose_in;
   compose_in.gbuffer = &s.gbuffer;
@@ -180,7 +191,8 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
     gl::StageTimers::Scope t(s.timers, "readback");
     const ComposeTargets& out = refinement_view ? s.refinement : s.composed;
     frame.image = read_u8(out.display.id(), out.width, out.height);
-    if (settings.view == View::final || settings.view == View::irradiance) {
+    if (settings.view == View::final || settings.view == View::irradiance ||
+        settings.view == View::visibility) {
       frame.radiance = read_f32(out.radiance.id(), out.width, out.height);
     }
   }

@@ -17,6 +17,7 @@ enum class View {
   refinement,       // the multiresolution buffer with its marked texels (multires)
   discontinuities,  // depth and normal discontinuity marks (multires)
   irradiance,       // linear irradiance gathered from the VPLs (no albedo), for checks
+  visibility,       // share of the VPLs facing each pixel that it sees (1 without visibility)
 };
 enum class Visibility { none, voxel };
 enum class VoxelSpace { frustum, world };

@@ -28,6 +28,7 @@ const int VIEW_EMISSION = 4;
 const int VIEW_LEVELS = 5;
 const int VIEW_DISCONTINUITIES = 7;
 const int VIEW_IRRADIANCE = 8;
+const int VIEW_VISIBILITY = 9;
 
 layout(location = 0) out vec4 out_radiance;  // linear
 layout(location = 1) out vec4 out_display;   // sRGB-encoded
@@ -62,6 +63,10 @@ void main() {
   else if (u_view == VIEW_IRRADIANCE) {
     radiance = covered ? texelFetch(u_irradiance, p, 0).rgb : vec3(0.0);
     display = linear_to_srgb(tonemap_aces(radiance / PI * u_exposure));
+  } else if (u_view == VIEW_VISIBILITY) {
+    float v = covered ? texelFetch(u_specular, p, 0).a : 0.0;
+    radiance = vec3(v);
+    display = vec3(v);
   } else if (u_view == VIEW_LEVELS) {
     int l = covered ? level_used(p) : -1;
     display = l >= 0 ? u_level_palette[l] : vec3(0.0);

@@ -3,8 +3,12 @@
 // kept as irradiance (the diffuse term, albedo applied at compose) and specular radiance.
 // MULTIRES: the fragment is a texel of the flattened multiresolution buffer; its level's
 // G-buffer mip is read. Otherwise it is a full-resolution pixel.
+// VISIBILITY: each VPL is tested against the voxel grid (shaders/voxel.glsl).
 #include "common.glsl"
 #include "brdf.glsl"
+#ifdef VISIBILITY
+#include "voxel.glsl"
+#endif
 
 layout(std430, binding = 0) readonly buffer Vpls { Vpl vpls[]; };
 layout(binding = 0) uniform sampler2D u_position;  // world xyz, linear depth (0: background)
@@ -19,6 +23,8 @@ uniform int u_level;  // drawn once per level, over that level's block
 
 layout(location = 0) out vec4 out_irradiance;
 layout(location = 1) out vec4 out_specular;
+
+uint hash_seed(ivec2 p) { return uint(p.x) * 73856093u ^ uint(p.y) * 19349663u; }
 
 void main() {
   ivec2 p = ivec2(gl_FragCoord.xy);
@@ -42,6 +48,8 @@ void main() {
   vec3 f0 = specular_f0(alb.rgb, alb.a);
   vec3 irradiance = vec3(0.0);
   vec3 specular = vec3(0.0);
+  int facing = 0, visible = 0;
+  uint seed = hash_seed(p);
   for (int i = 0; i < u_vpl_count; ++i) {
     Vpl vpl = vpls[i];
     vec3 d = vpl.position_area.xyz - x;
@@ -50,6 +58,11 @@ void main() {
     float cos_s = dot(n, l);
     float cos_l = -dot(vpl.normal_lod.xyz, l);
     if (cos_s <= 0.0 || cos_l <= 0.0) continue;
+    ++facing;
+#ifdef VISIBILITY
+    if (!vpl_visible(x, n, vpl.position_area.xyz, vpl.normal_lod.xyz, seed + uint(i) * 0x9E3779B9u)) continue;
+#endif
+    ++visible;
     float area = vpl.position_area.w;
     // Clamp d^2 to the patch's own area: closer than that the point-light model blows up.
     vec3 e = vpl.radiance.rgb * (area * cos_s * cos_l / max(d2, 0.5 * area));
@@ -57,5 +70,6 @@ void main() {
     specular += e * specular_brdf(n, v, l, nr.w, f0);
   }
   out_irradiance = vec4(irradiance, 1.0);
-  out_specular = vec4(specular, 1.0);
+  // Alpha: the share of the VPLs facing this point that it sees (the visibility view).
+  out_specular = vec4(specular, facing > 0 ? float(visible) / float(facing) : 1.0);
 }

@@ -32,7 +32,8 @@ void main() {
   vec2 c = (vec2(t) + 0.5) * 0.5 - 0.5;
   ivec2 i0 = ivec2(floor(c));
   vec2 f = c - vec2(i0);
-  vec3 irr = vec3(0.0), spec = vec3(0.0);
+  vec3 irr = vec3(0.0);
+  vec4 spec = vec4(0.0);  // alpha: the visible share of facing VPLs
   float wsum = 0.0;
   for (int dy = 0; dy <= 1; ++dy) {
     for (int dx = 0; dx <= 1; ++dx) {
@@ -41,7 +42,7 @@ void main() {
       vec4 v = texelFetch(u_up_irradiance, r.xy + q, 0);
       if (v.a <= 0.0 || w <= 0.0) continue;
       irr += w * v.rgb;
-      spec += w * texelFetch(u_up_specular, r.xy + q, 0).rgb;
+      spec += w * texelFetch(u_up_specular, r.xy + q, 0);
       wsum += w;
     }
   }
@@ -51,5 +52,5 @@ void main() {
     return;
   }
   out_irradiance = vec4(irr / wsum, 1.0);
-  out_specular = vec4(spec / wsum, 1.0);
+  out_specular = spec / wsum;
 }

@@ -32,6 +32,7 @@ int view_code(View v) {
     case View::refinement: return 6;
     case View::discontinuities: return 7;
     case View::irradiance: return 8;
+    case View::visibility: return 9;
   }
   return 0;
 }

@@ -5,6 +5,7 @@
 #include "renderer/gl/program.h"
 #include "renderer/passes/gbuffer.h"
 #include "renderer/passes/multires.h"
+#include "renderer/passes/voxelize.h"
 
 namespace arealight {
 
@@ -29,9 +30,15 @@ void LightingTargets::resize(int w, int h, bool with_stencil) {
 namespace {
 
 gl::Program& bind_gather(gl::ProgramCache& programs, const GatherInputs& in, bool multires) {
-  gl::Program& prog = programs.get({"fullscreen.vert", "gather.frag"},
-                                   multires ? std::vector<std::string>{"MULTIRES"} : std::vector<std::string>{});
+  std::vector<std::string> defines;
+  if (multires) defines.push_back("MULTIRES");
+  if (in.voxels != nullptr) {
+    defines.push_back("VISIBILITY");
+    for (const std::string& d : voxel_defines(*in.voxels, in.march)) defines.push_back(d);
+  }
+  gl::Program& prog = programs.get({"fullscreen.vert", "gather.frag"}, defines);
   prog.use();
+  if (in.voxels != nullptr) bind_voxel_grid(prog.id(), *in.voxels, in.march_samples);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.vpl_buffer);
   glBindTextureUnit(0, in.gbuffer->position.id());
   glBindTextureUnit(1, in.gbuffer->normal.id());

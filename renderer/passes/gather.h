@@ -8,11 +8,13 @@
 #include <vector>
 
 #include "renderer/gl/objects.h"
+#include "renderer/settings.h"
 
 namespace arealight {
 
 struct GBuffer;
 struct MultiresLayout;
+struct VoxelGrid;
 namespace gl {
 class ProgramCache;
 }
@@ -32,6 +34,9 @@ struct GatherInputs {
   unsigned vpl_buffer = 0;
   int vpl_count = 0;
   glm::vec3 eye{0.0f};
+  const VoxelGrid* voxels = nullptr;  // null: no visibility
+  March march = March::jitter;
+  int march_samples = 8;
 };
 
 // Full resolution: every pixel of `out` (sized like the G-buffer).

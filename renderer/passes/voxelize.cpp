@@ -1,0 +1,169 @@
+#include "renderer/passes/voxelize.h"
+
+#include <algorithm>
+#include <cmath>
+#include <glm/gtc/type_ptr.hpp>
+#include <string>
+#include <vector>
+
+#include "renderer/gl/gpu_scene.h"
+#include "renderer/gl/program.h"
+#include "renderer/passes/gbuffer.h"
+
+namespace arealight {
+namespace {
+
+void allocate(VoxelGrid& grid, VoxelSpace space, int res) {
+  if (grid.texture && grid.space == space && grid.res == res) return;
+  grid.space = space;
+  grid.res = res;
+  GLuint id = 0;
+  if (space == VoxelSpace::frustum) {
+    glCreateTextures(GL_TEXTURE_2D_ARRAY, 1, &id);
+    glTextureStorage3D(id, 1, GL_RGBA32UI, res, res, grid.layers());
+  } else {
+    glCreateTextures(GL_TEXTURE_3D, 1, &id);
+    glTextureStorage3D(id, 1, GL_R32UI, res, res, (res + 31) / 32);
+  }
+  glTextureParameteri(id, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  grid.texture = gl::Texture(id);
+  grid.fbo = gl::make_framebuffer();
+  if (space == VoxelSpace::frustum) {
+    std::vector<GLenum> bufs;
+    for (int k = 0; k < grid.layers(); ++k) {
+      glNamedFramebufferTextureLayer(grid.fbo.id(), GLenum(GL_COLOR_ATTACHMENT0 + k), id, 0, k);
+      bufs.push_back(GLenum(GL_COLOR_ATTACHMENT0 + k));
+    }
+    glNamedFramebufferDrawBuffers(grid.fbo.id(), GLsizei(bufs.size()), bufs.data());
+  } else {
+    // Rasterisation with no attachment: the fragments only write the image.
+    glNamedFramebufferParameteri(grid.fbo.id(), GL_FRAMEBUFFER_DEFAULT_WIDTH, res);
+    glNamedFramebufferParameteri(grid.fbo.id(), GL_FRAMEBUFFER_DEFAULT_HEIGHT, res);
+  }
+}
+
+void draw_scene(const Scene& scene, const GpuScene& gpu) {
+  glBindVertexArray(gpu.vertex_array());
+  glDrawElements(GL_TRIANGLES, GLsizei(scene.indices.size()), GL_UNSIGNED_INT, nullptr);
+}
+
+}  // namespace
+
+std::vector<std::string> voxel_defines(const VoxelGrid& grid, March march) {
+  std::vector<std::string> d;
+  if (grid.space == VoxelSpace::world) d.push_back("VOXEL_WORLD");
+  if (march == March::dda) d.push_back("MARCH_DDA");
+  return d;
+}
+
+void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
+                  const CameraMatrices& cam, float aspect, VoxelSpace space, int res, VoxelGrid& grid) {
+  allocate(grid, space, res);
+  glBindFramebuffer(GL_FRAMEBUFFER, grid.fbo.id());
+  glViewport(0, 0, res, res);
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_CULL_FACE);
+  if (space == VoxelSpace::frustum) {
+    grid.view = cam.view;
+    grid.view_proj = cam.view_proj;
+    const float tan_y = 1.0f / cam.proj[1][1];
+    grid.tan_half_fov = std::max(tan_y, tan_y * aspect);
+    // Slices span the scene's depth range in front of the camera.
+    float near_d = 1e30f, far_d = 0.0f;
+    for (int i = 0; i < 8; ++i) {
+      const glm::vec3 c((i & 1) ? scene.bounds.max.x : scene.bounds.min.x,
+                        (i & 2) ? scene.bounds.max.y : scene.bounds.min.y,
+                        (i & 4) ? scene.bounds.max.z : scene.bounds.min.z);
+      const float d = -(cam.view * glm::vec4(c, 1.0f)).z;
+      near_d = std::min(near_d, d);
+      far_d = std::max(far_d, d);
+    }
+    near_d = std::max(near_d, cam.znear);
+    far_d = std::max(far_d, near_d * 1.001f + 1e-4f);
+    grid.slice_range = {near_d, far_d};
+    const GLuint zero[4] = {0, 0, 0, 0};
+    for (int k = 0; k < grid.layers(); ++k) glClearBufferuiv(GL_COLOR, k, zero);
+    // Two draws into the same slices: XOR of far-going masks fills closed interiors (so a few
+    // jittered samples along a segment find an occluder, not only its one-voxel shell), then OR
+    // adds every surface (thin and open geometry).
+    glEnable(GL_COLOR_LOGIC_OP);
+    const std::string targets = "VOXEL_TARGETS " + std::to_string(grid.layers());
+    for (const bool solid : {true, false}) {
+      gl::Program& prog = programs.get({"voxelize_frustum.vert", "voxelize_frustum.frag"},
+                                       solid ? std::vector<std::string>{targets, "SOLID"}
+                                             : std::vector<std::string>{targets});
+      prog.use();
+      glUniformMatrix4fv(prog.uniform("u_voxel_view_proj"), 1, GL_FALSE, glm::value_ptr(grid.view_proj));
+      glUniformMatrix4fv(prog.uniform("u_voxel_view"), 1, GL_FALSE, glm::value_ptr(grid.view));
+      glUniform1i(prog.uniform("u_voxel_res"), res);
+      glUniform2f(prog.uniform("u_slice_range"), grid.slice_range.x, grid.slice_range.y);
+      glLogicOp(solid ? GL_XOR : GL_OR);
+      draw_scene(scene, gpu);
+    }
+    glDisable(GL_COLOR_LOGIC_OP);
+  } else {
+    // A margin of one voxel keeps surfaces on the bounds inside the grid.
+    const glm::vec3 ext = glm::max(scene.bounds.extent(), glm::vec3(1e-3f));
+    const glm::vec3 margin = ext / float(res);
+    grid.grid_min = scene.bounds.min - margin;
+    grid.grid_size = ext + 2.0f * margin;
+    const GLuint zero = 0;
+    glClearTexImage(grid.texture.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
+    gl::Program& prog = programs.get({"voxelize_world.vert", "voxelize_world.geom", "voxelize_world.frag"});
+    prog.use();
+    glUniform3fv(prog.uniform("u_grid_min"), 1, glm::value_ptr(grid.grid_min));
+    glUniform3fv(prog.uniform("u_grid_size"), 1, glm::value_ptr(grid.grid_size));
+    glUniform1i(prog.uniform("u_voxel_res"), res);
+    glBindImageTexture(0, grid.texture.id(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_R32UI);
+    draw_scene(scene, gpu);
+    glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
+  }
+}
+
+void bind_voxel_grid(unsigned program, const VoxelGrid& grid, int march_samples) {
+  glUniform1i(glGetUniformLocation(program, "u_voxel_res"), grid.res);
+  glUniform1i(glGetUniformLocation(program, "u_march_samples"), march_samples);
+  if (grid.space == VoxelSpace::world) {
+    glUniform3fv(glGetUniformLocation(program, "u_grid_min"), 1, glm::value_ptr(grid.grid_min));
+    glUniform3fv(glGetUniformLocation(program, "u_grid_size"), 1, glm::value_ptr(grid.grid_size));
+  } else {
+    glUniformMatrix4fv(glGetUniformLocation(program, "u_voxel_view"), 1, GL_FALSE, glm::value_ptr(grid.view));
+    glUniformMatrix4fv(glGetUniformLocation(program, "u_voxel_view_proj"), 1, GL_FALSE,
+                       glm::value_ptr(grid.view_proj));
+    glUniform2f(glGetUniformLocation(program, "u_slice_range"), grid.slice_range.x, grid.slice_range.y);
+    glUniform1f(glGetUniformLocation(program, "u_voxel_tan_half_fov"), grid.tan_half_fov);
+  }
+  glBindTextureUnit(8, grid.texture.id());
+}
+
+std::vector<bool> read_voxels(const VoxelGrid& grid) {
+  const int r = grid.res;
+  std::vector<bool> out(std::size_t(r) * std::size_t(r) * std::size_t(r), false);
+  if (grid.space == VoxelSpace::frustum) {
+    std::vector<GLuint> words(std::size_t(r) * std::size_t(r) * std::size_t(grid.layers()) * 4);
+    glGetTextureImage(grid.texture.id(), 0, GL_RGBA_INTEGER, GL_UNSIGNED_INT,
+                      GLsizei(words.size() * 4), words.data());
+    for (int z = 0; z < r; ++z)
+      for (int y = 0; y < r; ++y)
+        for (int x = 0; x < r; ++x) {
+          const std::size_t texel = (std::size_t(z >> 7) * std::size_t(r) + std::size_t(y)) * std::size_t(r) + std::size_t(x);
+          const GLuint w = words[texel * 4 + std::size_t((z >> 5) & 3)];
+          out[(std::size_t(z) * std::size_t(r) + std::size_t(y)) * std::size_t(r) + std::size_t(x)] = (w >> (z & 31)) & 1u;
+        }
+  } else {
+    const int zw = (r + 31) / 32;
+    std::vector<GLuint> words(std::size_t(r) * std::size_t(r) * std::size_t(zw));
+    glGetTextureImage(grid.texture.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, GLsizei(words.size() * 4),
+                      words.data());
+    for (int z = 0; z < r; ++z)
+      for (int y = 0; y < r; ++y)
+        for (int x = 0; x < r; ++x) {
+          const GLuint w = words[(std::size_t(z >> 5) * std::size_t(r) + std::size_t(y)) * std::size_t(r) + std::size_t(x)];
+          out[(std::size_t(z) * std::size_t(r) + std::size_t(y)) * std::size_t(r) + std::size_t(x)] = (w >> (z & 31)) & 1u;
+        }
+  }
+  return out;
+}
+
+}  // namespace arealight

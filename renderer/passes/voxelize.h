@@ -1,0 +1,48 @@
+// Voxelization: a coarse binary grid of the scene, rebuilt every frame (geometry may move).
+// Frustum grid (the paper's): depth slices as bits of RGBA32UI layers, filled by rasterising from
+// the camera with a bitwise-OR logic op. World grid: the scene's bounds, filled by rasterising
+// each triangle along its dominant axis with atomic ORs, so it holds occluders outside the view.
+#pragma once
+
+#include <glm/glm.hpp>
+
+#include "renderer/gl/objects.h"
+#include "renderer/scene/scene.h"
+#include "renderer/settings.h"
+
+namespace arealight {
+
+class GpuScene;
+struct CameraMatrices;
+namespace gl {
+class ProgramCache;
+}
+
+struct VoxelGrid {
+  VoxelSpace space = VoxelSpace::frustum;
+  int res = 0;
+  gl::Texture texture;  // frustum: 2D array RGBA32UI (res/128 layers); world: 3D R32UI
+  gl::Framebuffer fbo;
+  // Frustum grid.
+  glm::mat4 view{1.0f}, view_proj{1.0f};
+  glm::vec2 slice_range{0.0f, 1.0f};
+  float tan_half_fov = 1.0f;
+  // World grid.
+  glm::vec3 grid_min{0.0f}, grid_size{1.0f};
+
+  int layers() const { return (res + 127) / 128; }
+};
+
+void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
+                  const CameraMatrices& cam, float aspect, VoxelSpace space, int res, VoxelGrid& grid);
+
+// Sets the uniforms of shaders/voxel.glsl on `program` and binds the grid at unit 8.
+void bind_voxel_grid(unsigned program, const VoxelGrid& grid, int march_samples);
+
+// The defines a program including voxel.glsl needs for this grid and march.
+std::vector<std::string> voxel_defines(const VoxelGrid& grid, March march);
+
+// Reads a frustum or world grid back as one bool per voxel, x fastest (tests, debugging).
+std::vector<bool> read_voxels(const VoxelGrid& grid);
+
+}  // namespace arealight
