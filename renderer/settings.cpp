@@ -1,0 +1,92 @@
+#include "renderer/settings.h"
+
+#include <cmath>
+#include <iterator>
+
+namespace arealight {
+
+namespace {
+
+bool int_in(int v, int lo, int hi, const char* name, std::string& field, std::string& message) {
+  if (v >= lo && v <= hi) return true;
+  field = name;
+  message = std::string(name) + " must be an integer in [" + std::to_string(lo) + ", " +
+            std::to_string(hi) + "], got " + std::to_string(v);
+  return false;
+}
+
+bool positive_finite(float v, const char* name, std::string& field, std::string& message) {
+  if (std::isfinite(v) && v > 0.0f) return true;
+  field = name;
+  message = std::string(name) + " must be a finite number > 0";
+  return false;
+}
+
+// One table per enum keeps to_string and parse from drifting apart.
+template <typename E>
+struct Named {
+  E value;
+  const char* name;
+};
+
+constexpr Named<RenderMode> kModes[] = {{RenderMode::multires, "multires"},
+                                        {RenderMode::full, "full"}};
+constexpr Named<View> kViews[] = {
+    {View::final, "final"},           {View::albedo, "albedo"},
+    {View::normal, "normal"},         {View::depth, "depth"},
+    {View::emission, "emission"},     {View::levels, "levels"},
+    {View::refinement, "refinement"}, {View::discontinuities, "discontinuities"},
+    {View::irradiance, "irradiance"}, {View::visibility, "visibility"}};
+constexpr Named<Visibility> kVisibilities[] = {{Visibility::none, "none"},
+                                               {Visibility::voxel, "voxel"}};
+constexpr Named<VoxelSpace> kVoxelSpaces[] = {{VoxelSpace::frustum, "frustum"},
+                                              {VoxelSpace::world, "world"}};
+constexpr Named<March> kMarches[] = {{March::jitter, "jitter"}, {March::dda, "dda"}};
+
+template <typename E, std::size_t N>
+const char* name_of(const Named<E> (&table)[N], E v) {
+  for (const auto& t : table) {
+    if (t.value == v) return t.name;
+  }
+  return "unknown";
+}
+
+template <typename E, std::size_t N>
+bool value_of(const Named<E> (&table)[N], const std::string& s, E& out) {
+  for (const auto& t : table) {
+    if (s == t.name) {
+      out = t.value;
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+bool validate(const RenderSettings& s, std::string& field, std::string& message) {
+  return int_in(s.width, 1, limits::kMaxSize, "width", field, message) &&
+         int_in(s.height, 1, limits::kMaxSize, "height", field, message) &&
+         int_in(s.vpls, 1, limits::kMaxVpls, "vpls", field, message) &&
+         int_in(s.levels, 0, limits::kMaxLevels, "levels", field, message) &&
+         positive_finite(s.depth_threshold, "depth_threshold", field, message) &&
+         positive_finite(s.normal_threshold, "normal_threshold", field, message) &&
+         positive_finite(s.normal_spread, "normal_spread", field, message) &&
+         int_in(s.voxel_res, limits::kMinVoxelRes, limits::kMaxVoxelRes, "voxel_res", field,
+                message) &&
+         int_in(s.march_samples, 1, limits::kMaxMarchSamples, "march_samples", field, message) &&
+         positive_finite(s.exposure, "exposure", field, message);
+}
+
+const char* to_string(RenderMode m) { return name_of(kModes, m); }
+const char* to_string(View v) { return name_of(kViews, v); }
+const char* to_string(Visibility v) { return name_of(kVisibilities, v); }
+const char* to_string(VoxelSpace v) { return name_of(kVoxelSpaces, v); }
+const char* to_string(March m) { return name_of(kMarches, m); }
+bool parse(const std::string& s, RenderMode& out) { return value_of(kModes, s, out); }
+bool parse(const std::string& s, View& out) { return value_of(kViews, s, out); }
+bool parse(const std::string& s, Visibility& out) { return value_of(kVisibilities, s, out); }
+bool parse(const std::string& s, VoxelSpace& out) { return value_of(kVoxelSpaces, s, out); }
+bool parse(const std::string& s, March& out) { return value_of(kMarches, s, out); }
+
+}  // namespace arealight
