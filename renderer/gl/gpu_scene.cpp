@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstddef>
 
+#include "renderer/scene/topology.h"
+
 namespace arealight {
 namespace {
 
@@ -20,18 +22,25 @@ void GpuScene::upload_geometry(const Scene& scene) {
                               scene.vertices.data(), 0);
   indices_ = gl::make_buffer(GLsizeiptr(scene.indices.size() * sizeof(std::uint32_t)),
                              scene.indices.data(), 0);
-  vao_ = gl::make_vertex_array();
-  const GLuint vao = vao_.id();
-  glVertexArrayVertexBuffer(vao, 0, vertices_.id(), 0, sizeof(Vertex));
-  glVertexArrayElementBuffer(vao, indices_.id());
-  const GLuint offsets[3] = {offsetof(Vertex, position), offsetof(Vertex, normal), offsetof(Vertex, uv)};
-  const GLint sizes[3] = {3, 3, 2};
-  for (GLuint a = 0; a < 3; ++a) {
-    glEnableVertexArrayAttrib(vao, a);
-    glVertexArrayAttribFormat(vao, a, sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
-    glVertexArrayAttribBinding(vao, a, 0);
-  }
-  geometry_bytes_ = scene.vertices.size() * sizeof(Vertex) + scene.indices.size() * 4;
+  const std::vector<std::uint32_t> solid = closed_surface_indices(scene);
+  solid_indices_ = gl::make_buffer(GLsizeiptr(solid.size() * sizeof(std::uint32_t)), solid.data(), 0);
+  solid_index_count_ = GLsizei(solid.size());
+  auto make_vao = [&](GLuint elements) {
+    gl::VertexArray vao = gl::make_vertex_array();
+    glVertexArrayVertexBuffer(vao.id(), 0, vertices_.id(), 0, sizeof(Vertex));
+    glVertexArrayElementBuffer(vao.id(), elements);
+    const GLuint offsets[3] = {offsetof(Vertex, position), offsetof(Vertex, normal), offsetof(Vertex, uv)};
+    const GLint sizes[3] = {3, 3, 2};
+    for (GLuint a = 0; a < 3; ++a) {
+      glEnableVertexArrayAttrib(vao.id(), a);
+      glVertexArrayAttribFormat(vao.id(), a, sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
+      glVertexArrayAttribBinding(vao.id(), a, 0);
+    }
+    return vao;
+  };
+  vao_ = make_vao(indices_.id());
+  solid_vao_ = make_vao(solid_indices_.id());
+  geometry_bytes_ = scene.vertices.size() * sizeof(Vertex) + (scene.indices.size() + solid.size()) * 4;
   geometry_version_ = scene.geometry_version;
 }
 

@@ -18,6 +18,9 @@ class GpuScene {
   void sync(const Scene& scene);
 
   GLuint vertex_array() const { return vao_.id(); }
+  // The triangles of closed surfaces only (renderer/scene/topology.h), for solid voxelization.
+  GLuint solid_vertex_array() const { return solid_vao_.id(); }
+  GLsizei solid_index_count() const { return solid_index_count_; }
   GLuint texture(int index) const {
     return index >= 0 && std::size_t(index) < textures_.size() ? textures_[std::size_t(index)].id() : 0;
   }
@@ -30,6 +33,9 @@ class GpuScene {
   gl::Buffer vertices_;
   gl::Buffer indices_;
   gl::VertexArray vao_;
+  gl::Buffer solid_indices_;
+  gl::VertexArray solid_vao_;
+  GLsizei solid_index_count_ = 0;
   std::vector<gl::Texture> textures_;
   std::vector<std::uint64_t> texture_versions_;
   std::vector<std::size_t> texture_bytes_;

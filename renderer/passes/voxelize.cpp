@@ -84,9 +84,9 @@ void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene
     grid.slice_range = {near_d, far_d};
     const GLuint zero[4] = {0, 0, 0, 0};
     for (int k = 0; k < grid.layers(); ++k) glClearBufferuiv(GL_COLOR, k, zero);
-    // Two draws into the same slices: XOR of far-going masks fills closed interiors (so a few
-    // jittered samples along a segment find an occluder, not only its one-voxel shell), then OR
-    // adds every surface (thin and open geometry).
+    // Two draws into the same slices: XOR of far-going masks fills the inside of closed surfaces
+    // (so a few jittered samples along a segment find an occluder, not only its one-voxel shell),
+    // then OR adds every surface, open ones included.
     glEnable(GL_COLOR_LOGIC_OP);
     const std::string targets = "VOXEL_TARGETS " + std::to_string(grid.layers());
     for (const bool solid : {true, false}) {
@@ -99,7 +99,12 @@ void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene
       glUniform1i(prog.uniform("u_voxel_res"), res);
       glUniform2f(prog.uniform("u_slice_range"), grid.slice_range.x, grid.slice_range.y);
       glLogicOp(solid ? GL_XOR : GL_OR);
-      draw_scene(scene, gpu);
+      if (solid) {
+        glBindVertexArray(gpu.solid_vertex_array());
+        glDrawElements(GL_TRIANGLES, gpu.solid_index_count(), GL_UNSIGNED_INT, nullptr);
+      } else {
+        draw_scene(scene, gpu);
+      }
     }
     glDisable(GL_COLOR_LOGIC_OP);
   } else {

@@ -37,11 +37,18 @@ void add_box(Scene& s, const std::string& name, int material, glm::vec2 centre, 
                                   glm::radians(degrees), {0, 1, 0});
   auto p = [&](float x, float y, float z) { return glm::vec3(m * glm::vec4(x, y, z, 1.0f)); };
   const float a = half.x, b = half.y, hgt = height;
-  add_quad(s, name + "/top", material, p(-a, hgt, b), p(a, hgt, b), p(a, hgt, -b), p(-a, hgt, -b));
-  add_quad(s, name + "/front", material, p(-a, 0, b), p(a, 0, b), p(a, hgt, b), p(-a, hgt, b));
-  add_quad(s, name + "/back", material, p(a, 0, -b), p(-a, 0, -b), p(-a, hgt, -b), p(a, hgt, -b));
-  add_quad(s, name + "/left", material, p(-a, 0, -b), p(-a, 0, b), p(-a, hgt, b), p(-a, hgt, -b));
-  add_quad(s, name + "/right", material, p(a, 0, b), p(a, 0, -b), p(a, hgt, -b), p(a, hgt, b));
+  // Six faces in one primitive: a closed surface, so the solid voxelization fills it.
+  const std::size_t first_primitive = s.primitives.size();
+  add_quad(s, name, material, p(-a, hgt, b), p(a, hgt, b), p(a, hgt, -b), p(-a, hgt, -b));
+  add_quad(s, name, material, p(-a, 0, b), p(a, 0, b), p(a, hgt, b), p(-a, hgt, b));
+  add_quad(s, name, material, p(a, 0, -b), p(-a, 0, -b), p(-a, hgt, -b), p(a, hgt, -b));
+  add_quad(s, name, material, p(-a, 0, -b), p(-a, 0, b), p(-a, hgt, b), p(-a, hgt, -b));
+  add_quad(s, name, material, p(a, 0, b), p(a, 0, -b), p(a, hgt, -b), p(a, hgt, b));
+  add_quad(s, name, material, p(-a, 0, -b), p(a, 0, -b), p(a, 0, b), p(-a, 0, b));
+  Primitive merged = s.primitives[first_primitive];
+  merged.index_count = 36;
+  s.primitives.resize(first_primitive);
+  s.primitives.push_back(merged);
 }
 
 }  // namespace arealight

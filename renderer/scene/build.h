@@ -14,8 +14,8 @@ int add_material(Scene& s, const std::string& name, glm::vec3 colour, float roug
 // c0, (1,1) at c1, (1,0) at c2, (0,0) at c3.
 void add_quad(Scene& s, const std::string& name, int material, glm::vec3 c0, glm::vec3 c1,
               glm::vec3 c2, glm::vec3 c3);
-// A box standing on y = 0: centre (x, z), half sizes, height, rotation about +Y in degrees. Its
-// five visible faces (no bottom) face outwards.
+// A closed box standing on y = 0: centre (x, z), half sizes, height, rotation about +Y in degrees;
+// one primitive whose six faces face outwards.
 void add_box(Scene& s, const std::string& name, int material, glm::vec2 centre, glm::vec2 half,
              float height, float degrees);
 

@@ -16,6 +16,7 @@
 #include "renderer/gl/context.h"
 #include "renderer/log.h"
 #include "renderer/pipeline.h"
+#include "renderer/reference/reference.h"
 #include "renderer/scene/demo.h"
 #include "renderer/scene/gltf.h"
 #include "renderer/settings.h"
@@ -44,7 +45,10 @@ render options:
   --visibility none|voxel
   --voxels frustum|world --voxel-res N --march-samples K --march jitter|dda
   --exposure X           (default 1)
-  --view final|albedo|normal|depth|emission|irradiance|levels|refinement|discontinuities
+  --view final|albedo|normal|depth|emission|irradiance|visibility|levels|refinement|discontinuities
+  --reference exact|converged
+                         the CPU reference instead of the GPU: the same VPLs with exact
+                         ray-triangle visibility, or 64x64 VPLs per light (ground truth)
   -o FILE                output .png, .jpg or .exr (EXR holds linear radiance; default render.png)
   --timings FILE.json    stage name to milliseconds
   --gpu N                EGL device index
@@ -95,6 +99,7 @@ struct RenderArgs {
   std::string output = "render.png";
   std::string timings_path;
   int gpu = -1;
+  std::optional<ReferenceMode> reference;
 };
 
 RenderArgs parse_render_args(const std::vector<std::string>& args) {
@@ -133,7 +138,12 @@ RenderArgs parse_render_args(const std::vector<std::string>& args) {
     else if (a == "-o" || a == "--output") r.output = value();
     else if (a == "--timings") r.timings_path = value();
     else if (a == "--gpu") r.gpu = parse_int(a, value());
-    else throw UsageError("unknown option '" + a + "'");
+    else if (a == "--reference") {
+      ReferenceMode m;
+      const std::string& v = value();
+      if (!parse(v, m)) throw UsageError("--reference: unknown value '" + v + "' (exact or converged)");
+      r.reference = m;
+    } else throw UsageError("unknown option '" + a + "'");
   }
   if (r.eye.has_value() != r.target.has_value()) {
     throw UsageError("--eye and --target go together");
@@ -188,6 +198,28 @@ int cmd_render(const std::vector<std::string>& args) {
     for (const std::string& w : res.warnings) log_warn(r.scene_path + ": " + w);
   }
   const Camera cam = choose_camera(scene, r);
+  if (r.reference) {
+    if (r.settings.view != View::final && r.settings.view != View::visibility) {
+      throw UsageError("--reference draws the final or the visibility view only");
+    }
+    ReferenceOptions ro;
+    ro.mode = *r.reference;
+    ro.visibility = r.settings.visibility == Visibility::voxel;
+    const ReferenceImage ref = render_reference(scene, cam, r.settings, ro);
+    ImageFormat fmt;
+    image_format_from_path(r.output, fmt);
+    std::string error;
+    const Image& out = r.settings.view == View::visibility ? ref.visibility
+                       : fmt == ImageFormat::exr           ? ref.radiance
+                                                           : ref.image;
+    if (!write_image_file(r.output, out, error)) {
+      std::cerr << "arealight: writing " << r.output << ": " << error << "\n";
+      return 1;
+    }
+    std::cout << "wrote " << r.output << " (CPU reference, " << to_string(*r.reference) << ", "
+              << ref.vpl_count << " VPLs) reference=" << ref.ms << "ms\n";
+    return 0;
+  }
   gl::ContextOptions opts;
   opts.gpu_index = r.gpu;
   std::unique_ptr<gl::Context> ctx = gl::Context::create(opts);

@@ -1,0 +1,243 @@
+#include "renderer/reference/reference.h"
+
+#include <embree3/rtcore.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+#include "renderer/passes/gbuffer.h"
+#include "renderer/passes/light_samples.h"
+#include "renderer/reference/brdf.h"
+
+namespace arealight {
+
+const char* to_string(ReferenceMode m) { return m == ReferenceMode::exact ? "exact" : "converged"; }
+
+bool parse(const std::string& s, ReferenceMode& out) {
+  if (s == "exact") out = ReferenceMode::exact;
+  else if (s == "converged") out = ReferenceMode::converged;
+  else return false;
+  return true;
+}
+
+namespace {
+
+// Embree objects released in reverse order.
+struct EmbreeScene {
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  ~EmbreeScene() {
+    if (scene) rtcReleaseScene(scene);
+    if (device) rtcReleaseDevice(device);
+  }
+};
+
+glm::vec4 sample_texture(const Texture& t, glm::vec2 uv) {
+  const Image& im = t.image;
+  // Bilinear, repeating, in linear space (the GPU filters sRGB textures after decoding).
+  const float x = uv.x * float(im.width) - 0.5f, y = uv.y * float(im.height) - 0.5f;
+  const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+  const float fx = x - float(x0), fy = y - float(y0);
+  auto texel = [&](int tx, int ty) {
+    tx = ((tx % im.width) + im.width) % im.width;
+    ty = ((ty % im.height) + im.height) % im.height;
+    const std::size_t i = (std::size_t(ty) * std::size_t(im.width) + std::size_t(tx)) * 4;
+    if (im.is_float()) return glm::vec4(im.rgba32f[i], im.rgba32f[i + 1], im.rgba32f[i + 2], im.rgba32f[i + 3]);
+    glm::vec4 c;
+    for (int k = 0; k < 4; ++k) {
+      const float v = float(im.rgba8[i + std::size_t(k)]) / 255.0f;
+      c[k] = (t.srgb && k < 3) ? srgb_to_linear(v) : v;
+    }
+    return c;
+  };
+  return (1 - fx) * (1 - fy) * texel(x0, y0) + fx * (1 - fy) * texel(x0 + 1, y0) +
+         (1 - fx) * fy * texel(x0, y0 + 1) + fx * fy * texel(x0 + 1, y0 + 1);
+}
+
+const Texture* texture_at(const Scene& s, int index) {
+  if (index < 0 || std::size_t(index) >= s.textures.size()) return nullptr;
+  return s.textures[std::size_t(index)].image.empty() ? nullptr : &s.textures[std::size_t(index)];
+}
+
+}  // namespace
+
+ReferenceImage render_reference(const Scene& scene, const Camera& camera, const RenderSettings& settings,
+                                const ReferenceOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const int w = settings.width, h = settings.height;
+  ReferenceImage out;
+  out.radiance = Image::make_f32(w, h);
+  out.visibility = Image::make_f32(w, h);
+  out.image = Image::make_u8(w, h);
+
+  LightSampling sampling = place_vpls(
+      scene, options.mode == ReferenceMode::converged
+                 ? options.converged_vpls_per_light * std::max<int>(1, int(scene.lights.size()))
+                 : settings.vpls);
+  fill_vpl_radiance_cpu(scene, sampling);
+  out.vpl_count = int(sampling.vpls.size());
+
+  EmbreeScene es;
+  es.device = rtcNewDevice(nullptr);
+  if (es.device == nullptr) throw std::runtime_error("Embree: rtcNewDevice failed");
+  es.scene = rtcNewScene(es.device);
+  const std::size_t tris = scene.triangle_count();
+  if (tris > 0) {
+    RTCGeometry g = rtcNewGeometry(es.device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, scene.vertices.data(), 0,
+                               sizeof(Vertex), scene.vertices.size());
+    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, scene.indices.data(), 0,
+                               3 * sizeof(std::uint32_t), tris);
+    rtcCommitGeometry(g);
+    rtcAttachGeometry(es.scene, g);
+    rtcReleaseGeometry(g);
+  }
+  rtcCommitScene(es.scene);
+
+  // Triangle -> primitive, for materials.
+  std::vector<int> prim_of(tris, -1);
+  for (std::size_t p = 0; p < scene.primitives.size(); ++p) {
+    const Primitive& pr = scene.primitives[p];
+    for (std::uint32_t t = pr.first_index / 3; t < (pr.first_index + pr.index_count) / 3 && t < tris; ++t) {
+      prim_of[t] = int(p);
+    }
+  }
+  const CameraMatrices cam = camera_matrices(camera, scene.bounds, float(w) / float(h));
+  const glm::mat4 inv = glm::inverse(cam.view_proj);
+  const float scene_size = std::max(glm::length(scene.bounds.extent()), 1e-3f);
+  const float eps = 1e-4f * scene_size;
+  const Material kDefault{};
+
+  auto shade_row = [&](int y) {
+    RTCIntersectContext ctx;
+    for (int x = 0; x < w; ++x) {
+      const glm::vec2 ndc((float(x) + 0.5f) / float(w) * 2.0f - 1.0f, 1.0f - (float(y) + 0.5f) / float(h) * 2.0f);
+      glm::vec4 a = inv * glm::vec4(ndc, -1.0f, 1.0f), b = inv * glm::vec4(ndc, 1.0f, 1.0f);
+      const glm::vec3 org = glm::vec3(a) / a.w;
+      const glm::vec3 dir = glm::normalize(glm::vec3(b) / b.w - org);
+      float tnear = 0.0f;
+      // Single-sided back faces are culled on the GPU: step through them here.
+      for (int tries = 0; tries < 8; ++tries) {
+        RTCRayHit rh{};
+        rh.ray.org_x = org.x;
+        rh.ray.org_y = org.y;
+        rh.ray.org_z = org.z;
+        rh.ray.dir_x = dir.x;
+        rh.ray.dir_y = dir.y;
+        rh.ray.dir_z = dir.z;
+        rh.ray.tnear = tnear;
+        rh.ray.tfar = std::numeric_limits<float>::infinity();
+        rh.ray.mask = 0xFFFFFFFFu;
+        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+        rtcInitIntersectContext(&ctx);
+        rtcIntersect1(es.scene, &ctx, &rh);
+        if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) break;
+        const std::uint32_t tri = rh.hit.primID;
+        const int prim = prim_of[tri];
+        const Material& m = (prim >= 0 && scene.primitives[std::size_t(prim)].material >= 0 &&
+                             std::size_t(scene.primitives[std::size_t(prim)].material) < scene.materials.size())
+                                ? scene.materials[std::size_t(scene.primitives[std::size_t(prim)].material)]
+                                : kDefault;
+        const Vertex& v0 = scene.vertices[scene.indices[3 * tri]];
+        const Vertex& v1 = scene.vertices[scene.indices[3 * tri + 1]];
+        const Vertex& v2 = scene.vertices[scene.indices[3 * tri + 2]];
+        const glm::vec3 geo = glm::cross(v1.position - v0.position, v2.position - v0.position);
+        const bool front = glm::dot(geo, dir) < 0.0f;
+        if (!front && !m.double_sided) {
+          tnear = rh.ray.tfar + eps;
+          continue;
+        }
+        const float u = rh.hit.u, v = rh.hit.v;
+        const glm::vec3 p = org + rh.ray.tfar * dir;
+        glm::vec3 n = glm::normalize((1 - u - v) * v0.normal + u * v1.normal + v * v2.normal);
+        if (!front) n = -n;
+        const glm::vec2 uv = (1 - u - v) * v0.uv + u * v1.uv + v * v2.uv;
+        glm::vec4 base = m.base_color_factor;
+        if (const Texture* t = texture_at(scene, m.base_color_texture)) base *= sample_texture(*t, uv);
+        float metallic = m.metallic, roughness = m.roughness;
+        if (const Texture* t = texture_at(scene, m.metallic_roughness_texture)) {
+          const glm::vec4 mr = sample_texture(*t, uv);
+          roughness *= mr.g;
+          metallic *= mr.b;
+        }
+        metallic = std::clamp(metallic, 0.0f, 1.0f);
+        roughness = std::clamp(roughness, 0.0f, 1.0f);
+        glm::vec3 emission = front ? m.emissive_factor * m.emissive_strength : glm::vec3(0.0f);
+        if (const Texture* t = texture_at(scene, m.emissive_texture)) emission *= glm::vec3(sample_texture(*t, uv));
+        const glm::vec3 view = -dir;
+        const glm::vec3 f0 = reference::specular_f0(glm::vec3(base), metallic);
+        glm::vec3 irradiance(0.0f), specular(0.0f);
+        int facing = 0, visible = 0;
+        for (const VplRecord& vpl : sampling.vpls) {
+          const glm::vec3 d = glm::vec3(vpl.position_area) - p;
+          const float d2 = glm::dot(d, d);
+          const float dist = std::sqrt(std::max(d2, 1e-24f));
+          const glm::vec3 l = d / dist;
+          const float cos_s = glm::dot(n, l);
+          const float cos_l = -glm::dot(glm::vec3(vpl.normal_lod), l);
+          if (cos_s <= 0.0f || cos_l <= 0.0f) continue;
+          ++facing;
+          if (options.visibility) {
+            RTCRay r{};
+            const glm::vec3 o = p + n * eps;
+            r.org_x = o.x;
+            r.org_y = o.y;
+            r.org_z = o.z;
+            r.dir_x = l.x;
+            r.dir_y = l.y;
+            r.dir_z = l.z;
+            r.tnear = eps;
+            r.tfar = dist * (1.0f - 1e-4f) - eps;
+            r.mask = 0xFFFFFFFFu;
+            rtcInitIntersectContext(&ctx);
+            rtcOccluded1(es.scene, &ctx, &r);
+            if (r.tfar < 0.0f) continue;
+          }
+          ++visible;
+          const float area = vpl.position_area.w;
+          const glm::vec3 e = glm::vec3(vpl.radiance) * (area * cos_s * cos_l / std::max(d2, 0.5f * area));
+          irradiance += e;
+          specular += e * reference::specular_brdf(n, view, l, roughness, f0);
+        }
+        const glm::vec3 radiance =
+            glm::vec3(base) * (1.0f - metallic) / reference::kPi * irradiance + specular + emission;
+        const std::size_t i = (std::size_t(y) * std::size_t(w) + std::size_t(x)) * 4;
+        for (int k = 0; k < 3; ++k) out.radiance.rgba32f[i + std::size_t(k)] = radiance[k];
+        out.radiance.rgba32f[i + 3] = 1.0f;
+        const float vis = facing > 0 ? float(visible) / float(facing) : 1.0f;
+        for (int k = 0; k < 3; ++k) out.visibility.rgba32f[i + std::size_t(k)] = vis;
+        out.visibility.rgba32f[i + 3] = 1.0f;
+        break;
+      }
+      const std::size_t i = (std::size_t(y) * std::size_t(w) + std::size_t(x)) * 4;
+      const glm::vec3 mapped = reference::tonemap_aces(
+          glm::vec3(out.radiance.rgba32f[i], out.radiance.rgba32f[i + 1], out.radiance.rgba32f[i + 2]) *
+          settings.exposure);
+      for (int k = 0; k < 3; ++k) {
+        out.image.rgba8[i + std::size_t(k)] = std::uint8_t(std::lround(linear_to_srgb(mapped[k]) * 255.0f));
+      }
+      out.image.rgba8[i + 3] = 255;
+    }
+  };
+
+  const int threads = options.threads > 0 ? options.threads
+                                          : std::max(1, int(std::thread::hardware_concurrency()));
+  std::atomic<int> next_row{0};
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) {
+    pool.emplace_back([&] {
+      for (int y = next_row++; y < h; y = next_row++) shade_row(y);
+    });
+  }
+  for (std::thread& t : pool) t.join();
+  out.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace arealight

@@ -1,0 +1,179 @@
+// Voxel visibility against exact ray-triangle visibility, soft shadows, acne, the world grid.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "gl/gl_fixture.h"
+#include "renderer/passes/gbuffer.h"
+#include "renderer/reference/reference.h"
+#include "renderer/scene/demo.h"
+
+namespace arealight {
+namespace {
+
+using testing::GlTest;
+using testing::mean_rgb;
+using testing::pixel;
+
+class VisibilityTest : public GlTest {};
+
+double peak_of(const Image& im) {
+  double m = 0.0;
+  for (std::size_t i = 0; i < im.rgba32f.size(); ++i) {
+    if (i % 4 != 3) m = std::max(m, double(im.rgba32f[i]));
+  }
+  return m;
+}
+
+Camera looking_down() {
+  Camera cam;
+  cam.eye = {0.0f, 4.5f, 0.01f};
+  cam.target = {0.0f, 0.0f, 0.0f};
+  cam.up = {0.0f, 0.0f, -1.0f};
+  cam.yfov_deg = 50.0f;
+  return cam;
+}
+
+TEST_F(VisibilityTest, BoxCastsAShadowWithAGradedPenumbra) {
+  // A light 1.2 wide (x in [-1.8, -0.6]) at height 2 beside a 0.8-tall box (x in [-0.3, 0.3]):
+  // on the floor, the umbra spans x in [0.3, 0.9] and the penumbra x in [0.9, 1.7] (similar
+  // triangles over the box's top edge). Walk along +x from the box's side.
+  Scene s;
+  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
+  add_quad(s, "floor", white, {-3, 0, 3}, {3, 0, 3}, {3, 0, -3}, {-3, 0, -3});
+  add_box(s, "box", white, {0.0f, 0.0f}, {0.3f, 0.3f}, 0.8f, 0.0f);
+  s.add_rect_light("lamp", {-1.2f, 2.0f, 0.0f}, {0, -1, 0}, {0, 0, -1}, {1.2f, 0.8f}, glm::vec3(1.0f), 6.0f);
+  Camera cam = looking_down();
+  cam.yfov_deg = 60.0f;
+  RenderSettings rs = testing::small_settings(128, 256);
+  rs.view = View::visibility;
+  const Frame f = pipeline().render(s, cam, rs);
+  // Image row through z = 0 (the image centre row), columns over x from the box's +x face on.
+  const CameraMatrices m = camera_matrices(cam, s.bounds, 1.0f);
+  auto column_of = [&](float x) {
+    glm::vec4 c = m.view_proj * glm::vec4(x, 0.0f, 0.0f, 1.0f);
+    return int((c.x / c.w * 0.5f + 0.5f) * 128.0f);
+  };
+  const int y = 64;
+  auto vis_at = [&](float x) {
+    const int cx = column_of(x);
+    return (pixel(f.radiance, cx, y - 1).r + pixel(f.radiance, cx, y).r + pixel(f.radiance, cx, y + 1).r) / 3.0f;
+  };
+  const float core = vis_at(0.5f), rim = vis_at(1.3f), outside = vis_at(2.2f);
+  EXPECT_LT(core, 0.25f) << "umbra next to the box";
+  EXPECT_GT(rim, core + 0.2f) << "penumbra brighter than the core";
+  EXPECT_LT(rim, outside - 0.2f) << "penumbra darker than the lit floor";
+  EXPECT_GT(outside, 0.95f) << "lit outside the shadow";
+  // Graded: visibility rises monotonically (within noise) across the penumbra.
+  float prev = core;
+  int rises = 0;
+  for (float x = 0.6f; x <= 2.2f; x += 0.1f) {
+    const float v = vis_at(x);
+    EXPECT_GT(v, prev - 0.12f) << "at x = " << x;
+    rises += v > prev + 0.01f;
+    prev = std::max(prev, v);
+  }
+  EXPECT_GE(rises, 4) << "several distinct steps between umbra and light: a penumbra, not a hard edge";
+}
+
+TEST_F(VisibilityTest, VoxelVisibilityAgreesWithExactOnNinetyPercentOfPixels) {
+  const Scene s = make_demo_scene();
+  RenderSettings rs = testing::small_settings(128, 256);
+  rs.view = View::visibility;
+  rs.mode = RenderMode::full;
+  const Frame gpu = pipeline().render(s, s.cameras[0], rs);
+  const ReferenceImage ref = render_reference(s, s.cameras[0], rs);
+  int covered = 0, agree = 0;
+  for (int y = 0; y < 128; ++y) {
+    for (int x = 0; x < 128; ++x) {
+      const std::size_t i = (std::size_t(y) * 128 + std::size_t(x)) * 4;
+      if (ref.radiance.rgba32f[i + 3] <= 0.0f) continue;
+      ++covered;
+      agree += std::abs(pixel(gpu.radiance, x, y).r - ref.visibility.rgba32f[i]) <= 0.1f;
+    }
+  }
+  ASSERT_GT(covered, 128 * 100);
+  EXPECT_GE(double(agree) / covered, 0.9) << agree << " of " << covered;
+}
+
+TEST_F(VisibilityTest, MultiresWithVoxelsIsWithin26dBOfTheExactReference) {
+  const Scene s = make_demo_scene();
+  RenderSettings rs = testing::small_settings(128, 256);
+  const Frame gpu = pipeline().render(s, s.cameras[0], rs);
+  const ReferenceImage ref = render_reference(s, s.cameras[0], rs);
+  EXPECT_GE(psnr_rgb(gpu.radiance, ref.radiance, peak_of(ref.radiance)), 26.0);
+  // And the shadows matter: without visibility the image is further from the reference.
+  rs.visibility = Visibility::none;
+  const Frame unshadowed = pipeline().render(s, s.cameras[0], rs);
+  EXPECT_LT(psnr_rgb(unshadowed.radiance, ref.radiance, peak_of(ref.radiance)),
+            psnr_rgb(gpu.radiance, ref.radiance, peak_of(ref.radiance)));
+}
+
+TEST_F(VisibilityTest, LitUnoccludedPlaneShowsNoAcne) {
+  Scene s;
+  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
+  add_quad(s, "floor", white, {-3, 0, 3}, {3, 0, 3}, {3, 0, -3}, {-3, 0, -3});
+  s.add_rect_light("lamp", {0.0f, 1.5f, 0.0f}, {0, -1, 0}, {0, 0, -1}, {1.0f, 1.0f}, glm::vec3(1.0f), 4.0f);
+  Camera cam;
+  cam.eye = {0.0f, 2.5f, 3.0f};
+  cam.target = {0.0f, 0.0f, 0.0f};
+  cam.yfov_deg = 45.0f;
+  for (VoxelSpace space : {VoxelSpace::frustum, VoxelSpace::world}) {
+    for (March march : {March::jitter, March::dda}) {
+      RenderSettings rs = testing::small_settings(128, 64);
+      rs.view = View::visibility;
+      rs.voxels = space;
+      rs.march = march;
+      const Frame f = pipeline().render(s, cam, rs);
+      // Bound: every floor pixel sees at least 99% of the VPLs it faces (nothing occludes).
+      float lowest = 1.0f;
+      int covered = 0;
+      for (int y = 0; y < 128; ++y) {
+        for (int x = 0; x < 128; ++x) {
+          const std::size_t i = (std::size_t(y) * 128 + std::size_t(x)) * 4;
+          if (f.radiance.rgba32f[i + 3] <= 0.0f) continue;
+          ++covered;
+          lowest = std::min(lowest, f.radiance.rgba32f[i]);
+        }
+      }
+      EXPECT_GT(covered, 5000);
+      EXPECT_GE(lowest, 0.99f) << to_string(space) << "/" << to_string(march);
+    }
+  }
+}
+
+TEST_F(VisibilityTest, OccluderOutsideTheViewShadowsWithTheWorldGrid) {
+  // The camera looks down at the floor; a slab hangs between the light and the floor, above the
+  // camera's field of view. The frustum grid cannot see it; the world grid can.
+  Scene s;
+  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
+  add_quad(s, "floor", white, {-3, 0, 3}, {3, 0, 3}, {3, 0, -3}, {-3, 0, -3});
+  // A closed slab at height 2.5, 1.2 x 1.2, 0.2 thick.
+  add_box(s, "slab", white, {0.0f, 0.0f}, {0.6f, 0.6f}, 0.2f, 0.0f);
+  for (std::size_t v = s.vertices.size() - 24; v < s.vertices.size(); ++v) s.vertices[v].position.y += 2.5f;
+  s.add_rect_light("lamp", {0.0f, 4.0f, 0.0f}, {0, -1, 0}, {0, 0, -1}, {0.6f, 0.6f}, glm::vec3(1.0f), 20.0f);
+  s.finalize();
+  Camera cam;
+  cam.eye = {0.0f, 1.5f, 0.01f};
+  cam.target = {0.0f, 0.0f, 0.0f};
+  cam.up = {0.0f, 0.0f, -1.0f};
+  cam.yfov_deg = 60.0f;
+  RenderSettings rs = testing::small_settings(96, 64);
+  rs.view = View::visibility;
+  rs.voxels = VoxelSpace::frustum;
+  const Frame frustum = pipeline().render(s, cam, rs);
+  rs.voxels = VoxelSpace::world;
+  rs.march = March::dda;
+  const Frame world = pipeline().render(s, cam, rs);
+  const glm::vec3 centre_frustum = mean_rgb(frustum.radiance, 40, 40, 56, 56);
+  const glm::vec3 centre_world = mean_rgb(world.radiance, 40, 40, 56, 56);
+  EXPECT_GT(centre_frustum.r, 0.95f) << "the frustum grid misses an occluder it cannot see";
+  EXPECT_LT(centre_world.r, 0.2f) << "the world grid holds it";
+  // The exact reference agrees with the world grid.
+  rs.view = View::visibility;
+  const ReferenceImage ref = render_reference(s, cam, rs);
+  EXPECT_LT(mean_rgb(ref.visibility, 40, 40, 56, 56).r, 0.2f);
+}
+
+}  // namespace
+}  // namespace arealight
