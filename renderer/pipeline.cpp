@@ -133,8 +133,13 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
     {
       gl::StageTimers::Scope t(s.timers, "discontinuity");
       s.pyramid.resize(w, h, layout.levels());
+      VisibilityRefinement vis;
+      if (gather_in.voxels != nullptr) {
+        vis = {gather_in.voxels, settings.march, settings.march_samples, gather_in.vpl_buffer,
+               gather_in.vpl_count, settings.visibility_level, settings.visibility_threshold};
+      }
       run_discontinuity(s.programs, s.gbuffer, {settings.depth_threshold, settings.normal_threshold},
-                        s.pyramid);
+                        vis, s.pyramid);
     }
     {
       gl::StageTimers::Scope t(s.timers, "refine");

@@ -22,6 +22,14 @@ bool positive_finite(float v, const char* name, std::string& field, std::string&
   return false;
 }
 
+bool float_in(float v, float lo, float hi, const char* name, std::string& field, std::string& message) {
+  if (std::isfinite(v) && v >= lo && v <= hi) return true;
+  field = name;
+  message = std::string(name) + " must be a number in [" + std::to_string(lo) + ", " +
+            std::to_string(hi) + "]";
+  return false;
+}
+
 // One table per enum keeps to_string and parse from drifting apart.
 template <typename E>
 struct Named {
@@ -75,6 +83,8 @@ bool validate(const RenderSettings& s, std::string& field, std::string& message)
          int_in(s.voxel_res, limits::kMinVoxelRes, limits::kMaxVoxelRes, "voxel_res", field,
                 message) &&
          int_in(s.march_samples, 1, limits::kMaxMarchSamples, "march_samples", field, message) &&
+         float_in(s.visibility_threshold, 0.0f, 1.0f, "visibility_threshold", field, message) &&
+         int_in(s.visibility_level, 1, limits::kMaxLevels, "visibility_level", field, message) &&
          positive_finite(s.exposure, "exposure", field, message);
 }
 

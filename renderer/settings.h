@@ -39,6 +39,10 @@ struct RenderSettings {
   int voxel_res = 128;
   int march_samples = 8;
   March march = March::jitter;
+  // Visibility refinement: texels of level `visibility_level` whose visibility of 32 sampled VPLs
+  // differs from a neighbour's in more than this share of them are split (0 turns it off).
+  float visibility_threshold = 0.1f;
+  int visibility_level = 1;
   float exposure = 1.0f;
   View view = View::final;
 };

@@ -4,7 +4,7 @@ uniform int u_level_count;
 uniform ivec4 u_level_rect[9];
 
 // Discontinuity pyramid (renderer/passes/discontinuity.cpp): marks = (depth edge, normal edge,
-// coverage, 0), per-component min and max of the normals in each texel's footprint.
+// coverage, visibility edge), per-component min and max of the normals in each texel's footprint.
 layout(binding = 3) uniform sampler2D u_marks;
 layout(binding = 4) uniform sampler2D u_normal_min;
 layout(binding = 5) uniform sampler2D u_normal_max;
@@ -22,7 +22,7 @@ bool footprint_covered(ivec2 t, int level) {
 bool discontinuous(ivec2 t, int level) {
   ivec2 c = level_texel(t, level);
   vec4 m = texelFetch(u_marks, c, level);
-  if (m.r > 0.0 || m.g > 0.0) return true;
+  if (m.r > 0.0 || m.g > 0.0 || m.a > 0.0) return true;  // depth, normal, visibility
   vec3 spread = texelFetch(u_normal_max, c, level).xyz - texelFetch(u_normal_min, c, level).xyz;
   return m.b > 0.0 && max(spread.x, max(spread.y, spread.z)) > u_normal_range;
 }

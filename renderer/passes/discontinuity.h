@@ -4,10 +4,12 @@
 #pragma once
 
 #include "renderer/gl/objects.h"
+#include "renderer/settings.h"
 
 namespace arealight {
 
 struct GBuffer;
+struct VoxelGrid;
 namespace gl {
 class ProgramCache;
 }
@@ -17,6 +19,8 @@ struct DiscontinuityPyramid {
   gl::Texture marks;       // RGBA8: depth edge, normal edge, coverage
   gl::Texture normal_min;  // RGBA16F
   gl::Texture normal_max;  // RGBA16F
+  gl::Texture visibility_bits;  // R32UI at the visibility level
+  int visibility_level = -1;
   void resize(int w, int h, int levels);
 };
 
@@ -25,7 +29,19 @@ struct DiscontinuitySettings {
   float normal_threshold = 0.1f;
 };
 
+// Visibility refinement: where the visibility of a subset of VPLs changes between neighbouring
+// texels of `level`, those texels are marked too (the refinement then uses the level below).
+struct VisibilityRefinement {
+  const VoxelGrid* voxels = nullptr;  // null: off
+  March march = March::jitter;
+  int march_samples = 8;
+  unsigned vpl_buffer = 0;
+  int vpl_count = 0;
+  int level = 1;
+  float threshold = 0.1f;  // share of the 32 sampled VPLs that must differ
+};
+
 void run_discontinuity(gl::ProgramCache& programs, const GBuffer& gb, const DiscontinuitySettings& s,
-                       DiscontinuityPyramid& out);
+                       const VisibilityRefinement& visibility, DiscontinuityPyramid& out);
 
 }  // namespace arealight

@@ -185,15 +185,19 @@ ReferenceImage render_reference(const Scene& scene, const Camera& camera, const 
           ++facing;
           if (options.visibility) {
             RTCRay r{};
+            // Leave the surface along its normal and stop short of the light's own surface.
             const glm::vec3 o = p + n * eps;
+            const glm::vec3 to_light = glm::vec3(vpl.position_area) - o;
+            const float reach = glm::length(to_light);
+            const glm::vec3 dir_l = to_light / std::max(reach, 1e-12f);
             r.org_x = o.x;
             r.org_y = o.y;
             r.org_z = o.z;
-            r.dir_x = l.x;
-            r.dir_y = l.y;
-            r.dir_z = l.z;
-            r.tnear = eps;
-            r.tfar = dist * (1.0f - 1e-4f) - eps;
+            r.dir_x = dir_l.x;
+            r.dir_y = dir_l.y;
+            r.dir_z = dir_l.z;
+            r.tnear = 0.0f;
+            r.tfar = reach * (1.0f - 1e-4f) - 2.0f * eps;
             r.mask = 0xFFFFFFFFu;
             rtcInitIntersectContext(&ctx);
             rtcOccluded1(es.scene, &ctx, &r);

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "gl/gl_fixture.h"
+#include "renderer/passes/compose.h"
 #include "renderer/passes/gbuffer.h"
 #include "renderer/reference/reference.h"
 #include "renderer/scene/demo.h"
@@ -59,21 +60,32 @@ TEST_F(VisibilityTest, BoxCastsAShadowWithAGradedPenumbra) {
     const int cx = column_of(x);
     return (pixel(f.radiance, cx, y - 1).r + pixel(f.radiance, cx, y).r + pixel(f.radiance, cx, y + 1).r) / 3.0f;
   };
-  const float core = vis_at(0.5f), rim = vis_at(1.3f), outside = vis_at(2.2f);
-  EXPECT_LT(core, 0.25f) << "umbra next to the box";
-  EXPECT_GT(rim, core + 0.2f) << "penumbra brighter than the core";
-  EXPECT_LT(rim, outside - 0.2f) << "penumbra darker than the lit floor";
-  EXPECT_GT(outside, 0.95f) << "lit outside the shadow";
-  // Graded: visibility rises monotonically (within noise) across the penumbra.
-  float prev = core;
-  int rises = 0;
-  for (float x = 0.6f; x <= 2.2f; x += 0.1f) {
-    const float v = vis_at(x);
-    EXPECT_GT(v, prev - 0.12f) << "at x = " << x;
-    rises += v > prev + 0.01f;
-    prev = std::max(prev, v);
-  }
-  EXPECT_GE(rises, 4) << "several distinct steps between umbra and light: a penumbra, not a hard edge";
+  // The exact reference's visibility along the same row.
+  const ReferenceImage ref = render_reference(s, cam, rs);
+  auto ref_at = [&](float x) { return pixel(ref.visibility, column_of(x), y).r; };
+  auto penumbra = [](auto&& vis, float& lo, float& hi) {
+    lo = hi = -1.0f;
+    for (float x = 0.45f; x <= 2.25f; x += 0.05f) {
+      if (lo < 0.0f && vis(x) > 0.1f) lo = x;
+      if (hi < 0.0f && vis(x) > 0.9f) hi = x;
+    }
+  };
+  float lo = 0, hi = 0, ref_lo = 0, ref_hi = 0;
+  penumbra(vis_at, lo, hi);
+  penumbra(ref_at, ref_lo, ref_hi);
+  EXPECT_LT(vis_at(0.45f), 0.1f) << "umbra next to the box";
+  EXPECT_GT(vis_at(2.2f), 0.95f) << "lit outside the shadow";
+  ASSERT_GT(lo, 0.0f);
+  ASSERT_GT(hi, 0.0f);
+  // Graded: the rise from 10% to 90% takes a real width (the light is 1.2 wide), not one step.
+  EXPECT_GE(hi - lo, 0.3f) << "penumbra " << lo << ".." << hi;
+  const float mid = vis_at(0.5f * (lo + hi));
+  EXPECT_GT(mid, 0.2f);
+  EXPECT_LT(mid, 0.8f);
+  for (float x = lo; x + 0.1f <= hi; x += 0.1f) EXPECT_GT(vis_at(x + 0.1f), vis_at(x) - 0.1f) << "at x = " << x;
+  // Where the exact reference puts it, within the voxels' offsets.
+  EXPECT_NEAR(0.5f * (lo + hi), 0.5f * (ref_lo + ref_hi), 0.3f);
+  EXPECT_NEAR(hi - lo, ref_hi - ref_lo, 0.3f);
 }
 
 TEST_F(VisibilityTest, VoxelVisibilityAgreesWithExactOnNinetyPercentOfPixels) {
@@ -173,6 +185,37 @@ TEST_F(VisibilityTest, OccluderOutsideTheViewShadowsWithTheWorldGrid) {
   rs.view = View::visibility;
   const ReferenceImage ref = render_reference(s, cam, rs);
   EXPECT_LT(mean_rgb(ref.visibility, 40, 40, 56, 56).r, 0.2f);
+}
+
+// Refinement splits texels where visibility changes: with it on, more of a shadow's edge is lit
+// at fine levels than with it off (the geometry alone has no discontinuity there).
+TEST_F(VisibilityTest, ShadowEdgesGetFinerLevels) {
+  Scene s;
+  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
+  add_quad(s, "floor", white, {-3, 0, 3}, {3, 0, 3}, {3, 0, -3}, {-3, 0, -3});
+  // A thin high slab casting a hard-edged shadow onto open floor, away from any geometric edge.
+  add_box(s, "slab", white, {0.0f, 0.0f}, {0.5f, 0.5f}, 0.05f, 0.0f);
+  for (std::size_t v = s.vertices.size() - 24; v < s.vertices.size(); ++v) s.vertices[v].position.y += 1.0f;
+  s.add_rect_light("lamp", {0.0f, 2.5f, 0.0f}, {0, -1, 0}, {0, 0, -1}, {0.3f, 0.3f}, glm::vec3(1.0f), 30.0f);
+  s.finalize();
+  Camera cam;
+  cam.eye = {0.0f, 0.6f, 3.0f};
+  cam.target = {0.0f, 0.0f, 0.0f};
+  cam.yfov_deg = 60.0f;
+  auto fine_pixels = [&](float threshold) {
+    RenderSettings rs = testing::small_settings(128, 64);
+    rs.view = View::levels;
+    rs.visibility_threshold = threshold;
+    const Frame f = pipeline().render(s, cam, rs);
+    int fine = 0;
+    for (std::size_t i = 0; i < f.image.pixel_count(); ++i) {
+      const glm::vec3 c(f.image.rgba8[i * 4] / 255.0f, f.image.rgba8[i * 4 + 1] / 255.0f, f.image.rgba8[i * 4 + 2] / 255.0f);
+      fine += glm::length(c - glm::vec3(kLevelPalette[0][0], kLevelPalette[0][1], kLevelPalette[0][2])) < 0.05f;
+    }
+    return fine;
+  };
+  const int off = fine_pixels(0.0f), on = fine_pixels(0.1f);
+  EXPECT_GT(on, off + 100) << "level-0 pixels: " << off << " without, " << on << " with visibility refinement";
 }
 
 }  // namespace

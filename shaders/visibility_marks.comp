@@ -1,0 +1,35 @@
+#version 450 core
+// Visibility refinement, step 1: at one coarse level, each texel tests a subset of up to 32 VPLs
+// against the voxel grid and keeps the answers as bits.
+#include "common.glsl"
+#include "voxel.glsl"
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(std430, binding = 0) readonly buffer Vpls { Vpl vpls[]; };
+layout(binding = 0) uniform sampler2D u_position;
+layout(binding = 1) uniform sampler2D u_normal;
+layout(r32ui, binding = 0) writeonly uniform uimage2D u_bits;
+uniform int u_level;
+uniform int u_vpl_count;
+
+void main() {
+  ivec2 size = imageSize(u_bits);
+  ivec2 t = ivec2(gl_GlobalInvocationID.xy);
+  if (t.x >= size.x || t.y >= size.y) return;
+  vec4 pos = texelFetch(u_position, t, u_level);
+  uint bits = 0u;
+  if (pos.w > 0.0) {
+    vec3 x = pos.xyz;
+    vec3 n = normalize(texelFetch(u_normal, t, u_level).xyz);
+    int stride = max(1, u_vpl_count / 32);
+    for (int k = 0; k < 32; ++k) {
+      int i = k * stride;
+      if (i >= u_vpl_count) break;
+      Vpl vpl = vpls[i];
+      vec3 l = vpl.position_area.xyz - x;
+      if (dot(n, l) <= 0.0 || dot(vpl.normal_lod.xyz, l) >= 0.0) continue;
+      // One seed per VPL, not per texel: neighbours differ only where the occluders do.
+      if (vpl_visible(x, n, vpl.position_area.xyz, vpl.normal_lod.xyz, uint(k) * 0x9E3779B9u)) bits |= 1u << uint(k);
+    }
+  }
+  imageStore(u_bits, t, uvec4(bits, 0u, 0u, 0u));
+}
