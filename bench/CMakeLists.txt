@@ -5,3 +5,8 @@ foreach(src IN LISTS AREALIGHT_BENCH_SOURCES)
   target_compile_options(${name} PRIVATE ${AREALIGHT_WARNINGS})
   target_link_libraries(${name} PRIVATE arealight_renderer nlohmann_json::nlohmann_json)
 endforeach()
+
+# The daemon's load benchmark is an HTTP client.
+if(TARGET load_bench)
+  target_link_libraries(load_bench PRIVATE PkgConfig::HTTPLIB)
+endif()

@@ -5,6 +5,9 @@
 //   render_bench [--scene FILE] [--sizes 256,512] [--vpls 64,128,256,512,1024] [--frames 10]
 //                [--warmup 2] [--visibility none|voxel|both] [--json FILE] [--chart FILE.png]
 //                [--max-seconds S]   (skip a configuration whose first full frame is slower)
+//                [--reference-size N] (error against the CPU references at N x N; 0 skips)
+//                [--voxel-scaling 10000,100000,1000000] (voxelization time against triangles;
+//                                      an empty list skips)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -20,6 +23,8 @@
 
 #include "renderer/gl/context.h"
 #include "renderer/pipeline.h"
+#include "renderer/reference/reference.h"
+#include "renderer/scene/build.h"
 #include "renderer/scene/demo.h"
 #include "renderer/scene/gltf.h"
 
@@ -88,6 +93,8 @@ int main(int argc, char** argv) {
   std::vector<int> sizes = {256, 512}, vpl_counts = {64, 128, 256, 512, 1024};
   int frames = 10, warmup = 2;
   double max_seconds = 30.0;
+  int reference_size = 128;
+  std::vector<int> voxel_scaling = {10000, 100000, 1000000};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {
@@ -106,6 +113,8 @@ int main(int argc, char** argv) {
     else if (a == "--json") json_path = value();
     else if (a == "--chart") chart_path = value();
     else if (a == "--max-seconds") max_seconds = std::atof(value().c_str());
+    else if (a == "--reference-size") reference_size = std::atoi(value().c_str());
+    else if (a == "--voxel-scaling") voxel_scaling = parse_list(value());
     else {
       std::cerr << "render_bench: unknown option " << a << "\n";
       return 2;
@@ -211,6 +220,71 @@ int main(int argc, char** argv) {
       }
     }
   }
+  // Error of the GPU images against the CPU references (same VPLs with exact visibility; and a
+  // converged 64x64 VPLs per light), at a size the CPU renders in seconds.
+  if (reference_size > 0) {
+    RenderSettings rs;
+    rs.width = rs.height = reference_size;
+    rs.vpls = 256;
+    const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
+    ReferenceOptions exact_opts, converged_opts;
+    converged_opts.mode = ReferenceMode::converged;
+    const ReferenceImage exact = render_reference(scene, cam, rs, exact_opts);
+    const ReferenceImage converged = render_reference(scene, cam, rs, converged_opts);
+    std::printf("\nerror against the CPU references at %dx%d, 256 VPLs (exact: %.0f ms, converged with %d VPLs: %.0f ms)\n",
+                reference_size, reference_size, exact.ms, converged.vpl_count, converged.ms);
+    std::printf("%-8s %-10s %-7s %14s %18s\n", "mode", "visibility", "march", "psnr_exact_db", "psnr_converged_db");
+    out["reference"] = {{"size", reference_size}, {"vpls", 256}, {"exact_ms", exact.ms},
+                        {"converged_vpls", converged.vpl_count}, {"converged_ms", converged.ms},
+                        {"rows", nlohmann::json::array()}};
+    const double peak_exact = std::max(max_rgb(exact.radiance), 1e-6);
+    const double peak_conv = std::max(max_rgb(converged.radiance), 1e-6);
+    for (RenderMode mode : {RenderMode::multires, RenderMode::full}) {
+      for (Visibility vis : {Visibility::voxel, Visibility::none}) {
+        for (March march : {March::jitter, March::dda}) {
+          if (vis == Visibility::none && march == March::dda) continue;
+          rs.mode = mode;
+          rs.visibility = vis;
+          rs.march = march;
+          const Frame f = pipeline.render(*gpu, scene, cam, rs);
+          const double pe = psnr_rgb(f.radiance, exact.radiance, peak_exact);
+          const double pc = psnr_rgb(f.radiance, converged.radiance, peak_conv);
+          const char* march_name = vis == Visibility::none ? "-" : to_string(march);
+          std::printf("%-8s %-10s %-7s %14.2f %18.2f\n", to_string(mode), to_string(vis), march_name, pe, pc);
+          out["reference"]["rows"].push_back({{"mode", to_string(mode)}, {"visibility", to_string(vis)},
+                                              {"march", march_name}, {"psnr_exact_db", pe},
+                                              {"psnr_converged_db", pc}});
+        }
+      }
+    }
+    std::fflush(stdout);
+  }
+
+  // Voxelization against triangle count: the demo room with fields of tessellated spheres.
+  if (!voxel_scaling.empty()) {
+    std::printf("\nvoxelization against triangle count (256x256, 256 VPLs, multires, jittered march)\n");
+    std::printf("%-10s %-8s %9s %12s %10s %9s\n", "triangles", "grid", "voxel_res", "voxelize_ms", "frame_ms", "share");
+    out["voxel_scaling"] = nlohmann::json::array();
+    for (int target : voxel_scaling) {
+      const Scene field = make_sphere_field(target);
+      std::shared_ptr<GpuScene> field_gpu = pipeline.upload(field);
+      for (VoxelSpace space : {VoxelSpace::frustum, VoxelSpace::world}) {
+        RenderSettings rs;
+        rs.width = rs.height = 256;
+        rs.vpls = 256;
+        rs.voxels = space;
+        const Run r = measure(pipeline, *field_gpu, field, field.cameras[0], rs, warmup, std::max(3, frames / 2));
+        const double vox = r.stage_ms.count("voxelize") ? r.stage_ms.at("voxelize") : 0.0;
+        std::printf("%-10zu %-8s %9d %12.2f %10.2f %8.1f%%\n", field.triangle_count(), to_string(space), rs.voxel_res,
+                    vox, r.frame_ms, 100.0 * vox / std::max(r.frame_ms, 1e-9));
+        std::fflush(stdout);
+        out["voxel_scaling"].push_back({{"triangles", field.triangle_count()}, {"grid", to_string(space)},
+                                        {"voxel_res", rs.voxel_res}, {"voxelize_ms", vox},
+                                        {"frame_ms", r.frame_ms}});
+      }
+    }
+  }
+
   std::ofstream(json_path) << out.dump(2) << "\n";
   std::printf("\nwrote %s\n", json_path.c_str());
 

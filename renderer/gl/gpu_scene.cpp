@@ -58,8 +58,9 @@ void GpuScene::upload_texture(const Scene& scene, std::size_t index, bool emissi
   gl::Texture t = gl::make_texture_2d(internal, im.width, im.height, levels);
   const GLuint id = t.id();
   glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  glTextureParameteri(id, GL_TEXTURE_WRAP_S, GL_REPEAT);
-  glTextureParameteri(id, GL_TEXTURE_WRAP_T, GL_REPEAT);
+  const GLint wrap = tex.repeat ? GL_REPEAT : GL_CLAMP_TO_EDGE;
+  glTextureParameteri(id, GL_TEXTURE_WRAP_S, wrap);
+  glTextureParameteri(id, GL_TEXTURE_WRAP_T, wrap);
   // Images are stored top row first; glTF's uv (0,0) is the image's top-left, which GL addresses
   // as t = 0 when the first row uploaded is the top row. So no flip is needed.
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <stdexcept>
 #include <thread>
 #include <vector>
@@ -38,26 +39,93 @@ struct EmbreeScene {
   }
 };
 
-glm::vec4 sample_texture(const Texture& t, glm::vec2 uv) {
-  const Image& im = t.image;
-  // Bilinear, repeating, in linear space (the GPU filters sRGB textures after decoding).
-  const float x = uv.x * float(im.width) - 0.5f, y = uv.y * float(im.height) - 0.5f;
-  const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
-  const float fx = x - float(x0), fy = y - float(y0);
-  auto texel = [&](int tx, int ty) {
-    tx = ((tx % im.width) + im.width) % im.width;
-    ty = ((ty % im.height) + im.height) % im.height;
-    const std::size_t i = (std::size_t(ty) * std::size_t(im.width) + std::size_t(tx)) * 4;
-    if (im.is_float()) return glm::vec4(im.rgba32f[i], im.rgba32f[i + 1], im.rgba32f[i + 2], im.rgba32f[i + 3]);
-    glm::vec4 c;
-    for (int k = 0; k < 4; ++k) {
-      const float v = float(im.rgba8[i + std::size_t(k)]) / 255.0f;
-      c[k] = (t.srgb && k < 3) ? srgb_to_linear(v) : v;
-    }
-    return c;
+// A texture as linear RGBA mips (2x2 box filter, as glGenerateMipmap), sampled trilinearly at a
+// level chosen from the pixel's footprint: the GPU's filtering, so the comparison measures
+// lighting rather than texture filtering.
+struct MipChain {
+  struct Level {
+    int w = 0, h = 0;
+    std::vector<glm::vec4> texels;
   };
-  return (1 - fx) * (1 - fy) * texel(x0, y0) + fx * (1 - fy) * texel(x0 + 1, y0) +
-         (1 - fx) * fy * texel(x0, y0 + 1) + fx * fy * texel(x0 + 1, y0 + 1);
+  std::vector<Level> levels;
+  bool repeat = true;
+
+  explicit MipChain(const Texture& t) : repeat(t.repeat) {
+    const Image& im = t.image;
+    Level base{im.width, im.height, std::vector<glm::vec4>(im.pixel_count())};
+    for (std::size_t i = 0; i < im.pixel_count(); ++i) {
+      if (im.is_float()) {
+        base.texels[i] = {im.rgba32f[i * 4], im.rgba32f[i * 4 + 1], im.rgba32f[i * 4 + 2], im.rgba32f[i * 4 + 3]};
+        continue;
+      }
+      for (int k = 0; k < 4; ++k) {
+        const float v = float(im.rgba8[i * 4 + std::size_t(k)]) / 255.0f;
+        base.texels[i][k] = (t.srgb && k < 3) ? srgb_to_linear(v) : v;
+      }
+    }
+    levels.push_back(std::move(base));
+    while (levels.back().w > 1 || levels.back().h > 1) {
+      const Level& up = levels.back();
+      Level next{std::max(1, up.w / 2), std::max(1, up.h / 2), {}};
+      next.texels.resize(std::size_t(next.w) * std::size_t(next.h));
+      for (int y = 0; y < next.h; ++y) {
+        for (int x = 0; x < next.w; ++x) {
+          glm::vec4 sum(0.0f);
+          for (int dy = 0; dy < 2; ++dy)
+            for (int dx = 0; dx < 2; ++dx)
+              sum += up.texels[std::size_t(std::min(2 * y + dy, up.h - 1)) * std::size_t(up.w) +
+                               std::size_t(std::min(2 * x + dx, up.w - 1))];
+          next.texels[std::size_t(y) * std::size_t(next.w) + std::size_t(x)] = 0.25f * sum;
+        }
+      }
+      levels.push_back(std::move(next));
+    }
+  }
+
+  glm::vec4 bilinear(int level, glm::vec2 uv) const {
+    const Level& l = levels[std::size_t(level)];
+    const float x = uv.x * float(l.w) - 0.5f, y = uv.y * float(l.h) - 0.5f;
+    const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+    const float fx = x - float(x0), fy = y - float(y0);
+    auto texel = [&](int tx, int ty) {
+      if (repeat) {
+        tx = ((tx % l.w) + l.w) % l.w;
+        ty = ((ty % l.h) + l.h) % l.h;
+      } else {
+        tx = std::clamp(tx, 0, l.w - 1);
+        ty = std::clamp(ty, 0, l.h - 1);
+      }
+      return l.texels[std::size_t(ty) * std::size_t(l.w) + std::size_t(tx)];
+    };
+    return (1 - fx) * (1 - fy) * texel(x0, y0) + fx * (1 - fy) * texel(x0 + 1, y0) +
+           (1 - fx) * fy * texel(x0, y0 + 1) + fx * fy * texel(x0 + 1, y0 + 1);
+  }
+
+  // duv: the larger change of uv across one pixel.
+  glm::vec4 sample(glm::vec2 uv, glm::vec2 duv_dx, glm::vec2 duv_dy) const {
+    const Level& l0 = levels[0];
+    const glm::vec2 size(float(l0.w), float(l0.h));
+    const float rho = std::max(glm::length(duv_dx * size), glm::length(duv_dy * size));
+    const float lod = std::clamp(std::log2(std::max(rho, 1e-8f)), 0.0f, float(levels.size() - 1));
+    const int lo = int(std::floor(lod));
+    const int hi = std::min(lo + 1, int(levels.size()) - 1);
+    const float f = lod - float(lo);
+    return (1.0f - f) * bilinear(lo, uv) + f * bilinear(hi, uv);
+  }
+};
+
+// Barycentrics (b1, b2) where a ray meets the plane of triangle (p0, p1, p2), for ray
+// differentials; false when the ray runs parallel to it.
+bool plane_barycentrics(glm::vec3 org, glm::vec3 dir, glm::vec3 p0, glm::vec3 p1, glm::vec3 p2, float& b1,
+                        float& b2) {
+  const glm::vec3 e1 = p1 - p0, e2 = p2 - p0;
+  const glm::vec3 pv = glm::cross(dir, e2);
+  const float det = glm::dot(e1, pv);
+  if (std::abs(det) < 1e-20f) return false;
+  const glm::vec3 tv = org - p0;
+  b1 = glm::dot(tv, pv) / det;
+  b2 = glm::dot(dir, glm::cross(tv, e1)) / det;
+  return true;
 }
 
 const Texture* texture_at(const Scene& s, int index) {
@@ -113,14 +181,26 @@ ReferenceImage render_reference(const Scene& scene, const Camera& camera, const 
   const float scene_size = std::max(glm::length(scene.bounds.extent()), 1e-3f);
   const float eps = 1e-4f * scene_size;
   const Material kDefault{};
+  std::vector<std::unique_ptr<MipChain>> mips(scene.textures.size());
+  for (const Material& m : scene.materials) {
+    for (int t : {m.base_color_texture, m.metallic_roughness_texture, m.emissive_texture}) {
+      if (t >= 0 && std::size_t(t) < mips.size() && !mips[std::size_t(t)] && !scene.textures[std::size_t(t)].image.empty()) {
+        mips[std::size_t(t)] = std::make_unique<MipChain>(scene.textures[std::size_t(t)]);
+      }
+    }
+  }
+  auto pixel_ray = [&](float px, float py, glm::vec3& org, glm::vec3& dir) {
+    const glm::vec2 ndc(px / float(w) * 2.0f - 1.0f, 1.0f - py / float(h) * 2.0f);
+    const glm::vec4 a = inv * glm::vec4(ndc, -1.0f, 1.0f), b = inv * glm::vec4(ndc, 1.0f, 1.0f);
+    org = glm::vec3(a) / a.w;
+    dir = glm::normalize(glm::vec3(b) / b.w - org);
+  };
 
   auto shade_row = [&](int y) {
     RTCIntersectContext ctx;
     for (int x = 0; x < w; ++x) {
-      const glm::vec2 ndc((float(x) + 0.5f) / float(w) * 2.0f - 1.0f, 1.0f - (float(y) + 0.5f) / float(h) * 2.0f);
-      glm::vec4 a = inv * glm::vec4(ndc, -1.0f, 1.0f), b = inv * glm::vec4(ndc, 1.0f, 1.0f);
-      const glm::vec3 org = glm::vec3(a) / a.w;
-      const glm::vec3 dir = glm::normalize(glm::vec3(b) / b.w - org);
+      glm::vec3 org, dir;
+      pixel_ray(float(x) + 0.5f, float(y) + 0.5f, org, dir);
       float tnear = 0.0f;
       // Single-sided back faces are culled on the GPU: step through them here.
       for (int tries = 0; tries < 8; ++tries) {
@@ -158,18 +238,32 @@ ReferenceImage render_reference(const Scene& scene, const Camera& camera, const 
         glm::vec3 n = glm::normalize((1 - u - v) * v0.normal + u * v1.normal + v * v2.normal);
         if (!front) n = -n;
         const glm::vec2 uv = (1 - u - v) * v0.uv + u * v1.uv + v * v2.uv;
+        // Ray differentials: the uv of the neighbouring pixels' rays on this triangle's plane.
+        glm::vec2 duv_dx(0.0f), duv_dy(0.0f);
+        for (int axis = 0; axis < 2; ++axis) {
+          glm::vec3 o2, d2;
+          pixel_ray(float(x) + 0.5f + (axis == 0 ? 1.0f : 0.0f), float(y) + 0.5f + (axis == 1 ? 1.0f : 0.0f), o2, d2);
+          float b1 = 0.0f, b2 = 0.0f;
+          if (plane_barycentrics(o2, d2, v0.position, v1.position, v2.position, b1, b2)) {
+            const glm::vec2 uv2 = (1 - b1 - b2) * v0.uv + b1 * v1.uv + b2 * v2.uv;
+            (axis == 0 ? duv_dx : duv_dy) = uv2 - uv;
+          }
+        }
+        auto sample = [&](int index) {
+          return mips[std::size_t(index)]->sample(uv, duv_dx, duv_dy);
+        };
         glm::vec4 base = m.base_color_factor;
-        if (const Texture* t = texture_at(scene, m.base_color_texture)) base *= sample_texture(*t, uv);
+        if (texture_at(scene, m.base_color_texture)) base *= sample(m.base_color_texture);
         float metallic = m.metallic, roughness = m.roughness;
-        if (const Texture* t = texture_at(scene, m.metallic_roughness_texture)) {
-          const glm::vec4 mr = sample_texture(*t, uv);
+        if (texture_at(scene, m.metallic_roughness_texture)) {
+          const glm::vec4 mr = sample(m.metallic_roughness_texture);
           roughness *= mr.g;
           metallic *= mr.b;
         }
         metallic = std::clamp(metallic, 0.0f, 1.0f);
         roughness = std::clamp(roughness, 0.0f, 1.0f);
         glm::vec3 emission = front ? m.emissive_factor * m.emissive_strength : glm::vec3(0.0f);
-        if (const Texture* t = texture_at(scene, m.emissive_texture)) emission *= glm::vec3(sample_texture(*t, uv));
+        if (texture_at(scene, m.emissive_texture)) emission *= glm::vec3(sample(m.emissive_texture));
         const glm::vec3 view = -dir;
         const glm::vec3 f0 = reference::specular_f0(glm::vec3(base), metallic);
         glm::vec3 irradiance(0.0f), specular(0.0f);

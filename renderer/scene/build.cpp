@@ -52,3 +52,63 @@ void add_box(Scene& s, const std::string& name, int material, glm::vec2 centre, 
 }
 
 }  // namespace arealight
+
+#include <cmath>
+
+#include "renderer/scene/demo.h"
+
+namespace arealight {
+
+void add_sphere(Scene& s, const std::string& name, int material, glm::vec3 centre, float radius,
+                int rings) {
+  rings = std::max(rings, 2);
+  const int segments = 2 * rings;
+  const auto base = std::uint32_t(s.vertices.size());
+  for (int r = 0; r <= rings; ++r) {
+    const float theta = float(r) / float(rings) * 3.14159265f;
+    for (int k = 0; k <= segments; ++k) {
+      // The seam column repeats the first and the poles are exact, so positions weld shut.
+      const float phi = float(k % segments) / float(segments) * 6.2831853f;
+      glm::vec3 n(std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi));
+      if (r == 0 || r == rings) n = {0.0f, r == 0 ? 1.0f : -1.0f, 0.0f};
+      s.vertices.push_back({centre + radius * n, n, {float(k) / float(segments), float(r) / float(rings)}});
+    }
+  }
+  Primitive p;
+  p.name = name;
+  p.first_index = std::uint32_t(s.indices.size());
+  p.material = material;
+  const auto row = std::uint32_t(segments + 1);
+  for (int r = 0; r < rings; ++r) {
+    for (int k = 0; k < segments; ++k) {
+      const std::uint32_t a = base + std::uint32_t(r) * row + std::uint32_t(k), b = a + row;
+      // The pole rows would make zero-area triangles: one triangle per segment there.
+      if (r != 0) s.indices.insert(s.indices.end(), {a, a + 1, b});
+      if (r != rings - 1) s.indices.insert(s.indices.end(), {a + 1, b + 1, b});
+    }
+  }
+  p.index_count = std::uint32_t(s.indices.size()) - p.first_index;
+  s.primitives.push_back(p);
+}
+
+Scene make_sphere_field(int target_triangles) {
+  Scene s = make_demo_scene();
+  const int grey = add_material(s, "sphere", {0.7f, 0.7f, 0.72f}, 0.5f);
+  // n x n spheres of `rings` bands hold n^2 x (4 rings^2 - 2 x 2 rings) triangles.
+  const int n = 8;
+  const int per_sphere = std::max(8, target_triangles / (n * n));
+  int rings = 2;
+  while (4 * (rings + 1) * (rings + 1) - 4 * (rings + 1) <= per_sphere) ++rings;
+  const float r = 0.05f;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const glm::vec3 c(-0.7f + 1.4f * (float(i) + 0.5f) / float(n), r, -0.7f + 1.4f * (float(j) + 0.5f) / float(n));
+      add_sphere(s, "sphere_" + std::to_string(i) + "_" + std::to_string(j), grey, c, r, rings);
+    }
+  }
+  s.name = "sphere_field_" + std::to_string(target_triangles);
+  s.finalize();
+  return s;
+}
+
+}  // namespace arealight

@@ -20,3 +20,14 @@ void add_box(Scene& s, const std::string& name, int material, glm::vec2 centre, 
              float height, float degrees);
 
 }  // namespace arealight
+
+namespace arealight {
+
+// A closed UV sphere (one primitive): `rings` latitude bands, 2 x rings longitude segments.
+void add_sphere(Scene& s, const std::string& name, int material, glm::vec3 centre, float radius,
+                int rings);
+// The demo room with a square field of spheres on its floor, tessellated so the scene holds about
+// `target_triangles` triangles (benchmarks of voxelization against triangle count).
+Scene make_sphere_field(int target_triangles);
+
+}  // namespace arealight

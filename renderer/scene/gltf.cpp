@@ -548,6 +548,11 @@ bool Importer::texture(int gltf_texture, int tex_coord, bool srgb, const std::st
            : !im.uri.empty() && !is_data_uri(im.uri) ? im.uri
                                                      : "image" + std::to_string(source);
   t.srgb = srgb;
+  // The sampler's wrap mode (glTF's default repeats); 33071 is CLAMP_TO_EDGE.
+  const int sampler = m_.textures[std::size_t(gltf_texture)].sampler;
+  if (sampler >= 0 && std::size_t(sampler) < m_.samplers.size()) {
+    t.repeat = m_.samplers[std::size_t(sampler)].wrapS != 33071 && m_.samplers[std::size_t(sampler)].wrapT != 33071;
+  }
   out = int(scene_.textures.size());
   scene_.textures.push_back(std::move(t));
   texture_map_[key] = out;

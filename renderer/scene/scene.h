@@ -24,6 +24,9 @@ struct Texture {
   std::string name;
   Image image;
   bool srgb = true;  // colour textures (base colour, emissive) are sRGB; data textures are not
+  // Wrap: repeat (glTF's default) or clamp to the edge (screens: a filtered edge must not take
+  // colour from the opposite side).
+  bool repeat = true;
   // Bumped whenever the image is replaced (a dynamic light texture), so GPU copies can refresh.
   std::uint64_t version = 1;
 };
