@@ -1,0 +1,142 @@
+// The arealight command line, run as a process: its default render, its outputs, its errors.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "renderer/image/image.h"
+
+namespace arealight {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int status = -1;
+  std::string output;  // stdout and stderr
+};
+
+// Runs `arealight ARGS` in `dir`.
+Result run_cli(const std::string& args, const fs::path& dir) {
+  const std::string cmd = "cd '" + dir.string() + "' && '" AREALIGHT_BINARY_DIR "/server/arealight' " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int raw = pclose(p);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  return r;
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("arealight_cli_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  Image read(const std::string& name) {
+    std::vector<std::uint8_t> bytes;
+    std::string error;
+    Image im;
+    EXPECT_TRUE(read_file_bytes((dir_ / name).string(), bytes, error)) << error;
+    EXPECT_TRUE(decode_image(bytes.data(), bytes.size(), im, error)) << error;
+    return im;
+  }
+  fs::path dir_;
+};
+
+TEST_F(CliTest, RenderWithNoArgumentsWritesTheDemoAt512) {
+  const Result r = run_cli("render", dir_);
+  ASSERT_EQ(r.status, 0) << r.output;
+  const Image im = read("render.png");
+  EXPECT_EQ(im.width, 512);
+  EXPECT_EQ(im.height, 512);
+  // The demo is lit: colourful (the screen and what it lights), not black.
+  int coloured = 0;
+  for (std::size_t i = 0; i < im.pixel_count(); ++i) {
+    const int r8 = im.rgba8[i * 4], g8 = im.rgba8[i * 4 + 1], b8 = im.rgba8[i * 4 + 2];
+    coloured += std::max({r8, g8, b8}) - std::min({r8, g8, b8}) > 40;
+  }
+  EXPECT_GT(coloured, 512 * 512 / 50);
+}
+
+TEST_F(CliTest, WritesExrRadianceAndTimings) {
+  const Result r = run_cli("render --size 64x48 --vpls 16 --mode full -o out.exr --timings t.json", dir_);
+  ASSERT_EQ(r.status, 0) << r.output;
+  const Image im = read("out.exr");
+  EXPECT_EQ(im.width, 64);
+  EXPECT_EQ(im.height, 48);
+  EXPECT_TRUE(im.is_float());
+  float peak = 0.0f;
+  for (float v : im.rgba32f) peak = std::max(peak, v);
+  EXPECT_GT(peak, 1.0f) << "EXR holds linear radiance, the screen is brighter than 1";
+  std::ifstream f(dir_ / "t.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  for (const char* stage : {"gbuffer", "light_samples", "voxelize", "gather", "compose", "readback"}) {
+    ASSERT_TRUE(j.contains(stage)) << stage << " in " << j.dump();
+    EXPECT_GE(j[stage].get<double>(), 0.0);
+  }
+}
+
+TEST_F(CliTest, ViewsAndExplicitCameraAndJpeg) {
+  const Result a = run_cli("render --size 64x64 --vpls 16 --view albedo -o a.png", dir_);
+  const Result b = run_cli("render --size 64x64 --vpls 16 --eye 0,1,3 --target 0,1,0 --fov 60 -o b.jpg", dir_);
+  ASSERT_EQ(a.status, 0) << a.output;
+  ASSERT_EQ(b.status, 0) << b.output;
+  EXPECT_EQ(read("a.png").width, 64);
+  EXPECT_EQ(read("b.jpg").height, 64);
+}
+
+TEST_F(CliTest, SharedSceneFromFile) {
+  const Result r = run_cli("render --size 64x64 --vpls 16 --scene '" AREALIGHT_SHARED_SCENES
+                           "/emission-strength/14_emission_strength.gltf' -o e.png",
+                           dir_);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(read("e.png").width, 64);
+}
+
+TEST_F(CliTest, BadArgumentsSayWhatIsWrongAndFail) {
+  struct Case {
+    const char* args;
+    const char* mentions;
+  };
+  const Case cases[] = {
+      {"render --size 0x5", "width"},
+      {"render --size big", "--size"},
+      {"render --vpls 5000", "vpls"},
+      {"render --mode sideways", "sideways"},
+      {"render --view nope", "nope"},
+      {"render --eye 1,2", "--eye"},
+      {"render --eye 0,0,1", "--target"},
+      {"render -o out.bmp", ".png"},
+      {"render --camera nobody", "nobody"},
+      {"render --scene missing.glb", "missing.glb"},
+      {"render --frobnicate", "--frobnicate"},
+      {"render --reference sometimes", "sometimes"},
+      {"explode", "explode"},
+  };
+  for (const Case& c : cases) {
+    const Result r = run_cli(c.args, dir_);
+    EXPECT_NE(r.status, 0) << c.args;
+    EXPECT_NE(r.output.find(c.mentions), std::string::npos) << c.args << " said: " << r.output;
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "render.png"));
+}
+
+TEST_F(CliTest, CpuReferenceRenders) {
+  const Result r = run_cli("render --size 48x48 --vpls 16 --reference exact -o ref.png", dir_);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(read("ref.png").width, 48);
+}
+
+}  // namespace
+}  // namespace arealight
