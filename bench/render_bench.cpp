@@ -159,8 +159,8 @@ int main(int argc, char** argv) {
   std::printf("device: %s (%s)\nscene: %s, %zu triangles; median of %d frames after %d warm-up\n\n",
               info.renderer.c_str(), info.version.c_str(), scene_name.c_str(), scene.triangle_count(),
               frames, warmup);
-  std::printf("%-6s %-5s %-10s %-8s %9s %8s %8s %9s %9s  %s\n", "size", "vpls", "visibility", "mode",
-              "frame_ms", "fps", "speedup", "psnr_lin", "psnr_img", "stages (ms)");
+  std::printf("%-6s %-5s %-10s %-8s %9s %8s %8s %7s %9s %9s  %s\n", "size", "vpls", "visibility", "mode",
+              "frame_ms", "fps", "speedup", "marked", "psnr_lin", "psnr_img", "stages (ms)");
   std::fflush(stdout);
   for (Visibility vis : visibilities) {
     for (int size : sizes) {
@@ -197,8 +197,10 @@ int main(int argc, char** argv) {
           }
           const double fps = 1000.0 / std::max(r->frame_ms, 1e-6);
           const double speedup = is_multi ? full.frame_ms / std::max(multi.frame_ms, 1e-6) : 1.0;
-          std::printf("%-6d %-5d %-10s %-8s %9.2f %8.2f %8.2f %9s %9s  %s\n", size, vpls, to_string(vis),
-                      is_multi ? "multires" : "full", r->frame_ms, fps, speedup,
+          char marked[16];
+          std::snprintf(marked, sizeof marked, "%.1f%%", 100.0 * r->marked);
+          std::printf("%-6d %-5d %-10s %-8s %9.2f %8.2f %8.2f %7s %9s %9s  %s\n", size, vpls, to_string(vis),
+                      is_multi ? "multires" : "full", r->frame_ms, fps, speedup, marked,
                       is_multi ? std::to_string(psnr_lin).substr(0, 5).c_str() : "-",
                       is_multi ? std::to_string(psnr_img).substr(0, 5).c_str() : "-", stages.str().c_str());
           std::fflush(stdout);
@@ -220,6 +222,27 @@ int main(int argc, char** argv) {
       }
     }
   }
+  // The stencil is what skips the work: the gather's time against the share of marked texels, the
+  // share set by the coarsest level (levels 0: every pixel marked at level 0).
+  {
+    RenderSettings rs;
+    rs.width = rs.height = sizes.empty() ? 256 : sizes.back();
+    rs.vpls = 256;
+    rs.visibility = Visibility::none;
+    const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
+    std::printf("\ngather time against marked texels (%dx%d, 256 VPLs, no visibility)\n", rs.width, rs.height);
+    std::printf("%-7s %10s %10s %14s\n", "levels", "marked", "gather_ms", "ms_per_marked%");
+    out["stencil"] = nlohmann::json::array();
+    for (int levels = 0; levels <= 6; ++levels) {
+      rs.levels = levels;
+      const Run r = measure(pipeline, *gpu, scene, cam, rs, warmup, std::max(3, frames / 2));
+      const double g = r.stage_ms.at("gather");
+      std::printf("%-7d %9.1f%% %10.2f %14.3f\n", levels, 100.0 * r.marked, g, g / std::max(100.0 * r.marked, 1e-9));
+      out["stencil"].push_back({{"levels", levels}, {"marked_fraction", r.marked}, {"gather_ms", g}});
+    }
+    std::fflush(stdout);
+  }
+
   // Error of the GPU images against the CPU references (same VPLs with exact visibility; and a
   // converged 64x64 VPLs per light), at a size the CPU renders in seconds.
   if (reference_size > 0) {
