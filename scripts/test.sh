@@ -1,9 +1,21 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds (Release, warnings as errors) and runs every test with CTest.
-# Extra arguments go to ctest (e.g. `scripts/test.sh -L unit` for the fast set).
+# Installs what is missing, builds (Release, warnings as errors) and runs every test with CTest;
+# then builds the unit tests with AddressSanitizer + UndefinedBehaviorSanitizer and runs them.
+# Arguments go to ctest (e.g. `scripts/test.sh -L unit` for the fast set); with arguments, or with
+# AREALIGHT_SKIP_SANITIZE=1, the sanitizer stage is skipped.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${BUILD_DIR:-$root/build}"
 "$root/scripts/setup.sh"
-cd "$build"
-ctest --output-on-failure --parallel "$(nproc)" --timeout 900 "$@"
+(cd "$build" && ctest --output-on-failure --parallel "$(nproc)" --timeout 900 "$@")
+
+if [ "$#" -eq 0 ] && [ "${AREALIGHT_SKIP_SANITIZE:-0}" != "1" ]; then
+  asan="$root/build-asan"
+  echo "== unit tests under ASan + UBSan ($asan)"
+  cmake -S "$root" -B "$asan" -G Ninja -DCMAKE_BUILD_TYPE=Debug -DAREALIGHT_SANITIZE=ON \
+        -DAREALIGHT_WERROR=ON >/dev/null
+  cmake --build "$asan" --parallel "$(nproc)" --target test_unit
+  # The suppression covers a leak inside OpenImageIO when libpng aborts on a corrupt file.
+  LSAN_OPTIONS="suppressions=$root/tests/lsan.supp" UBSAN_OPTIONS="print_stacktrace=1" \
+    "$asan/tests/test_unit" --gtest_brief=1
+fi
