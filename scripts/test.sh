@@ -1,14 +1,12 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds (Release, warnings as errors) and runs every test with CTest;
-# then builds the unit tests with AddressSanitizer + UndefinedBehaviorSanitizer and runs them.
+# Installs what is missing, builds (Release, warnings as errors), builds the unit tests with
+# AddressSanitizer + UndefinedBehaviorSanitizer and runs them, then runs every test with CTest.
 # Arguments go to ctest (e.g. `scripts/test.sh -L unit` for the fast set); with arguments, or with
 # AREALIGHT_SKIP_SANITIZE=1, the sanitizer stage is skipped.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${BUILD_DIR:-$root/build}"
 "$root/scripts/setup.sh"
-(cd "$build" && ctest --output-on-failure --parallel "$(nproc)" --timeout 900 "$@")
-
 if [ "$#" -eq 0 ] && [ "${AREALIGHT_SKIP_SANITIZE:-0}" != "1" ]; then
   asan="$root/build-asan"
   echo "== unit tests under ASan + UBSan ($asan)"
@@ -19,3 +17,5 @@ if [ "$#" -eq 0 ] && [ "${AREALIGHT_SKIP_SANITIZE:-0}" != "1" ]; then
   LSAN_OPTIONS="suppressions=$root/tests/lsan.supp" UBSAN_OPTIONS="print_stacktrace=1" \
     "$asan/tests/test_unit" --gtest_brief=1
 fi
+
+(cd "$build" && ctest --output-on-failure --parallel "$(nproc)" --timeout 900 "$@")
