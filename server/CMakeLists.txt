@@ -12,6 +12,8 @@ if(AREALIGHT_DAEMON_SOURCES)
   target_compile_options(arealight_daemon PRIVATE ${AREALIGHT_WARNINGS})
   target_link_libraries(arealight_daemon PUBLIC arealight_renderer PkgConfig::HTTPLIB
                         nlohmann_json::nlohmann_json Threads::Threads)
+  # Light videos are decoded with OpenImageIO's movie reader (renderer/image has no video API).
+  target_link_libraries(arealight_daemon PRIVATE PkgConfig::OIIO)
   target_compile_definitions(arealight_daemon PUBLIC AREALIGHT_PROTO_DIR="${PROJECT_SOURCE_DIR}/proto")
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/daemon/main.cpp)
     add_executable(arealightd ${CMAKE_CURRENT_SOURCE_DIR}/daemon/main.cpp)

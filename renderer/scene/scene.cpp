@@ -94,6 +94,7 @@ int Scene::add_rect_light(const std::string& light_name, glm::vec3 center, glm::
   materials.push_back(m);
   const int prim_index = int(primitives.size());
   primitives.push_back(prim);
+  ++geometry_version;  // GPU copies re-upload the vertices and indices
 
   finalize();
   for (std::size_t i = 0; i < lights.size(); ++i) {

@@ -1,0 +1,136 @@
+#include "server/daemon/api.h"
+
+#include <httplib.h>
+
+#include <cmath>
+
+namespace arealight::daemon {
+
+json error_json(const std::string& code, const std::string& message, const std::string& field) {
+  json e = {{"code", code}, {"message", message}};
+  e["field"] = field.empty() ? json(nullptr) : json(field);
+  return {{"error", e}};
+}
+
+void send_json(httplib::Response& res, const json& body, int status) {
+  res.status = status;
+  // Replace invalid UTF-8 (a client's own bytes echoed back) instead of throwing.
+  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
+}
+
+void send_error(httplib::Response& res, const ApiError& e) {
+  send_json(res, error_json(e.code, e.message, e.field), e.status);
+}
+
+const char* default_error_code(int status) {
+  switch (status) {
+    case 400:
+      return "invalid_argument";
+    case 401:
+      return "unauthenticated";
+    case 404:
+      return "not_found";
+    case 405:
+      return "method_not_allowed";
+    case 409:
+      return "conflict";
+    case 413:
+      return "payload_too_large";
+    case 415:
+      return "unsupported_media_type";
+    case 429:
+      return "queue_full";
+    case 503:
+      return "unavailable";
+    default:
+      return status >= 500 ? "internal" : "error";
+  }
+}
+
+json parse_json_object(const std::string& body) {
+  if (body.find_first_not_of(" \t\r\n") == std::string::npos) return json::object();
+  json j = json::parse(body, nullptr, false);
+  if (j.is_discarded()) bad_request("", "the body is not valid JSON");
+  if (!j.is_object()) bad_request("", "the body must be a JSON object");
+  return j;
+}
+
+namespace {
+
+std::string join(const std::string& prefix, const std::string& key) {
+  return prefix.empty() ? key : prefix + "." + key;
+}
+
+float finite(const json& v, const std::string& path) {
+  if (!v.is_number()) bad_request(path, path + " must be a number");
+  const double d = v.get<double>();
+  if (!std::isfinite(d) || std::abs(d) > 1e30) bad_request(path, path + " must be a finite number");
+  return float(d);
+}
+
+}  // namespace
+
+void reject_unknown(const json& obj, std::initializer_list<const char*> known,
+                    const std::string& prefix) {
+  for (auto it = obj.begin(); it != obj.end(); ++it) {
+    bool ok = false;
+    for (const char* k : known) ok = ok || it.key() == k;
+    if (!ok) bad_request(join(prefix, it.key()), "unknown field '" + join(prefix, it.key()) + "'");
+  }
+}
+
+std::optional<double> opt_number(const json& obj, const char* key, const std::string& path) {
+  auto it = obj.find(key);
+  if (it == obj.end() || it->is_null()) return std::nullopt;
+  return double(finite(*it, path));
+}
+
+std::optional<long long> opt_integer(const json& obj, const char* key, const std::string& path) {
+  auto it = obj.find(key);
+  if (it == obj.end() || it->is_null()) return std::nullopt;
+  if (it->is_number_integer()) return it->get<long long>();
+  if (it->is_number_float()) {
+    const double d = it->get<double>();
+    if (std::isfinite(d) && d == std::floor(d) && std::abs(d) < 1e15) return (long long)d;
+  }
+  bad_request(path, path + " must be an integer");
+}
+
+std::optional<std::string> opt_string(const json& obj, const char* key, const std::string& path) {
+  auto it = obj.find(key);
+  if (it == obj.end() || it->is_null()) return std::nullopt;
+  if (!it->is_string()) bad_request(path, path + " must be a string");
+  return it->get<std::string>();
+}
+
+namespace {
+template <int N>
+std::optional<glm::vec<N, float>> opt_vec(const json& obj, const char* key,
+                                          const std::string& path) {
+  auto it = obj.find(key);
+  if (it == obj.end() || it->is_null()) return std::nullopt;
+  if (!it->is_array() || it->size() != N) {
+    bad_request(path, path + " must be an array of " + std::to_string(N) + " numbers");
+  }
+  glm::vec<N, float> v;
+  for (int i = 0; i < N; ++i) v[i] = finite((*it)[std::size_t(i)], path);
+  return v;
+}
+}  // namespace
+
+std::optional<glm::vec3> opt_vec3(const json& obj, const char* key, const std::string& path) {
+  return opt_vec<3>(obj, key, path);
+}
+std::optional<glm::vec2> opt_vec2(const json& obj, const char* key, const std::string& path) {
+  return opt_vec<2>(obj, key, path);
+}
+std::optional<glm::quat> opt_quat(const json& obj, const char* key, const std::string& path) {
+  auto v = opt_vec<4>(obj, key, path);
+  if (!v) return std::nullopt;
+  if (glm::length(*v) < 1e-6f) bad_request(path, path + " must be a non-zero quaternion");
+  return glm::normalize(glm::quat((*v).w, (*v).x, (*v).y, (*v).z));
+}
+
+json to_json(const glm::vec3& v) { return json::array({v.x, v.y, v.z}); }
+
+}  // namespace arealight::daemon

@@ -1,0 +1,364 @@
+#include "server/daemon/daemon.h"
+
+#include <httplib.h>
+
+#include <cstdio>
+#include <ctime>
+#include <iostream>
+#include <regex>
+
+#include "renderer/scene/demo.h"
+#include "server/daemon/api.h"
+#include "server/daemon/connection.h"
+#include "server/daemon/frame_request.h"
+
+namespace arealight::daemon {
+
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+// Per-request state for the logger, which cpp-httplib calls on the worker thread that served it.
+thread_local Clock::time_point tl_start{};
+thread_local const char* tl_route = nullptr;
+
+// "/v1/scenes/{id}/render" -> "/v1/scenes/([^/]+)/render" and the parameter names in order.
+std::string route_regex(const std::string& path, std::vector<std::string>& names) {
+  std::string out;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    if (path[i] == '{') {
+      const std::size_t end = path.find('}', i);
+      names.push_back(path.substr(i + 1, end - i - 1));
+      out += "([^/]+)";
+      i = end;
+    } else if (std::string("().[]*+?^$\\|").find(path[i]) != std::string::npos) {
+      out += '\\';
+      out += path[i];
+    } else {
+      out += path[i];
+    }
+  }
+  return out;
+}
+
+bool equal_constant_time(const std::string& a, const std::string& b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    diff |= std::uint8_t(a[i] ^ b[i % (b.size() ? b.size() : 1)]);
+  return diff == 0;
+}
+
+std::string utc_now() {
+  char buf[32];
+  std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+// Percent-decoding a path segment (ids may be any of [A-Za-z0-9._-] but clients may escape).
+std::string decode_segment(const std::string& s) {
+  std::string out;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '%' && i + 2 < s.size() && std::isxdigit((unsigned char)s[i + 1]) &&
+        std::isxdigit((unsigned char)s[i + 2])) {
+      out += char(std::stoi(s.substr(i + 1, 2), nullptr, 16));
+      i += 2;
+    } else {
+      out += s[i];
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+const std::vector<Route>& route_table() {
+  static const std::vector<Route> routes = {
+      {"GET", "/v1/health", &Daemon::health},
+      {"GET", "/metrics", &Daemon::metrics},
+      {"GET", "/v1/scenes", &Daemon::list_scenes},
+      {"POST", "/v1/scenes", &Daemon::create_scene},
+      {"PUT", "/v1/scenes/{id}", &Daemon::put_scene},
+      {"GET", "/v1/scenes/{id}", &Daemon::get_scene},
+      {"DELETE", "/v1/scenes/{id}", &Daemon::delete_scene},
+      {"GET", "/v1/scenes/{id}/lights", &Daemon::list_lights},
+      {"POST", "/v1/scenes/{id}/lights", &Daemon::add_light},
+      {"PUT", "/v1/scenes/{id}/lights/{light}/texture", &Daemon::put_light_texture},
+      {"POST", "/v1/scenes/{id}/render", &Daemon::render},
+      {"POST", "/v1/scenes/{id}/paths", &Daemon::create_path},
+      {"GET", "/v1/scenes/{id}/paths/{path}/stream", &Daemon::stream_path},
+      {"POST", "/v1/scenes/{id}/sessions", &Daemon::create_session},
+      {"PUT", "/v1/scenes/{id}/sessions/{session}/camera", &Daemon::put_session_camera},
+      {"GET", "/v1/scenes/{id}/sessions/{session}/stream", &Daemon::stream_session},
+      {"DELETE", "/v1/scenes/{id}/sessions/{session}", &Daemon::delete_session},
+  };
+  return routes;
+}
+
+Daemon::Daemon(Options options)
+    : options_(std::move(options)),
+      server_(std::make_unique<httplib::Server>()),
+      queue_(options_.queue, options_.gpu),
+      store_(options_.max_scenes_mb << 20),
+      started_(Clock::now()) {
+  queue_.on_upload = [this](SceneEntry& e) { store_.enforce_budget(e.id); };
+}
+
+Daemon::~Daemon() {
+  stop();
+  queue_.stop();
+}
+
+double Daemon::uptime_s() const {
+  return std::chrono::duration<double>(Clock::now() - started_).count();
+}
+
+int Daemon::start(std::string& error) {
+  queue_.start();
+  bool replaced = false;
+  store_.put("demo", make_demo_scene(), replaced);
+  install_routes();
+  int port = options_.port;
+  if (port == 0) {
+    port = server_->bind_to_any_port(options_.host);
+    if (port < 0) port = -1;
+  } else if (!server_->bind_to_port(options_.host, port)) {
+    port = -1;
+  }
+  if (port < 0) error = "cannot listen on " + options_.host + ":" + std::to_string(options_.port);
+  return port;
+}
+
+void Daemon::serve() {
+  if (!stopping_) server_->listen_after_bind();  // a signal during start-up: do not listen at all
+  queue_.stop();
+}
+
+void Daemon::stop() {
+  if (stopping_.exchange(true)) return;
+  server_->stop();
+}
+
+bool Daemon::authorized(const httplib::Request& req) const {
+  if (options_.token.empty()) return true;
+  const std::string h = req.get_header_value("Authorization");
+  const std::string prefix = "Bearer ";
+  if (h.size() > prefix.size() && h.compare(0, prefix.size(), prefix) == 0) {
+    return equal_constant_time(h.substr(prefix.size()), options_.token);
+  }
+  // A plain <img> cannot send headers: a stream may carry the token in the query instead.
+  if (req.has_param("access_token")) {
+    return equal_constant_time(req.get_param_value("access_token"), options_.token);
+  }
+  return false;
+}
+
+void Daemon::add_cors_headers(const httplib::Request& req, httplib::Response& res) const {
+  if (options_.cors.empty() || !req.has_header("Origin")) return;
+  const std::string origin = req.get_header_value("Origin");
+  bool allowed = false;
+  for (const std::string& o : options_.cors) allowed = allowed || o == "*" || o == origin;
+  if (!allowed) return;
+  res.set_header("Access-Control-Allow-Origin", origin);
+  res.set_header("Vary", "Origin");
+  res.set_header("Access-Control-Expose-Headers",
+                 "Server-Timing, Location, Retry-After, X-Frame-Index, X-Scene-Time");
+  res.set_header("Timing-Allow-Origin", origin);
+}
+
+void Daemon::install_routes() {
+  httplib::Server& svr = *server_;
+  const int threads = options_.threads;
+  svr.new_task_queue = [threads] { return new httplib::ThreadPool(std::size_t(threads)); };
+  svr.set_payload_max_length(options_.max_upload_mb << 20);
+  // Headers and body go out as separate writes: without this, Nagle + delayed ACK add ~40 ms.
+  svr.set_tcp_nodelay(true);
+  svr.set_keep_alive_timeout(2);  // an idle keep-alive connection holds a worker this long
+  svr.set_read_timeout(10);
+  svr.set_write_timeout(10);
+
+  svr.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+    tl_start = Clock::now();
+    tl_route = nullptr;
+    add_cors_headers(req, res);
+    if (req.method == "OPTIONS" && !options_.cors.empty()) {
+      res.status = 204;
+      res.set_header("Access-Control-Allow-Methods", "GET, POST, PUT, DELETE, OPTIONS");
+      res.set_header("Access-Control-Allow-Headers", "Authorization, Content-Type, Accept");
+      res.set_header("Access-Control-Max-Age", "600");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    if (req.path != "/v1/health" && !authorized(req)) {
+      res.set_header("WWW-Authenticate", "Bearer");
+      res.set_header("Connection", "close");  // the body, if any, is left unread
+      send_error(res, ApiError(401, "unauthenticated", "a valid bearer token is required"));
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
+
+  svr.set_error_handler(httplib::Server::HandlerWithResponse(
+      [this](const httplib::Request& req, httplib::Response& res) {
+        if (!res.body.empty() || res.content_provider_)
+          return httplib::Server::HandlerResponse::Unhandled;
+        std::string message;
+        switch (res.status) {
+          case 404:
+            message = "no route " + req.method + " " + req.path;
+            break;
+          case 413:
+            message = "the body exceeds this daemon's --max-upload-mb " +
+                      std::to_string(options_.max_upload_mb) + " MB";
+            break;
+          case 400:
+            message = "malformed request";
+            break;
+          default:
+            message = "error " + std::to_string(res.status);
+        }
+        send_json(res, error_json(default_error_code(res.status), message, ""), res.status);
+        return httplib::Server::HandlerResponse::Handled;
+      }));
+
+  svr.set_exception_handler(
+      [](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
+        send_error(res, ApiError(500, "internal", "internal error"));
+      });
+
+  svr.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
+    const double seconds = tl_start == Clock::time_point{}
+                               ? 0.0
+                               : std::chrono::duration<double>(Clock::now() - tl_start).count();
+    const char* route = tl_route ? tl_route : "unmatched";
+    metrics_.observe_request(req.method, route, res.status, seconds);
+    if (!options_.quiet) {
+      char line[512];
+      std::snprintf(line, sizeof line, "%s %s:%d \"%s %.200s\" %d %zu %.1fms\n", utc_now().c_str(),
+                    req.remote_addr.c_str(), req.remote_port, req.method.c_str(), req.path.c_str(),
+                    res.status, res.body.size(), seconds * 1000.0);
+      std::cerr << line << std::flush;
+    }
+    tl_start = {};
+    tl_route = nullptr;
+  });
+
+  for (const Route& r : route_table()) {
+    auto names = std::make_shared<std::vector<std::string>>();
+    const std::string pattern = route_regex(r.path, *names);
+    const char* path = r.path;
+    auto handler_fn = r.handler;
+    auto handler = [this, names, path, handler_fn](const httplib::Request& req,
+                                                   httplib::Response& res) {
+      tl_route = path;
+      try {
+        PathParams params;
+        for (std::size_t i = 0; i < names->size() && i + 1 < req.matches.size(); ++i) {
+          params[(*names)[i]] = decode_segment(req.matches[i + 1].str());
+        }
+        (this->*handler_fn)(req, res, params);
+      } catch (const ApiError& e) {
+        if (e.status == 429) {
+          res.set_header("Retry-After", "1");
+          metrics_.queue_rejected();
+        }
+        send_error(res, e);
+      } catch (const json::exception& e) {
+        send_error(res,
+                   ApiError(400, "invalid_argument", std::string("bad JSON value: ") + e.what()));
+      } catch (const std::bad_alloc&) {
+        send_error(
+            res, ApiError(413, "payload_too_large", "the request needs more memory than allowed"));
+      } catch (const std::exception& e) {
+        send_error(res, ApiError(500, "internal", e.what()));
+      }
+    };
+    const std::string m = r.method;
+    if (m == "GET")
+      svr.Get(pattern, handler);
+    else if (m == "POST")
+      svr.Post(pattern, handler);
+    else if (m == "PUT")
+      svr.Put(pattern, handler);
+    else if (m == "DELETE")
+      svr.Delete(pattern, handler);
+  }
+}
+
+std::shared_ptr<RenderJob> Daemon::submit_frame(const std::shared_ptr<SceneEntry>& entry,
+                                                const Camera& camera,
+                                                const RenderSettings& settings, double time, int fd,
+                                                bool blocking) {
+  if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
+  if (!queue_.gl().ok) throw ApiError(503, "unavailable", "no GL context: " + queue_.gl().error);
+  auto job = std::make_shared<RenderJob>();
+  job->scene = entry;
+  job->camera = camera;
+  job->settings = settings;
+  job->time = time;
+  if (blocking) {
+    if (!queue_.submit_blocking(job, [&] { return !stopping_ && !peer_closed(fd); })) {
+      if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
+      return nullptr;
+    }
+  } else if (!queue_.submit(job)) {
+    throw ApiError(429, "queue_full",
+                   "the render queue is full (" + std::to_string(queue_.capacity()) +
+                       " waiting); retry later");
+  }
+  return job;
+}
+
+bool Daemon::await_frame(RenderJob& job, int fd) {
+  while (!job.wait_for(std::chrono::milliseconds(20))) {
+    if (peer_closed(fd)) {
+      job.cancel = true;  // skipped if still queued; a running frame finishes
+      metrics_.job_cancelled();
+      return false;
+    }
+  }
+  switch (job.state()) {
+    case RenderJob::State::cancelled:
+      if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
+      return false;
+    case RenderJob::State::failed:
+      throw ApiError(500, "render_failed", "the render failed: " + job.error);
+    default:
+      return true;
+  }
+}
+
+void Daemon::record_frame(const RenderJob& job, double encode_ms) {
+  for (const StageTiming& s : job.frame.timings) metrics_.observe_stage(s.name, s.ms);
+  metrics_.observe_frame(job.queue_ms, encode_ms);
+}
+
+void Daemon::health(const httplib::Request&, httplib::Response& res, const PathParams&) {
+  const GlInfo& gl = queue_.gl();
+  json g = gl.ok
+               ? json{{"platform", gl.platform}, {"device", gl.device},   {"vendor", gl.vendor},
+                      {"renderer", gl.renderer}, {"version", gl.version}, {"software", gl.software}}
+               : json{{"error", gl.error}};
+  json body = {{"status", gl.ok ? (stopping_ ? "stopping" : "ok") : "unavailable"},
+               {"version", "0.1.0"},
+               {"uptime_s", uptime_s()},
+               {"gl", g},
+               {"queue", {{"depth", queue_.depth()}, {"capacity", queue_.capacity()}}},
+               {"scenes", store_.count()}};
+  send_json(res, body, gl.ok ? 200 : 503);
+}
+
+void Daemon::metrics(const httplib::Request&, httplib::Response& res, const PathParams&) {
+  Gauges g;
+  g.uptime_s = uptime_s();
+  g.queue_depth = queue_.depth();
+  g.queue_capacity = queue_.capacity();
+  g.scenes = store_.count();
+  g.bytes_held = store_.bytes_held();
+  g.evictions = store_.evictions();
+  g.open_streams = open_streams_;
+  res.set_content(metrics_.render(g), "text/plain; version=0.0.4");
+}
+
+}  // namespace arealight::daemon

@@ -1,0 +1,97 @@
+// arealightd: the HTTP face of the renderer. Routes parse and validate, the render queue renders,
+// HTTP threads encode and stream.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "server/daemon/metrics.h"
+#include "server/daemon/options.h"
+#include "server/daemon/render_queue.h"
+#include "server/daemon/scene_store.h"
+
+namespace httplib {
+class Server;
+struct Request;
+struct Response;
+}  // namespace httplib
+
+namespace arealight::daemon {
+
+// Path parameters by the names the route's pattern gives them ("{id}" -> "id").
+using PathParams = std::map<std::string, std::string>;
+
+class Daemon;
+struct Route {
+  const char* method;  // GET, POST, PUT, DELETE
+  const char* path;    // as the OpenAPI document spells it: /v1/scenes/{id}
+  void (Daemon::*handler)(const httplib::Request&, httplib::Response&, const PathParams&);
+};
+
+// The API's table of contents: every route the daemon registers, and nothing else.
+const std::vector<Route>& route_table();
+
+class Daemon {
+ public:
+  explicit Daemon(Options options);
+  ~Daemon();
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  // Starts the render thread and binds; returns the port (the picked one for port 0) or -1.
+  int start(std::string& error);
+  // Serves until stop(); returns when the listener closed and the workers finished.
+  void serve();
+  // Stops accepting, ends streams after their current frame, cancels waiting jobs. Thread-safe.
+  void stop();
+
+  // Handlers (public so the route table can name them).
+  void health(const httplib::Request&, httplib::Response&, const PathParams&);
+  void metrics(const httplib::Request&, httplib::Response&, const PathParams&);
+  void list_scenes(const httplib::Request&, httplib::Response&, const PathParams&);
+  void create_scene(const httplib::Request&, httplib::Response&, const PathParams&);
+  void put_scene(const httplib::Request&, httplib::Response&, const PathParams&);
+  void get_scene(const httplib::Request&, httplib::Response&, const PathParams&);
+  void delete_scene(const httplib::Request&, httplib::Response&, const PathParams&);
+  void list_lights(const httplib::Request&, httplib::Response&, const PathParams&);
+  void add_light(const httplib::Request&, httplib::Response&, const PathParams&);
+  void put_light_texture(const httplib::Request&, httplib::Response&, const PathParams&);
+  void render(const httplib::Request&, httplib::Response&, const PathParams&);
+  void create_path(const httplib::Request&, httplib::Response&, const PathParams&);
+  void stream_path(const httplib::Request&, httplib::Response&, const PathParams&);
+  void create_session(const httplib::Request&, httplib::Response&, const PathParams&);
+  void put_session_camera(const httplib::Request&, httplib::Response&, const PathParams&);
+  void stream_session(const httplib::Request&, httplib::Response&, const PathParams&);
+  void delete_session(const httplib::Request&, httplib::Response&, const PathParams&);
+
+ private:
+  void install_routes();
+  bool authorized(const httplib::Request& req) const;
+  void add_cors_headers(const httplib::Request& req, httplib::Response& res) const;
+  std::shared_ptr<SceneEntry> store_scene(const std::string& id, const httplib::Request& req,
+                                          bool& replaced);
+  // Queues one frame. Throws ApiError 429 (queue full, unless `blocking`: then waits for room),
+  // 503 (stopping, no GL). Null when `fd`'s client went away while waiting for room.
+  std::shared_ptr<RenderJob> submit_frame(const std::shared_ptr<SceneEntry>& entry,
+                                          const Camera& camera, const RenderSettings& settings,
+                                          double time, int fd, bool blocking);
+  // Waits for it, cancelling when `fd`'s client goes away (then false). Throws 500 on failure.
+  bool await_frame(RenderJob& job, int fd);
+  void record_frame(const RenderJob& job, double encode_ms);
+  double uptime_s() const;
+
+  Options options_;
+  std::unique_ptr<httplib::Server> server_;
+  RenderQueue queue_;
+  SceneStore store_;
+  Metrics metrics_;
+  std::atomic<bool> stopping_{false};
+  std::atomic<int> open_streams_{0};
+  std::chrono::steady_clock::time_point started_;
+};
+
+}  // namespace arealight::daemon

@@ -1,0 +1,379 @@
+#include "server/daemon/frame_request.h"
+
+#include <httplib.h>
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+
+namespace arealight::daemon {
+
+namespace {
+
+template <typename E>
+void parse_enum(const json& obj, const char* key, const std::string& path, E& out,
+                const char* allowed) {
+  if (auto s = opt_string(obj, key, path)) {
+    if (!parse(*s, out)) bad_request(path, path + " must be one of " + allowed);
+  }
+}
+
+int int_field(const json& obj, const char* key, const std::string& path, int current) {
+  auto v = opt_integer(obj, key, path);
+  if (!v) return current;
+  if (*v < -1000000000LL || *v > 1000000000LL) bad_request(path, path + " is out of range");
+  return int(*v);
+}
+
+float float_field(const json& obj, const char* key, const std::string& path, float current) {
+  auto v = opt_number(obj, key, path);
+  return v ? float(*v) : current;
+}
+
+void parse_settings(const json& s, RenderSettings& out) {
+  if (!s.is_object()) bad_request("settings", "settings must be an object");
+  reject_unknown(s,
+                 {"mode", "vpls", "levels", "depth_threshold", "normal_threshold", "normal_spread",
+                  "visibility", "voxels", "voxel_res", "march_samples", "march",
+                  "visibility_threshold", "visibility_level", "exposure"},
+                 "settings");
+  parse_enum(s, "mode", "settings.mode", out.mode, "multires, full");
+  out.vpls = int_field(s, "vpls", "settings.vpls", out.vpls);
+  out.levels = int_field(s, "levels", "settings.levels", out.levels);
+  out.depth_threshold =
+      float_field(s, "depth_threshold", "settings.depth_threshold", out.depth_threshold);
+  out.normal_threshold =
+      float_field(s, "normal_threshold", "settings.normal_threshold", out.normal_threshold);
+  out.normal_spread = float_field(s, "normal_spread", "settings.normal_spread", out.normal_spread);
+  parse_enum(s, "visibility", "settings.visibility", out.visibility, "none, voxel");
+  parse_enum(s, "voxels", "settings.voxels", out.voxels, "frustum, world");
+  out.voxel_res = int_field(s, "voxel_res", "settings.voxel_res", out.voxel_res);
+  out.march_samples = int_field(s, "march_samples", "settings.march_samples", out.march_samples);
+  parse_enum(s, "march", "settings.march", out.march, "jitter, dda");
+  out.visibility_threshold = float_field(s, "visibility_threshold", "settings.visibility_threshold",
+                                         out.visibility_threshold);
+  out.visibility_level =
+      int_field(s, "visibility_level", "settings.visibility_level", out.visibility_level);
+  out.exposure = float_field(s, "exposure", "settings.exposure", out.exposure);
+}
+
+void parse_camera_fields(const json& obj, CameraSpec& spec, const std::string& prefix) {
+  const std::string p = prefix.empty() ? "" : prefix + ".";
+  if (auto v = opt_vec3(obj, "eye", p + "eye")) spec.eye = v;
+  if (auto v = opt_vec3(obj, "target", p + "target")) spec.target = v;
+  if (auto v = opt_vec3(obj, "up", p + "up")) {
+    if (glm::length(*v) < 1e-6f) bad_request(p + "up", p + "up must be a non-zero vector");
+    spec.up = v;
+  }
+  if (auto v = opt_number(obj, "fov", p + "fov")) {
+    if (!(*v > 0.0 && *v < 180.0)) bad_request(p + "fov", p + "fov must be in (0, 180) degrees");
+    spec.fov = float(*v);
+  }
+}
+
+std::string field_path(const std::string& f) {
+  if (f.empty() || f == "width" || f == "height" || f == "view") return f;
+  return "settings." + f;
+}
+
+}  // namespace
+
+void check_frame_limits(const RenderSettings& s, const Options& limits) {
+  std::string field, message;
+  if (!validate(s, field, message)) bad_request(field_path(field), message);
+  if (s.width <= 0 || s.height <= 0) bad_request("width", "width and height must be positive");
+  if ((long long)s.width * (long long)s.height > limits.max_pixels) {
+    bad_request("width", "width x height = " + std::to_string((long long)s.width * s.height) +
+                             " exceeds this daemon's --max-pixels " +
+                             std::to_string(limits.max_pixels));
+  }
+  if (s.vpls > limits.max_vpls) {
+    bad_request("settings.vpls",
+                "vpls exceeds this daemon's --max-vpls " + std::to_string(limits.max_vpls));
+  }
+}
+
+FrameRequest parse_frame_request(const json& body, const FrameRequest& base, const Options& limits,
+                                 ImageFormat* format) {
+  FrameRequest r = base;
+  if (format) {
+    reject_unknown(body, {"camera", "eye", "target", "up", "fov", "width", "height", "settings",
+                          "view", "time", "format"});
+  } else {
+    reject_unknown(body, {"camera", "eye", "target", "up", "fov", "width", "height", "settings",
+                          "view", "time"});
+  }
+  if (auto it = body.find("camera"); it != body.end() && !it->is_null()) {
+    r.camera = {};  // a new camera replaces the old one whole
+    if (it->is_string()) {
+      r.camera.name = it->get<std::string>();
+    } else if (it->is_object()) {
+      reject_unknown(*it, {"name", "eye", "target", "up", "fov"}, "camera");
+      r.camera.name = opt_string(*it, "name", "camera.name");
+      parse_camera_fields(*it, r.camera, "camera");
+    } else {
+      bad_request("camera", "camera must be a camera name or an object with eye/target/up/fov");
+    }
+  }
+  parse_camera_fields(body, r.camera, "");
+  if (r.camera.eye && r.camera.target && glm::length(*r.camera.eye - *r.camera.target) < 1e-6f) {
+    bad_request("target", "target must differ from eye");
+  }
+  r.settings.width = int_field(body, "width", "width", r.settings.width);
+  r.settings.height = int_field(body, "height", "height", r.settings.height);
+  if (auto it = body.find("settings"); it != body.end() && !it->is_null())
+    parse_settings(*it, r.settings);
+  parse_enum(body, "view", "view", r.settings.view,
+             "final, albedo, normal, depth, emission, irradiance, visibility, levels, refinement, "
+             "discontinuities");
+  if (auto t = opt_number(body, "time", "time")) {
+    if (*t < 0) bad_request("time", "time must not be negative");
+    r.time = *t;
+  }
+  if (format) {
+    if (auto f = opt_string(body, "format", "format")) {
+      if (!parse_image_format(*f, *format))
+        bad_request("format", "format must be png, jpeg or exr");
+    }
+  }
+  check_frame_limits(r.settings, limits);
+  return r;
+}
+
+FrameRequest parse_frame_query(const httplib::Request& req, const FrameRequest& base,
+                               const Options& limits) {
+  json body = json::object();
+  json settings = json::object();
+  static const char* kNumeric[] = {
+      "vpls",      "levels",        "depth_threshold",      "normal_threshold", "normal_spread",
+      "voxel_res", "march_samples", "visibility_threshold", "visibility_level", "exposure"};
+  static const char* kNames[] = {"mode", "visibility", "voxels", "march"};
+  // Numbers stay strings when they do not parse, so the JSON reader names the field.
+  auto value = [](const std::string& s) -> json {
+    double d = 0;
+    auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), d);
+    if (ec == std::errc() && p == s.data() + s.size()) {
+      if (d == std::floor(d) && std::abs(d) < 1e15) return (long long)d;
+      return d;
+    }
+    return s;
+  };
+  for (const char* k : kNumeric) {
+    if (req.has_param(k)) settings[k] = value(req.get_param_value(k));
+  }
+  for (const char* k : kNames) {
+    if (req.has_param(k)) settings[k] = req.get_param_value(k);
+  }
+  if (!settings.empty()) body["settings"] = settings;
+  if (req.has_param("view")) body["view"] = req.get_param_value("view");
+  if (req.has_param("camera")) body["camera"] = req.get_param_value("camera");
+  if (req.has_param("size")) {
+    const std::string s = req.get_param_value("size");
+    int w = 0, h = 0;
+    char x = 0, extra = 0;
+    if (std::sscanf(s.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X')) {
+      bad_request("size", "size must be WIDTHxHEIGHT, e.g. 256x256");
+    }
+    body["width"] = w;
+    body["height"] = h;
+  }
+  return parse_frame_request(body, base, limits, nullptr);
+}
+
+Camera resolve_camera(const Scene& scene, const CameraSpec& spec, float aspect) {
+  Camera cam;
+  if (spec.name) {
+    bool found = false;
+    for (const Camera& c : scene.cameras) {
+      if (c.name == *spec.name) {
+        cam = c;
+        found = true;
+        break;
+      }
+    }
+    if (!found) {
+      std::string names;
+      for (const Camera& c : scene.cameras) names += (names.empty() ? "" : ", ") + c.name;
+      bad_request("camera",
+                  "the scene has no camera '" + *spec.name + "'" +
+                      (names.empty() ? std::string(" (it has none)") : "; it has: " + names));
+    }
+  } else if (!scene.cameras.empty()) {
+    cam = scene.cameras.front();
+  } else {
+    cam = frame_bounds(scene.bounds, spec.fov.value_or(45.0f), aspect);
+  }
+  if (spec.eye) cam.eye = *spec.eye;
+  if (spec.target) cam.target = *spec.target;
+  if (spec.up) cam.up = glm::normalize(*spec.up);
+  if (spec.fov) cam.yfov_deg = *spec.fov;
+  if (glm::length(cam.target - cam.eye) < 1e-6f)
+    bad_request("target", "target must differ from eye");
+  return cam;
+}
+
+json camera_json(const Camera& c) {
+  return {{"name", c.name},
+          {"eye", to_json(c.eye)},
+          {"target", to_json(c.target)},
+          {"up", to_json(c.up)},
+          {"fov", c.yfov_deg}};
+}
+
+json settings_json(const RenderSettings& s) {
+  return {{"mode", to_string(s.mode)},
+          {"vpls", s.vpls},
+          {"levels", s.levels},
+          {"depth_threshold", s.depth_threshold},
+          {"normal_threshold", s.normal_threshold},
+          {"normal_spread", s.normal_spread},
+          {"visibility", to_string(s.visibility)},
+          {"voxels", to_string(s.voxels)},
+          {"voxel_res", s.voxel_res},
+          {"march_samples", s.march_samples},
+          {"march", to_string(s.march)},
+          {"visibility_threshold", s.visibility_threshold},
+          {"visibility_level", s.visibility_level},
+          {"exposure", s.exposure}};
+}
+
+json timings_json(const Frame& f) {
+  json t = json::array();
+  for (const StageTiming& s : f.timings) t.push_back({{"name", s.name}, {"ms", s.ms}});
+  return t;
+}
+
+std::string server_timing(const Frame& f, double queue_ms, double encode_ms) {
+  std::string out;
+  char buf[64];
+  auto add = [&](const std::string& name, double ms) {
+    std::snprintf(buf, sizeof buf, ";dur=%.3f", ms);
+    if (!out.empty()) out += ", ";
+    out += name + buf;
+  };
+  for (const StageTiming& s : f.timings) add(s.name, s.ms);
+  add("queue", queue_ms);
+  add("encode", encode_ms);
+  return out;
+}
+
+PathEntry parse_path(const json& body, const Scene& scene) {
+  reject_unknown(body, {"keyframes", "animation", "camera", "up"});
+  PathEntry p;
+  const bool has_keys = body.contains("keyframes");
+  const bool has_anim = body.contains("animation");
+  if (has_keys == has_anim) bad_request("keyframes", "give either keyframes or animation");
+  if (has_keys) {
+    const json& keys = body["keyframes"];
+    if (!keys.is_array() || keys.empty())
+      bad_request("keyframes", "keyframes must be a non-empty array");
+    if (keys.size() > 100000) bad_request("keyframes", "too many keyframes");
+    std::vector<CameraKeyframe> frames;
+    for (std::size_t i = 0; i < keys.size(); ++i) {
+      const std::string at = "keyframes[" + std::to_string(i) + "]";
+      const json& k = keys[i];
+      if (!k.is_object()) bad_request(at, at + " must be an object");
+      reject_unknown(k, {"time", "eye", "target", "orientation", "fov"}, at);
+      CameraKeyframe f;
+      auto t = opt_number(k, "time", at + ".time");
+      if (!t) bad_request(at + ".time", at + ".time is required");
+      f.time = float(*t);
+      auto eye = opt_vec3(k, "eye", at + ".eye");
+      if (!eye) bad_request(at + ".eye", at + ".eye is required");
+      f.eye = *eye;
+      if (auto v = opt_vec3(k, "target", at + ".target")) f.target = *v;
+      if (auto q = opt_quat(k, "orientation", at + ".orientation")) f.orientation = *q;
+      if (auto fov = opt_number(k, "fov", at + ".fov")) f.yfov_deg = float(*fov);
+      frames.push_back(f);
+    }
+    CameraPath path;
+    std::string error;
+    if (!CameraPath::make(std::move(frames), path, error)) {
+      const std::size_t dot = error.find_first_of(" ");
+      bad_request(error.substr(0, dot), error);
+    }
+    if (auto up = opt_vec3(body, "up", "up")) {
+      if (glm::length(*up) < 1e-6f) bad_request("up", "up must be a non-zero vector");
+      p.up = glm::normalize(*up);
+    }
+    p.start = path.start_time();
+    p.duration = path.duration();
+    p.keys = std::move(path);
+    return p;
+  }
+  const json& a = body["animation"];
+  if (a.is_string()) {
+    for (std::size_t i = 0; i < scene.animations.size(); ++i) {
+      if (scene.animations[i].name == a.get<std::string>()) p.animation = int(i);
+    }
+  } else if (a.is_number_integer()) {
+    const long long i = a.get<long long>();
+    if (i >= 0 && i < (long long)scene.animations.size()) p.animation = int(i);
+  } else {
+    bad_request("animation", "animation must be an animation's name or index");
+  }
+  if (p.animation < 0) bad_request("animation", "the scene has no such animation");
+  const Animation& anim = scene.animations[std::size_t(p.animation)];
+  if (auto cam = opt_string(body, "camera", "camera")) {
+    for (std::size_t i = 0; i < scene.cameras.size(); ++i) {
+      if (scene.cameras[i].name == *cam) p.camera = int(i);
+    }
+    if (p.camera < 0) bad_request("camera", "the scene has no camera '" + *cam + "'");
+  } else {
+    p.camera = animated_camera(scene, anim);
+    if (p.camera < 0) bad_request("animation", "the animation moves no camera of the scene");
+  }
+  p.duration = anim.duration;
+  return p;
+}
+
+namespace {
+const char kB64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+}
+
+std::string base64_encode(const std::uint8_t* data, std::size_t n) {
+  std::string out;
+  out.reserve((n + 2) / 3 * 4);
+  for (std::size_t i = 0; i < n; i += 3) {
+    const std::uint32_t v = std::uint32_t(data[i]) << 16 |
+                            (i + 1 < n ? std::uint32_t(data[i + 1]) << 8 : 0) |
+                            (i + 2 < n ? std::uint32_t(data[i + 2]) : 0);
+    out += kB64[(v >> 18) & 63];
+    out += kB64[(v >> 12) & 63];
+    out += i + 1 < n ? kB64[(v >> 6) & 63] : '=';
+    out += i + 2 < n ? kB64[v & 63] : '=';
+  }
+  return out;
+}
+
+bool base64_decode(const std::string& in, std::string& out) {
+  out.clear();
+  std::uint32_t acc = 0;
+  int bits = 0;
+  for (char c : in) {
+    int v;
+    if (c >= 'A' && c <= 'Z')
+      v = c - 'A';
+    else if (c >= 'a' && c <= 'z')
+      v = c - 'a' + 26;
+    else if (c >= '0' && c <= '9')
+      v = c - '0' + 52;
+    else if (c == '+' || c == '-')
+      v = 62;
+    else if (c == '/' || c == '_')
+      v = 63;
+    else if (c == '=' || c == '\n' || c == '\r' || c == ' ')
+      continue;
+    else
+      return false;
+    acc = (acc << 6) | std::uint32_t(v);
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out += char((acc >> bits) & 0xff);
+    }
+  }
+  return true;
+}
+
+}  // namespace arealight::daemon

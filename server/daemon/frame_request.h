@@ -1,0 +1,46 @@
+// Reading frame requests (render bodies, session bodies, stream query strings) into the
+// renderer's types, with the daemon's limits applied and errors naming the field.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "renderer/image/image.h"
+#include "renderer/pipeline.h"
+#include "server/daemon/api.h"
+#include "server/daemon/options.h"
+#include "server/daemon/scene_store.h"
+
+namespace httplib {
+struct Request;
+}
+
+namespace arealight::daemon {
+
+// Applies the fields present in `body` on top of `base` (so a session's camera update keeps the
+// rest). Known keys: camera, eye, target, up, fov, width, height, settings, view, time, plus
+// `format` when `format` is non-null. Validates the result (settings.h) and the daemon's limits.
+FrameRequest parse_frame_request(const json& body, const FrameRequest& base, const Options& limits,
+                                 ImageFormat* format);
+// The same from query parameters (streams): size=WxH, the settings' own names, view, camera.
+FrameRequest parse_frame_query(const httplib::Request& req, const FrameRequest& base,
+                               const Options& limits);
+void check_frame_limits(const RenderSettings& s, const Options& limits);
+
+// The camera a spec names: a scene camera by name, else the first one, else a view of the
+// bounds; then eye/target/up/fov override. Throws 400 naming "camera" for an unknown name.
+Camera resolve_camera(const Scene& scene, const CameraSpec& spec, float aspect);
+
+json camera_json(const Camera& c);
+json settings_json(const RenderSettings& s);
+json timings_json(const Frame& f);
+// "gbuffer;dur=1.8, gather;dur=12.0, ..." for every pipeline stage, then extra daemon entries.
+std::string server_timing(const Frame& f, double queue_ms, double encode_ms);
+
+// Keyframes or an animation name; throws 400 naming the field.
+PathEntry parse_path(const json& body, const Scene& scene);
+
+std::string base64_encode(const std::uint8_t* data, std::size_t n);
+bool base64_decode(const std::string& in, std::string& out);
+
+}  // namespace arealight::daemon

@@ -1,0 +1,54 @@
+// arealightd: parse options, start the daemon, stop cleanly on SIGTERM/SIGINT.
+#include <pthread.h>
+#include <signal.h>
+
+#include <atomic>
+#include <cstdio>
+#include <iostream>
+#include <thread>
+
+#include "server/daemon/daemon.h"
+
+int main(int argc, char** argv) {
+  using namespace arealight::daemon;
+  Options options;
+  std::string error;
+  bool help = false;
+  if (!parse_options(argc, argv, options, error, help)) {
+    std::cerr << "arealightd: " << error << "\n" << usage();
+    return 2;
+  }
+  if (help) {
+    std::cout << usage();
+    return 0;
+  }
+  // Signals go to one thread that waits for them; every other thread (created below) blocks them.
+  signal(SIGPIPE, SIG_IGN);
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+
+  Daemon daemon(options);
+  const int port = daemon.start(error);
+  if (port < 0) {
+    std::cerr << "arealightd: " << error << std::endl;
+    return 1;
+  }
+  std::atomic<bool> signalled{false};
+  std::thread signals([&] {
+    int sig = 0;
+    sigwait(&set, &sig);
+    signalled = true;
+    std::cerr << "arealightd: signal " << sig << ", stopping" << std::endl;
+    daemon.stop();
+  });
+  std::cout << "arealightd listening on http://" << options.host << ":" << port << std::endl;
+  daemon.serve();
+  // serve() also returns when listening failed: wake the signal thread so it can be joined.
+  if (!signalled) pthread_kill(signals.native_handle(), SIGTERM);
+  signals.join();
+  std::cerr << "arealightd: stopped" << std::endl;
+  return 0;
+}

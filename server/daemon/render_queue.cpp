@@ -1,0 +1,226 @@
+// The only daemon source that includes a GL header: the context lives and dies on this thread.
+#include "server/daemon/render_queue.h"
+
+#include <cmath>
+#include <iostream>
+#include <map>
+
+#include "renderer/gl/context.h"
+
+namespace arealight::daemon {
+
+using Clock = std::chrono::steady_clock;
+
+static double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+RenderJob::State RenderJob::state() const {
+  std::lock_guard lock(mu_);
+  return state_;
+}
+
+bool RenderJob::finished() const {
+  const State s = state();
+  return s == State::done || s == State::failed || s == State::cancelled;
+}
+
+bool RenderJob::wait_for(std::chrono::milliseconds timeout) {
+  std::unique_lock lock(mu_);
+  return cv_.wait_for(lock, timeout, [&] {
+    return state_ == State::done || state_ == State::failed || state_ == State::cancelled;
+  });
+}
+
+void RenderJob::finish(State s) {
+  {
+    std::lock_guard lock(mu_);
+    state_ = s;
+  }
+  cv_.notify_all();
+}
+
+struct RenderQueue::Gpu {
+  std::unique_ptr<gl::Context> context;
+  std::unique_ptr<Pipeline> pipeline;
+  struct Copy {
+    std::weak_ptr<SceneEntry> entry;
+    std::shared_ptr<GpuScene> gpu;
+    std::uint64_t geometry_version = 0;
+  };
+  std::map<std::uint64_t, Copy> copies;  // by SceneEntry::uid
+
+  // GPU copies of scenes the store no longer holds are freed here, on the GL thread.
+  void sweep() {
+    for (auto it = copies.begin(); it != copies.end();) {
+      auto e = it->second.entry.lock();
+      if (!e || e->dropped) {
+        it = copies.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+};
+
+RenderQueue::RenderQueue(int capacity, int gpu_index)
+    : gpu_(std::make_unique<Gpu>()), capacity_(capacity), gpu_index_(gpu_index) {}
+
+RenderQueue::~RenderQueue() { stop(); }
+
+void RenderQueue::start() {
+  thread_ = std::thread([this] { run(); });
+  std::unique_lock lock(mu_);
+  ready_cv_.wait(lock, [&] { return ready_; });
+}
+
+void RenderQueue::stop() {
+  std::deque<std::shared_ptr<RenderJob>> dropped;
+  {
+    std::lock_guard lock(mu_);
+    if (stopping_ && !thread_.joinable()) return;
+    stopping_ = true;
+    dropped.swap(jobs_);
+  }
+  for (auto& job : dropped) {
+    job->error = "the daemon is shutting down";
+    job->finish(RenderJob::State::cancelled);
+  }
+  cv_.notify_all();
+  space_cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+bool RenderQueue::submit(const std::shared_ptr<RenderJob>& job) {
+  {
+    std::lock_guard lock(mu_);
+    if (stopping_ || int(jobs_.size()) >= capacity_) return false;
+    job->enqueued_ = Clock::now();
+    jobs_.push_back(job);
+  }
+  cv_.notify_one();
+  return true;
+}
+
+bool RenderQueue::submit_blocking(const std::shared_ptr<RenderJob>& job,
+                                  const std::function<bool()>& keep_waiting) {
+  std::unique_lock lock(mu_);
+  for (;;) {
+    if (stopping_) return false;
+    if (int(jobs_.size()) < capacity_) break;
+    space_cv_.wait_for(lock, std::chrono::milliseconds(50));
+    if (!keep_waiting()) return false;
+  }
+  job->enqueued_ = Clock::now();
+  jobs_.push_back(job);
+  lock.unlock();
+  cv_.notify_one();
+  return true;
+}
+
+std::size_t RenderQueue::depth() const {
+  std::lock_guard lock(mu_);
+  return jobs_.size();
+}
+
+void RenderQueue::run() {
+  try {
+    gl::ContextOptions options;
+    options.gpu_index = gpu_index_;
+    options.debug = false;
+    gpu_->context = gl::Context::create(options);
+    gpu_->context->make_current();
+    gpu_->pipeline = std::make_unique<Pipeline>(*gpu_->context);
+    const gl::ContextInfo& info = gpu_->context->info();
+    gl_ = {true,          "",           info.platform, info.device, info.vendor,
+           info.renderer, info.version, info.software};
+  } catch (const std::exception& e) {
+    gl_.ok = false;
+    gl_.error = e.what();
+    std::cerr << "arealightd: no GL context: " << e.what() << std::endl;
+  }
+  {
+    std::lock_guard lock(mu_);
+    ready_ = true;
+  }
+  ready_cv_.notify_all();
+
+  for (;;) {
+    std::shared_ptr<RenderJob> job;
+    {
+      std::unique_lock lock(mu_);
+      cv_.wait_for(lock, std::chrono::seconds(1), [&] { return stopping_ || !jobs_.empty(); });
+      if (stopping_ && jobs_.empty()) break;
+      if (!jobs_.empty()) {
+        job = std::move(jobs_.front());
+        jobs_.pop_front();
+      }
+    }
+    if (job) {
+      space_cv_.notify_one();
+      job->queue_ms = ms_since(job->enqueued_);
+      if (job->cancel) {
+        job->error = "cancelled: the client went away";
+        job->finish(RenderJob::State::cancelled);
+      } else if (!gl_.ok) {
+        job->error = "no GL context: " + gl_.error;
+        job->finish(RenderJob::State::failed);
+      } else {
+        {
+          std::lock_guard lock(job->mu_);
+          job->state_ = RenderJob::State::running;
+        }
+        const auto t0 = Clock::now();
+        RenderJob::State result = RenderJob::State::done;
+        try {
+          render(*job);
+        } catch (const std::exception& e) {
+          job->error = e.what();
+          result = RenderJob::State::failed;
+        }
+        job->render_ms = ms_since(t0);
+        job->scene.reset();  // the waiter may hold the last reference; GPU copies stay here
+        job->finish(result);
+      }
+    }
+    gpu_->sweep();
+  }
+  gpu_->copies.clear();
+  gpu_->pipeline.reset();
+  gpu_->context.reset();
+}
+
+void RenderQueue::render(RenderJob& job) {
+  SceneEntry& entry = *job.scene;
+  bool uploaded = false;
+  {
+    std::lock_guard lock(entry.mu);
+    // A video on a light texture shows the frame of the job's scene time.
+    for (auto& [texture, video] : entry.videos) {
+      if (video.frames.empty() || texture < 0 || texture >= int(entry.scene.textures.size())) {
+        continue;
+      }
+      const double t = std::max(0.0, job.time);
+      const int frame = int(std::fmod(std::floor(t * video.fps), double(video.frames.size())));
+      if (frame != video.shown) {
+        Texture& tex = entry.scene.textures[std::size_t(texture)];
+        tex.image = video.frames[std::size_t(frame)];
+        ++tex.version;
+        video.shown = frame;
+      }
+    }
+    Gpu::Copy& copy = gpu_->copies[entry.uid];
+    if (!copy.gpu || copy.geometry_version != entry.geometry_version) {
+      copy.gpu.reset();  // free the old copy before building the new one
+      copy.entry = job.scene;
+      copy.gpu = gpu_->pipeline->upload(entry.scene);
+      copy.geometry_version = entry.geometry_version;
+      entry.gpu_bytes = gpu_bytes(*copy.gpu);
+      uploaded = true;
+    }
+    job.frame = gpu_->pipeline->render(*copy.gpu, entry.scene, job.camera, job.settings);
+  }
+  if (uploaded && on_upload) on_upload(entry);
+}
+
+}  // namespace arealight::daemon

@@ -1,0 +1,125 @@
+#include "server/daemon/scene_store.h"
+
+#include "server/daemon/api.h"
+
+namespace arealight::daemon {
+
+std::size_t VideoTexture::bytes() const {
+  std::size_t n = 0;
+  for (const Image& f : frames) n += f.rgba8.size() + f.rgba32f.size() * sizeof(float);
+  return n;
+}
+
+void SceneEntry::recount_locked() {
+  std::size_t n = scene.byte_size();
+  for (const auto& [index, video] : videos) n += video.bytes();
+  cpu_bytes = n;
+}
+
+std::shared_ptr<SceneEntry> SceneStore::put(const std::string& id, Scene scene, bool& replaced) {
+  auto entry = std::make_shared<SceneEntry>();
+  entry->id = id;
+  entry->scene = std::move(scene);
+  entry->recount_locked();
+  if (entry->cpu_bytes > budget_) {
+    throw ApiError(413, "payload_too_large",
+                   "the scene needs " + std::to_string(entry->cpu_bytes / (1024 * 1024)) +
+                       " MB, more than the daemon's --max-scenes-mb budget",
+                   "");
+  }
+  std::lock_guard lock(mu_);
+  entry->uid = next_uid_++;
+  entry->last_used = ++clock_;
+  auto it = scenes_.find(id);
+  replaced = it != scenes_.end();
+  if (replaced) {
+    it->second->dropped = true;
+    it->second = entry;
+  } else {
+    scenes_.emplace(id, entry);
+  }
+  evicted_.erase(id);
+  evict_locked(id);
+  return entry;
+}
+
+std::string SceneStore::new_id() {
+  std::lock_guard lock(mu_);
+  for (;;) {
+    // Appending (not "s" + ...) dodges GCC 12's false -Wrestrict on literal + string at -O3.
+    std::string id = "s";
+    id += std::to_string(next_id_++);
+    if (!scenes_.count(id) && !evicted_.count(id)) return id;
+  }
+}
+
+std::shared_ptr<SceneEntry> SceneStore::get(const std::string& id) {
+  std::lock_guard lock(mu_);
+  auto it = scenes_.find(id);
+  if (it == scenes_.end()) {
+    if (evicted_.count(id)) {
+      throw ApiError(404, "evicted",
+                     "scene '" + id +
+                         "' was evicted to keep within the daemon's memory budget; upload it again",
+                     "id");
+    }
+    throw ApiError(404, "not_found", "no scene '" + id + "'", "id");
+  }
+  it->second->last_used = ++clock_;
+  return it->second;
+}
+
+bool SceneStore::remove(const std::string& id) {
+  std::lock_guard lock(mu_);
+  auto it = scenes_.find(id);
+  if (it == scenes_.end()) return false;
+  it->second->dropped = true;
+  scenes_.erase(it);
+  return true;
+}
+
+std::vector<std::shared_ptr<SceneEntry>> SceneStore::list() const {
+  std::lock_guard lock(mu_);
+  std::vector<std::shared_ptr<SceneEntry>> out;
+  for (const auto& [id, e] : scenes_) out.push_back(e);
+  return out;
+}
+
+void SceneStore::enforce_budget(const std::string& keep) {
+  std::lock_guard lock(mu_);
+  evict_locked(keep);
+}
+
+void SceneStore::evict_locked(const std::string& keep) {
+  auto total = [&] {
+    std::size_t n = 0;
+    for (const auto& [id, e] : scenes_) n += e->cpu_bytes + e->gpu_bytes;
+    return n;
+  };
+  while (total() > budget_) {
+    auto victim = scenes_.end();
+    for (auto it = scenes_.begin(); it != scenes_.end(); ++it) {
+      if (it->first == keep) continue;
+      if (victim == scenes_.end() || it->second->last_used < victim->second->last_used) victim = it;
+    }
+    if (victim == scenes_.end()) return;  // only `keep` is left: it fits alone (checked on put)
+    victim->second->dropped = true;
+    evicted_.insert(victim->first);
+    scenes_.erase(victim);
+    ++evictions_;
+  }
+}
+
+std::size_t SceneStore::bytes_held() const {
+  std::lock_guard lock(mu_);
+  std::size_t n = 0;
+  for (const auto& [id, e] : scenes_) n += e->cpu_bytes + e->gpu_bytes;
+  return n;
+}
+
+std::size_t SceneStore::count() const {
+  std::lock_guard lock(mu_);
+  return scenes_.size();
+}
+
+}  // namespace arealight::daemon

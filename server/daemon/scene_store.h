@@ -1,0 +1,120 @@
+// Scenes held by the daemon, with the camera paths, live sessions and light videos that hang off
+// each, under one memory budget (scene bytes + GPU bytes), least recently used evicted first.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "renderer/image/image.h"
+#include "renderer/scene/camera_path.h"
+#include "renderer/scene/scene.h"
+#include "renderer/settings.h"
+
+namespace arealight::daemon {
+
+// A decoded video playing on a light's emissive texture, frame chosen by scene time.
+struct VideoTexture {
+  std::vector<Image> frames;
+  double fps = 30.0;
+  int shown = -1;  // frame currently in the texture
+  std::size_t bytes() const;
+};
+
+// A camera path: keyframes, or a glTF animation moving one of the scene's cameras.
+struct PathEntry {
+  std::string id;
+  std::optional<CameraPath> keys;
+  glm::vec3 up{0.0f, 1.0f, 0.0f};
+  int animation = -1;
+  int camera = -1;  // the scene camera the animation moves
+  float start = 0.0f;
+  float duration = 0.0f;
+};
+
+// How a frame is asked for: the camera and the settings (width/height included).
+struct CameraSpec {
+  std::optional<std::string> name;
+  std::optional<glm::vec3> eye, target, up;
+  std::optional<float> fov;
+};
+
+struct FrameRequest {
+  CameraSpec camera;
+  RenderSettings settings;
+  double time = 0.0;  // scene time (plays light videos)
+};
+
+// A live viewer: a frame is rendered whenever `version` or the scene's content version moves.
+struct Session {
+  std::string id;
+  std::mutex mu;
+  FrameRequest request;
+  std::uint64_t version = 1;
+  std::atomic<bool> closed{false};
+};
+
+struct SceneEntry {
+  std::string id;
+  std::uint64_t uid = 0;  // unique for the process' life: keys the render thread's GPU copies
+  // Guards the scene and the maps below: HTTP threads change lights, the render thread reads.
+  std::mutex mu;
+  Scene scene;
+  // Bumped when geometry or materials change (the GPU copy is rebuilt).
+  std::uint64_t geometry_version = 1;
+  std::map<int, VideoTexture> videos;  // by texture index
+  std::map<std::string, PathEntry> paths;
+  std::map<std::string, std::shared_ptr<Session>> sessions;
+  int next_path = 1;
+  int next_session = 1;
+  // Bumped on every change a frame would show (textures, lights): live sessions re-render.
+  std::atomic<std::uint64_t> content_version{1};
+  std::atomic<std::size_t> cpu_bytes{0};
+  std::atomic<std::size_t> gpu_bytes{0};
+  std::atomic<bool> dropped{false};  // evicted, deleted or replaced
+  std::uint64_t last_used = 0;       // store's clock, under the store's lock
+
+  // Recounts cpu_bytes from the scene and videos; call with `mu` held.
+  void recount_locked();
+};
+
+class SceneStore {
+ public:
+  explicit SceneStore(std::size_t budget_bytes) : budget_(budget_bytes) {}
+
+  // Adds or replaces `id`. Throws ApiError 413 when the scene alone exceeds the budget.
+  std::shared_ptr<SceneEntry> put(const std::string& id, Scene scene, bool& replaced);
+  // A fresh id the server picks.
+  std::string new_id();
+  // Throws ApiError 404 (saying so when it was evicted). Marks it used.
+  std::shared_ptr<SceneEntry> get(const std::string& id);
+  bool remove(const std::string& id);
+  std::vector<std::shared_ptr<SceneEntry>> list() const;
+  // Evicts least recently used scenes (never `keep`) until the budget holds.
+  void enforce_budget(const std::string& keep);
+
+  std::size_t bytes_held() const;
+  std::size_t count() const;
+  std::size_t evictions() const { return evictions_.load(); }
+
+ private:
+  void evict_locked(const std::string& keep);
+  mutable std::mutex mu_;
+  std::size_t budget_;
+  std::map<std::string, std::shared_ptr<SceneEntry>> scenes_;
+  std::set<std::string> evicted_;
+  std::uint64_t clock_ = 0;
+  std::uint64_t next_uid_ = 1;
+  std::uint64_t next_id_ = 1;
+  std::atomic<std::size_t> evictions_{0};
+};
+
+}  // namespace arealight::daemon

@@ -1,0 +1,364 @@
+// Camera paths and live sessions, streamed as multipart/x-mixed-replace JPEG frames (a plain
+// <img> plays them) or as JSON lines. One HTTP worker per open stream.
+#include <httplib.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "server/daemon/api.h"
+#include "server/daemon/connection.h"
+#include "server/daemon/daemon.h"
+#include "server/daemon/frame_request.h"
+
+namespace arealight::daemon {
+
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr const char* kBoundary = "arealightframe";
+
+// An id like "p3". Appending dodges GCC 12's false -Wrestrict on "literal" + string at -O3.
+std::string prefixed(const char* prefix, int n) {
+  std::string s = prefix;
+  s += std::to_string(n);
+  return s;
+}
+
+double query_number(const httplib::Request& req, const char* key, double def, double lo,
+                    double hi) {
+  if (!req.has_param(key)) return def;
+  const std::string s = req.get_param_value(key);
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0' || !(v >= lo && v <= hi)) {
+    char range[96];
+    std::snprintf(range, sizeof range, " must be a number in [%g, %g]", lo, hi);
+    bad_request(key, std::string(key) + range);
+  }
+  return v;
+}
+
+std::shared_ptr<Session> find_session(SceneEntry& e, const std::string& id) {
+  std::lock_guard lock(e.mu);
+  auto it = e.sessions.find(id);
+  if (it == e.sessions.end())
+    throw ApiError(404, "not_found", "no session '" + id + "'", "session");
+  return it->second;
+}
+
+std::string part_header(std::size_t bytes, int index, double time, const std::string& timing) {
+  char head[256];
+  std::snprintf(head, sizeof head,
+                "--%s\r\nContent-Type: image/jpeg\r\nContent-Length: %zu\r\nX-Frame-Index: %d\r\n"
+                "X-Scene-Time: %.6f\r\n",
+                kBoundary, bytes, index, time);
+  return std::string(head) + "Server-Timing: " + timing + "\r\n\r\n";
+}
+
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+// Changes whenever any light video of the scene reaches its next frame at scene time `t`.
+std::uint64_t video_tick(SceneEntry& e, double t) {
+  std::lock_guard lock(e.mu);
+  std::uint64_t tick = 0;
+  for (const auto& [texture, video] : e.videos) {
+    if (video.frames.empty()) continue;
+    tick = tick * 1000003u + std::uint64_t(std::floor(t * video.fps)) % video.frames.size();
+  }
+  return tick;
+}
+
+struct Encoded {
+  std::vector<std::uint8_t> jpeg;
+  double ms = 0.0;
+};
+
+Encoded encode_jpeg(const Frame& f, int quality) {
+  Encoded e;
+  const auto t0 = Clock::now();
+  std::string error;
+  if (!encode_image(f.image, ImageFormat::jpeg, e.jpeg, error, quality)) {
+    throw ApiError(500, "encode_failed", "cannot encode the frame: " + error);
+  }
+  e.ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  return e;
+}
+
+json session_json(const SceneEntry& e, Session& s, const Camera& cam) {
+  return {{"id", s.id},
+          {"scene", e.id},
+          {"stream", "/v1/scenes/" + e.id + "/sessions/" + s.id + "/stream"},
+          {"camera", camera_json(cam)},
+          {"width", s.request.settings.width},
+          {"height", s.request.settings.height},
+          {"view", to_string(s.request.settings.view)},
+          {"settings", settings_json(s.request.settings)}};
+}
+
+}  // namespace
+
+void Daemon::create_path(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
+  auto e = store_.get(p.at("id"));
+  const json body = parse_json_object(req.body);
+  json out;
+  {
+    std::lock_guard lock(e->mu);
+    PathEntry path = parse_path(body, e->scene);
+    path.id = prefixed("p", e->next_path++);
+    out = {{"id", path.id},
+           {"scene", e->id},
+           {"start", path.start},
+           {"duration", path.duration},
+           {"keyframes", path.keys ? json(path.keys->keys().size()) : json(nullptr)},
+           {"animation", path.animation >= 0
+                             ? json(e->scene.animations[std::size_t(path.animation)].name)
+                             : json(nullptr)},
+           {"stream", "/v1/scenes/" + e->id + "/paths/" + path.id + "/stream"}};
+    e->paths[path.id] = std::move(path);
+  }
+  res.set_header("Location", out["stream"].get<std::string>());
+  send_json(res, out, 201);
+}
+
+void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
+  auto e = store_.get(p.at("id"));
+  PathEntry path;
+  {
+    std::lock_guard lock(e->mu);
+    auto it = e->paths.find(p.at("path"));
+    if (it == e->paths.end())
+      throw ApiError(404, "not_found", "no camera path '" + p.at("path") + "'", "path");
+    path = it->second;
+  }
+  const double fps = query_number(req, "fps", 30.0, 0.001, 240.0);
+  const int natural = int(std::floor(double(path.duration) * fps + 1e-6)) + 1;
+  const int count = int(query_number(req, "frames", natural, 1, 100000));
+  const int quality = int(query_number(req, "quality", 90, 1, 100));
+  const std::string format = req.has_param("format") ? req.get_param_value("format") : "mjpeg";
+  if (format != "mjpeg" && format != "ndjson")
+    bad_request("format", "format must be mjpeg or ndjson");
+  const std::string images = req.get_param_value("images");
+  const bool ndjson_images = images == "1" || images == "true";
+  FrameRequest base;
+  base.settings.width = base.settings.height = 256;
+  const FrameRequest request = parse_frame_query(req, base, options_);
+  if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
+  if (!queue_.gl().ok) throw ApiError(503, "unavailable", "no GL context: " + queue_.gl().error);
+  if (int(queue_.depth()) >= queue_.capacity()) {
+    throw ApiError(429, "queue_full", "the render queue is full; retry later");
+  }
+  struct State {
+    std::shared_ptr<SceneEntry> entry;
+    PathEntry path;
+    RenderSettings settings;
+    double fps;
+    int count, quality, index = 0, fd;
+    bool ndjson, images;
+    std::shared_ptr<RenderJob> pending;  // the next frame renders while this one is encoded
+  };
+  auto st = std::make_shared<State>(State{e, path, request.settings, fps, count, quality, 0,
+                                          connection_socket(req), format == "ndjson", ndjson_images,
+                                          nullptr});
+  auto camera_at = [st](double t) {
+    std::lock_guard lock(st->entry->mu);
+    if (st->path.keys) return st->path.keys->evaluate(float(t), st->path.up);
+    const Scene& s = st->entry->scene;
+    return evaluate_camera_animation(s, s.animations[std::size_t(st->path.animation)],
+                                     st->path.camera, float(t));
+  };
+  auto submit = [this, st, camera_at](int index) {
+    const double t = st->path.start + index / st->fps;
+    return submit_frame(st->entry, camera_at(t), st->settings, t, st->fd, true);
+  };
+  ++open_streams_;
+  res.set_header("Cache-Control", "no-cache, no-store");
+  res.set_header("X-Frame-Count", std::to_string(count));
+  const std::string type = st->ndjson
+                               ? "application/x-ndjson"
+                               : std::string("multipart/x-mixed-replace; boundary=") + kBoundary;
+  res.set_chunked_content_provider(
+      type,
+      [this, st, submit](std::size_t, httplib::DataSink& sink) {
+        try {
+          if (st->index >= st->count || stopping_) {
+            if (!st->ndjson) sink.os << "--" << kBoundary << "--\r\n";
+            sink.done();
+            return true;
+          }
+          auto job = st->pending ? st->pending : submit(st->index);
+          st->pending.reset();
+          if (!job || !await_frame(*job, st->fd)) return false;
+          if (st->index + 1 < st->count) st->pending = submit(st->index + 1);
+          const double t = st->path.start + st->index / st->fps;
+          std::string out;
+          Encoded enc;
+          if (!st->ndjson || st->images) enc = encode_jpeg(job->frame, st->quality);
+          record_frame(*job, enc.ms);
+          if (st->ndjson) {
+            json line = {{"frame", st->index},
+                         {"time", t},
+                         {"timings", timings_json(job->frame)},
+                         {"total_ms", job->frame.total_ms()},
+                         {"queue_ms", job->queue_ms},
+                         {"encode_ms", enc.ms},
+                         {"width", job->frame.image.width},
+                         {"height", job->frame.image.height}};
+            if (st->images) line["image"] = base64_encode(enc.jpeg.data(), enc.jpeg.size());
+            out = line.dump() + "\n";
+          } else {
+            out = part_header(enc.jpeg.size(), st->index, t,
+                              server_timing(job->frame, job->queue_ms, enc.ms));
+            out.append(reinterpret_cast<const char*>(enc.jpeg.data()), enc.jpeg.size());
+            out += "\r\n";
+          }
+          ++st->index;
+          return sink.write(out.data(), out.size());
+        } catch (const std::exception&) {
+          return false;  // headers are gone: all that is left is to end the stream
+        }
+      },
+      [this, st](bool) {
+        if (st->pending) st->pending->cancel = true;
+        --open_streams_;
+      });
+}
+
+void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
+                            const PathParams& p) {
+  auto e = store_.get(p.at("id"));
+  FrameRequest base;
+  base.settings.width = base.settings.height = 256;
+  const FrameRequest request =
+      parse_frame_request(parse_json_object(req.body), base, options_, nullptr);
+  auto s = std::make_shared<Session>();
+  s->request = request;
+  json out;
+  {
+    std::lock_guard lock(e->mu);
+    const Camera cam = resolve_camera(
+        e->scene, request.camera, float(request.settings.width) / float(request.settings.height));
+    if (e->sessions.size() >= 256)
+      throw ApiError(429, "too_many_sessions", "the scene has 256 sessions");
+    s->id = prefixed("v", e->next_session++);
+    e->sessions[s->id] = s;
+    out = session_json(*e, *s, cam);
+  }
+  res.set_header("Location", out["stream"].get<std::string>());
+  send_json(res, out, 201);
+}
+
+void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& res,
+                                const PathParams& p) {
+  auto e = store_.get(p.at("id"));
+  auto s = find_session(*e, p.at("session"));
+  const json body = parse_json_object(req.body);
+  FrameRequest current;
+  {
+    std::lock_guard lock(s->mu);
+    current = s->request;
+  }
+  const FrameRequest next = parse_frame_request(body, current, options_, nullptr);
+  Camera cam;
+  {
+    std::lock_guard lock(e->mu);
+    cam = resolve_camera(e->scene, next.camera,
+                         float(next.settings.width) / float(next.settings.height));
+  }
+  json out;
+  {
+    std::lock_guard lock(s->mu);
+    s->request = next;
+    ++s->version;
+    out = session_json(*e, *s, cam);
+  }
+  send_json(res, out);
+}
+
+void Daemon::delete_session(const httplib::Request&, httplib::Response& res, const PathParams& p) {
+  auto e = store_.get(p.at("id"));
+  auto s = find_session(*e, p.at("session"));
+  s->closed = true;
+  std::lock_guard lock(e->mu);
+  e->sessions.erase(s->id);
+  res.status = 204;
+}
+
+void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
+                            const PathParams& p) {
+  auto e = store_.get(p.at("id"));
+  auto s = find_session(*e, p.at("session"));
+  const int max_frames = int(query_number(req, "max_frames", 0, 0, 1e9));
+  const int quality = int(query_number(req, "quality", 90, 1, 100));
+  if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
+  if (!queue_.gl().ok) throw ApiError(503, "unavailable", "no GL context: " + queue_.gl().error);
+  struct State {
+    std::shared_ptr<SceneEntry> entry;
+    std::shared_ptr<Session> session;
+    int fd, max_frames, quality, index = 0;
+    std::uint64_t shown_session = 0, shown_content = 0, shown_video = 0;
+    Clock::time_point opened = Clock::now();
+  };
+  auto st = std::make_shared<State>(State{e, s, connection_socket(req), max_frames, quality});
+  ++open_streams_;
+  res.set_header("Cache-Control", "no-cache, no-store");
+  res.set_chunked_content_provider(
+      std::string("multipart/x-mixed-replace; boundary=") + kBoundary,
+      [this, st](std::size_t, httplib::DataSink& sink) {
+        try {
+          auto end = [&] {
+            sink.os << "--" << kBoundary << "--\r\n";
+            sink.done();
+            return true;
+          };
+          if ((st->max_frames > 0 && st->index >= st->max_frames)) return end();
+          // Wait for a change: the session's camera or settings, or the scene's content.
+          FrameRequest request;
+          std::uint64_t sv = 0, cv = 0;
+          for (;;) {
+            if (stopping_ || st->session->closed || st->entry->dropped) return end();
+            {
+              std::lock_guard lock(st->session->mu);
+              sv = st->session->version;
+              request = st->session->request;
+            }
+            cv = st->entry->content_version;
+            // A light video advances by wall time: its next frame is a change too.
+            const std::uint64_t vt = video_tick(*st->entry, request.time + seconds_since(st->opened));
+            if (st->index == 0 || sv != st->shown_session || cv != st->shown_content ||
+                vt != st->shown_video) {
+              st->shown_video = vt;
+              break;
+            }
+            if (peer_closed(st->fd)) return false;
+            std::this_thread::sleep_for(std::chrono::milliseconds(10));
+          }
+          Camera cam;
+          {
+            std::lock_guard lock(st->entry->mu);
+            cam = resolve_camera(st->entry->scene, request.camera,
+                                 float(request.settings.width) / float(request.settings.height));
+          }
+          const double t = request.time + seconds_since(st->opened);
+          auto job = submit_frame(st->entry, cam, request.settings, t, st->fd, true);
+          if (!job || !await_frame(*job, st->fd)) return false;
+          const Encoded enc = encode_jpeg(job->frame, st->quality);
+          record_frame(*job, enc.ms);
+          std::string out = part_header(enc.jpeg.size(), st->index, t,
+                                        server_timing(job->frame, job->queue_ms, enc.ms));
+          out.append(reinterpret_cast<const char*>(enc.jpeg.data()), enc.jpeg.size());
+          out += "\r\n";
+          st->shown_session = sv;
+          st->shown_content = cv;
+          ++st->index;
+          return sink.write(out.data(), out.size());
+        } catch (const std::exception&) {
+          return false;
+        }
+      },
+      [this](bool) { --open_streams_; });
+}
+
+}  // namespace arealight::daemon

@@ -1,0 +1,101 @@
+// Shared by the HTTP tests: the real arealightd as a child process on a free loopback port, and
+// helpers to read its answers (Server-Timing, multipart streams, images, JSON Schemas).
+#pragma once
+
+#include <httplib.h>
+#include <sys/types.h>
+
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "renderer/image/image.h"
+
+namespace arealight::test {
+
+using nlohmann::json;
+
+class DaemonProcess {
+ public:
+  // Starts arealightd --port 0 with `args`; waits for its "listening on" line.
+  explicit DaemonProcess(std::vector<std::string> args = {});
+  ~DaemonProcess();
+  DaemonProcess(const DaemonProcess&) = delete;
+  DaemonProcess& operator=(const DaemonProcess&) = delete;
+
+  bool ok() const { return port_ > 0; }
+  int port() const { return port_; }
+  std::unique_ptr<httplib::Client> client(int timeout_s = 120) const;
+  // SIGTERM, then waits up to `timeout_s`; the exit status, or -1 if it had to be killed.
+  int terminate(int timeout_s = 30);
+  bool running();
+  const std::string& log_path() const { return log_; }
+
+ private:
+  pid_t pid_ = -1;
+  int port_ = -1;
+  std::string log_;
+};
+
+// The one daemon most tests share (started on first use; ctest runs each test in its own process).
+DaemonProcess& shared_daemon();
+
+std::string read_file(const std::string& path);
+
+// "gbuffer;dur=1.8, gather;dur=2" -> {{"gbuffer", 1.8}, {"gather", 2}}.
+std::vector<std::pair<std::string, double>> parse_server_timing(const std::string& header);
+
+struct Part {
+  std::map<std::string, std::string> headers;  // names lower-cased
+  std::string body;
+};
+// Parses a multipart/x-mixed-replace body; incremental: `consumed` tells how much was used.
+std::vector<Part> parse_multipart(const std::string& data, const std::string& boundary,
+                                  std::size_t* consumed = nullptr);
+
+Image decode(const std::string& bytes);
+// Mean of each RGB channel over the image, in [0, 255].
+std::array<double, 3> mean_rgb(const Image& im);
+double mean_abs_diff(const Image& a, const Image& b);
+
+// A glTF model in memory: the JSON, buffer 0's bytes and any external files by URI.
+struct Model {
+  json doc;
+  std::string bin;                           // buffer 0 (GLB BIN chunk or its .bin file)
+  std::map<std::string, std::string> files;  // other external URIs (images)
+};
+Model load_glb(const std::string& bytes);
+Model load_gltf(const std::string& path);
+std::string to_glb(Model m);
+// A .gltf whose buffers and images are all data: URIs.
+std::string to_embedded_gltf(Model m);
+// Parts for a multipart upload: the .gltf as "scene" plus its files under their URIs.
+httplib::MultipartFormDataItems to_multipart(Model m, const std::string& name);
+
+// A PNG of one colour.
+std::string solid_png(int w, int h, std::uint8_t r, std::uint8_t g, std::uint8_t b);
+
+// JSON Schema subset: type, enum, required, properties, additionalProperties, items, minItems,
+// maxItems, minimum, maximum, oneOf, anyOf, $ref (files under proto/, and #/ fragments).
+class SchemaValidator {
+ public:
+  explicit SchemaValidator(std::string root) : root_(std::move(root)) {}
+  // Validates against the schema file (e.g. "schemas/scene.json"); errors describe each failure.
+  bool validate(const std::string& file, const json& instance, std::vector<std::string>& errors);
+  const json& load(const std::string& file);
+
+ private:
+  bool check(const json& schema, const std::string& file, const json& v, const std::string& at,
+             std::vector<std::string>& errors);
+  std::string root_;
+  std::map<std::string, json> cache_;
+};
+
+// Validates `body` against the schema the OpenAPI document gives for that route's answer.
+bool matches_contract(const std::string& method, const std::string& path, int status,
+                      const json& body, std::vector<std::string>& errors);
+
+}  // namespace arealight::test
