@@ -46,14 +46,6 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-double max_rgb(const Image& im) {
-  double m = 0.0;
-  for (std::size_t i = 0; i < im.rgba32f.size(); ++i) {
-    if (i % 4 != 3) m = std::max(m, double(im.rgba32f[i]));
-  }
-  return m;
-}
-
 struct Run {
   std::map<std::string, double> stage_ms;  // medians
   std::vector<std::string> stage_order;

@@ -42,7 +42,7 @@ struct RenderSettings {
   // Visibility refinement: texels of level `visibility_level` whose visibility of 32 sampled VPLs
   // differs from a neighbour's in more than this share of them are split (0 turns it off).
   float visibility_threshold = 0.1f;
-  int visibility_level = 1;
+  int visibility_level = 2;
   float exposure = 1.0f;
   View view = View::final;
 };

@@ -68,11 +68,7 @@ void GpuScene::upload_texture(const Scene& scene, std::size_t index, bool emissi
     glTextureSubImage2D(id, 0, 0, 0, im.width, im.height, GL_RGBA, GL_FLOAT, im.rgba32f.data());
   } else if (linear_float) {
     // Light textures: decode sRGB on the CPU so mips average linear radiance.
-    std::vector<float> lin(im.rgba8.size());
-    for (std::size_t i = 0; i < im.rgba8.size(); ++i) {
-      const float c = float(im.rgba8[i]) / 255.0f;
-      lin[i] = (tex.srgb && i % 4 != 3) ? srgb_to_linear(c) : c;
-    }
+    const std::vector<float> lin = linear_rgba(im, tex.srgb);
     glTextureSubImage2D(id, 0, 0, 0, im.width, im.height, GL_RGBA, GL_FLOAT, lin.data());
   } else {
     glTextureSubImage2D(id, 0, 0, 0, im.width, im.height, GL_RGBA, GL_UNSIGNED_BYTE, im.rgba8.data());

@@ -4,6 +4,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cmath>
 #include <cstring>
@@ -332,6 +333,34 @@ double psnr_rgb(const Image& a, const Image& b, double peak) {
   if (std::isinf(mse)) return -std::numeric_limits<double>::infinity();
   if (mse <= 0.0) return std::numeric_limits<double>::infinity();
   return 10.0 * std::log10(peak * peak / mse);
+}
+
+double max_rgb(const Image& im) {
+  double m = 0.0;
+  const std::size_t n = im.pixel_count() * 4;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i % 4 == 3) continue;
+    m = std::max(m, im.is_float() ? double(im.rgba32f[i]) : double(im.rgba8[i]) / 255.0);
+  }
+  return m;
+}
+
+float srgb8_to_linear(std::uint8_t v) {
+  static const std::array<float, 256> table = [] {
+    std::array<float, 256> t{};
+    for (int i = 0; i < 256; ++i) t[std::size_t(i)] = srgb_to_linear(float(i) / 255.0f);
+    return t;
+  }();
+  return table[v];
+}
+
+std::vector<float> linear_rgba(const Image& im, bool srgb) {
+  if (im.is_float()) return im.rgba32f;
+  std::vector<float> out(im.rgba8.size());
+  for (std::size_t i = 0; i < im.rgba8.size(); ++i) {
+    out[i] = (srgb && i % 4 != 3) ? srgb8_to_linear(im.rgba8[i]) : float(im.rgba8[i]) / 255.0f;
+  }
+  return out;
 }
 
 }  // namespace arealight

@@ -67,10 +67,18 @@ bool read_file_bytes(const std::string& path, std::vector<std::uint8_t>& out, st
 // sRGB transfer functions on one channel.
 float srgb_to_linear(float c);
 float linear_to_srgb(float c);
+// An 8-bit sRGB value decoded to linear, by table (whole textures are decoded per frame).
+float srgb8_to_linear(std::uint8_t v);
 
 // Error metrics on RGB (alpha ignored). Both images must have the same size and kind.
 double mse_rgb(const Image& a, const Image& b);
 // PSNR in dB with the given peak (1 for [0,1] data; for HDR, pass the reference's max).
 double psnr_rgb(const Image& a, const Image& b, double peak);
+// The largest RGB value (alpha ignored; 8-bit images in [0, 1]): the peak for HDR PSNR.
+double max_rgb(const Image& im);
+
+// The image as linear RGBA floats: float images as they are, 8-bit values / 255 with the RGB
+// channels sRGB-decoded when `srgb`.
+std::vector<float> linear_rgba(const Image& im, bool srgb);
 
 }  // namespace arealight

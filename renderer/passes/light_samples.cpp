@@ -22,8 +22,8 @@ glm::vec4 texel_linear(const Texture& t, int x, int y) {
   if (im.is_float()) return {im.rgba32f[i], im.rgba32f[i + 1], im.rgba32f[i + 2], im.rgba32f[i + 3]};
   glm::vec4 c;
   for (int k = 0; k < 4; ++k) {
-    const float v = float(im.rgba8[i + std::size_t(k)]) / 255.0f;
-    c[k] = (t.srgb && k < 3) ? srgb_to_linear(v) : v;
+    const std::uint8_t v = im.rgba8[i + std::size_t(k)];
+    c[k] = (t.srgb && k < 3) ? srgb8_to_linear(v) : float(v) / 255.0f;
   }
   return c;
 }

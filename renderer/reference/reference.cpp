@@ -52,16 +52,10 @@ struct MipChain {
 
   explicit MipChain(const Texture& t) : repeat(t.repeat) {
     const Image& im = t.image;
+    const std::vector<float> lin = linear_rgba(im, t.srgb);
     Level base{im.width, im.height, std::vector<glm::vec4>(im.pixel_count())};
     for (std::size_t i = 0; i < im.pixel_count(); ++i) {
-      if (im.is_float()) {
-        base.texels[i] = {im.rgba32f[i * 4], im.rgba32f[i * 4 + 1], im.rgba32f[i * 4 + 2], im.rgba32f[i * 4 + 3]};
-        continue;
-      }
-      for (int k = 0; k < 4; ++k) {
-        const float v = float(im.rgba8[i * 4 + std::size_t(k)]) / 255.0f;
-        base.texels[i][k] = (t.srgb && k < 3) ? srgb_to_linear(v) : v;
-      }
+      base.texels[i] = {lin[i * 4], lin[i * 4 + 1], lin[i * 4 + 2], lin[i * 4 + 3]};
     }
     levels.push_back(std::move(base));
     while (levels.back().w > 1 || levels.back().h > 1) {

@@ -42,8 +42,11 @@ render options:
   --levels N             multiresolution levels (default 6)
   --depth-threshold X    depth discontinuity threshold (default 0.1)
   --normal-threshold X   normal discontinuity threshold (default 0.1)
+  --normal-spread X      normal range in a coarse footprint that refines it (default 0.4)
   --visibility none|voxel
   --voxels frustum|world --voxel-res N --march-samples K --march jitter|dda
+  --visibility-threshold X --visibility-level N
+                         refine where sampled VPL visibility changes between neighbours
   --exposure X           (default 1)
   --view final|albedo|normal|depth|emission|irradiance|visibility|levels|refinement|discontinuities
   --reference exact|converged
@@ -128,6 +131,9 @@ RenderArgs parse_render_args(const std::vector<std::string>& args) {
     else if (a == "--levels") s.levels = parse_int(a, value());
     else if (a == "--depth-threshold") s.depth_threshold = float(parse_number(a, value()));
     else if (a == "--normal-threshold") s.normal_threshold = float(parse_number(a, value()));
+    else if (a == "--normal-spread") s.normal_spread = float(parse_number(a, value()));
+    else if (a == "--visibility-threshold") s.visibility_threshold = float(parse_number(a, value()));
+    else if (a == "--visibility-level") s.visibility_level = parse_int(a, value());
     else if (a == "--visibility") s.visibility = parse_enum<Visibility>(a, value());
     else if (a == "--voxels") s.voxels = parse_enum<VoxelSpace>(a, value());
     else if (a == "--voxel-res") s.voxel_res = parse_int(a, value());

@@ -15,11 +15,7 @@ namespace {
 using testing::GlTest;
 
 double radiance_psnr(const Frame& test, const Frame& ref) {
-  double peak = 0.0;
-  for (std::size_t i = 0; i < ref.radiance.rgba32f.size(); ++i) {
-    if (i % 4 != 3) peak = std::max(peak, double(ref.radiance.rgba32f[i]));
-  }
-  return psnr_rgb(test.radiance, ref.radiance, peak);
+  return psnr_rgb(test.radiance, ref.radiance, max_rgb(ref.radiance));
 }
 
 // The level each pixel's lighting came from, read back from the levels view (-1: background).

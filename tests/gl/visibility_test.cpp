@@ -18,14 +18,6 @@ using testing::pixel;
 
 class VisibilityTest : public GlTest {};
 
-double peak_of(const Image& im) {
-  double m = 0.0;
-  for (std::size_t i = 0; i < im.rgba32f.size(); ++i) {
-    if (i % 4 != 3) m = std::max(m, double(im.rgba32f[i]));
-  }
-  return m;
-}
-
 Camera looking_down() {
   Camera cam;
   cam.eye = {0.0f, 4.5f, 0.01f};
@@ -113,12 +105,12 @@ TEST_F(VisibilityTest, MultiresWithVoxelsIsWithin26dBOfTheExactReference) {
   RenderSettings rs = testing::small_settings(128, 256);
   const Frame gpu = pipeline().render(s, s.cameras[0], rs);
   const ReferenceImage ref = render_reference(s, s.cameras[0], rs);
-  EXPECT_GE(psnr_rgb(gpu.radiance, ref.radiance, peak_of(ref.radiance)), 26.0);
+  EXPECT_GE(psnr_rgb(gpu.radiance, ref.radiance, max_rgb(ref.radiance)), 26.0);
   // And the shadows matter: without visibility the image is further from the reference.
   rs.visibility = Visibility::none;
   const Frame unshadowed = pipeline().render(s, s.cameras[0], rs);
-  EXPECT_LT(psnr_rgb(unshadowed.radiance, ref.radiance, peak_of(ref.radiance)),
-            psnr_rgb(gpu.radiance, ref.radiance, peak_of(ref.radiance)));
+  EXPECT_LT(psnr_rgb(unshadowed.radiance, ref.radiance, max_rgb(ref.radiance)),
+            psnr_rgb(gpu.radiance, ref.radiance, max_rgb(ref.radiance)));
 }
 
 TEST_F(VisibilityTest, LitUnoccludedPlaneShowsNoAcne) {
@@ -207,15 +199,18 @@ TEST_F(VisibilityTest, ShadowEdgesGetFinerLevels) {
     rs.view = View::levels;
     rs.visibility_threshold = threshold;
     const Frame f = pipeline().render(s, cam, rs);
+    // Level 0 or 1: the visibility marks at level 2 light their texels from the level below.
     int fine = 0;
     for (std::size_t i = 0; i < f.image.pixel_count(); ++i) {
       const glm::vec3 c(f.image.rgba8[i * 4] / 255.0f, f.image.rgba8[i * 4 + 1] / 255.0f, f.image.rgba8[i * 4 + 2] / 255.0f);
-      fine += glm::length(c - glm::vec3(kLevelPalette[0][0], kLevelPalette[0][1], kLevelPalette[0][2])) < 0.05f;
+      for (int L = 0; L <= 1; ++L) {
+        fine += glm::length(c - glm::vec3(kLevelPalette[L][0], kLevelPalette[L][1], kLevelPalette[L][2])) < 0.05f;
+      }
     }
     return fine;
   };
   const int off = fine_pixels(0.0f), on = fine_pixels(0.1f);
-  EXPECT_GT(on, off + 100) << "level-0 pixels: " << off << " without, " << on << " with visibility refinement";
+  EXPECT_GT(on, off + 200) << "level 0-1 pixels: " << off << " without, " << on << " with visibility refinement";
 }
 
 }  // namespace

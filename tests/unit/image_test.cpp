@@ -166,9 +166,9 @@ TEST(ImageFormats, NamesMimeAndExtensions) {
   ASSERT_TRUE(parse_image_format("Exr", f));
   EXPECT_EQ(f, ImageFormat::exr);
   EXPECT_FALSE(parse_image_format("gif", f));
-  ASSERT_TRUE(image_format_from_path("/tmp/a.b/out.PNG", f));
+  ASSERT_TRUE(image_format_from_path("renders/a.b/out.PNG", f));
   EXPECT_EQ(f, ImageFormat::png);
-  EXPECT_FALSE(image_format_from_path("/tmp/a.png/out", f));
+  EXPECT_FALSE(image_format_from_path("renders/a.png/out", f));
   EXPECT_STREQ(mime_type(ImageFormat::png), "image/png");
   EXPECT_STREQ(mime_type(ImageFormat::jpeg), "image/jpeg");
   EXPECT_STREQ(mime_type(ImageFormat::exr), "image/x-exr");
