@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -44,6 +45,43 @@ double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const std::size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// Pixels at least two pixels away from any directly seen emitter: at emitters' edges the GPU's
+// rasterisation and the CPU's ray casting disagree by whole pixels of bright emission, which
+// would drown the error of the lighting itself.
+std::vector<bool> away_from_emitters(const Image& emission_view) {
+  const int w = emission_view.width, h = emission_view.height;
+  std::vector<bool> keep(std::size_t(w) * std::size_t(h), true);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = (std::size_t(y) * std::size_t(w) + std::size_t(x)) * 4;
+      if (emission_view.rgba8[i] + emission_view.rgba8[i + 1] + emission_view.rgba8[i + 2] == 0) continue;
+      for (int dy = -2; dy <= 2; ++dy)
+        for (int dx = -2; dx <= 2; ++dx) {
+          const int qx = std::clamp(x + dx, 0, w - 1), qy = std::clamp(y + dy, 0, h - 1);
+          keep[std::size_t(qy) * std::size_t(w) + std::size_t(qx)] = false;
+        }
+    }
+  }
+  return keep;
+}
+
+// PSNR over the kept pixels, peak = the reference's largest kept value.
+double psnr_kept(const Image& test, const Image& ref, const std::vector<bool>& keep) {
+  double se = 0.0, peak = 0.0;
+  std::size_t n = 0;
+  for (std::size_t p = 0; p < keep.size(); ++p) {
+    if (!keep[p]) continue;
+    for (int k = 0; k < 3; ++k) {
+      const double r = ref.rgba32f[p * 4 + std::size_t(k)], t = test.rgba32f[p * 4 + std::size_t(k)];
+      se += (t - r) * (t - r);
+      peak = std::max(peak, r);
+      ++n;
+    }
+  }
+  if (n == 0 || se <= 0.0) return std::numeric_limits<double>::infinity();
+  return 10.0 * std::log10(peak * peak / (se / double(n)));
 }
 
 struct Run {
@@ -248,7 +286,12 @@ int main(int argc, char** argv) {
     const ReferenceImage converged = render_reference(scene, cam, rs, converged_opts);
     std::printf("\nerror against the CPU references at %dx%d, 256 VPLs (exact: %.0f ms, converged with %d VPLs: %.0f ms)\n",
                 reference_size, reference_size, exact.ms, converged.vpl_count, converged.ms);
-    std::printf("%-8s %-10s %-7s %14s %18s\n", "mode", "visibility", "march", "psnr_exact_db", "psnr_converged_db");
+    rs.view = View::emission;
+    const std::vector<bool> keep = away_from_emitters(pipeline.render(*gpu, scene, cam, rs).image);
+    rs.view = View::final;
+    std::printf("psnr over every pixel, and over the lit surfaces only (two pixels away from seen emitters)\n");
+    std::printf("%-8s %-10s %-7s %14s %18s %12s %16s\n", "mode", "visibility", "march", "psnr_exact_db",
+                "psnr_converged_db", "lit_exact_db", "lit_converged_db");
     out["reference"] = {{"size", reference_size}, {"vpls", 256}, {"exact_ms", exact.ms},
                         {"converged_vpls", converged.vpl_count}, {"converged_ms", converged.ms},
                         {"rows", nlohmann::json::array()}};
@@ -264,11 +307,15 @@ int main(int argc, char** argv) {
           const Frame f = pipeline.render(*gpu, scene, cam, rs);
           const double pe = psnr_rgb(f.radiance, exact.radiance, peak_exact);
           const double pc = psnr_rgb(f.radiance, converged.radiance, peak_conv);
+          const double le = psnr_kept(f.radiance, exact.radiance, keep);
+          const double lc = psnr_kept(f.radiance, converged.radiance, keep);
           const char* march_name = vis == Visibility::none ? "-" : to_string(march);
-          std::printf("%-8s %-10s %-7s %14.2f %18.2f\n", to_string(mode), to_string(vis), march_name, pe, pc);
+          std::printf("%-8s %-10s %-7s %14.2f %18.2f %12.2f %16.2f\n", to_string(mode), to_string(vis), march_name,
+                      pe, pc, le, lc);
           out["reference"]["rows"].push_back({{"mode", to_string(mode)}, {"visibility", to_string(vis)},
                                               {"march", march_name}, {"psnr_exact_db", pe},
-                                              {"psnr_converged_db", pc}});
+                                              {"psnr_converged_db", pc}, {"psnr_lit_exact_db", le},
+                                              {"psnr_lit_converged_db", lc}});
         }
       }
     }

@@ -128,7 +128,7 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
   compose_in.view = settings.view;
   compose_in.exposure = settings.exposure;
   compose_in.max_depth = cam.zfar;
-  const MultiresLayout layout = make_multires_layout(w, h, settings.levels);
+  const MultiresLayout layout = make_multires_layout(w, h, settings.levels, settings.coarsest_texels);
   if (multires) {
     {
       gl::StageTimers::Scope t(s.timers, "discontinuity");

@@ -77,6 +77,7 @@ bool validate(const RenderSettings& s, std::string& field, std::string& message)
          int_in(s.height, 1, limits::kMaxSize, "height", field, message) &&
          int_in(s.vpls, 1, limits::kMaxVpls, "vpls", field, message) &&
          int_in(s.levels, 0, limits::kMaxLevels, "levels", field, message) &&
+         int_in(s.coarsest_texels, 1, limits::kMaxSize, "coarsest_texels", field, message) &&
          positive_finite(s.depth_threshold, "depth_threshold", field, message) &&
          positive_finite(s.normal_threshold, "normal_threshold", field, message) &&
          positive_finite(s.normal_spread, "normal_spread", field, message) &&

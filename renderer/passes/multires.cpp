@@ -4,10 +4,11 @@
 
 namespace arealight {
 
-MultiresLayout make_multires_layout(int w, int h, int levels) {
+MultiresLayout make_multires_layout(int w, int h, int levels, int min_texels) {
   MultiresLayout l;
   int coarsest = 0;
-  while (coarsest < levels && std::min(w >> (coarsest + 1), h >> (coarsest + 1)) >= 2) ++coarsest;
+  const int floor_texels = std::max(2, min_texels);
+  while (coarsest < levels && std::min(w >> (coarsest + 1), h >> (coarsest + 1)) >= floor_texels) ++coarsest;
   coarsest = std::min(coarsest, 8);  // shaders/multires.glsl holds 9 rects
   int x = 0;
   for (int L = 0; L <= coarsest; ++L) {

@@ -16,8 +16,9 @@ struct MultiresLayout {
   int levels() const { return int(rects.size()); }
 };
 
-// `levels` is the coarsest level index asked for; it is capped where a level would be 1 texel.
-MultiresLayout make_multires_layout(int w, int h, int levels);
+// `levels` is the coarsest level index asked for; it is capped so the coarsest level keeps at
+// least `min_texels` (and 2) texels across the smaller side.
+MultiresLayout make_multires_layout(int w, int h, int levels, int min_texels);
 
 // Binds the layout uniforms of shaders/multires.glsl on the current program.
 void set_layout_uniforms(unsigned program, const MultiresLayout& layout);

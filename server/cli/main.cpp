@@ -40,6 +40,7 @@ render options:
   --vpls N               virtual point lights (default 256, at most 4096)
   --mode multires|full   lighting hierarchy or every pixel at full resolution (default multires)
   --levels N             multiresolution levels (default 6)
+  --coarsest-texels N    the coarsest level keeps N texels across the smaller side (default 16)
   --depth-threshold X    depth discontinuity threshold (default 0.1)
   --normal-threshold X   normal discontinuity threshold (default 0.1)
   --normal-spread X      normal range in a coarse footprint that refines it (default 0.4)
@@ -129,6 +130,7 @@ RenderArgs parse_render_args(const std::vector<std::string>& args) {
     } else if (a == "--vpls") s.vpls = parse_int(a, value());
     else if (a == "--mode") s.mode = parse_enum<RenderMode>(a, value());
     else if (a == "--levels") s.levels = parse_int(a, value());
+    else if (a == "--coarsest-texels") s.coarsest_texels = parse_int(a, value());
     else if (a == "--depth-threshold") s.depth_threshold = float(parse_number(a, value()));
     else if (a == "--normal-threshold") s.normal_threshold = float(parse_number(a, value()));
     else if (a == "--normal-spread") s.normal_spread = float(parse_number(a, value()));

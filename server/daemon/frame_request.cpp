@@ -33,13 +33,15 @@ float float_field(const json& obj, const char* key, const std::string& path, flo
 void parse_settings(const json& s, RenderSettings& out) {
   if (!s.is_object()) bad_request("settings", "settings must be an object");
   reject_unknown(s,
-                 {"mode", "vpls", "levels", "depth_threshold", "normal_threshold", "normal_spread",
+                 {"mode", "vpls", "levels", "coarsest_texels", "depth_threshold", "normal_threshold", "normal_spread",
                   "visibility", "voxels", "voxel_res", "march_samples", "march",
                   "visibility_threshold", "visibility_level", "exposure"},
                  "settings");
   parse_enum(s, "mode", "settings.mode", out.mode, "multires, full");
   out.vpls = int_field(s, "vpls", "settings.vpls", out.vpls);
   out.levels = int_field(s, "levels", "settings.levels", out.levels);
+  out.coarsest_texels =
+      int_field(s, "coarsest_texels", "settings.coarsest_texels", out.coarsest_texels);
   out.depth_threshold =
       float_field(s, "depth_threshold", "settings.depth_threshold", out.depth_threshold);
   out.normal_threshold =
@@ -145,7 +147,7 @@ FrameRequest parse_frame_query(const httplib::Request& req, const FrameRequest& 
   json body = json::object();
   json settings = json::object();
   static const char* kNumeric[] = {
-      "vpls",      "levels",        "depth_threshold",      "normal_threshold", "normal_spread",
+      "vpls",      "levels",        "coarsest_texels",      "depth_threshold",      "normal_threshold", "normal_spread",
       "voxel_res", "march_samples", "visibility_threshold", "visibility_level", "exposure"};
   static const char* kNames[] = {"mode", "visibility", "voxels", "march"};
   // Numbers stay strings when they do not parse, so the JSON reader names the field.
@@ -224,6 +226,7 @@ json settings_json(const RenderSettings& s) {
   return {{"mode", to_string(s.mode)},
           {"vpls", s.vpls},
           {"levels", s.levels},
+          {"coarsest_texels", s.coarsest_texels},
           {"depth_threshold", s.depth_threshold},
           {"normal_threshold", s.normal_threshold},
           {"normal_spread", s.normal_spread},

@@ -75,7 +75,7 @@ TEST_F(MultiresTest, DemoSceneMarksAtMost35PercentOfThePixels) {
   const Frame f = pipeline().render(s, s.cameras[0], rs);
   EXPECT_GT(f.stats.marked_fraction, 0.0);
   EXPECT_LE(f.stats.marked_fraction, 0.35);
-  ASSERT_EQ(f.stats.level_fraction.size(), 7u);  // levels 0..6 at 256x256
+  ASSERT_EQ(f.stats.level_fraction.size(), 5u);  // levels 0..4 at 256x256 (16 texels across level 4)
   double sum = 0.0;
   for (double x : f.stats.level_fraction) sum += x;
   EXPECT_NEAR(sum, 1.0, 1e-9);
