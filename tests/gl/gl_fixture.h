@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "renderer/gl/context.h"
+#include "renderer/passes/compose.h"
 #include "renderer/pipeline.h"
 #include "renderer/scene/build.h"
 #include "renderer/scene/scene.h"
@@ -42,6 +43,34 @@ inline glm::vec3 mean_rgb(const Image& im, int x0, int y0, int x1, int y1) {
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) s += glm::dvec3(pixel(im, x, y));
   return glm::vec3(s / double((x1 - x0) * (y1 - y0)));
+}
+
+// A camera from its eye, target, vertical field of view and up vector.
+inline Camera look_at(glm::vec3 eye, glm::vec3 target, float fov_deg, glm::vec3 up = {0.0f, 1.0f, 0.0f}) {
+  Camera c;
+  c.eye = eye;
+  c.target = target;
+  c.up = up;
+  c.yfov_deg = fov_deg;
+  return c;
+}
+
+// The level each pixel's lighting came from, read back from the levels view (-1: background).
+inline std::vector<int> decode_levels(const Image& view) {
+  std::vector<int> out(view.pixel_count(), -1);
+  for (std::size_t i = 0; i < view.pixel_count(); ++i) {
+    const glm::vec3 c(view.rgba8[i * 4] / 255.0f, view.rgba8[i * 4 + 1] / 255.0f, view.rgba8[i * 4 + 2] / 255.0f);
+    if (c == glm::vec3(0.0f)) continue;
+    float best = 1e9f;
+    for (int L = 0; L < 9; ++L) {
+      const float d = glm::length(c - glm::vec3(kLevelPalette[L][0], kLevelPalette[L][1], kLevelPalette[L][2]));
+      if (d < best) {
+        best = d;
+        out[i] = L;
+      }
+    }
+  }
+  return out;
 }
 
 // Settings for small, fast test frames.

@@ -15,6 +15,7 @@ namespace arealight {
 namespace {
 
 using testing::GlTest;
+using testing::look_at;
 using testing::mean_rgb;
 using testing::pixel;
 
@@ -41,11 +42,7 @@ TEST_F(LightingTest, IrradianceFromAUniformRectangleMatchesTheClosedFormWithin2P
   s.add_rect_light("panel", centre, {0, -1, 0}, {0, 0, -1}, size, glm::vec3(1.0f), 1.0f);
   ASSERT_EQ(s.lights.size(), 1u);
 
-  Camera cam;
-  cam.eye = {0.0f, 4.0f, 0.0f};
-  cam.target = {0.0f, 0.0f, 0.0f};
-  cam.up = {0.0f, 0.0f, -1.0f};
-  cam.yfov_deg = 60.0f;
+  const Camera cam = look_at({0.0f, 4.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 60.0f, {0.0f, 0.0f, -1.0f});
   RenderSettings rs = testing::small_settings(96, 1024);
   rs.view = View::irradiance;
   rs.mode = RenderMode::full;
@@ -170,10 +167,7 @@ TEST_F(LightingTest, HalfRedLightTextureMakesTheNearerWallRedder) {
   }
   ASSERT_NE(red_x, 0.0f);
 
-  Camera cam;
-  cam.eye = {0.0f, 1.0f, 3.0f};
-  cam.target = {0.0f, 1.0f, 0.0f};
-  cam.yfov_deg = 55.0f;
+  const Camera cam = look_at({0.0f, 1.0f, 3.0f}, {0.0f, 1.0f, 0.0f}, 55.0f);
   RenderSettings rs = testing::small_settings(128, 256);
   rs.mode = RenderMode::full;
   rs.visibility = Visibility::none;

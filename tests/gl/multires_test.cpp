@@ -12,28 +12,12 @@
 namespace arealight {
 namespace {
 
+using testing::decode_levels;
 using testing::GlTest;
+using testing::look_at;
 
 double radiance_psnr(const Frame& test, const Frame& ref) {
   return psnr_rgb(test.radiance, ref.radiance, max_rgb(ref.radiance));
-}
-
-// The level each pixel's lighting came from, read back from the levels view (-1: background).
-std::vector<int> decode_levels(const Image& view) {
-  std::vector<int> out(view.pixel_count(), -1);
-  for (std::size_t i = 0; i < view.pixel_count(); ++i) {
-    const glm::vec3 c(view.rgba8[i * 4] / 255.0f, view.rgba8[i * 4 + 1] / 255.0f, view.rgba8[i * 4 + 2] / 255.0f);
-    if (c == glm::vec3(0.0f)) continue;
-    float best = 1e9f;
-    for (int L = 0; L < 9; ++L) {
-      const float d = glm::length(c - glm::vec3(kLevelPalette[L][0], kLevelPalette[L][1], kLevelPalette[L][2]));
-      if (d < best) {
-        best = d;
-        out[i] = L;
-      }
-    }
-  }
-  return out;
 }
 
 class MultiresTest : public GlTest {
@@ -87,10 +71,7 @@ TEST_F(MultiresTest, FlatLitPlaneUsesCoarseLevelsForOver90PercentOfItsPixels) {
   add_quad(s, "floor", white, {-20, 0, 20}, {20, 0, 20}, {20, 0, -20}, {-20, 0, -20});
   // A light above and behind the camera, outside the view, lighting the floor unevenly.
   s.add_rect_light("lamp", {0.0f, 3.0f, 2.5f}, {0, -1, 0}, {0, 0, -1}, {1.0f, 1.0f}, glm::vec3(1.0f), 8.0f);
-  Camera cam;
-  cam.eye = {0.0f, 2.0f, 3.0f};
-  cam.target = {0.0f, 0.0f, 0.0f};
-  cam.yfov_deg = 40.0f;
+  const Camera cam = look_at({0.0f, 2.0f, 3.0f}, {0.0f, 0.0f, 0.0f}, 40.0f);
   RenderSettings rs = testing::small_settings(256, 64);
   rs.view = View::levels;
   const Frame f = pipeline().render(s, cam, rs);
@@ -118,10 +99,7 @@ TEST_F(MultiresTest, PixelsAlongADepthEdgeUseLevelZero) {
   // A panel in front covering the left of the view; its right edge at x = 0 is a depth edge.
   add_quad(s, "panel", white, {-3, -3, 0}, {0, -3, 0}, {0, 3, 0}, {-3, 3, 0});
   s.add_rect_light("lamp", {0.0f, 0.0f, 2.5f}, {0, 0, -1}, {0, 1, 0}, {2.0f, 2.0f}, glm::vec3(1.0f), 4.0f);
-  Camera cam;
-  cam.eye = {0.0f, 0.0f, 3.0f};
-  cam.target = {0.0f, 0.0f, 0.0f};
-  cam.yfov_deg = 50.0f;
+  const Camera cam = look_at({0.0f, 0.0f, 3.0f}, {0.0f, 0.0f, 0.0f}, 50.0f);
   RenderSettings rs = testing::small_settings(128, 64);
   rs.view = View::levels;
   const Frame f = pipeline().render(s, cam, rs);

@@ -4,7 +4,6 @@
 #include <cmath>
 
 #include "gl/gl_fixture.h"
-#include "renderer/passes/compose.h"
 #include "renderer/passes/gbuffer.h"
 #include "renderer/reference/reference.h"
 #include "renderer/scene/demo.h"
@@ -12,19 +11,19 @@
 namespace arealight {
 namespace {
 
+using testing::decode_levels;
 using testing::GlTest;
+using testing::look_at;
 using testing::mean_rgb;
 using testing::pixel;
 
 class VisibilityTest : public GlTest {};
 
-Camera looking_down() {
-  Camera cam;
-  cam.eye = {0.0f, 4.5f, 0.01f};
-  cam.target = {0.0f, 0.0f, 0.0f};
-  cam.up = {0.0f, 0.0f, -1.0f};
-  cam.yfov_deg = 50.0f;
-  return cam;
+// A closed slab of the given half sizes and thickness whose underside is at `height`.
+void add_slab(Scene& s, int material, glm::vec2 half, float thickness, float height) {
+  add_box(s, "slab", material, {0.0f, 0.0f}, half, thickness, 0.0f);
+  for (std::size_t v = s.vertices.size() - 24; v < s.vertices.size(); ++v) s.vertices[v].position.y += height;
+  s.finalize();
 }
 
 TEST_F(VisibilityTest, BoxCastsAShadowWithAGradedPenumbra) {
@@ -36,8 +35,7 @@ TEST_F(VisibilityTest, BoxCastsAShadowWithAGradedPenumbra) {
   add_quad(s, "floor", white, {-3, 0, 3}, {3, 0, 3}, {3, 0, -3}, {-3, 0, -3});
   add_box(s, "box", white, {0.0f, 0.0f}, {0.3f, 0.3f}, 0.8f, 0.0f);
   s.add_rect_light("lamp", {-1.2f, 2.0f, 0.0f}, {0, -1, 0}, {0, 0, -1}, {1.2f, 0.8f}, glm::vec3(1.0f), 6.0f);
-  Camera cam = looking_down();
-  cam.yfov_deg = 60.0f;
+  const Camera cam = look_at({0.0f, 4.5f, 0.01f}, {0.0f, 0.0f, 0.0f}, 60.0f, {0.0f, 0.0f, -1.0f});
   RenderSettings rs = testing::small_settings(128, 256);
   rs.view = View::visibility;
   const Frame f = pipeline().render(s, cam, rs);
@@ -118,10 +116,7 @@ TEST_F(VisibilityTest, LitUnoccludedPlaneShowsNoAcne) {
   const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
   add_quad(s, "floor", white, {-3, 0, 3}, {3, 0, 3}, {3, 0, -3}, {-3, 0, -3});
   s.add_rect_light("lamp", {0.0f, 1.5f, 0.0f}, {0, -1, 0}, {0, 0, -1}, {1.0f, 1.0f}, glm::vec3(1.0f), 4.0f);
-  Camera cam;
-  cam.eye = {0.0f, 2.5f, 3.0f};
-  cam.target = {0.0f, 0.0f, 0.0f};
-  cam.yfov_deg = 45.0f;
+  const Camera cam = look_at({0.0f, 2.5f, 3.0f}, {0.0f, 0.0f, 0.0f}, 45.0f);
   for (VoxelSpace space : {VoxelSpace::frustum, VoxelSpace::world}) {
     for (March march : {March::jitter, March::dda}) {
       RenderSettings rs = testing::small_settings(128, 64);
@@ -152,16 +147,9 @@ TEST_F(VisibilityTest, OccluderOutsideTheViewShadowsWithTheWorldGrid) {
   Scene s;
   const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
   add_quad(s, "floor", white, {-3, 0, 3}, {3, 0, 3}, {3, 0, -3}, {-3, 0, -3});
-  // A closed slab at height 2.5, 1.2 x 1.2, 0.2 thick.
-  add_box(s, "slab", white, {0.0f, 0.0f}, {0.6f, 0.6f}, 0.2f, 0.0f);
-  for (std::size_t v = s.vertices.size() - 24; v < s.vertices.size(); ++v) s.vertices[v].position.y += 2.5f;
+  add_slab(s, white, {0.6f, 0.6f}, 0.2f, 2.5f);  // 1.2 x 1.2, 0.2 thick, at height 2.5
   s.add_rect_light("lamp", {0.0f, 4.0f, 0.0f}, {0, -1, 0}, {0, 0, -1}, {0.6f, 0.6f}, glm::vec3(1.0f), 20.0f);
-  s.finalize();
-  Camera cam;
-  cam.eye = {0.0f, 1.5f, 0.01f};
-  cam.target = {0.0f, 0.0f, 0.0f};
-  cam.up = {0.0f, 0.0f, -1.0f};
-  cam.yfov_deg = 60.0f;
+  const Camera cam = look_at({0.0f, 1.5f, 0.01f}, {0.0f, 0.0f, 0.0f}, 60.0f, {0.0f, 0.0f, -1.0f});
   RenderSettings rs = testing::small_settings(96, 64);
   rs.view = View::visibility;
   rs.voxels = VoxelSpace::frustum;
@@ -186,14 +174,9 @@ TEST_F(VisibilityTest, ShadowEdgesGetFinerLevels) {
   const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
   add_quad(s, "floor", white, {-3, 0, 3}, {3, 0, 3}, {3, 0, -3}, {-3, 0, -3});
   // A thin high slab casting a hard-edged shadow onto open floor, away from any geometric edge.
-  add_box(s, "slab", white, {0.0f, 0.0f}, {0.5f, 0.5f}, 0.05f, 0.0f);
-  for (std::size_t v = s.vertices.size() - 24; v < s.vertices.size(); ++v) s.vertices[v].position.y += 1.0f;
+  add_slab(s, white, {0.5f, 0.5f}, 0.05f, 1.0f);
   s.add_rect_light("lamp", {0.0f, 2.5f, 0.0f}, {0, -1, 0}, {0, 0, -1}, {0.3f, 0.3f}, glm::vec3(1.0f), 30.0f);
-  s.finalize();
-  Camera cam;
-  cam.eye = {0.0f, 0.6f, 3.0f};
-  cam.target = {0.0f, 0.0f, 0.0f};
-  cam.yfov_deg = 60.0f;
+  const Camera cam = look_at({0.0f, 0.6f, 3.0f}, {0.0f, 0.0f, 0.0f}, 60.0f);
   auto fine_pixels = [&](float threshold) {
     RenderSettings rs = testing::small_settings(128, 64);
     rs.view = View::levels;
@@ -201,12 +184,7 @@ TEST_F(VisibilityTest, ShadowEdgesGetFinerLevels) {
     const Frame f = pipeline().render(s, cam, rs);
     // Level 0 or 1: the visibility marks at level 2 light their texels from the level below.
     int fine = 0;
-    for (std::size_t i = 0; i < f.image.pixel_count(); ++i) {
-      const glm::vec3 c(f.image.rgba8[i * 4] / 255.0f, f.image.rgba8[i * 4 + 1] / 255.0f, f.image.rgba8[i * 4 + 2] / 255.0f);
-      for (int L = 0; L <= 1; ++L) {
-        fine += glm::length(c - glm::vec3(kLevelPalette[L][0], kLevelPalette[L][1], kLevelPalette[L][2])) < 0.05f;
-      }
-    }
+    for (int level : decode_levels(f.image)) fine += level == 0 || level == 1;
     return fine;
   };
   const int off = fine_pixels(0.0f), on = fine_pixels(0.1f);
