@@ -19,6 +19,7 @@
 #include "renderer/passes/refine.h"
 #include "renderer/passes/upsample.h"
 #include "renderer/passes/voxelize.h"
+#include "renderer/scene/demo.h"
 
 namespace arealight {
 
@@ -208,6 +209,14 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
     throw std::runtime_error("GL error " + std::to_string(err) + " during the frame");
   }
   return frame;
+}
+
+void Pipeline::warm_up() {
+  const Scene demo = make_demo_scene();
+  RenderSettings rs;
+  rs.width = rs.height = 16;
+  rs.vpls = 16;
+  render(demo, demo.cameras[0], rs);
 }
 
 Frame Pipeline::render(const Scene& scene, const Camera& camera, const RenderSettings& settings) {

@@ -54,6 +54,10 @@ class Pipeline {
                const RenderSettings& settings);
   // Convenience for one-off renders (uploads, renders, drops the GPU copy).
   Frame render(const Scene& scene, const Camera& camera, const RenderSettings& settings);
+  // Renders a tiny frame of the demo scene with the default settings, so the default path's
+  // shaders are compiled before the first real frame (and a broken one fails here). Throws as
+  // render() does.
+  void warm_up();
 
   gl::Context& context() { return context_; }
 

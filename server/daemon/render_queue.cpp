@@ -4,6 +4,7 @@
 #include <cmath>
 #include <iostream>
 #include <map>
+#include <stdexcept>
 
 #include "renderer/gl/context.h"
 
@@ -131,6 +132,13 @@ void RenderQueue::run() {
     gpu_->context = gl::Context::create(options);
     gpu_->context->make_current();
     gpu_->pipeline = std::make_unique<Pipeline>(*gpu_->context);
+    // Compile the default path's shaders now: the first request is not slowed by it, and a
+    // shader the driver refuses shows in /v1/health instead of failing renders one by one.
+    try {
+      gpu_->pipeline->warm_up();
+    } catch (const std::exception& e) {
+      throw std::runtime_error(std::string("the renderer's warm-up frame failed: ") + e.what());
+    }
     const gl::ContextInfo& info = gpu_->context->info();
     gl_ = {true,          "",           info.platform, info.device, info.vendor,
            info.renderer, info.version, info.software};
