@@ -97,8 +97,10 @@ Scene make_sphere_field(int target_triangles) {
   // n x n spheres of `rings` bands hold n^2 x (4 rings^2 - 2 x 2 rings) triangles.
   const int n = 8;
   const int per_sphere = std::max(8, target_triangles / (n * n));
+  // The ring count whose sphere comes nearest the share of each sphere.
+  auto tris = [](int r) { return 4 * r * r - 4 * r; };
   int rings = 2;
-  while (4 * (rings + 1) * (rings + 1) - 4 * (rings + 1) <= per_sphere) ++rings;
+  while (std::abs(tris(rings + 1) - per_sphere) < std::abs(tris(rings) - per_sphere)) ++rings;
   const float r = 0.05f;
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
