@@ -3,6 +3,7 @@
 
 #include <epoxy/gl.h>
 
+#include <initializer_list>
 #include <utility>
 
 namespace arealight::gl {
@@ -74,6 +75,21 @@ inline Framebuffer make_framebuffer() {
   GLuint id = 0;
   glCreateFramebuffers(1, &id);
   return Framebuffer(id);
+}
+
+// A framebuffer drawing into `colours` (attachment i = colours[i]), with an optional depth-stencil.
+inline Framebuffer make_framebuffer(std::initializer_list<GLuint> colours, GLuint depth_stencil = 0) {
+  Framebuffer fbo = make_framebuffer();
+  GLenum bufs[8];
+  GLsizei n = 0;
+  for (GLuint tex : colours) {
+    bufs[n] = GLenum(GL_COLOR_ATTACHMENT0 + n);
+    glNamedFramebufferTexture(fbo.id(), bufs[n], tex, 0);
+    ++n;
+  }
+  glNamedFramebufferDrawBuffers(fbo.id(), n, bufs);
+  if (depth_stencil != 0) glNamedFramebufferTexture(fbo.id(), GL_DEPTH_STENCIL_ATTACHMENT, depth_stencil, 0);
+  return fbo;
 }
 
 inline VertexArray make_vertex_array() {

@@ -12,11 +12,7 @@ void ComposeTargets::resize(int w, int h) {
   height = h;
   radiance = gl::make_texture_2d(GL_RGBA32F, w, h, 1);
   display = gl::make_texture_2d(GL_RGBA8, w, h, 1);
-  fbo = gl::make_framebuffer();
-  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT0, radiance.id(), 0);
-  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT1, display.id(), 0);
-  const GLenum bufs[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
-  glNamedFramebufferDrawBuffers(fbo.id(), 2, bufs);
+  fbo = gl::make_framebuffer({radiance.id(), display.id()});
 }
 
 namespace {

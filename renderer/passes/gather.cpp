@@ -15,16 +15,8 @@ void LightingTargets::resize(int w, int h, bool with_stencil) {
   height = h;
   irradiance = gl::make_texture_2d(GL_RGBA32F, w, h, 1);
   specular = gl::make_texture_2d(GL_RGBA32F, w, h, 1);
-  fbo = gl::make_framebuffer();
-  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT0, irradiance.id(), 0);
-  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT1, specular.id(), 0);
-  const GLenum bufs[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
-  glNamedFramebufferDrawBuffers(fbo.id(), 2, bufs);
-  depth_stencil.reset();
-  if (with_stencil) {
-    depth_stencil = gl::make_texture_2d(GL_DEPTH24_STENCIL8, w, h, 1);
-    glNamedFramebufferTexture(fbo.id(), GL_DEPTH_STENCIL_ATTACHMENT, depth_stencil.id(), 0);
-  }
+  depth_stencil = with_stencil ? gl::make_texture_2d(GL_DEPTH24_STENCIL8, w, h, 1) : gl::Texture();
+  fbo = gl::make_framebuffer({irradiance.id(), specular.id()}, depth_stencil.id());
 }
 
 namespace {

@@ -24,15 +24,7 @@ void GBuffer::resize(int w, int h) {
   for (GLuint t : {position.id(), normal.id(), albedo.id()}) {
     glTextureParameteri(t, GL_TEXTURE_MIN_FILTER, GL_NEAREST_MIPMAP_NEAREST);
   }
-  fbo = gl::make_framebuffer();
-  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT0, position.id(), 0);
-  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT1, normal.id(), 0);
-  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT2, albedo.id(), 0);
-  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT3, emission.id(), 0);
-  glNamedFramebufferTexture(fbo.id(), GL_DEPTH_STENCIL_ATTACHMENT, depth.id(), 0);
-  const GLenum bufs[4] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
-                          GL_COLOR_ATTACHMENT3};
-  glNamedFramebufferDrawBuffers(fbo.id(), 4, bufs);
+  fbo = gl::make_framebuffer({position.id(), normal.id(), albedo.id(), emission.id()}, depth.id());
 }
 
 CameraMatrices camera_matrices(const Camera& camera, const Bounds& bounds, float aspect) {
