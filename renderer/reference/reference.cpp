@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <thread>
 #include <vector>
@@ -321,10 +322,18 @@ ReferenceImage render_reference(const Scene& scene, const Camera& camera, const 
   const int threads = options.threads > 0 ? options.threads
                                           : std::max(1, int(std::thread::hardware_concurrency()));
   std::atomic<int> next_row{0};
+  std::mutex progress_mutex;
+  int rows_done = 0;
   std::vector<std::thread> pool;
   for (int t = 0; t < threads; ++t) {
     pool.emplace_back([&] {
-      for (int y = next_row++; y < h; y = next_row++) shade_row(y);
+      for (int y = next_row++; y < h; y = next_row++) {
+        shade_row(y);
+        if (options.progress) {
+          std::lock_guard<std::mutex> lock(progress_mutex);
+          options.progress(double(++rows_done) / double(h));
+        }
+      }
     });
   }
   for (std::thread& t : pool) t.join();

@@ -3,6 +3,9 @@
 // ground truth. Pixels are shaded where primary rays through their centres hit.
 #pragma once
 
+#include <functional>
+#include <string>
+
 #include "renderer/image/image.h"
 #include "renderer/scene/scene.h"
 #include "renderer/settings.h"
@@ -18,6 +21,8 @@ struct ReferenceOptions {
   int converged_vpls_per_light = 64 * 64;
   bool visibility = true;  // false: every VPL facing a point lights it (as --visibility none)
   int threads = 0;         // 0: one per core
+  // Called with the share of rows done (0..1), from the worker threads, one call at a time.
+  std::function<void(double)> progress;
 };
 
 struct ReferenceImage {

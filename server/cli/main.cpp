@@ -213,6 +213,15 @@ int cmd_render(const std::vector<std::string>& args) {
     ReferenceOptions ro;
     ro.mode = *r.reference;
     ro.visibility = r.settings.visibility == Visibility::voxel;
+    // Long renders (the converged mode) say how far they are, every tenth of the image.
+    int last_tenth = 0;
+    ro.progress = [&last_tenth](double done) {
+      const int tenth = int(done * 10.0);
+      if (tenth > last_tenth && tenth < 10) {
+        last_tenth = tenth;
+        std::cerr << "reference: " << tenth * 10 << "%\n";
+      }
+    };
     const ReferenceImage ref = render_reference(scene, cam, r.settings, ro);
     ImageFormat fmt;
     image_format_from_path(r.output, fmt);
