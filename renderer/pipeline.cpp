@@ -129,6 +129,7 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
   compose_in.view = settings.view;
   compose_in.exposure = settings.exposure;
   compose_in.max_depth = cam.zfar;
+  std::vector<gl::Query> gather_queries;  // multires: texels gathered per level, read at the end
   const MultiresLayout layout = make_multires_layout(w, h, settings.levels, settings.coarsest_texels);
   if (multires) {
     {
@@ -147,25 +148,14 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
       s.gathered.resize(layout.width, layout.height, true);
       run_refine(s.programs, layout, s.pyramid, settings.normal_spread, s.gathered);
     }
-    std::vector<std::uint64_t> counts;
     {
       gl::StageTimers::Scope t(s.timers, "gather");
-      counts = run_gather_multires(s.programs, gather_in, layout, s.gathered);
+      gather_queries = run_gather_multires(s.programs, gather_in, layout, s.gathered);
     }
     {
       gl::StageTimers::Scope t(s.timers, "upsample");
       s.upsampled.resize(layout.width, layout.height, false);
       run_upsample(s.programs, layout, s.pyramid, settings.normal_spread, s.gathered, s.upsampled);
-    }
-    double marked = 0.0, pixels = 0.0;
-    for (std::size_t L = 0; L < counts.size(); ++L) {
-      marked += double(counts[L]);
-      pixels += double(counts[L]) * double(1ull << (2 * L));
-    }
-    frame.stats.marked_fraction = marked / (double(w) * double(h));
-    for (std::size_t L = 0; L < counts.size(); ++L) {
-      frame.stats.level_fraction.push_back(
-          pixels > 0.0 ? double(counts[L]) * double(1ull << (2 * L)) / pixels : 0.0);
     }
     compose_in.irradiance = s.upsampled.irradiance.id();
     compose_in.specular = s.upsampled.specular.id();
@@ -200,6 +190,19 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
     if (settings.view == View::final || settings.view == View::irradiance ||
         settings.view == View::visibility) {
       frame.radiance = read_f32(out.radiance.id(), out.width, out.height);
+    }
+  }
+  if (!gather_queries.empty()) {
+    const std::vector<std::uint64_t> counts = gathered_counts(gather_queries);
+    double marked = 0.0, pixels = 0.0;
+    for (std::size_t L = 0; L < counts.size(); ++L) {
+      marked += double(counts[L]);
+      pixels += double(counts[L]) * double(1ull << (2 * L));
+    }
+    frame.stats.marked_fraction = marked / (double(w) * double(h));
+    for (std::size_t L = 0; L < counts.size(); ++L) {
+      frame.stats.level_fraction.push_back(
+          pixels > 0.0 ? double(counts[L]) * double(1ull << (2 * L)) / pixels : 0.0);
     }
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);

@@ -49,8 +49,8 @@ void run_gather_full(gl::ProgramCache& programs, const GatherInputs& in, Lightin
   glDrawArrays(GL_TRIANGLES, 0, 3);
 }
 
-std::vector<std::uint64_t> run_gather_multires(gl::ProgramCache& programs, const GatherInputs& in,
-                                               const MultiresLayout& layout, LightingTargets& out) {
+std::vector<gl::Query> run_gather_multires(gl::ProgramCache& programs, const GatherInputs& in,
+                                           const MultiresLayout& layout, LightingTargets& out) {
   glBindFramebuffer(GL_FRAMEBUFFER, out.fbo.id());
   glViewport(0, 0, out.width, out.height);
   const float zero[4] = {0, 0, 0, 0};
@@ -74,6 +74,10 @@ std::vector<std::uint64_t> run_gather_multires(gl::ProgramCache& programs, const
     glEndQuery(GL_SAMPLES_PASSED);
   }
   glDisable(GL_STENCIL_TEST);
+  return queries;
+}
+
+std::vector<std::uint64_t> gathered_counts(const std::vector<gl::Query>& queries) {
   std::vector<std::uint64_t> counts;
   for (const gl::Query& q : queries) {
     GLuint64 n = 0;

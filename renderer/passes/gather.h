@@ -42,8 +42,11 @@ struct GatherInputs {
 // Full resolution: every pixel of `out` (sized like the G-buffer).
 void run_gather_full(gl::ProgramCache& programs, const GatherInputs& in, LightingTargets& out);
 // Multiresolution: texels of `out` (the flattened buffer) whose stencil equals 1, one draw per
-// level. Returns the number of texels gathered at each level (occlusion queries).
-std::vector<std::uint64_t> run_gather_multires(gl::ProgramCache& programs, const GatherInputs& in,
-                                               const MultiresLayout& layout, LightingTargets& out);
+// level. Returns one occlusion query per level: read them (gathered_counts) after the frame, so
+// the GPU is not stalled mid-frame.
+std::vector<gl::Query> run_gather_multires(gl::ProgramCache& programs, const GatherInputs& in,
+                                           const MultiresLayout& layout, LightingTargets& out);
+// The number of texels gathered at each level.
+std::vector<std::uint64_t> gathered_counts(const std::vector<gl::Query>& queries);
 
 }  // namespace arealight
