@@ -128,7 +128,7 @@ void RenderQueue::run() {
   try {
     gl::ContextOptions options;
     options.gpu_index = gpu_index_;
-    options.debug = false;
+    options.debug = true;  // GL errors and warnings reach the log
     gpu_->context = gl::Context::create(options);
     gpu_->context->make_current();
     gpu_->pipeline = std::make_unique<Pipeline>(*gpu_->context);
