@@ -82,6 +82,26 @@ const char* mime_type(ImageFormat f) {
   return "application/octet-stream";
 }
 
+namespace {
+
+// Grey, grey+alpha, RGB or RGBA pixels (`used` channels) as RGBA; absent alpha is `opaque`.
+template <typename T>
+void expand_to_rgba(const std::vector<T>& in, int used, std::size_t px, T opaque, std::vector<T>& out) {
+  for (std::size_t i = 0; i < px; ++i) {
+    T* o = &out[i * 4];
+    const T* s = &in[i * std::size_t(used)];
+    if (used >= 3) {
+      o[0] = s[0], o[1] = s[1], o[2] = s[2];
+      o[3] = used == 4 ? s[3] : opaque;
+    } else {
+      o[0] = o[1] = o[2] = s[0];
+      o[3] = used == 2 ? s[1] : opaque;
+    }
+  }
+}
+
+}  // namespace
+
 bool decode_image(const std::uint8_t* data, std::size_t size, Image& out, std::string& error,
                   const DecodeLimits& limits) {
   configure_oiio_once();
@@ -136,17 +156,7 @@ bool decode_image(const std::uint8_t* data, std::size_t size, Image& out, std::s
       return false;
     }
     out = Image::make_f32(w, h);
-    for (std::size_t i = 0; i < px; ++i) {
-      float* o = &out.rgba32f[i * 4];
-      const float* s = &tmp[i * std::size_t(used)];
-      if (used >= 3) {
-        o[0] = s[0], o[1] = s[1], o[2] = s[2];
-        o[3] = used == 4 ? s[3] : 1.0f;
-      } else {
-        o[0] = o[1] = o[2] = s[0];
-        o[3] = used == 2 ? s[1] : 1.0f;
-      }
-    }
+    expand_to_rgba(tmp, used, px, 1.0f, out.rgba32f);
   } else {
     std::vector<std::uint8_t> tmp(px * std::size_t(used));
     if (!in->read_image(0, 0, 0, used, OIIO::TypeDesc::UINT8, tmp.data())) {
@@ -154,17 +164,7 @@ bool decode_image(const std::uint8_t* data, std::size_t size, Image& out, std::s
       return false;
     }
     out = Image::make_u8(w, h);
-    for (std::size_t i = 0; i < px; ++i) {
-      std::uint8_t* o = &out.rgba8[i * 4];
-      const std::uint8_t* s = &tmp[i * std::size_t(used)];
-      if (used >= 3) {
-        o[0] = s[0], o[1] = s[1], o[2] = s[2];
-        o[3] = used == 4 ? s[3] : 255;
-      } else {
-        o[0] = o[1] = o[2] = s[0];
-        o[3] = used == 2 ? s[1] : 255;
-      }
-    }
+    expand_to_rgba(tmp, used, px, std::uint8_t(255), out.rgba8);
   }
   in->close();
   return true;

@@ -76,9 +76,7 @@ TEST_F(CliTest, WritesExrRadianceAndTimings) {
   EXPECT_EQ(im.width, 64);
   EXPECT_EQ(im.height, 48);
   EXPECT_TRUE(im.is_float());
-  float peak = 0.0f;
-  for (float v : im.rgba32f) peak = std::max(peak, v);
-  EXPECT_GT(peak, 1.0f) << "EXR holds linear radiance, the screen is brighter than 1";
+  EXPECT_GT(max_rgb(im), 1.0) << "EXR holds linear radiance, the screen is brighter than 1";
   std::ifstream f(dir_ / "t.json");
   const nlohmann::json j = nlohmann::json::parse(f);
   for (const char* stage : {"gbuffer", "light_samples", "voxelize", "gather", "compose", "readback"}) {
