@@ -224,7 +224,11 @@ def main():
     make_scenes.write_all(os.path.join(args.work, "scenes"))
 
     scenes, variants = load_config(args)
-    results = {"arealight": args.arealight, "scenes": {}}
+    # A path inside the repository is recorded relative to it (results.json is committed).
+    shown = os.path.relpath(args.arealight, ROOT)
+    if shown.startswith(".."):
+        shown = os.path.basename(args.arealight)
+    results = {"arealight": shown, "scenes": {}}
     print("arealight: %s" % args.arealight)
     print("%-12s %-22s %8s %8s %9s" % ("scene", "variant", "PSNR dB", "k", "ours s"))
     for s in scenes:
@@ -243,8 +247,14 @@ def main():
         images = {}
         for name, flags in variants:
             out = os.path.join(wd, name.replace(" ", "_").replace("/", "_") + ".exr")
-            dt = ours(args, s, f, out, flags)
-            img = read_ours(out)
+            try:
+                dt = ours(args, s, f, out, flags)
+                img = read_ours(out)
+            except RuntimeError as e:  # one failed render (or a flag this build lacks)
+                print("%-12s %-22s   failed: %s" % (s["name"], name, str(e).splitlines()[-1]),
+                      flush=True)
+                res["variants"][name] = {"error": str(e).splitlines()[-1], "flags": flags}
+                continue
             p, k = psnr(img, ref, mask)
             res["variants"][name] = {"psnr": p, "k": k, "seconds": dt, "flags": flags}
             images[name] = (img, k)
@@ -291,7 +301,7 @@ def markdown_table(results, variants):
         cells = []
         for n in names:
             r = results["scenes"][n]["variants"].get(v)
-            cells.append("%.1f" % r["psnr"] if r else "")
+            cells.append("%.1f" % r["psnr"] if r and "psnr" in r else "")
         lines.append("| %s | %s |" % (v, " | ".join(cells)))
     return "\n".join(lines) + "\n"
 
