@@ -398,6 +398,7 @@ def temporal(args):
     samples = args.samples or s["samples"]
     _, alpha, emit = read_cycles(os.path.join(wd, "cycles_%d.exr" % samples))
     mask = make_mask(alpha, emit)
+    seq = {}
     for name, flags in (("default", []), ("reference exact", ["--reference", "exact"])):
         frames = []
         for i, e in enumerate(eyes):
@@ -405,9 +406,19 @@ def temporal(args):
             ours(args, s, f, path, flags, eye=e)
             frames.append(srgb(read_ours(path)) * 255.0)
         diffs = [float(np.abs(frames[i + 1] - frames[i])[mask].mean()) for i in range(n - 1)]
+        seq[name] = frames
         out[name] = {"mean": float(np.mean(diffs)), "max": float(np.max(diffs))}
         print("temporal %-16s mean frame-to-frame |diff| %.3f (max %.3f) of 255" % (
             name, out[name]["mean"], out[name]["max"]))
+    # Flicker: how much the default's error against the exact reference changes between frames
+    # (motion common to both cancels).
+    err = [a - b for a, b in zip(seq["default"], seq["reference exact"])]
+    fl = [float(np.abs(err[i + 1] - err[i])[mask].mean()) for i in range(n - 1)]
+    out["flicker"] = {"mean": float(np.mean(fl)), "max": float(np.max(fl)),
+                      "mean_abs_error": float(np.mean([np.abs(e)[mask].mean() for e in err]))}
+    print("temporal flicker of default - exact: mean %.3f (max %.3f) of 255; mean |default - "
+          "exact| %.3f" % (out["flicker"]["mean"], out["flicker"]["max"],
+                            out["flicker"]["mean_abs_error"]))
     return out
 
 
