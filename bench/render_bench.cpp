@@ -116,6 +116,14 @@ Run measure(Pipeline& p, GpuScene& gpu, const Scene& scene, const Camera& cam,
 }  // namespace
 }  // namespace arealight
 
+// "name=ms name=ms ..." in the run's stage order.
+std::string stage_list(const arealight::Run& r) {
+  std::ostringstream out;
+  out.precision(1);
+  for (const std::string& n : r.stage_order) out << n << "=" << std::fixed << r.stage_ms.at(n) << " ";
+  return out.str();
+}
+
 int main(int argc, char** argv) {
   using namespace arealight;
   std::string scene_path, json_path = "render_bench.json", chart_path = "render_bench.png";
@@ -125,6 +133,8 @@ int main(int argc, char** argv) {
   double max_seconds = 30.0;
   int reference_size = 128;
   std::vector<int> voxel_scaling = {10000, 100000, 1000000};
+  bool no_full = false;  // --no-full: time multires only (no speedup or PSNR against full)
+  RenderSettings base;  // --march, --voxels and --samples change the defaults every row starts from
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {
@@ -145,6 +155,13 @@ int main(int argc, char** argv) {
     else if (a == "--max-seconds") max_seconds = std::atof(value().c_str());
     else if (a == "--reference-size") reference_size = std::atoi(value().c_str());
     else if (a == "--voxel-scaling") voxel_scaling = parse_list(value());
+    else if (a == "--march" && parse(value(), base.march)) continue;
+    else if (a == "--voxels" && parse(value(), base.voxels)) continue;
+    else if (a == "--no-full") no_full = true;
+    else if (a == "--voxel-res") base.voxel_res = std::atoi(value().c_str());
+    else if (a == "--visibility-level") base.visibility_level = std::atoi(value().c_str());
+    else if (a == "--visibility-samples") base.visibility_samples = std::atoi(value().c_str());
+    else if (a == "--samples") base.samples = std::max(1, std::atoi(value().c_str()));
     else {
       std::cerr << "render_bench: unknown option " << a << "\n";
       return 2;
@@ -195,11 +212,20 @@ int main(int argc, char** argv) {
   for (Visibility vis : visibilities) {
     for (int size : sizes) {
       for (int vpls : vpl_counts) {
-        RenderSettings rs;
+        RenderSettings rs = base;
         rs.width = rs.height = size;
         rs.vpls = vpls;
         rs.visibility = vis;
         const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
+        if (no_full) {
+          rs.mode = RenderMode::multires;
+          const Run multi = measure(pipeline, *gpu, scene, cam, rs, warmup, frames);
+          std::printf("%-6d %-5d %-10s %-8s %9.2f %8.2f  %s\n", size, vpls, to_string(vis), "multires",
+                      multi.frame_ms, 1000.0 / std::max(multi.frame_ms, 1e-6), stage_list(multi).c_str());
+          out["rows"].push_back({{"size", size}, {"vpls", vpls}, {"visibility", to_string(vis)},
+                                 {"mode", "multires"}, {"frame_ms", multi.frame_ms}});
+          continue;
+        }
         rs.mode = RenderMode::full;
         const auto t0 = std::chrono::steady_clock::now();
         pipeline.render(*gpu, scene, cam, rs);

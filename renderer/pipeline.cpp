@@ -42,6 +42,7 @@ struct Pipeline::Impl {
   LightingTargets upsampled;  // flattened, filled coarsest to finest
   ComposeTargets composed;
   ComposeTargets refinement;  // the refinement view (flattened size)
+  ComposeTargets accumulated;  // anti-aliasing: the sum of the samples' radiance
   VoxelGrid voxels;
   LightSamplesPass light_samples;
   gl::VertexArray empty_vao = gl::make_vertex_array();  // core profile draws need a bound VAO
@@ -90,97 +91,160 @@ Image read_f32(GLuint tex, int w, int h) {
 
 }  // namespace
 
+namespace {
+
+// Sub-pixel offsets of the anti-aliasing samples, in pixels from the centre: the Halton (2, 3)
+// points, the same every frame so edges do not crawl as the camera moves.
+glm::vec2 sample_offset(int k, int samples) {
+  if (samples <= 1) return glm::vec2(0.0f);
+  auto halton = [](int i, int base) {
+    float f = 1.0f, r = 0.0f;
+    for (; i > 0; i /= base) {
+      f /= float(base);
+      r += f * float(i % base);
+    }
+    return r;
+  };
+  return {halton(k + 1, 2) - 0.5f, halton(k + 1, 3) - 0.5f};
+}
+
+// The camera's projection moved by `offset` pixels (a shear of clip x, y by a constant NDC step).
+CameraMatrices jittered(CameraMatrices cam, glm::vec2 offset, int w, int h) {
+  cam.proj[2][0] += 2.0f * offset.x / float(w);
+  cam.proj[2][1] += 2.0f * offset.y / float(h);
+  cam.view_proj = cam.proj * cam.view;
+  return cam;
+}
+
+// The VPLs' view depths, which the frustum grid's slices must reach.
+DepthRange vpl_depths(const LightSampling& sampling, const glm::mat4& view) {
+  DepthRange r;
+  for (const VplRecord& v : sampling.vpls) r.add(-(view * glm::vec4(glm::vec3(v.position_area), 1.0f)).z);
+  return r;
+}
+
+// Stages run once per anti-aliasing sample are reported once, with their times summed.
+std::vector<StageTiming> merge_by_name(const std::vector<StageTiming>& in) {
+  std::vector<StageTiming> out;
+  for (const StageTiming& t : in) {
+    auto it = std::find_if(out.begin(), out.end(), [&](const StageTiming& o) { return o.name == t.name; });
+    if (it == out.end()) out.push_back(t);
+    else it->ms += t.ms;
+  }
+  return out;
+}
+
+}  // namespace
+
 Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
                        const RenderSettings& settings) {
   Impl& s = *impl_;
   Frame frame;
   const int w = settings.width, h = settings.height;
   gpu.sync(scene);
-  const CameraMatrices cam = camera_matrices(camera, scene.bounds, float(w) / float(h));
-
+  const CameraMatrices base_cam = camera_matrices(camera, scene.bounds, float(w) / float(h));
   const bool multires = settings.mode == RenderMode::multires;
-  {
-    gl::StageTimers::Scope t(s.timers, "gbuffer");
-    s.gbuffer.resize(w, h);
-    run_gbuffer(s.programs, scene, gpu, cam, s.gbuffer);
-    if (multires) build_gbuffer_mips(s.gbuffer);
-  }
+  // Anti-aliasing averages the final image's radiance; the debug views show one sample.
+  const int samples = settings.view == View::final ? settings.samples : 1;
+
   glBindVertexArray(s.empty_vao.id());
   LightSampling sampling;
   {
     gl::StageTimers::Scope t(s.timers, "light_samples");
-    sampling = place_vpls(scene, settings.vpls);
+    sampling = place_vpls(scene, settings.vpls, settings.visibility == Visibility::voxel ? settings.visibility_samples : 0);
     s.light_samples.run(s.programs, scene, gpu, sampling);
   }
   frame.stats.vpl_count = int(sampling.vpls.size());
-  GatherInputs gather_in{&s.gbuffer, s.light_samples.buffer(), frame.stats.vpl_count, cam.eye};
-  if (settings.visibility == Visibility::voxel) {
-    gl::StageTimers::Scope t(s.timers, "voxelize");
-    run_voxelize(s.programs, scene, gpu, cam, float(w) / float(h), settings.voxels, settings.voxel_res,
-                 s.voxels);
-    glBindVertexArray(s.empty_vao.id());
-    gather_in.voxels = &s.voxels;
-    gather_in.march = settings.march;
-    gather_in.march_samples = settings.march_samples;
-  }
-
-  ComposeInputs compose_in;
-  compose_in.gbuffer = &s.gbuffer;
-  compose_in.view = settings.view;
-  compose_in.exposure = settings.exposure;
-  compose_in.max_depth = cam.zfar;
-  std::vector<gl::Query> gather_queries;  // multires: texels gathered per level, read at the end
   const MultiresLayout layout = make_multires_layout(w, h, settings.levels, settings.coarsest_texels);
-  if (multires) {
-    {
-      gl::StageTimers::Scope t(s.timers, "discontinuity");
-      s.pyramid.resize(w, h, layout.levels());
-      VisibilityRefinement vis;
-      if (gather_in.voxels != nullptr) {
-        vis = {gather_in.voxels, settings.march, settings.march_samples, gather_in.vpl_buffer,
-               gather_in.vpl_count, settings.visibility_level, settings.visibility_threshold};
-      }
-      run_discontinuity(s.programs, s.gbuffer, {settings.depth_threshold, settings.normal_threshold},
-                        vis, s.pyramid);
-    }
-    {
-      gl::StageTimers::Scope t(s.timers, "refine");
-      s.gathered.resize(layout.width, layout.height, true);
-      run_refine(s.programs, layout, s.pyramid, settings.normal_spread, s.gathered);
-    }
-    {
-      gl::StageTimers::Scope t(s.timers, "gather");
-      gather_queries = run_gather_multires(s.programs, gather_in, layout, s.gathered);
-    }
-    {
-      gl::StageTimers::Scope t(s.timers, "upsample");
-      s.upsampled.resize(layout.width, layout.height, false);
-      run_upsample(s.programs, layout, s.pyramid, settings.normal_spread, s.gathered, s.upsampled);
-    }
-    compose_in.irradiance = s.upsampled.irradiance.id();
-    compose_in.specular = s.upsampled.specular.id();
-    compose_in.layout = &layout;
-    compose_in.aux = settings.view == View::discontinuities ? s.pyramid.marks.id() : s.gathered.irradiance.id();
-  } else {
-    {
-      gl::StageTimers::Scope t(s.timers, "gather");
-      s.full_lighting.resize(w, h, false);
-      run_gather_full(s.programs, gather_in, s.full_lighting);
-    }
-    compose_in.irradiance = s.full_lighting.irradiance.id();
-    compose_in.specular = s.full_lighting.specular.id();
-    frame.stats.marked_fraction = 1.0;
-    frame.stats.level_fraction = {1.0};
-  }
   const bool refinement_view = multires && settings.view == View::refinement;
-  {
-    gl::StageTimers::Scope t(s.timers, "compose");
-    if (refinement_view) {
-      s.refinement.resize(layout.width, layout.height);
-      run_refinement_view(s.programs, s.gathered.irradiance.id(), settings.exposure, s.refinement);
+  std::vector<gl::Query> gather_queries;  // multires: texels gathered per level, read at the end
+  for (int k = 0; k < samples; ++k) {
+    const CameraMatrices cam = jittered(base_cam, sample_offset(k, samples), w, h);
+    {
+      gl::StageTimers::Scope t(s.timers, "gbuffer");
+      s.gbuffer.resize(w, h);
+      run_gbuffer(s.programs, scene, gpu, cam, s.gbuffer);
+      if (multires) build_gbuffer_mips(s.gbuffer);
+    }
+    glBindVertexArray(s.empty_vao.id());
+    GatherInputs gather_in{&s.gbuffer, s.light_samples.buffer(), frame.stats.vpl_count, cam.eye};
+    if (settings.visibility == Visibility::voxel) {
+      // One grid serves every sample: sub-pixel offsets do not move the voxels.
+      if (k == 0) {
+        gl::StageTimers::Scope t(s.timers, "voxelize");
+        run_voxelize(s.programs, scene, gpu, base_cam, float(w) / float(h), s.gbuffer.position.id(),
+                     vpl_depths(sampling, base_cam.view), settings.voxels, settings.voxel_res, s.voxels);
+        glBindVertexArray(s.empty_vao.id());
+      }
+      gather_in.voxels = &s.voxels;
+      gather_in.march = settings.march;
+      gather_in.march_samples = settings.march_samples;
+    }
+    // A GPU gathers every VPL in one draw; llvmpipe in draws within its loop limit.
+    gather_in.runs = vpl_runs(sampling, context_.info().software ? kLlvmpipeLoopLimit - 64 : (1ll << 60),
+                              march_bound(gather_in.voxels, settings.march, settings.march_samples));
+
+    ComposeInputs compose_in;
+    compose_in.gbuffer = &s.gbuffer;
+    compose_in.view = settings.view;
+    compose_in.exposure = settings.exposure;
+    compose_in.max_depth = cam.zfar;
+    if (multires) {
+      {
+        gl::StageTimers::Scope t(s.timers, "discontinuity");
+        s.pyramid.resize(w, h, layout.levels());
+        VisibilityRefinement vis;
+        if (gather_in.voxels != nullptr) {
+          vis = {gather_in.voxels, settings.march, settings.march_samples, gather_in.vpl_buffer,
+                 refinement_subset(sampling), settings.visibility_level, settings.visibility_threshold};
+        }
+        run_discontinuity(s.programs, s.gbuffer, {settings.depth_threshold, settings.normal_threshold},
+                          vis, s.pyramid);
+      }
+      {
+        gl::StageTimers::Scope t(s.timers, "refine");
+        s.gathered.resize(layout.width, layout.height, true);
+        run_refine(s.programs, layout, s.pyramid, settings.normal_spread, s.gathered);
+      }
+      {
+        gl::StageTimers::Scope t(s.timers, "gather");
+        std::vector<gl::Query> q = run_gather_multires(s.programs, gather_in, layout, s.gathered);
+        if (k == 0) gather_queries = std::move(q);
+      }
+      {
+        gl::StageTimers::Scope t(s.timers, "upsample");
+        s.upsampled.resize(layout.width, layout.height, false);
+        run_upsample(s.programs, layout, s.pyramid, settings.normal_spread, s.gathered, s.upsampled);
+      }
+      compose_in.irradiance = s.upsampled.irradiance.id();
+      compose_in.specular = s.upsampled.specular.id();
+      compose_in.layout = &layout;
+      compose_in.aux = settings.view == View::discontinuities ? s.pyramid.marks.id() : s.gathered.irradiance.id();
     } else {
-      s.composed.resize(w, h);
-      run_compose(s.programs, compose_in, s.composed);
+      {
+        gl::StageTimers::Scope t(s.timers, "gather");
+        s.full_lighting.resize(w, h, false);
+        run_gather_full(s.programs, gather_in, s.full_lighting);
+      }
+      compose_in.irradiance = s.full_lighting.irradiance.id();
+      compose_in.specular = s.full_lighting.specular.id();
+      frame.stats.marked_fraction = 1.0;
+      frame.stats.level_fraction = {1.0};
+    }
+    {
+      gl::StageTimers::Scope t(s.timers, "compose");
+      if (refinement_view) {
+        s.refinement.resize(layout.width, layout.height);
+        run_refinement_view(s.programs, s.gathered.irradiance.id(), settings.exposure, s.refinement);
+      } else {
+        s.composed.resize(w, h);
+        run_compose(s.programs, compose_in, s.composed);
+        if (samples > 1) {
+          s.accumulated.resize(w, h);
+          run_accumulate(s.programs, s.composed, k == 0, 1.0f / float(samples), s.accumulated);
+          if (k == samples - 1) run_resolve(s.programs, s.accumulated, settings.exposure, s.composed);
+        }
+      }
     }
   }
   {
@@ -206,7 +270,7 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
     }
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
-  frame.timings = s.timers.collect();
+  frame.timings = merge_by_name(s.timers.collect());
   const GLenum err = glGetError();
   if (err != GL_NO_ERROR) {
     throw std::runtime_error("GL error " + std::to_string(err) + " during the frame");

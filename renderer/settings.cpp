@@ -84,9 +84,11 @@ bool validate(const RenderSettings& s, std::string& field, std::string& message)
          int_in(s.voxel_res, limits::kMinVoxelRes, limits::kMaxVoxelRes, "voxel_res", field,
                 message) &&
          int_in(s.march_samples, 1, limits::kMaxMarchSamples, "march_samples", field, message) &&
+         int_in(s.visibility_samples, 0, limits::kMaxVpls, "visibility_samples", field, message) &&
          float_in(s.visibility_threshold, 0.0f, 1.0f, "visibility_threshold", field, message) &&
          int_in(s.visibility_level, 1, limits::kMaxLevels, "visibility_level", field, message) &&
-         positive_finite(s.exposure, "exposure", field, message);
+         positive_finite(s.exposure, "exposure", field, message) &&
+         int_in(s.samples, 1, limits::kMaxSamples, "samples", field, message);
 }
 
 const char* to_string(RenderMode m) { return name_of(kModes, m); }

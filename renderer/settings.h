@@ -17,7 +17,7 @@ enum class View {
   refinement,       // the multiresolution buffer with its marked texels (multires)
   discontinuities,  // depth and normal discontinuity marks (multires)
   irradiance,       // linear irradiance gathered from the VPLs (no albedo), for checks
-  visibility,       // share of the VPLs facing each pixel that it sees (1 without visibility)
+  visibility,       // share of the unshadowed irradiance each pixel gets (1 without visibility)
 };
 enum class Visibility { none, voxel };
 enum class VoxelSpace { frustum, world };
@@ -38,15 +38,27 @@ struct RenderSettings {
   // surfaces get resolution even without a crease between neighbouring pixels.
   float normal_spread = 0.4f;
   Visibility visibility = Visibility::voxel;
-  VoxelSpace voxels = VoxelSpace::frustum;
-  int voxel_res = 128;
-  int march_samples = 8;
-  March march = March::jitter;
+  // world: a grid over the scene's bounds (holds occluders outside the view); frustum: the
+  // paper's camera-space slicemap.
+  VoxelSpace voxels = VoxelSpace::world;
+  int voxel_res = 256;
+  int march_samples = 8;  // jittered march only
+  // Visibility directions per light: its VPLs are grouped in square blocks of the light's grid, about
+  // this many, each block sharing one visibility test towards its centre; 0 tests every VPL. The
+  // same directions at any VPL count, so light converges as VPLs are added, and the visibility
+  // cost stays put (docs/validation.md measured the quality).
+  int visibility_samples = 32;
+  // dda walks every voxel a segment crosses, so no surface is stepped over; jitter (the paper's
+  // sampled march) tests march_samples points: cheaper, but it misses thin and open surfaces.
+  March march = March::dda;
   // Visibility refinement: texels of level `visibility_level` whose visibility of 32 sampled VPLs
   // differs from a neighbour's in more than this share of them are split (0 turns it off).
   float visibility_threshold = 0.1f;
-  int visibility_level = 2;
+  int visibility_level = 3;
   float exposure = 1.0f;
+  // Anti-aliasing: samples per pixel, at sub-pixel offsets, averaged in linear radiance. Each
+  // costs about a frame without voxelization; docs/validation.md measured the default.
+  int samples = 1;
   View view = View::final;
 };
 
@@ -57,6 +69,7 @@ inline constexpr int kMaxLevels = 8;
 inline constexpr int kMinVoxelRes = 16;
 inline constexpr int kMaxVoxelRes = 512;
 inline constexpr int kMaxMarchSamples = 64;
+inline constexpr int kMaxSamples = 16;
 }  // namespace limits
 
 // Checks ranges. On failure returns false, with `field` the setting's name as the API spells it

@@ -33,4 +33,6 @@ vec3 specular_brdf(vec3 n, vec3 v, vec3 l, float roughness, vec3 f0) {
          fresnel_schlick(f0, dot(v, h));
 }
 
-vec3 specular_f0(vec3 base_color, float metallic) { return mix(vec3(0.04), base_color, metallic); }
+vec3 specular_f0(vec3 base_color, float metallic, float dielectric_f0) {
+  return mix(vec3(dielectric_f0), base_color, metallic);
+}

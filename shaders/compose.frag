@@ -64,7 +64,10 @@ void main() {
     radiance = covered ? texelFetch(u_irradiance, p, 0).rgb : vec3(0.0);
     display = linear_to_srgb(tonemap_aces(radiance / PI * u_exposure));
   } else if (u_view == VIEW_VISIBILITY) {
-    float v = covered ? texelFetch(u_specular, p, 0).a : 0.0;
+    // The share of the light reaching this point that its visibility lets through.
+    float unshadowed = texelFetch(u_specular, p, 0).a;
+    float shadowed = dot(texelFetch(u_irradiance, p, 0).rgb, vec3(0.2126, 0.7152, 0.0722));
+    float v = covered ? (unshadowed > 0.0 ? clamp(shadowed / unshadowed, 0.0, 1.0) : 1.0) : 0.0;
     radiance = vec3(v);
     display = vec3(v);
   } else if (u_view == VIEW_LEVELS) {

@@ -4,6 +4,8 @@
 // MULTIRES: the fragment is a texel of the flattened multiresolution buffer; its level's
 // G-buffer mip is read. Otherwise it is a full-resolution pixel.
 // VISIBILITY: each VPL is tested against the voxel grid (shaders/voxel.glsl).
+// One draw gathers VPLs [u_vpl_first, u_vpl_first + u_vpl_count); a frame may split its VPLs over
+// several additive draws (renderer/passes/gather.cpp says why), so every output is a sum.
 #include "common.glsl"
 #include "brdf.glsl"
 #ifdef VISIBILITY
@@ -14,6 +16,8 @@ layout(std430, binding = 0) readonly buffer Vpls { Vpl vpls[]; };
 layout(binding = 0) uniform sampler2D u_position;  // world xyz, linear depth (0: background)
 layout(binding = 1) uniform sampler2D u_normal;    // normal, roughness
 layout(binding = 2) uniform sampler2D u_albedo;    // base colour, metallic
+layout(binding = 3) uniform sampler2D u_emission;  // emission, dielectric F0
+uniform int u_vpl_first;
 uniform int u_vpl_count;
 uniform vec3 u_eye;
 #ifdef MULTIRES
@@ -45,31 +49,44 @@ void main() {
   vec3 x = pos.xyz;
   vec3 n = normalize(nr.xyz);
   vec3 v = normalize(u_eye - x);
-  vec3 f0 = specular_f0(alb.rgb, alb.a);
+  vec3 f0 = specular_f0(alb.rgb, alb.a, texelFetch(u_emission, texel, level).a);
   vec3 irradiance = vec3(0.0);
   vec3 specular = vec3(0.0);
-  int facing = 0, visible = 0;
+  float unshadowed = 0.0;  // luminance of the irradiance without visibility
   uint seed = hash_seed(p);
-  for (int i = 0; i < u_vpl_count; ++i) {
+  bool cluster_seen = true;
+  for (int i = u_vpl_first; i < u_vpl_first + u_vpl_count; ++i) {
     Vpl vpl = vpls[i];
+#ifdef VISIBILITY
+    int cluster = int(vpl.uv_light.w);
+    if (cluster > 0) {
+      // The cluster's visibility, towards its centre (a draw's VPLs start at a cluster start).
+      vec3 centre = vec3(0.0);
+      for (int k = 0; k < cluster; ++k) centre += vpls[i + k].position_area.xyz;
+      centre /= float(cluster);
+      vec3 dc = centre - x;
+      cluster_seen = dot(n, dc) <= 0.0 || dot(vpl.normal_lod.xyz, dc) >= 0.0 ||
+                     vpl_visible(x, n, centre, vpl.normal_lod.xyz, seed + uint(i) * 0x9E3779B9u);
+    }
+#endif
     vec3 d = vpl.position_area.xyz - x;
     float d2 = dot(d, d);
     vec3 l = d * inversesqrt(max(d2, 1e-12));
     float cos_s = dot(n, l);
     float cos_l = -dot(vpl.normal_lod.xyz, l);
     if (cos_s <= 0.0 || cos_l <= 0.0) continue;
-    ++facing;
-#ifdef VISIBILITY
-    if (!vpl_visible(x, n, vpl.position_area.xyz, vpl.normal_lod.xyz, seed + uint(i) * 0x9E3779B9u)) continue;
-#endif
-    ++visible;
     float area = vpl.position_area.w;
     // Clamp d^2 to the patch's own area: closer than that the point-light model blows up.
     vec3 e = vpl.radiance.rgb * (area * cos_s * cos_l / max(d2, 0.5 * area));
+    unshadowed += dot(e, vec3(0.2126, 0.7152, 0.0722));
+#ifdef VISIBILITY
+    if (!cluster_seen) continue;
+#endif
     irradiance += e;
     specular += e * specular_brdf(n, v, l, nr.w, f0);
   }
-  out_irradiance = vec4(irradiance, 1.0);
-  // Alpha: the share of the VPLs facing this point that it sees (the visibility view).
-  out_specular = vec4(specular, facing > 0 ? float(visible) / float(facing) : 1.0);
+  // Irradiance alpha marks a gathered texel (the first draw writes it). Specular alpha sums the
+  // unshadowed irradiance's luminance: the visibility view divides the shadowed one by it.
+  out_irradiance = vec4(irradiance, u_vpl_first == 0 ? 1.0 : 0.0);
+  out_specular = vec4(specular, unshadowed);
 }

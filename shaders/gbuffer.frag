@@ -10,6 +10,7 @@ uniform vec4 u_base_color;
 uniform float u_metallic;
 uniform float u_roughness;
 uniform vec3 u_emission;  // emissive factor x strength
+uniform float u_dielectric_f0;  // the non-metal specular lobe's F0 (Material::dielectric_f0)
 uniform bool u_double_sided;
 uniform bool u_has_base_tex;
 uniform bool u_has_mr_tex;
@@ -42,5 +43,5 @@ void main() {
   out_position = vec4(v_world, v_depth);
   out_normal = vec4(n, clamp(roughness, 0.0, 1.0));
   out_albedo = vec4(base.rgb, clamp(metallic, 0.0, 1.0));
-  out_emission = vec4(emission, 1.0);
+  out_emission = vec4(emission, u_dielectric_f0);
 }

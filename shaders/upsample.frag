@@ -33,7 +33,7 @@ void main() {
   ivec2 i0 = ivec2(floor(c));
   vec2 f = c - vec2(i0);
   vec3 irr = vec3(0.0);
-  vec4 spec = vec4(0.0);  // alpha: the visible share of facing VPLs
+  vec4 spec = vec4(0.0);  // alpha: the unshadowed irradiance's luminance
   float wsum = 0.0;
   for (int dy = 0; dy <= 1; ++dy) {
     for (int dx = 0; dx <= 1; ++dx) {

@@ -1,5 +1,6 @@
 #version 450 core
 // Visibility refinement, step 1: at one coarse level, each texel tests a subset of up to 32 VPLs
+// (stratified over each light in both axes: refinement_subset in renderer/passes/light_samples.h)
 // against the voxel grid and keeps the answers as bits.
 #include "common.glsl"
 #include "voxel.glsl"
@@ -9,7 +10,8 @@ layout(binding = 0) uniform sampler2D u_position;
 layout(binding = 1) uniform sampler2D u_normal;
 layout(r32ui, binding = 0) writeonly uniform uimage2D u_bits;
 uniform int u_level;
-uniform int u_vpl_count;
+uniform int u_subset[32];
+uniform int u_subset_count;
 
 void main() {
   ivec2 size = imageSize(u_bits);
@@ -20,11 +22,8 @@ void main() {
   if (pos.w > 0.0) {
     vec3 x = pos.xyz;
     vec3 n = normalize(texelFetch(u_normal, t, u_level).xyz);
-    int stride = max(1, u_vpl_count / 32);
-    for (int k = 0; k < 32; ++k) {
-      int i = k * stride;
-      if (i >= u_vpl_count) break;
-      Vpl vpl = vpls[i];
+    for (int k = 0; k < u_subset_count; ++k) {
+      Vpl vpl = vpls[u_subset[k]];
       vec3 l = vpl.position_area.xyz - x;
       if (dot(n, l) <= 0.0 || dot(vpl.normal_lod.xyz, l) >= 0.0) continue;
       // One seed per VPL, not per texel: neighbours differ only where the occluders do.

@@ -7,7 +7,7 @@
 // VOXEL_TARGETS render targets of 128 slices each.
 in float v_depth;
 uniform int u_voxel_res;
-uniform vec2 u_slice_range;
+#include "slices.glsl"
 
 layout(location = 0) out uvec4 out_slices0;
 #if VOXEL_TARGETS > 1
@@ -21,9 +21,8 @@ layout(location = 3) out uvec4 out_slices3;
 #endif
 
 void main() {
-  float scale = float(u_voxel_res) / (u_slice_range.y - u_slice_range.x);
-  float centre = (v_depth - u_slice_range.x) * scale;
-  float half_span = 0.5 * fwidth(v_depth) * scale;
+  float centre = depth_to_slice(v_depth);
+  float half_span = 0.5 * fwidth(centre);
   int s0 = clamp(int(floor(centre - half_span)), 0, u_voxel_res - 1);
   int s1 = clamp(int(floor(centre + half_span)), 0, u_voxel_res - 1);
   s1 = min(s1, s0 + 31);

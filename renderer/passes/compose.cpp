@@ -55,6 +55,35 @@ void run_compose(gl::ProgramCache& programs, const ComposeInputs& in, ComposeTar
   glDrawArrays(GL_TRIANGLES, 0, 3);
 }
 
+void run_accumulate(gl::ProgramCache& programs, const ComposeTargets& sample, bool first, float weight,
+                    ComposeTargets& sum) {
+  glBindFramebuffer(GL_FRAMEBUFFER, sum.fbo.id());
+  glViewport(0, 0, sum.width, sum.height);
+  if (first) {
+    const float zero[4] = {0, 0, 0, 0};
+    glClearBufferfv(GL_COLOR, 0, zero);
+  }
+  gl::Program& prog = programs.get({"fullscreen.vert", "accumulate.frag"});
+  prog.use();
+  glBindTextureUnit(0, sample.radiance.id());
+  glUniform1f(prog.uniform("u_weight"), weight);
+  glEnablei(GL_BLEND, 0);
+  glBlendFunc(GL_ONE, GL_ONE);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glDisablei(GL_BLEND, 0);
+}
+
+void run_resolve(gl::ProgramCache& programs, const ComposeTargets& sum, float exposure, ComposeTargets& out) {
+  glBindFramebuffer(GL_FRAMEBUFFER, out.fbo.id());
+  glViewport(0, 0, out.width, out.height);
+  gl::Program& prog = programs.get({"fullscreen.vert", "accumulate.frag"}, {"RESOLVE"});
+  prog.use();
+  glBindTextureUnit(0, sum.radiance.id());
+  glUniform1f(prog.uniform("u_weight"), 1.0f);
+  glUniform1f(prog.uniform("u_exposure"), exposure);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+}
+
 void run_refinement_view(gl::ProgramCache& programs, unsigned gathered_irradiance, float exposure,
                          ComposeTargets& out) {
   glBindFramebuffer(GL_FRAMEBUFFER, out.fbo.id());

@@ -39,6 +39,12 @@ inline constexpr float kLevelPalette[9][3] = {
 
 void run_compose(gl::ProgramCache& programs, const ComposeInputs& in, ComposeTargets& out);
 
+// Anti-aliasing: adds `weight` x the radiance of `sample` into `sum`'s radiance (cleared first
+// when `first`); run_resolve writes the sum's radiance and its display encoding into `out`.
+void run_accumulate(gl::ProgramCache& programs, const ComposeTargets& sample, bool first, float weight,
+                    ComposeTargets& sum);
+void run_resolve(gl::ProgramCache& programs, const ComposeTargets& sum, float exposure, ComposeTargets& out);
+
 // The refinement view: `out` sized like the flattened buffer.
 void run_refinement_view(gl::ProgramCache& programs, unsigned gathered_irradiance, float exposure,
                          ComposeTargets& out);

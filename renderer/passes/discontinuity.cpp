@@ -42,15 +42,16 @@ void mark_visibility_edges(gl::ProgramCache& programs, const GBuffer& gb, const 
   glBindTextureUnit(0, gb.position.id());
   glBindTextureUnit(1, gb.normal.id());
   glUniform1i(marks.uniform("u_level"), L);
-  glUniform1i(marks.uniform("u_vpl_count"), v.vpl_count);
+  const int sampled = std::min(32, int(v.subset.size()));
+  glUniform1iv(marks.uniform("u_subset"), sampled, v.subset.data());
+  glUniform1i(marks.uniform("u_subset_count"), sampled);
   glBindImageTexture(0, out.visibility_bits.id(), 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_R32UI);
   glDispatchCompute(GLuint(w + 7) / 8, GLuint(h + 7) / 8, 1);
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
 
   gl::Program& edges = programs.get({"visibility_edges.comp"});
   edges.use();
-  const int sampled = std::min(32, std::max(1, v.vpl_count));
-  glUniform1i(edges.uniform("u_min_bits"), int(std::floor(v.threshold * float(sampled))));
+  glUniform1i(edges.uniform("u_min_bits"), int(std::floor(v.threshold * float(std::max(1, sampled)))));
   glBindImageTexture(0, out.visibility_bits.id(), 0, GL_FALSE, 0, GL_READ_ONLY, GL_R32UI);
   glBindImageTexture(1, out.marks.id(), L, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA8);
   glDispatchCompute(GLuint(w + 7) / 8, GLuint(h + 7) / 8, 1);

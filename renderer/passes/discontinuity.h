@@ -3,6 +3,8 @@
 // discontinuity lies in its footprint.
 #pragma once
 
+#include <vector>
+
 #include "renderer/gl/objects.h"
 #include "renderer/settings.h"
 
@@ -36,8 +38,8 @@ struct VisibilityRefinement {
   March march = March::jitter;
   int march_samples = 8;
   unsigned vpl_buffer = 0;
-  int vpl_count = 0;
-  int level = 1;
+  std::vector<int> subset;  // the VPLs compared (refinement_subset), at most 32
+  int level = 3;
   float threshold = 0.1f;  // share of the 32 sampled VPLs that must differ
 };
 

@@ -1,5 +1,6 @@
 #include "renderer/passes/gather.h"
 
+#include <algorithm>
 #include <string>
 
 #include "renderer/gl/program.h"
@@ -35,27 +36,59 @@ gl::Program& bind_gather(gl::ProgramCache& programs, const GatherInputs& in, boo
   glBindTextureUnit(0, in.gbuffer->position.id());
   glBindTextureUnit(1, in.gbuffer->normal.id());
   glBindTextureUnit(2, in.gbuffer->albedo.id());
-  glUniform1i(prog.uniform("u_vpl_count"), in.vpl_count);
+  glBindTextureUnit(3, in.gbuffer->emission.id());
   glUniform3f(prog.uniform("u_eye"), in.eye.x, in.eye.y, in.eye.z);
   return prog;
 }
 
+// Draws the bound gather once per VPL run, adding them up. A non-zero `samples_query` counts the
+// texels of the first run (every run shades the same ones).
+void draw_vpl_runs(const gl::Program& prog, const GatherInputs& in, GLuint samples_query = 0) {
+  std::vector<std::pair<int, int>> runs = in.runs;
+  if (runs.empty()) runs.push_back({0, in.vpl_count});
+  glEnablei(GL_BLEND, 0);
+  glEnablei(GL_BLEND, 1);
+  glBlendFunc(GL_ONE, GL_ONE);
+  for (std::size_t r = 0; r < runs.size(); ++r) {
+    glUniform1i(prog.uniform("u_vpl_first"), runs[r].first);
+    glUniform1i(prog.uniform("u_vpl_count"), runs[r].second);
+    if (r == 0 && samples_query != 0) glBeginQuery(GL_SAMPLES_PASSED, samples_query);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    if (r == 0 && samples_query != 0) glEndQuery(GL_SAMPLES_PASSED);
+  }
+  glDisablei(GL_BLEND, 0);
+  glDisablei(GL_BLEND, 1);
+}
+
+// Zeroes both lighting targets of the bound framebuffer: every draw then adds to them.
+void clear_lighting() {
+  const float zero[4] = {0, 0, 0, 0};
+  glClearBufferfv(GL_COLOR, 0, zero);
+  glClearBufferfv(GL_COLOR, 1, zero);
+}
+
 }  // namespace
+
+int march_bound(const VoxelGrid* voxels, March march, int march_samples) {
+  if (voxels == nullptr) return 0;
+  if (march == March::jitter) return march_samples;
+  // The frustum walk tests each column's slices in a loop over its layers of 128.
+  return voxels->space == VoxelSpace::world ? 4 * voxels->res + 16 : (2 * voxels->res + 2) * (1 + voxels->layers());
+}
 
 void run_gather_full(gl::ProgramCache& programs, const GatherInputs& in, LightingTargets& out) {
   glBindFramebuffer(GL_FRAMEBUFFER, out.fbo.id());
   glViewport(0, 0, out.width, out.height);
-  bind_gather(programs, in, false);
-  glDrawArrays(GL_TRIANGLES, 0, 3);
+  clear_lighting();
+  const gl::Program& prog = bind_gather(programs, in, false);
+  draw_vpl_runs(prog, in);
 }
 
 std::vector<gl::Query> run_gather_multires(gl::ProgramCache& programs, const GatherInputs& in,
                                            const MultiresLayout& layout, LightingTargets& out) {
   glBindFramebuffer(GL_FRAMEBUFFER, out.fbo.id());
   glViewport(0, 0, out.width, out.height);
-  const float zero[4] = {0, 0, 0, 0};
-  glClearBufferfv(GL_COLOR, 0, zero);
-  glClearBufferfv(GL_COLOR, 1, zero);
+  clear_lighting();
   gl::Program& prog = bind_gather(programs, in, true);
   set_layout_uniforms(prog.id(), layout);
   glEnable(GL_STENCIL_TEST);
@@ -69,9 +102,7 @@ std::vector<gl::Query> run_gather_multires(gl::ProgramCache& programs, const Gat
     GLuint q = 0;
     glCreateQueries(GL_SAMPLES_PASSED, 1, &q);
     queries.emplace_back(q);
-    glBeginQuery(GL_SAMPLES_PASSED, q);
-    glDrawArrays(GL_TRIANGLES, 0, 3);
-    glEndQuery(GL_SAMPLES_PASSED);
+    draw_vpl_runs(prog, in, q);
   }
   glDisable(GL_STENCIL_TEST);
   return queries;

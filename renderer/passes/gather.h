@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <utility>
 #include <glm/glm.hpp>
 #include <vector>
 
@@ -35,9 +36,20 @@ struct GatherInputs {
   int vpl_count = 0;
   glm::vec3 eye{0.0f};
   const VoxelGrid* voxels = nullptr;  // null: no visibility
-  March march = March::jitter;
+  March march = March::dda;
   int march_samples = 8;
+  // The VPL runs (first, count) drawn one after the other and added up: one run of all of them,
+  // or, on a software renderer, runs within llvmpipe's loop limit (vpl_runs).
+  std::vector<std::pair<int, int>> runs;
 };
+
+// llvmpipe ends every loop of a shader invocation once a loop nest has run 65535 iterations in
+// all (measured: 4096 VPLs x 32 jittered samples gathered less than half the light). A gather's
+// loop nest is the VPL loop and the marches inside it, so on a software renderer the VPLs are
+// split into draws (vpl_runs) that each stay within this many iterations.
+inline constexpr long long kLlvmpipeLoopLimit = 65535;
+// The most loop iterations one visibility test takes (march_bound in shaders/voxel.glsl).
+int march_bound(const VoxelGrid* voxels, March march, int march_samples);
 
 // Full resolution: every pixel of `out` (sized like the G-buffer).
 void run_gather_full(gl::ProgramCache& programs, const GatherInputs& in, LightingTargets& out);

@@ -19,9 +19,9 @@ void GBuffer::resize(int w, int h) {
   position = gl::make_texture_2d(GL_RGBA32F, w, h, levels);
   normal = gl::make_texture_2d(GL_RGBA16F, w, h, levels);
   albedo = gl::make_texture_2d(GL_RGBA16F, w, h, levels);
-  emission = gl::make_texture_2d(GL_RGBA16F, w, h, 1);
+  emission = gl::make_texture_2d(GL_RGBA16F, w, h, levels);
   depth = gl::make_texture_2d(GL_DEPTH24_STENCIL8, w, h, 1);
-  for (GLuint t : {position.id(), normal.id(), albedo.id()}) {
+  for (GLuint t : {position.id(), normal.id(), albedo.id(), emission.id()}) {
     glTextureParameteri(t, GL_TEXTURE_MIN_FILTER, GL_NEAREST_MIPMAP_NEAREST);
   }
   fbo = gl::make_framebuffer({position.id(), normal.id(), albedo.id(), emission.id()}, depth.id());
@@ -78,6 +78,7 @@ void run_gbuffer(gl::ProgramCache& programs, const Scene& scene, const GpuScene&
     glUniform4fv(prog.uniform("u_base_color"), 1, glm::value_ptr(m.base_color_factor));
     glUniform1f(prog.uniform("u_metallic"), m.metallic);
     glUniform1f(prog.uniform("u_roughness"), m.roughness);
+    glUniform1f(prog.uniform("u_dielectric_f0"), m.dielectric_f0);
     const glm::vec3 e = m.emissive_factor * m.emissive_strength;
     glUniform3f(prog.uniform("u_emission"), e.r, e.g, e.b);
     glUniform1i(prog.uniform("u_double_sided"), m.double_sided);
@@ -102,6 +103,7 @@ void build_gbuffer_mips(GBuffer& gb) {
   glGenerateTextureMipmap(gb.position.id());
   glGenerateTextureMipmap(gb.normal.id());
   glGenerateTextureMipmap(gb.albedo.id());
+  glGenerateTextureMipmap(gb.emission.id());
 }
 
 }  // namespace arealight

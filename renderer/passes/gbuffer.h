@@ -20,7 +20,7 @@ struct GBuffer {
   gl::Texture position;  // RGBA32F
   gl::Texture normal;    // RGBA16F
   gl::Texture albedo;    // RGBA16F
-  gl::Texture emission;  // RGBA16F
+  gl::Texture emission;  // RGBA16F: emitted radiance, dielectric specular F0
   gl::Texture depth;     // DEPTH24_STENCIL8
   gl::Framebuffer fbo;
 

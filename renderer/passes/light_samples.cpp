@@ -109,13 +109,15 @@ float radical_inverse2(std::uint32_t bits) {
   return float(bits) * 2.3283064365386963e-10f;
 }
 
-void place_on_quad(const Quad& q, const Texture* tex, int light, int n, LightSampling& out) {
+void place_on_quad(const Quad& q, const Texture* tex, int light, int n, int visibility_samples,
+                   LightSampling& out) {
   // The grid follows the texture's aspect so each VPL cell is one texel of a mip level.
-  const float aspect = tex != nullptr ? float(tex->image.width) / float(tex->image.height)
-                                      : glm::length(q.e1) / std::max(glm::length(q.e2), 1e-12f);
-  // e1 runs along u when the texture's u changes along it.
+  // e1 runs along u when the texture's u changes along it. A texture's aspect is in u/v terms; an
+  // untextured quad's is its own edges', already along e1.
   const bool e1_is_u = std::abs(q.uv1.x - q.uv0.x) >= std::abs(q.uv2.x - q.uv0.x);
-  const float along_e1 = e1_is_u ? aspect : 1.0f / aspect;
+  const float tex_aspect = tex != nullptr ? float(tex->image.width) / float(tex->image.height) : 1.0f;
+  const float along_e1 = tex != nullptr ? (e1_is_u ? tex_aspect : 1.0f / tex_aspect)
+                                        : glm::length(q.e1) / std::max(glm::length(q.e2), 1e-12f);
   // Prefer a divisor of n near the ideal column count, so exactly n VPLs are placed; fall back
   // to the nearest grid (a few VPLs fewer) when no divisor is within a factor of 1.5.
   const float ideal = std::clamp(std::sqrt(float(n) * along_e1), 1.0f, float(n));
@@ -139,17 +141,32 @@ void place_on_quad(const Quad& q, const Texture* tex, int light, int n, LightSam
     const float dv = std::abs((e1_is_u ? q.uv2.y - q.uv0.y : q.uv1.y - q.uv0.y)) * float(tex->image.height) / float(gv);
     lod = std::max(0.0f, std::log2(std::max({du, dv, 1.0f})));
   }
-  LightSampling::Range r{light, std::uint32_t(out.vpls.size()), std::uint32_t(g1 * g2), g1, g2};
-  for (int j = 0; j < g2; ++j) {
-    for (int i = 0; i < g1; ++i) {
-      const float s = (float(i) + 0.5f) / float(g1), t = (float(j) + 0.5f) / float(g2);
-      const glm::vec3 p = q.p0 + s * q.e1 + t * q.e2;
-      const glm::vec2 uv = (1 - s) * (1 - t) * q.uv0 + s * (1 - t) * q.uv1 + (1 - s) * t * q.uv2 + s * t * q.uv3;
-      out.vpls.push_back({glm::vec4(p, cell_area), glm::vec4(q.normal, lod), glm::vec4(0.0f),
-                          glm::vec4(uv, float(light), 0.0f)});
+  LightSampling::Range r{light, std::uint32_t(out.vpls.size()), std::uint32_t(g1 * g2), g1, g2, {}};
+  r.cell_index.resize(std::size_t(g1) * std::size_t(g2));
+  // By k x k blocks of cells (narrower at the far edges), each block one run: see cluster_size.
+  int k = 1;
+  if (visibility_samples > 0) {
+    const double side = std::sqrt(double(g1 * g2) / double(visibility_samples));
+    k = 1 << std::clamp(int(std::lround(std::log2(std::max(side, 1.0)))), 0, 4);
+  }
+  std::uint32_t next = 0;
+  for (int bj = 0; bj < g2; bj += k) {
+    for (int bi = 0; bi < g1; bi += k) {
+      const int block = (std::min(k, g1 - bi)) * (std::min(k, g2 - bj));
+      for (int j = bj; j < std::min(bj + k, g2); ++j) {
+        for (int i = bi; i < std::min(bi + k, g1); ++i) {
+          const float s = (float(i) + 0.5f) / float(g1), t = (float(j) + 0.5f) / float(g2);
+          const glm::vec3 p = q.p0 + s * q.e1 + t * q.e2;
+          const glm::vec2 uv = (1 - s) * (1 - t) * q.uv0 + s * (1 - t) * q.uv1 + (1 - s) * t * q.uv2 + s * t * q.uv3;
+          const bool starts = i == bi && j == bj;
+          out.vpls.push_back({glm::vec4(p, cell_area), glm::vec4(q.normal, lod), glm::vec4(0.0f),
+                              glm::vec4(uv, float(light), starts ? float(block) : 0.0f)});
+          r.cell_index[std::size_t(j) * std::size_t(g1) + std::size_t(i)] = next++;
+        }
+      }
     }
   }
-  out.ranges.push_back(r);
+  out.ranges.push_back(std::move(r));
 }
 
 void place_on_mesh(const Scene& scene, const Primitive& prim, const Texture* tex, int light, int n,
@@ -172,7 +189,7 @@ void place_on_mesh(const Scene& scene, const Primitive& prim, const Texture* tex
     const double texels = uv_total * double(tex->image.width) * double(tex->image.height) / n;
     lod = std::max(0.0f, 0.5f * float(std::log2(std::max(texels, 1.0))));
   }
-  LightSampling::Range r{light, std::uint32_t(out.vpls.size()), std::uint32_t(n), 0, 0};
+  LightSampling::Range r{light, std::uint32_t(out.vpls.size()), std::uint32_t(n), 0, 0, {}};
   for (int k = 0; k < n; ++k) {
     const double target = (double(k) + 0.5) / double(n) * total;
     const std::uint32_t t = std::uint32_t(std::lower_bound(cdf.begin(), cdf.end(), target) - cdf.begin());
@@ -192,7 +209,7 @@ void place_on_mesh(const Scene& scene, const Primitive& prim, const Texture* tex
     const glm::vec3 p = b0 * a.position + b1 * b.position + b2 * c.position;
     const glm::vec2 uv = b0 * a.uv + b1 * b.uv + b2 * c.uv;
     out.vpls.push_back({glm::vec4(p, float(total / n)), glm::vec4(nrm, lod), glm::vec4(0.0f),
-                        glm::vec4(uv, float(light), 0.0f)});
+                        glm::vec4(uv, float(light), 1.0f)});  // a cluster of one
   }
   out.ranges.push_back(r);
 }
@@ -206,7 +223,7 @@ glm::vec3 light_mean_radiance(const Scene& scene, int light) {
   return l;
 }
 
-LightSampling place_vpls(const Scene& scene, int total) {
+LightSampling place_vpls(const Scene& scene, int total, int visibility_samples) {
   LightSampling out;
   const std::size_t nl = scene.lights.size();
   if (nl == 0 || total <= 0) return out;
@@ -239,7 +256,7 @@ LightSampling place_vpls(const Scene& scene, int total) {
     const Texture* tex = light_texture(scene, light_material(scene, int(i)));
     Quad q;
     if (as_quad(scene, prim, q)) {
-      place_on_quad(q, tex, int(i), count[i], out);
+      place_on_quad(q, tex, int(i), count[i], visibility_samples, out);
     } else {
       place_on_mesh(scene, prim, tex, int(i), count[i], out);
     }
@@ -247,6 +264,66 @@ LightSampling place_vpls(const Scene& scene, int total) {
   for (VplRecord& v : out.vpls) {
     v.radiance = glm::vec4(mean[std::size_t(v.uv_light.z)], 1.0f);
   }
+  return out;
+}
+
+std::vector<std::pair<int, int>> vpl_runs(const LightSampling& sampling, long long loop_budget, int march_bound) {
+  std::vector<std::pair<int, int>> runs;
+  const int n = int(sampling.vpls.size());
+  int first = 0;
+  long long used = 0;
+  for (int i = 0; i < n;) {
+    // One cluster: its VPLs, its centre sum and its visibility test.
+    const int size = std::max(1, cluster_size(sampling.vpls[std::size_t(i)]));
+    int end = i + 1;
+    while (end < n && cluster_size(sampling.vpls[std::size_t(end)]) == 0) ++end;
+    const long long cost = (end - i) + size + march_bound + 2;
+    if (i > first && used + cost > loop_budget) {
+      runs.push_back({first, i - first});
+      first = i;
+      used = 0;
+    }
+    used += cost;
+    i = end;
+  }
+  runs.push_back({first, n - first});
+  return runs;
+}
+
+std::vector<int> refinement_subset(const LightSampling& sampling, int n) {
+  std::vector<int> out;
+  const int total = int(sampling.vpls.size());
+  if (total <= n) {
+    for (int i = 0; i < total; ++i) out.push_back(i);
+    return out;
+  }
+  int left = n, vpls_left = total;
+  for (const LightSampling::Range& r : sampling.ranges) {
+    // Each light's share of the subset follows its share of the VPLs, at least one.
+    const int k = std::clamp(int(std::lround(double(left) * double(r.count) / double(vpls_left))), 1,
+                             std::max(1, left));
+    left -= k;
+    vpls_left -= int(r.count);
+    if (r.grid_x > 0 && r.grid_y > 0) {
+      // A sub-grid of sx x sy strata with about the grid's aspect, one VPL at each centre.
+      const double aspect = double(r.grid_x) / double(r.grid_y);
+      const int sy = std::clamp(int(std::lround(std::sqrt(double(k) / aspect))), 1, std::min(k, r.grid_y));
+      const int sx = std::clamp(k / sy, 1, r.grid_x);
+      for (int j = 0; j < sy; ++j) {
+        for (int i = 0; i < sx; ++i) {
+          const int gx = int((double(i) + 0.5) * double(r.grid_x) / double(sx));
+          const int gy = int((double(j) + 0.5) * double(r.grid_y) / double(sy));
+          out.push_back(int(r.first) + int(r.cell_index[std::size_t(gy) * std::size_t(r.grid_x) + std::size_t(gx)]));
+        }
+      }
+    } else {
+      for (int i = 0; i < k; ++i) {
+        out.push_back(int(r.first) + int((double(i) + 0.5) * double(r.count) / double(k)));
+      }
+    }
+    if (left <= 0) break;
+  }
+  if (int(out.size()) > n) out.resize(std::size_t(n));
   return out;
 }
 

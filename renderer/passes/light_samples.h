@@ -19,7 +19,7 @@ struct VplRecord {
   glm::vec4 position_area;  // world position, patch area
   glm::vec4 normal_lod;     // unit normal (emitting side), light-texture mip level
   glm::vec4 radiance;       // rgb radiance of the patch
-  glm::vec4 uv_light;       // texture coordinate, light index, 0
+  glm::vec4 uv_light;       // texture coordinate, light index, cluster size (see below)
 };
 static_assert(sizeof(VplRecord) == 64);
 
@@ -30,9 +30,25 @@ struct LightSampling {
     std::uint32_t first = 0;
     std::uint32_t count = 0;
     int grid_x = 0, grid_y = 0;  // for lights sampled on a grid (quads), else 0
+    // Grid lights: the VPL of cell (x, y) is vpls[first + cell_index[y * grid_x + x]]. Their VPLs
+    // are stored by square blocks of cells, so a block is one run of consecutive VPLs.
+    std::vector<std::uint32_t> cell_index;
   };
   std::vector<Range> ranges;
 };
+
+// Visibility clusters: a VPL whose uv_light.w is k > 0 starts a run of k consecutive VPLs (a block
+// of a grid light's cells, or one VPL of a mesh light) that share one visibility test, towards the
+// block's centre. place_vpls sizes the blocks so that each light has about `visibility_samples`
+// of them, with sides a power of two: on a grid that doubles with the VPL count the blocks' centres
+// are the same visibility directions whatever the count, so light converges as VPLs are added
+// while the visibility cost stays put.
+inline int cluster_size(const VplRecord& v) { return int(v.uv_light.w); }
+
+// Splits [0, vpls) into runs (first, count) that start where clusters start, each within
+// `loop_budget` loop iterations of the gather: a VPL costs one, a cluster's start its size more
+// plus `march_bound` (its visibility test). A cluster over the budget is a run of its own.
+std::vector<std::pair<int, int>> vpl_runs(const LightSampling& sampling, long long loop_budget, int march_bound);
 
 // Mean linear emitted radiance of a light per unit area (factor x strength x texture mean).
 glm::vec3 light_mean_radiance(const Scene& scene, int light);
@@ -40,7 +56,13 @@ glm::vec3 light_mean_radiance(const Scene& scene, int light);
 // Places `total` VPLs (at least one per light with power). Quads (two triangles forming a
 // parallelogram) get a grid in texture space (16x16 for 256 over a square texture); other meshes
 // get area-stratified samples. Radiance is the light's mean radiance until the GPU fills it.
-LightSampling place_vpls(const Scene& scene, int total);
+// `visibility_samples` (0: every VPL) sets the visibility clusters (see cluster_size).
+LightSampling place_vpls(const Scene& scene, int total, int visibility_samples = 0);
+
+// The VPLs whose visibility the refinement compares between neighbouring texels: up to `n`
+// indices, shared among the lights by VPL count, and stratified over each light: a quad's grid in
+// both of its axes (a sub-grid of cell centres), a mesh's samples evenly through its list.
+std::vector<int> refinement_subset(const LightSampling& sampling, int n = 32);
 
 // Fills each VPL's radiance on the CPU by box-averaging its texture cell: the same values the
 // GPU's mip lookup gives for power-of-two textures (the CPU reference uses it).

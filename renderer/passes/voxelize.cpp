@@ -1,6 +1,7 @@
 #include "renderer/passes/voxelize.h"
 
 #include <algorithm>
+#include <cstring>
 #include <cmath>
 #include <glm/gtc/type_ptr.hpp>
 #include <string>
@@ -13,6 +14,8 @@
 namespace arealight {
 namespace {
 
+const float kNoDepth = 3.0e38f;  // the reduction's starting minimum when no VPL is in front
+
 void allocate(VoxelGrid& grid, VoxelSpace space, int res) {
   if (grid.texture && grid.space == space && grid.res == res) return;
   grid.space = space;
@@ -24,6 +27,15 @@ void allocate(VoxelGrid& grid, VoxelSpace space, int res) {
   } else {
     glCreateTextures(GL_TEXTURE_3D, 1, &id);
     glTextureStorage3D(id, 1, GL_R32UI, res, res, (res + 31) / 32);
+    // Levels 1 .. 4 (cells up to 16 voxels on a side), each at least 2 cells across.
+    grid.occupancy_levels = 0;
+    while (grid.occupancy_levels < 4 && (res >> (grid.occupancy_levels + 1)) >= 2) ++grid.occupancy_levels;
+    GLuint occ = 0;
+    glCreateTextures(GL_TEXTURE_3D, 1, &occ);
+    glTextureStorage3D(occ, grid.occupancy_levels, GL_R8UI, res / 2, res / 2, res / 2);
+    glTextureParameteri(occ, GL_TEXTURE_MIN_FILTER, GL_NEAREST_MIPMAP_NEAREST);
+    glTextureParameteri(occ, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    grid.occupancy = gl::Texture(occ);
   }
   glTextureParameteri(id, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
   glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
@@ -43,6 +55,23 @@ void allocate(VoxelGrid& grid, VoxelSpace space, int res) {
   }
 }
 
+void build_occupancy(gl::ProgramCache& programs, const VoxelGrid& grid) {
+  for (int m = 0; m < grid.occupancy_levels; ++m) {
+    gl::Program& prog = programs.get({"voxel_mip.comp"}, m == 0 ? std::vector<std::string>{"FROM_BITS"}
+                                                                 : std::vector<std::string>{});
+    prog.use();
+    if (m == 0) {
+      glBindImageTexture(0, grid.texture.id(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_R32UI);
+    } else {
+      glBindImageTexture(0, grid.occupancy.id(), m - 1, GL_TRUE, 0, GL_READ_ONLY, GL_R8UI);
+    }
+    glBindImageTexture(1, grid.occupancy.id(), m, GL_TRUE, 0, GL_WRITE_ONLY, GL_R8UI);
+    const GLuint n = GLuint(std::max(1, grid.res >> (m + 1)));
+    glDispatchCompute((n + 3) / 4, (n + 3) / 4, (n + 3) / 4);
+    glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+  }
+}
+
 void draw_scene(const Scene& scene, const GpuScene& gpu) {
   glBindVertexArray(gpu.vertex_array());
   glDrawElements(GL_TRIANGLES, GLsizei(scene.indices.size()), GL_UNSIGNED_INT, nullptr);
@@ -58,7 +87,8 @@ std::vector<std::string> voxel_defines(const VoxelGrid& grid, March march) {
 }
 
 void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
-                  const CameraMatrices& cam, float aspect, VoxelSpace space, int res, VoxelGrid& grid) {
+                  const CameraMatrices& cam, float aspect, unsigned position, DepthRange lights,
+                  VoxelSpace space, int res, VoxelGrid& grid) {
   allocate(grid, space, res);
   glBindFramebuffer(GL_FRAMEBUFFER, grid.fbo.id());
   glViewport(0, 0, res, res);
@@ -69,19 +99,24 @@ void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene
     grid.view_proj = cam.view_proj;
     const float tan_y = 1.0f / cam.proj[1][1];
     grid.tan_half_fov = std::max(tan_y, tan_y * aspect);
-    // Slices span the scene's depth range in front of the camera.
-    float near_d = 1e30f, far_d = 0.0f;
-    for (int i = 0; i < 8; ++i) {
-      const glm::vec3 c((i & 1) ? scene.bounds.max.x : scene.bounds.min.x,
-                        (i & 2) ? scene.bounds.max.y : scene.bounds.min.y,
-                        (i & 4) ? scene.bounds.max.z : scene.bounds.min.z);
-      const float d = -(cam.view * glm::vec4(c, 1.0f)).z;
-      near_d = std::min(near_d, d);
-      far_d = std::max(far_d, d);
-    }
-    near_d = std::max(near_d, cam.znear);
-    far_d = std::max(far_d, near_d * 1.001f + 1e-4f);
-    grid.slice_range = {near_d, far_d};
+    // Slices span the depths the frame needs: the surfaces seen (reduced on the GPU, so nothing
+    // waits for a readback) and the VPLs in front of the camera, where visibility segments end.
+    if (!grid.slice_range) grid.slice_range = gl::make_buffer(8, nullptr, GL_DYNAMIC_STORAGE_BIT);
+    const float light_near = std::max(lights.near, cam.znear);
+    const float light_far = lights.far >= cam.znear ? lights.far : 0.0f;
+    GLuint init[2];
+    std::memcpy(&init[0], light_far > 0.0f ? &light_near : &kNoDepth, 4);
+    std::memcpy(&init[1], &light_far, 4);
+    glNamedBufferSubData(grid.slice_range.id(), 0, 8, init);
+    gl::Program& range = programs.get({"depth_range.comp"});
+    range.use();
+    glBindTextureUnit(0, position);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 7, grid.slice_range.id());
+    GLint pw = 0, ph = 0;
+    glGetTextureLevelParameteriv(position, 0, GL_TEXTURE_WIDTH, &pw);
+    glGetTextureLevelParameteriv(position, 0, GL_TEXTURE_HEIGHT, &ph);
+    glDispatchCompute(GLuint(pw + 15) / 16, GLuint(ph + 15) / 16, 1);
+    glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
     const GLuint zero[4] = {0, 0, 0, 0};
     for (int k = 0; k < grid.layers(); ++k) glClearBufferuiv(GL_COLOR, k, zero);
     // Two draws into the same slices: XOR of far-going masks fills the inside of closed surfaces
@@ -97,7 +132,6 @@ void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene
       glUniformMatrix4fv(prog.uniform("u_voxel_view_proj"), 1, GL_FALSE, glm::value_ptr(grid.view_proj));
       glUniformMatrix4fv(prog.uniform("u_voxel_view"), 1, GL_FALSE, glm::value_ptr(grid.view));
       glUniform1i(prog.uniform("u_voxel_res"), res);
-      glUniform2f(prog.uniform("u_slice_range"), grid.slice_range.x, grid.slice_range.y);
       glLogicOp(solid ? GL_XOR : GL_OR);
       if (solid) {
         glBindVertexArray(gpu.solid_vertex_array());
@@ -122,6 +156,8 @@ void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene
     glUniform1i(prog.uniform("u_voxel_res"), res);
     glBindImageTexture(0, grid.texture.id(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_R32UI);
     draw_scene(scene, gpu);
+    glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+    build_occupancy(programs, grid);
     glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
   }
 }
@@ -132,11 +168,13 @@ void bind_voxel_grid(unsigned program, const VoxelGrid& grid, int march_samples)
   if (grid.space == VoxelSpace::world) {
     glUniform3fv(glGetUniformLocation(program, "u_grid_min"), 1, glm::value_ptr(grid.grid_min));
     glUniform3fv(glGetUniformLocation(program, "u_grid_size"), 1, glm::value_ptr(grid.grid_size));
+    glUniform1i(glGetUniformLocation(program, "u_occupancy_levels"), grid.occupancy_levels);
+    glBindTextureUnit(9, grid.occupancy.id());
   } else {
     glUniformMatrix4fv(glGetUniformLocation(program, "u_voxel_view"), 1, GL_FALSE, glm::value_ptr(grid.view));
     glUniformMatrix4fv(glGetUniformLocation(program, "u_voxel_view_proj"), 1, GL_FALSE,
                        glm::value_ptr(grid.view_proj));
-    glUniform2f(glGetUniformLocation(program, "u_slice_range"), grid.slice_range.x, grid.slice_range.y);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 7, grid.slice_range.id());
     glUniform1f(glGetUniformLocation(program, "u_voxel_tan_half_fov"), grid.tan_half_fov);
   }
   glBindTextureUnit(8, grid.texture.id());

@@ -23,20 +23,38 @@ struct VoxelGrid {
   int res = 0;
   gl::Texture texture;  // frustum: 2D array RGBA32UI (res/128 layers); world: 3D R32UI
   gl::Framebuffer fbo;
-  // Frustum grid.
+  // Frustum grid. Its depth range (near, far view depth: shaders/slices.glsl) is reduced on the
+  // GPU into `slice_range`, two floats as bits, bound at shader storage binding 7.
   glm::mat4 view{1.0f}, view_proj{1.0f};
-  glm::vec2 slice_range{0.0f, 1.0f};
+  gl::Buffer slice_range;
   float tan_half_fov = 1.0f;
-  // World grid.
+  // World grid, and its occupancy pyramid: mip m of `occupancy` is level m + 1 (cells of
+  // 2^(m+1) voxels on a side), down to cells of kOccupancyTop voxels' levels.
   glm::vec3 grid_min{0.0f}, grid_size{1.0f};
+  gl::Texture occupancy;  // R8UI 3D
+  int occupancy_levels = 0;
 
   int layers() const { return (res + 127) / 128; }
 };
 
-void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
-                  const CameraMatrices& cam, float aspect, VoxelSpace space, int res, VoxelGrid& grid);
+// What the frustum grid's depth range must hold besides the surfaces seen: the view depths of the
+// VPLs, where every visibility segment ends.
+struct DepthRange {
+  float near = 1e30f, far = 0.0f;
+  void add(float d) {
+    near = d < near ? d : near;
+    far = d > far ? d : far;
+  }
+};
 
-// Sets the uniforms of shaders/voxel.glsl on `program` and binds the grid at unit 8.
+// `position` is the G-buffer's position texture (linear depth in alpha), for the frustum grid's
+// depth range.
+void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
+                  const CameraMatrices& cam, float aspect, unsigned position, DepthRange lights,
+                  VoxelSpace space, int res, VoxelGrid& grid);
+
+// Sets the uniforms of shaders/voxel.glsl on `program` and binds the grid at unit 8 (and the
+// frustum grid's depth range at storage binding 7).
 void bind_voxel_grid(unsigned program, const VoxelGrid& grid, int march_samples);
 
 // The defines a program including voxel.glsl needs for this grid and march.

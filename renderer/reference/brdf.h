@@ -37,8 +37,8 @@ inline glm::vec3 specular_brdf(glm::vec3 n, glm::vec3 v, glm::vec3 l, float roug
          smith_visibility(n_dot_v, n_dot_l, alpha) * fresnel_schlick(f0, glm::dot(v, h));
 }
 
-inline glm::vec3 specular_f0(glm::vec3 base_color, float metallic) {
-  return glm::mix(glm::vec3(0.04f), base_color, metallic);
+inline glm::vec3 specular_f0(glm::vec3 base_color, float metallic, float dielectric_f0) {
+  return glm::mix(glm::vec3(dielectric_f0), base_color, metallic);
 }
 
 // Tone mapping of shaders/tonemap.glsl.

@@ -260,9 +260,11 @@ ReferenceImage render_reference(const Scene& scene, const Camera& camera, const 
         glm::vec3 emission = front ? m.emissive_factor * m.emissive_strength : glm::vec3(0.0f);
         if (texture_at(scene, m.emissive_texture)) emission *= glm::vec3(sample(m.emissive_texture));
         const glm::vec3 view = -dir;
-        const glm::vec3 f0 = reference::specular_f0(glm::vec3(base), metallic);
+        const glm::vec3 f0 = reference::specular_f0(glm::vec3(base), metallic, m.dielectric_f0);
         glm::vec3 irradiance(0.0f), specular(0.0f);
-        int facing = 0, visible = 0;
+        // Visibility: the share of the unshadowed irradiance's luminance that reaches p (as the
+        // GPU's visibility view reports it).
+        float unshadowed = 0.0f, shadowed = 0.0f;
         for (const VplRecord& vpl : sampling.vpls) {
           const glm::vec3 d = glm::vec3(vpl.position_area) - p;
           const float d2 = glm::dot(d, d);
@@ -271,7 +273,10 @@ ReferenceImage render_reference(const Scene& scene, const Camera& camera, const 
           const float cos_s = glm::dot(n, l);
           const float cos_l = -glm::dot(glm::vec3(vpl.normal_lod), l);
           if (cos_s <= 0.0f || cos_l <= 0.0f) continue;
-          ++facing;
+          const float area = vpl.position_area.w;
+          const glm::vec3 e = glm::vec3(vpl.radiance) * (area * cos_s * cos_l / std::max(d2, 0.5f * area));
+          const float lum = 0.2126f * e.r + 0.7152f * e.g + 0.0722f * e.b;
+          unshadowed += lum;
           if (options.visibility) {
             RTCRay r{};
             // Leave the surface along its normal and stop short of the light's own surface.
@@ -292,9 +297,7 @@ ReferenceImage render_reference(const Scene& scene, const Camera& camera, const 
             rtcOccluded1(es.scene, &ctx, &r);
             if (r.tfar < 0.0f) continue;
           }
-          ++visible;
-          const float area = vpl.position_area.w;
-          const glm::vec3 e = glm::vec3(vpl.radiance) * (area * cos_s * cos_l / std::max(d2, 0.5f * area));
+          shadowed += lum;
           irradiance += e;
           specular += e * reference::specular_brdf(n, view, l, roughness, f0);
         }
@@ -303,7 +306,7 @@ ReferenceImage render_reference(const Scene& scene, const Camera& camera, const 
         const std::size_t i = (std::size_t(y) * std::size_t(w) + std::size_t(x)) * 4;
         for (int k = 0; k < 3; ++k) out.radiance.rgba32f[i + std::size_t(k)] = radiance[k];
         out.radiance.rgba32f[i + 3] = 1.0f;
-        const float vis = facing > 0 ? float(visible) / float(facing) : 1.0f;
+        const float vis = unshadowed > 0.0f ? std::clamp(shadowed / unshadowed, 0.0f, 1.0f) : 1.0f;
         for (int k = 0; k < 3; ++k) out.visibility.rgba32f[i + std::size_t(k)] = vis;
         out.visibility.rgba32f[i + 3] = 1.0f;
         break;

@@ -28,7 +28,7 @@ struct ReferenceOptions {
 struct ReferenceImage {
   Image radiance;    // RGBA32F linear (alpha: coverage)
   Image image;       // RGBA8 sRGB, tone mapped with the settings' exposure
-  Image visibility;  // RGBA32F: share of facing VPLs each pixel sees (r)
+  Image visibility;  // RGBA32F: share of the unshadowed irradiance (luminance) each pixel gets (r)
   int vpl_count = 0;
   double ms = 0.0;
 };

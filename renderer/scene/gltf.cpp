@@ -39,7 +39,9 @@ constexpr std::size_t kMaxInputBytes = std::size_t(2) << 30;  // tinygltf takes 
 // Extensions whose absence from this importer would change what the file means.
 const std::set<std::string> kSupportedRequired = {
     "KHR_materials_emissive_strength",
+    "KHR_materials_ior",
     "KHR_materials_pbrSpecularGlossiness",
+    "KHR_materials_specular",
     "KHR_mesh_quantization",
 };
 
@@ -212,6 +214,7 @@ class Importer {
   bool check_image_uris();
   bool build_nodes();
   bool build_materials();
+  bool dielectric_f0(const tinygltf::Material& gm, const std::string& where, float& out);
   bool flatten_node(int node, const glm::mat4& world);
   bool flatten_primitive(int mesh, int prim_index, int node, const glm::mat4& world);
   bool build_camera(int node, const glm::mat4& world);
@@ -559,6 +562,35 @@ bool Importer::texture(int gltf_texture, int tex_coord, bool srgb, const std::st
   return true;
 }
 
+// The dielectric specular level: ((ior - 1) / (ior + 1))^2 (KHR_materials_ior, ior 1.5 by default)
+// times specularFactor and the mean of specularColorFactor (KHR_materials_specular), at most 1.
+// Their textures are not read (a warning says so).
+bool Importer::dielectric_f0(const tinygltf::Material& gm, const std::string& where, float& out) {
+  double ior = 1.5, factor = 1.0;
+  if (const tinygltf::Value* e = find_ext(gm.extensions, "KHR_materials_ior")) {
+    value_number(*e, "ior", ior);
+    if (!std::isfinite(ior) || (ior < 1.0 && ior != 0.0) || ior > 1e6) return fail(where + ": ior must be 0 or >= 1");
+  }
+  // ior 0 is the extension's spelling of "no refraction, full specular" (F0 of 1).
+  const double r = ior == 0.0 ? 1.0 : (ior - 1.0) / (ior + 1.0);
+  if (const tinygltf::Value* e = find_ext(gm.extensions, "KHR_materials_specular")) {
+    value_number(*e, "specularFactor", factor);
+    if (e->IsObject() && e->Has("specularColorFactor")) {
+      const tinygltf::Value& c = e->Get("specularColorFactor");
+      if (!c.IsArray() || c.ArrayLen() != 3) return fail(where + ": specularColorFactor must have 3 numbers");
+      double sum = 0.0;
+      for (int k = 0; k < 3; ++k) sum += c.Get(k).IsNumber() ? c.Get(k).GetNumberAsDouble() : 1.0;
+      factor *= sum / 3.0;
+    }
+    if (e->IsObject() && (e->Has("specularTexture") || e->Has("specularColorTexture"))) {
+      warn(where + ": KHR_materials_specular textures are ignored");
+    }
+  }
+  if (!std::isfinite(factor) || factor < 0.0) return fail(where + ": specular factors must be finite and >= 0");
+  out = float(std::min(1.0, r * r * factor));
+  return true;
+}
+
 bool Importer::build_materials() {
   for (std::size_t i = 0; i < m_.materials.size(); ++i) {
     const tinygltf::Material& gm = m_.materials[i];
@@ -629,6 +661,7 @@ bool Importer::build_materials() {
         warn(where + ": emissiveStrength must be a number >= 0; using 1");
       }
     }
+    if (!dielectric_f0(gm, where, mat.dielectric_f0)) return false;
     for (int c = 0; c < 4; ++c) {
       if (!std::isfinite(mat.base_color_factor[c])) return fail(where + ": non-finite colour");
     }

@@ -41,6 +41,9 @@ struct Material {
   glm::vec3 emissive_factor{0.0f};
   int emissive_texture = -1;  // sRGB
   float emissive_strength = 1.0f;  // KHR_materials_emissive_strength
+  // Normal-incidence reflectance of the dielectric (non-metal) specular lobe: 0.04 (ior 1.5) unless
+  // KHR_materials_ior / KHR_materials_specular say otherwise (0 for no specular at all).
+  float dielectric_f0 = 0.04f;
   bool double_sided = false;
 
   bool is_emissive() const {

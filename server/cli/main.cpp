@@ -45,10 +45,16 @@ render options:
   --normal-threshold X   normal discontinuity threshold (default 0.1)
   --normal-spread X      normal range in a coarse footprint that refines it (default 0.4)
   --visibility none|voxel
-  --voxels frustum|world --voxel-res N --march-samples K --march jitter|dda
+  --voxels world|frustum  world (default): a grid over the scene; frustum: the paper's slicemap
+  --voxel-res N          voxels across the grid (default 256)
+  --march dda|jitter     dda (default) walks every voxel, so no surface is stepped over; jitter
+                         tests --march-samples K points (the paper's; misses thin surfaces)
   --visibility-threshold X --visibility-level N
                          refine where sampled VPL visibility changes between neighbours
   --exposure X           (default 1)
+  --visibility-samples N visibility directions per light (default 32): blocks of its VPLs share
+                         one test towards the block's centre; 0 tests every VPL
+  --samples N            anti-aliasing: samples per pixel at sub-pixel offsets (default 1)
   --view final|albedo|normal|depth|emission|irradiance|visibility|levels|refinement|discontinuities
   --reference exact|converged
                          the CPU reference instead of the GPU: the same VPLs with exact
@@ -142,6 +148,8 @@ RenderArgs parse_render_args(const std::vector<std::string>& args) {
     else if (a == "--march-samples") s.march_samples = parse_int(a, value());
     else if (a == "--march") s.march = parse_enum<March>(a, value());
     else if (a == "--exposure") s.exposure = float(parse_number(a, value()));
+    else if (a == "--samples") s.samples = parse_int(a, value());
+    else if (a == "--visibility-samples") s.visibility_samples = parse_int(a, value());
     else if (a == "--view") s.view = parse_enum<View>(a, value());
     else if (a == "-o" || a == "--output") r.output = value();
     else if (a == "--timings") r.timings_path = value();

@@ -35,7 +35,7 @@ void parse_settings(const json& s, RenderSettings& out) {
   reject_unknown(s,
                  {"mode", "vpls", "levels", "coarsest_texels", "depth_threshold", "normal_threshold", "normal_spread",
                   "visibility", "voxels", "voxel_res", "march_samples", "march",
-                  "visibility_threshold", "visibility_level", "exposure"},
+                  "visibility_threshold", "visibility_level", "exposure", "samples", "visibility_samples"},
                  "settings");
   parse_enum(s, "mode", "settings.mode", out.mode, "multires, full");
   out.vpls = int_field(s, "vpls", "settings.vpls", out.vpls);
@@ -57,6 +57,9 @@ void parse_settings(const json& s, RenderSettings& out) {
   out.visibility_level =
       int_field(s, "visibility_level", "settings.visibility_level", out.visibility_level);
   out.exposure = float_field(s, "exposure", "settings.exposure", out.exposure);
+  out.samples = int_field(s, "samples", "settings.samples", out.samples);
+  out.visibility_samples =
+      int_field(s, "visibility_samples", "settings.visibility_samples", out.visibility_samples);
 }
 
 void parse_camera_fields(const json& obj, CameraSpec& spec, const std::string& prefix) {
@@ -148,7 +151,7 @@ FrameRequest parse_frame_query(const httplib::Request& req, const FrameRequest& 
   json settings = json::object();
   static const char* kNumeric[] = {
       "vpls",      "levels",        "coarsest_texels",      "depth_threshold",      "normal_threshold", "normal_spread",
-      "voxel_res", "march_samples", "visibility_threshold", "visibility_level", "exposure"};
+      "voxel_res", "march_samples", "visibility_threshold", "visibility_level", "exposure", "samples", "visibility_samples"};
   static const char* kNames[] = {"mode", "visibility", "voxels", "march"};
   // Numbers stay strings when they do not parse, so the JSON reader names the field.
   auto value = [](const std::string& s) -> json {
@@ -237,7 +240,9 @@ json settings_json(const RenderSettings& s) {
           {"march", to_string(s.march)},
           {"visibility_threshold", s.visibility_threshold},
           {"visibility_level", s.visibility_level},
-          {"exposure", s.exposure}};
+          {"exposure", s.exposure},
+          {"samples", s.samples},
+          {"visibility_samples", s.visibility_samples}};
 }
 
 json timings_json(const Frame& f) {

@@ -81,7 +81,7 @@ TEST_F(GBufferTest, KnownPixelsOfAFloorAndAnEmissivePanel) {
       EXPECT_NEAR(alb[i + 2], 0.75f, 1e-3f);
       EXPECT_NEAR(alb[i + 3], 0.2f, 1e-3f);  // metallic
       EXPECT_NEAR(emi[i + 0], 0.0f, 1e-6f);
-      EXPECT_EQ(emi[i + 3], 1.0f);  // covered
+      EXPECT_NEAR(emi[i + 3], 0.04f, 1e-3f);  // the dielectric F0 (ior 1.5)
       ++floor_checked;
     }
   }

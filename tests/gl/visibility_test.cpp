@@ -182,13 +182,13 @@ TEST_F(VisibilityTest, ShadowEdgesGetFinerLevels) {
     rs.view = View::levels;
     rs.visibility_threshold = threshold;
     const Frame f = pipeline().render(s, cam, rs);
-    // Level 0 or 1: the visibility marks at level 2 light their texels from the level below.
+    // Below the visibility level: its marked texels are lit from the level below it.
     int fine = 0;
-    for (int level : decode_levels(f.image)) fine += level == 0 || level == 1;
+    for (int level : decode_levels(f.image)) fine += level >= 0 && level < rs.visibility_level;
     return fine;
   };
   const int off = fine_pixels(0.0f), on = fine_pixels(0.1f);
-  EXPECT_GT(on, off + 200) << "level 0-1 pixels: " << off << " without, " << on << " with visibility refinement";
+  EXPECT_GT(on, off + 200) << "fine-level pixels: " << off << " without, " << on << " with visibility refinement";
 }
 
 }  // namespace

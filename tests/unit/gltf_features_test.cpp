@@ -300,6 +300,33 @@ TEST(GltfFeatures, InterleavedQuantizedAndSparseAccessors) {
   expect_vec_near(s.vertices[4].position, glm::vec3(1, 0, 0));
 }
 
+TEST(GltfFeatures, IorAndSpecularSetTheDielectricSpecularLevel) {
+  // F0 = ((ior - 1) / (ior + 1))^2 x specularFactor x mean(specularColorFactor); 0.04 by default.
+  GltfBuilder b;
+  b.push("materials", {{"name", "plain"}});
+  b.push("materials", {{"name", "no specular"}, {"extensions", {{"KHR_materials_ior", {{"ior", 1.0}}}}}});
+  b.push("materials", {{"name", "glass"},
+                       {"extensions",
+                        {{"KHR_materials_ior", {{"ior", 2.0}}},
+                         {"KHR_materials_specular", {{"specularFactor", 0.5}, {"specularColorFactor", {1.0, 0.5, 0.0}}}}}}});
+  b.doc["extensionsUsed"] = {"KHR_materials_ior", "KHR_materials_specular"};
+  for (int m = 0; m < 3; ++m) b.add_node({{"mesh", b.add_quad_mesh(m)}});
+  b.set_scene({0, 1, 2});
+  Scene s;
+  const GltfResult r = load(b.glb(), s);
+  ASSERT_TRUE(r.ok) << r.error;
+  ASSERT_EQ(s.materials.size(), 3u);
+  EXPECT_NEAR(s.materials[0].dielectric_f0, 0.04f, 1e-6f);
+  EXPECT_NEAR(s.materials[1].dielectric_f0, 0.0f, 1e-6f);
+  EXPECT_NEAR(s.materials[2].dielectric_f0, (1.0f / 9.0f) * 0.5f * 0.5f, 1e-6f);
+  // An ior between 0 and 1 means nothing: the file is refused, naming the material.
+  GltfBuilder bad = b;
+  bad.doc["materials"][1]["extensions"]["KHR_materials_ior"]["ior"] = 0.5;
+  const GltfResult refused = load(bad.glb(), s);
+  EXPECT_FALSE(refused.ok);
+  EXPECT_NE(refused.error.find("material 1"), std::string::npos) << refused.error;
+}
+
 TEST(GltfFeatures, UnsupportedRequiredExtensionsAreListed) {
   GltfBuilder b;
   b.add_node({{"mesh", b.add_quad_mesh()}});
