@@ -14,7 +14,8 @@ if(AREALIGHT_DAEMON_SOURCES)
                         nlohmann_json::nlohmann_json Threads::Threads)
   # Light videos are decoded with OpenImageIO's movie reader (renderer/image has no video API).
   target_link_libraries(arealight_daemon PRIVATE PkgConfig::OIIO)
-  target_compile_definitions(arealight_daemon PUBLIC AREALIGHT_PROTO_DIR="${PROJECT_SOURCE_DIR}/proto")
+  target_compile_definitions(arealight_daemon PUBLIC AREALIGHT_PROTO_DIR="${PROJECT_SOURCE_DIR}/proto"
+                             AREALIGHT_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/daemon/main.cpp)
     add_executable(arealightd ${CMAKE_CURRENT_SOURCE_DIR}/daemon/main.cpp)
     target_compile_options(arealightd PRIVATE ${AREALIGHT_WARNINGS})

@@ -460,6 +460,12 @@ bool Importer::read_indices(int index, const std::string& what, std::vector<std:
 }
 
 bool Importer::check_extensions() {
+  for (const std::string& e : m_.extensionsUsed) {
+    if (kSupportedRequired.count(e) == 0) {
+      result_.ignored_extensions.push_back(e);
+      warn("extension " + e + " is not supported; ignored");
+    }
+  }
   std::vector<std::string> unsupported;
   for (const std::string& e : m_.extensionsRequired) {
     if (kSupportedRequired.count(e) == 0) unsupported.push_back(e);

@@ -72,6 +72,13 @@ std::string decode_segment(const std::string& s) {
   return out;
 }
 
+// The health check, the viewer's static files and the public schemas need no token: a browser
+// loads a page before anyone can type one.
+bool public_path(const std::string& path) {
+  return path == "/v1/health" || path == "/" || path.rfind("/web/", 0) == 0 ||
+         path.rfind("/v1/schemas/", 0) == 0;
+}
+
 }  // namespace
 
 const std::vector<Route>& route_table() {
@@ -87,12 +94,18 @@ const std::vector<Route>& route_table() {
       {"POST", "/v1/scenes/{id}/lights", &Daemon::add_light},
       {"PUT", "/v1/scenes/{id}/lights/{light}/texture", &Daemon::put_light_texture},
       {"POST", "/v1/scenes/{id}/render", &Daemon::render},
+      {"GET", "/v1/scenes/{id}/paths", &Daemon::list_paths},
       {"POST", "/v1/scenes/{id}/paths", &Daemon::create_path},
+      {"GET", "/v1/scenes/{id}/paths/{path}", &Daemon::get_path},
       {"GET", "/v1/scenes/{id}/paths/{path}/stream", &Daemon::stream_path},
       {"POST", "/v1/scenes/{id}/sessions", &Daemon::create_session},
+      {"GET", "/v1/scenes/{id}/sessions/{session}", &Daemon::get_session},
       {"PUT", "/v1/scenes/{id}/sessions/{session}/camera", &Daemon::put_session_camera},
       {"GET", "/v1/scenes/{id}/sessions/{session}/stream", &Daemon::stream_session},
       {"DELETE", "/v1/scenes/{id}/sessions/{session}", &Daemon::delete_session},
+      {"GET", "/", &Daemon::web_index},
+      {"GET", "/web/{file}", &Daemon::web_file},
+      {"GET", "/v1/schemas/{file}", &Daemon::schema_file},
   };
   return routes;
 }
@@ -164,7 +177,8 @@ void Daemon::add_cors_headers(const httplib::Request& req, httplib::Response& re
   res.set_header("Access-Control-Allow-Origin", origin);
   res.set_header("Vary", "Origin");
   res.set_header("Access-Control-Expose-Headers",
-                 "Server-Timing, Location, Retry-After, X-Frame-Index, X-Scene-Time");
+                 "Server-Timing, Location, Retry-After, X-Frame-Index, X-Frame-Count, "
+                 "X-Scene-Time, X-Quality-Step");
   res.set_header("Timing-Allow-Origin", origin);
 }
 
@@ -190,7 +204,7 @@ void Daemon::install_routes() {
       res.set_header("Access-Control-Max-Age", "600");
       return httplib::Server::HandlerResponse::Handled;
     }
-    if (req.path != "/v1/health" && !authorized(req)) {
+    if (!public_path(req.path) && !authorized(req)) {
       res.set_header("WWW-Authenticate", "Bearer");
       res.set_header("Connection", "close");  // the body, if any, is left unread
       send_error(res, ApiError(401, "unauthenticated", "a valid bearer token is required"));
@@ -199,10 +213,32 @@ void Daemon::install_routes() {
     return httplib::Server::HandlerResponse::Unhandled;
   });
 
+  // A known path asked with a method it does not have: 405 naming the ones it has.
+  auto known = std::make_shared<std::vector<std::pair<std::regex, std::string>>>();
+  for (const Route& r : route_table()) {
+    std::vector<std::string> names;
+    known->emplace_back(std::regex(route_regex(r.path, names)), r.method);
+  }
   svr.set_error_handler(httplib::Server::HandlerWithResponse(
-      [this](const httplib::Request& req, httplib::Response& res) {
+      [this, known](const httplib::Request& req, httplib::Response& res) {
         if (!res.body.empty() || res.content_provider_)
           return httplib::Server::HandlerResponse::Unhandled;
+        if (res.status == 404) {
+          std::string allow;
+          for (const auto& [re, method] : *known) {
+            if (std::regex_match(req.path, re) && allow.find(method) == std::string::npos)
+              allow += (allow.empty() ? "" : ", ") + method;
+          }
+          if (!allow.empty()) {
+            res.set_header("Allow", allow);
+            send_json(res,
+                      error_json("method_not_allowed",
+                                 req.method + " is not allowed on " + req.path + "; use " + allow,
+                                 "method"),
+                      405);
+            return httplib::Server::HandlerResponse::Handled;
+          }
+        }
         std::string message;
         switch (res.status) {
           case 404:

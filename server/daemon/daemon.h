@@ -61,12 +61,19 @@ class Daemon {
   void add_light(const httplib::Request&, httplib::Response&, const PathParams&);
   void put_light_texture(const httplib::Request&, httplib::Response&, const PathParams&);
   void render(const httplib::Request&, httplib::Response&, const PathParams&);
+  void list_paths(const httplib::Request&, httplib::Response&, const PathParams&);
   void create_path(const httplib::Request&, httplib::Response&, const PathParams&);
+  void get_path(const httplib::Request&, httplib::Response&, const PathParams&);
   void stream_path(const httplib::Request&, httplib::Response&, const PathParams&);
   void create_session(const httplib::Request&, httplib::Response&, const PathParams&);
+  void get_session(const httplib::Request&, httplib::Response&, const PathParams&);
   void put_session_camera(const httplib::Request&, httplib::Response&, const PathParams&);
   void stream_session(const httplib::Request&, httplib::Response&, const PathParams&);
   void delete_session(const httplib::Request&, httplib::Response&, const PathParams&);
+  // The web viewer's static files and the JSON Schemas it builds its controls from.
+  void web_index(const httplib::Request&, httplib::Response&, const PathParams&);
+  void web_file(const httplib::Request&, httplib::Response&, const PathParams&);
+  void schema_file(const httplib::Request&, httplib::Response&, const PathParams&);
 
  private:
   void install_routes();
@@ -83,6 +90,7 @@ class Daemon {
   bool await_frame(RenderJob& job, int fd);
   void record_frame(const RenderJob& job, double encode_ms);
   double uptime_s() const;
+  std::string web_dir() const;
 
   Options options_;
   std::unique_ptr<httplib::Server> server_;

@@ -33,7 +33,9 @@ std::string usage() {
          "  --threads N           HTTP worker threads (default 64)\n"
          "  --token T             bearer token required on every route but /v1/health\n"
          "  --cors ORIGIN...      allow these browser origins (\"*\" for any)\n"
-         "  --quiet               no per-request log lines\n";
+         "  --quiet               no per-request log lines\n"
+         "  --web DIR             the viewer's static files, served at / (default: web/ of the "
+         "source tree)\n";
 }
 
 bool parse_options(int argc, char** argv, Options& out, std::string& error, bool& help) {
@@ -96,6 +98,8 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
       }
     } else if (arg == "--quiet") {
       out.quiet = true;
+    } else if (arg == "--web") {
+      if (!value(out.web_dir)) return false;
     } else {
       error = "unknown option " + arg;
       return false;

@@ -20,6 +20,7 @@ struct Options {
   std::string token;  // bearer token; empty: no authentication
   std::vector<std::string> cors;  // allowed origins ("*" for any); empty: CORS off
   bool quiet = false;             // no per-request log lines
+  std::string web_dir;            // the viewer's static files; empty: the source tree's web/
 };
 
 // Parses argv. Returns false with `error` set on a bad option; sets `help` for --help.

@@ -58,6 +58,8 @@ struct Session {
   std::string id;
   std::mutex mu;
   FrameRequest request;
+  // VPLs of a frame right after a change (0: off); still views then refine up to request's.
+  int interactive_vpls = 0;
   std::uint64_t version = 1;
   std::atomic<bool> closed{false};
 };
@@ -81,6 +83,9 @@ struct SceneEntry {
   std::atomic<std::size_t> gpu_bytes{0};
   std::atomic<bool> dropped{false};  // evicted, deleted or replaced
   std::uint64_t last_used = 0;       // store's clock, under the store's lock
+  // What the importer said about the upload (under `mu`): warnings and the extensions it ignored.
+  std::vector<std::string> warnings;
+  std::vector<std::string> ignored_extensions;
 
   // Recounts cpu_bytes from the scene and videos; call with `mu` held.
   void recount_locked();

@@ -87,6 +87,8 @@ json scene_json(SceneEntry& e) {
           {"cameras", cameras},
           {"animations", animations},
           {"bounds", {{"min", to_json(s.bounds.min)}, {"max", to_json(s.bounds.max)}}},
+          {"warnings", e.warnings},
+          {"ignored_extensions", e.ignored_extensions},
           {"bytes", e.cpu_bytes.load()},
           {"gpu_bytes", e.gpu_bytes.load()}};
 }
@@ -196,7 +198,11 @@ std::shared_ptr<SceneEntry> Daemon::store_scene(const std::string& id, const htt
   }
   if (!result.ok) bad_request("body", "the glTF could not be read: " + result.error);
   if (scene.triangle_count() == 0) bad_request("body", "the glTF has no triangles");
-  return store_.put(id, std::move(scene), replaced);
+  auto entry = store_.put(id, std::move(scene), replaced);
+  std::lock_guard lock(entry->mu);
+  entry->warnings = std::move(result.warnings);
+  entry->ignored_extensions = std::move(result.ignored_extensions);
+  return entry;
 }
 
 void Daemon::list_scenes(const httplib::Request&, httplib::Response& res, const PathParams&) {

@@ -17,6 +17,17 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 constexpr const char* kBoundary = "arealightframe";
+// Each part is followed at once by the delimiter that ends it: Chromium shows a part only when it
+// sees the next boundary, so a part left open would show one frame late. The last known part is
+// followed by the close delimiter instead.
+const std::string kOpen = std::string("--") + kBoundary + "\r\n";
+const std::string kNext = std::string("\r\n--") + kBoundary + "\r\n";
+const std::string kClose = std::string("\r\n--") + kBoundary + "--\r\n";
+
+// What ends a stream whose last part was not known to be last: the open part is left empty.
+std::string close_after(int parts_sent) {
+  return parts_sent == 0 ? std::string("--") + kBoundary + "--\r\n" : kClose;
+}
 
 // An id like "p3". Appending dodges GCC 12's false -Wrestrict on "literal" + string at -O3.
 std::string prefixed(const char* prefix, int n) {
@@ -47,13 +58,29 @@ std::shared_ptr<Session> find_session(SceneEntry& e, const std::string& id) {
   return it->second;
 }
 
-std::string part_header(std::size_t bytes, int index, double time, const std::string& timing) {
+// A quality step of a live session: step 1 is the interactive frame, `steps` the full settings.
+struct Quality {
+  int step = 1, steps = 1;
+};
+
+// Headers of one part, after its opening delimiter.
+std::string part_header(std::size_t bytes, int index, double time, const std::string& timing,
+                        Quality q) {
   char head[256];
   std::snprintf(head, sizeof head,
-                "--%s\r\nContent-Type: image/jpeg\r\nContent-Length: %zu\r\nX-Frame-Index: %d\r\n"
-                "X-Scene-Time: %.6f\r\n",
-                kBoundary, bytes, index, time);
+                "Content-Type: image/jpeg\r\nContent-Length: %zu\r\nX-Frame-Index: %d\r\n"
+                "X-Scene-Time: %.6f\r\nX-Quality-Step: %d/%d\r\n",
+                bytes, index, time, q.step, q.steps);
   return std::string(head) + "Server-Timing: " + timing + "\r\n\r\n";
+}
+
+// VPL counts of a session's quality steps: from the interactive count, four times more per step,
+// ending at the full count. One step when the interactive count is off or not lower.
+std::vector<int> vpl_ladder(int full, int interactive) {
+  std::vector<int> out;
+  for (long long v = interactive; interactive > 0 && v < full; v *= 4) out.push_back(int(v));
+  out.push_back(full);
+  return out;
 }
 
 double seconds_since(Clock::time_point t) {
@@ -87,6 +114,52 @@ Encoded encode_jpeg(const Frame& f, int quality) {
   return e;
 }
 
+// Reads and removes the session-only field from a session body; the rest is a frame request.
+int take_interactive_vpls(json& body, int current, const Options& limits) {
+  if (!body.contains("interactive_vpls")) return current;
+  const long long v = opt_integer(body, "interactive_vpls", "interactive_vpls").value_or(0);
+  if (v < 0 || v > limits.max_vpls)
+    bad_request("interactive_vpls", "interactive_vpls must be in [0, " +
+                                        std::to_string(limits.max_vpls) + "] (0: off)");
+  body.erase("interactive_vpls");
+  return int(v);
+}
+
+// A path's summary; call with the scene's lock held.
+json path_json(const SceneEntry& e, const PathEntry& path) {
+  return {{"id", path.id},
+          {"scene", e.id},
+          {"start", path.start},
+          {"duration", path.duration},
+          {"keyframes", path.keys ? json(path.keys->keys().size()) : json(nullptr)},
+          {"animation", path.animation >= 0
+                            ? json(e.scene.animations[std::size_t(path.animation)].name)
+                            : json(nullptr)},
+          {"stream", "/v1/scenes/" + e.id + "/paths/" + path.id + "/stream"}};
+}
+
+// One frame as a stream part (multipart) or a JSON line (ndjson, with the JPEG when `images`).
+std::string format_frame(const Frame& f, const std::vector<std::uint8_t>& jpeg, bool ndjson,
+                         bool images, int index, double t, double queue_ms, double encode_ms,
+                         Quality q) {
+  if (ndjson) {
+    json line = {{"frame", index},
+                 {"time", t},
+                 {"timings", timings_json(f)},
+                 {"total_ms", f.total_ms()},
+                 {"queue_ms", queue_ms},
+                 {"encode_ms", encode_ms},
+                 {"width", f.image.width},
+                 {"height", f.image.height},
+                 {"quality", {{"step", q.step}, {"steps", q.steps}}}};
+    if (images) line["image"] = base64_encode(jpeg.data(), jpeg.size());
+    return line.dump() + "\n";
+  }
+  std::string out = part_header(jpeg.size(), index, t, server_timing(f, queue_ms, encode_ms), q);
+  out.append(reinterpret_cast<const char*>(jpeg.data()), jpeg.size());
+  return out;
+}
+
 json session_json(const SceneEntry& e, Session& s, const Camera& cam) {
   return {{"id", s.id},
           {"scene", e.id},
@@ -95,7 +168,9 @@ json session_json(const SceneEntry& e, Session& s, const Camera& cam) {
           {"width", s.request.settings.width},
           {"height", s.request.settings.height},
           {"view", to_string(s.request.settings.view)},
-          {"settings", settings_json(s.request.settings)}};
+          {"settings", settings_json(s.request.settings)},
+          {"interactive_vpls", s.interactive_vpls},
+          {"quality_steps", vpl_ladder(s.request.settings.vpls, s.interactive_vpls).size()}};
 }
 
 }  // namespace
@@ -108,19 +183,28 @@ void Daemon::create_path(const httplib::Request& req, httplib::Response& res, co
     std::lock_guard lock(e->mu);
     PathEntry path = parse_path(body, e->scene);
     path.id = prefixed("p", e->next_path++);
-    out = {{"id", path.id},
-           {"scene", e->id},
-           {"start", path.start},
-           {"duration", path.duration},
-           {"keyframes", path.keys ? json(path.keys->keys().size()) : json(nullptr)},
-           {"animation", path.animation >= 0
-                             ? json(e->scene.animations[std::size_t(path.animation)].name)
-                             : json(nullptr)},
-           {"stream", "/v1/scenes/" + e->id + "/paths/" + path.id + "/stream"}};
+    out = path_json(*e, path);
     e->paths[path.id] = std::move(path);
   }
   res.set_header("Location", out["stream"].get<std::string>());
   send_json(res, out, 201);
+}
+
+void Daemon::list_paths(const httplib::Request&, httplib::Response& res, const PathParams& p) {
+  auto e = store_.get(p.at("id"));
+  json list = json::array();
+  std::lock_guard lock(e->mu);
+  for (const auto& [id, path] : e->paths) list.push_back(path_json(*e, path));
+  send_json(res, {{"paths", list}});
+}
+
+void Daemon::get_path(const httplib::Request&, httplib::Response& res, const PathParams& p) {
+  auto e = store_.get(p.at("id"));
+  std::lock_guard lock(e->mu);
+  auto it = e->paths.find(p.at("path"));
+  if (it == e->paths.end())
+    throw ApiError(404, "not_found", "no camera path '" + p.at("path") + "'", "path");
+  send_json(res, path_json(*e, it->second));
 }
 
 void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
@@ -184,7 +268,8 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
       [this, st, submit](std::size_t, httplib::DataSink& sink) {
         try {
           if (st->index >= st->count || stopping_) {
-            if (!st->ndjson) sink.os << "--" << kBoundary << "--\r\n";
+            // After the last frame the close delimiter is already out.
+            if (!st->ndjson && st->index < st->count) sink.os << close_after(st->index);
             sink.done();
             return true;
           }
@@ -193,27 +278,13 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
           if (!job || !await_frame(*job, st->fd)) return false;
           if (st->index + 1 < st->count) st->pending = submit(st->index + 1);
           const double t = st->path.start + st->index / st->fps;
-          std::string out;
           Encoded enc;
           if (!st->ndjson || st->images) enc = encode_jpeg(job->frame, st->quality);
           record_frame(*job, enc.ms);
-          if (st->ndjson) {
-            json line = {{"frame", st->index},
-                         {"time", t},
-                         {"timings", timings_json(job->frame)},
-                         {"total_ms", job->frame.total_ms()},
-                         {"queue_ms", job->queue_ms},
-                         {"encode_ms", enc.ms},
-                         {"width", job->frame.image.width},
-                         {"height", job->frame.image.height}};
-            if (st->images) line["image"] = base64_encode(enc.jpeg.data(), enc.jpeg.size());
-            out = line.dump() + "\n";
-          } else {
-            out = part_header(enc.jpeg.size(), st->index, t,
-                              server_timing(job->frame, job->queue_ms, enc.ms));
-            out.append(reinterpret_cast<const char*>(enc.jpeg.data()), enc.jpeg.size());
-            out += "\r\n";
-          }
+          std::string out = st->ndjson || st->index > 0 ? std::string() : kOpen;
+          out += format_frame(job->frame, enc.jpeg, st->ndjson, st->images, st->index, t,
+                              job->queue_ms, enc.ms, Quality{});
+          if (!st->ndjson) out += st->index + 1 < st->count ? kNext : kClose;
           ++st->index;
           return sink.write(out.data(), out.size());
         } catch (const std::exception&) {
@@ -231,10 +302,12 @@ void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
   auto e = store_.get(p.at("id"));
   FrameRequest base;
   base.settings.width = base.settings.height = 256;
-  const FrameRequest request =
-      parse_frame_request(parse_json_object(req.body), base, options_, nullptr);
+  json body = parse_json_object(req.body);
+  const int interactive = take_interactive_vpls(body, 0, options_);
+  const FrameRequest request = parse_frame_request(body, base, options_, nullptr);
   auto s = std::make_shared<Session>();
   s->request = request;
+  s->interactive_vpls = interactive;
   json out;
   {
     std::lock_guard lock(e->mu);
@@ -254,12 +327,15 @@ void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& 
                                 const PathParams& p) {
   auto e = store_.get(p.at("id"));
   auto s = find_session(*e, p.at("session"));
-  const json body = parse_json_object(req.body);
+  json body = parse_json_object(req.body);
   FrameRequest current;
+  int interactive = 0;
   {
     std::lock_guard lock(s->mu);
     current = s->request;
+    interactive = s->interactive_vpls;
   }
+  interactive = take_interactive_vpls(body, interactive, options_);
   const FrameRequest next = parse_frame_request(body, current, options_, nullptr);
   Camera cam;
   {
@@ -271,10 +347,29 @@ void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& 
   {
     std::lock_guard lock(s->mu);
     s->request = next;
+    s->interactive_vpls = interactive;
     ++s->version;
     out = session_json(*e, *s, cam);
   }
   send_json(res, out);
+}
+
+void Daemon::get_session(const httplib::Request&, httplib::Response& res, const PathParams& p) {
+  auto e = store_.get(p.at("id"));
+  auto s = find_session(*e, p.at("session"));
+  FrameRequest request;
+  {
+    std::lock_guard lock(s->mu);
+    request = s->request;
+  }
+  Camera cam;
+  {
+    std::lock_guard lock(e->mu);
+    cam = resolve_camera(e->scene, request.camera,
+                         float(request.settings.width) / float(request.settings.height));
+  }
+  std::lock_guard lock(s->mu);
+  send_json(res, session_json(*e, *s, cam));
 }
 
 void Daemon::delete_session(const httplib::Request&, httplib::Response& res, const PathParams& p) {
@@ -292,30 +387,44 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
   auto s = find_session(*e, p.at("session"));
   const int max_frames = int(query_number(req, "max_frames", 0, 0, 1e9));
   const int quality = int(query_number(req, "quality", 90, 1, 100));
+  const std::string format = req.has_param("format") ? req.get_param_value("format") : "mjpeg";
+  if (format != "mjpeg" && format != "ndjson")
+    bad_request("format", "format must be mjpeg or ndjson");
+  const std::string images = req.get_param_value("images");
   if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
   if (!queue_.gl().ok) throw ApiError(503, "unavailable", "no GL context: " + queue_.gl().error);
   struct State {
     std::shared_ptr<SceneEntry> entry;
     std::shared_ptr<Session> session;
-    int fd, max_frames, quality, index = 0;
+    int fd, max_frames, quality;
+    bool ndjson, images;
+    int index = 0;
+    int steps_shown = 0;  // quality steps sent since the last change
     std::uint64_t shown_session = 0, shown_content = 0, shown_video = 0;
     Clock::time_point opened = Clock::now();
   };
-  auto st = std::make_shared<State>(State{e, s, connection_socket(req), max_frames, quality});
+  auto st = std::make_shared<State>(State{e, s, connection_socket(req), max_frames, quality,
+                                          format == "ndjson", images == "1" || images == "true"});
   ++open_streams_;
   res.set_header("Cache-Control", "no-cache, no-store");
+  const std::string type = st->ndjson
+                               ? "application/x-ndjson"
+                               : std::string("multipart/x-mixed-replace; boundary=") + kBoundary;
   res.set_chunked_content_provider(
-      std::string("multipart/x-mixed-replace; boundary=") + kBoundary,
+      type,
       [this, st](std::size_t, httplib::DataSink& sink) {
         try {
           auto end = [&] {
-            sink.os << "--" << kBoundary << "--\r\n";
+            if (!st->ndjson && !(st->max_frames > 0 && st->index >= st->max_frames))
+              sink.os << close_after(st->index);
             sink.done();
             return true;
           };
           if ((st->max_frames > 0 && st->index >= st->max_frames)) return end();
-          // Wait for a change: the session's camera or settings, or the scene's content.
+          // Wait for a change (the session's camera or settings, or the scene's content), or
+          // refine a still view by its next quality step.
           FrameRequest request;
+          int interactive = 0;
           std::uint64_t sv = 0, cv = 0;
           for (;;) {
             if (stopping_ || st->session->closed || st->entry->dropped) return end();
@@ -323,6 +432,7 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
               std::lock_guard lock(st->session->mu);
               sv = st->session->version;
               request = st->session->request;
+              interactive = st->session->interactive_vpls;
             }
             cv = st->entry->content_version;
             // A light video advances by wall time: its next frame is a change too.
@@ -330,11 +440,17 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
             if (st->index == 0 || sv != st->shown_session || cv != st->shown_content ||
                 vt != st->shown_video) {
               st->shown_video = vt;
+              st->steps_shown = 0;
               break;
             }
+            if (st->steps_shown < int(vpl_ladder(request.settings.vpls, interactive).size())) break;
             if (peer_closed(st->fd)) return false;
             std::this_thread::sleep_for(std::chrono::milliseconds(10));
           }
+          const std::vector<int> ladder = vpl_ladder(request.settings.vpls, interactive);
+          const Quality q{st->steps_shown + 1, int(ladder.size())};
+          RenderSettings settings = request.settings;
+          settings.vpls = ladder[std::size_t(st->steps_shown)];
           Camera cam;
           {
             std::lock_guard lock(st->entry->mu);
@@ -342,17 +458,20 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
                                  float(request.settings.width) / float(request.settings.height));
           }
           const double t = request.time + seconds_since(st->opened);
-          auto job = submit_frame(st->entry, cam, request.settings, t, st->fd, true);
+          auto job = submit_frame(st->entry, cam, settings, t, st->fd, true);
           if (!job || !await_frame(*job, st->fd)) return false;
-          const Encoded enc = encode_jpeg(job->frame, st->quality);
+          Encoded enc;
+          if (!st->ndjson || st->images) enc = encode_jpeg(job->frame, st->quality);
           record_frame(*job, enc.ms);
-          std::string out = part_header(enc.jpeg.size(), st->index, t,
-                                        server_timing(job->frame, job->queue_ms, enc.ms));
-          out.append(reinterpret_cast<const char*>(enc.jpeg.data()), enc.jpeg.size());
-          out += "\r\n";
+          std::string out = st->ndjson || st->index > 0 ? std::string() : kOpen;
+          out += format_frame(job->frame, enc.jpeg, st->ndjson, st->images, st->index, t,
+                              job->queue_ms, enc.ms, q);
           st->shown_session = sv;
           st->shown_content = cv;
+          ++st->steps_shown;
           ++st->index;
+          if (!st->ndjson)
+            out += st->max_frames > 0 && st->index >= st->max_frames ? kClose : kNext;
           return sink.write(out.data(), out.size());
         } catch (const std::exception&) {
           return false;

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <regex>
@@ -336,103 +337,39 @@ const json& SchemaValidator::load(const std::string& file) {
 
 bool SchemaValidator::validate(const std::string& file, const json& instance,
                                std::vector<std::string>& errors) {
-  const json& schema = load(file);
-  if (schema.is_discarded()) {
-    errors.push_back(file + ": not readable JSON");
+  if (root_ != AREALIGHT_SOURCE_DIR "/proto") {
+    errors.push_back("the ajv validator reads the schemas of " AREALIGHT_SOURCE_DIR "/proto only");
     return false;
   }
-  return check(schema, file, instance, "$", errors);
-}
-
-bool SchemaValidator::check(const json& s, const std::string& file, const json& v,
-                            const std::string& at, std::vector<std::string>& errors) {
-  const std::size_t before = errors.size();
-  if (s.contains("$ref")) {
-    std::string ref = s["$ref"];
-    const auto hash = ref.find('#');
-    std::string target_file = hash == 0 ? file : ref.substr(0, hash);
-    if (hash != 0) {
-      // Relative to the referring file's folder.
-      const auto slash = file.rfind('/');
-      if (slash != std::string::npos) target_file = file.substr(0, slash + 1) + target_file;
-    }
-    const json* target = &load(target_file);
-    if (hash != std::string::npos) target = &target->at(json::json_pointer(ref.substr(hash + 1)));
-    return check(*target, target_file, v, at, errors);
+  // The request goes through a file: node reads it on stdin, popen reads node's answer.
+  char path[] = AREALIGHT_BINARY_DIR "/tests/ajv-XXXXXX";
+  const int fd = mkstemp(path);
+  if (fd < 0) {
+    errors.push_back("cannot create a temporary file");
+    return false;
   }
-  if (s.contains("type")) {
-    std::vector<std::string> types;
-    if (s["type"].is_string())
-      types.push_back(s["type"]);
-    else
-      for (const auto& t : s["type"]) types.push_back(t);
-    bool ok = false;
-    for (const auto& t : types) {
-      ok = ok || (t == "object" && v.is_object()) || (t == "array" && v.is_array()) ||
-           (t == "string" && v.is_string()) || (t == "boolean" && v.is_boolean()) ||
-           (t == "null" && v.is_null()) || (t == "number" && v.is_number()) ||
-           (t == "integer" &&
-            (v.is_number_integer() ||
-             (v.is_number_float() && v.get<double>() == std::floor(v.get<double>()))));
-    }
-    if (!ok) {
-      errors.push_back(at + ": type " + std::string(v.type_name()) + " is not " + s["type"].dump());
-      return false;
+  const std::string request = json{{"schema", file}, {"instance", instance}}.dump();
+  const bool written = write(fd, request.data(), request.size()) == ssize_t(request.size());
+  close(fd);
+  std::string out;
+  if (written) {
+    const std::string cmd = "node " AREALIGHT_SOURCE_DIR "/tests/http/validate.mjs < " +
+                            std::string(path) + " 2>&1";
+    if (FILE* p = popen(cmd.c_str(), "r")) {
+      char buf[4096];
+      std::size_t n;
+      while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+      pclose(p);
     }
   }
-  if (s.contains("enum")) {
-    bool found = false;
-    for (const auto& e : s["enum"]) found = found || e == v;
-    if (!found) errors.push_back(at + ": " + v.dump() + " not in " + s["enum"].dump());
+  unlink(path);
+  const json answer = json::parse(out, nullptr, false);
+  if (answer.is_discarded() || !answer.contains("valid")) {
+    errors.push_back("the ajv validator did not answer (npm ci run?): " + out.substr(0, 500));
+    return false;
   }
-  if (v.is_number()) {
-    if (s.contains("minimum") && v.get<double>() < s["minimum"].get<double>())
-      errors.push_back(at + ": below minimum");
-    if (s.contains("maximum") && v.get<double>() > s["maximum"].get<double>())
-      errors.push_back(at + ": above maximum");
-  }
-  if (v.is_object()) {
-    if (s.contains("required")) {
-      for (const auto& r : s["required"]) {
-        if (!v.contains(r.get<std::string>()))
-          errors.push_back(at + ": missing required " + r.get<std::string>());
-      }
-    }
-    const json props = s.value("properties", json::object());
-    for (auto it = v.begin(); it != v.end(); ++it) {
-      if (props.contains(it.key())) {
-        check(props[it.key()], file, it.value(), at + "." + it.key(), errors);
-      } else if (s.contains("additionalProperties")) {
-        const json& ap = s["additionalProperties"];
-        if (ap.is_boolean() && !ap.get<bool>())
-          errors.push_back(at + ": unexpected property " + it.key());
-        else if (ap.is_object())
-          check(ap, file, it.value(), at + "." + it.key(), errors);
-      }
-    }
-  }
-  if (v.is_array()) {
-    if (s.contains("minItems") && v.size() < s["minItems"].get<std::size_t>())
-      errors.push_back(at + ": too few items");
-    if (s.contains("maxItems") && v.size() > s["maxItems"].get<std::size_t>())
-      errors.push_back(at + ": too many items");
-    if (s.contains("items")) {
-      for (std::size_t i = 0; i < v.size(); ++i)
-        check(s["items"], file, v[i], at + "[" + std::to_string(i) + "]", errors);
-    }
-  }
-  for (const char* key : {"oneOf", "anyOf"}) {
-    if (!s.contains(key)) continue;
-    int matched = 0;
-    for (const auto& alt : s[key]) {
-      std::vector<std::string> sub;
-      if (check(alt, file, v, at, sub)) ++matched;
-    }
-    const bool ok = std::string(key) == "oneOf" ? matched == 1 : matched >= 1;
-    if (!ok)
-      errors.push_back(at + ": " + std::to_string(matched) + " alternatives of " + key + " match");
-  }
-  return errors.size() == before;
+  for (const auto& e : answer["errors"]) errors.push_back(e.get<std::string>());
+  return answer["valid"].get<bool>();
 }
 
 bool matches_contract(const std::string& method, const std::string& path, int status,

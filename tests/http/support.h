@@ -78,8 +78,7 @@ httplib::MultipartFormDataItems to_multipart(Model m, const std::string& name);
 // A PNG of one colour.
 std::string solid_png(int w, int h, std::uint8_t r, std::uint8_t g, std::uint8_t b);
 
-// JSON Schema subset: type, enum, required, properties, additionalProperties, items, minItems,
-// maxItems, minimum, maximum, oneOf, anyOf, $ref (files under proto/, and #/ fragments).
+// JSON Schema 2020-12 validation by ajv (npm), through tests/http/validate.mjs under node.
 class SchemaValidator {
  public:
   explicit SchemaValidator(std::string root) : root_(std::move(root)) {}
@@ -88,8 +87,6 @@ class SchemaValidator {
   const json& load(const std::string& file);
 
  private:
-  bool check(const json& schema, const std::string& file, const json& v, const std::string& at,
-             std::vector<std::string>& errors);
   std::string root_;
   std::map<std::string, json> cache_;
 };

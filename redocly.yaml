@@ -1,0 +1,11 @@
+# `redocly lint proto/openapi.json` (run by the test command): the recommended rules, less two
+# that do not fit this API.
+extends:
+  - recommended
+rules:
+  # /v1/health answers 200 or 503 and needs no token: it has no client error to document.
+  operation-4xx-response: off
+  # E405 is the answer to a method the document does not list, so no operation refers to it.
+  no-unused-components: off
+  # No licence has been chosen for the project yet.
+  info-license: off
