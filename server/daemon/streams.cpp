@@ -17,16 +17,28 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 constexpr const char* kBoundary = "arealightframe";
-// Each part is followed at once by the delimiter that ends it: Chromium shows a part only when it
-// sees the next boundary, so a part left open would show one frame late. The last known part is
-// followed by the close delimiter instead.
+// Each part is followed at once by the delimiter that ends it (the last known part by the close
+// delimiter), so a reader that goes by boundaries has the whole part as soon as it is sent.
 const std::string kOpen = std::string("--") + kBoundary + "\r\n";
 const std::string kNext = std::string("\r\n--") + kBoundary + "\r\n";
 const std::string kClose = std::string("\r\n--") + kBoundary + "--\r\n";
 
-// What ends a stream whose last part was not known to be last: the open part is left empty.
+// What ends a stream whose last part was not known to be last.
 std::string close_after(int parts_sent) {
   return parts_sent == 0 ? std::string("--") + kBoundary + "--\r\n" : kClose;
+}
+
+// Chromium's <img> shows a part only once it has parsed the next part's headers, and a live
+// session may send nothing more for a long time. So each session frame is followed at once by
+// a repeat of itself, marked X-Frame-Repeat (clients skip it): its headers make the browser show
+// the frame now, and whenever it is itself shown (when the next frame's headers arrive) it
+// shows the same picture.
+std::string repeat_part(const std::vector<std::uint8_t>& jpeg, int index) {
+  std::string out = kNext;
+  out += "Content-Type: image/jpeg\r\nContent-Length: " + std::to_string(jpeg.size()) +
+         "\r\nX-Frame-Repeat: " + std::to_string(index) + "\r\n\r\n";
+  out.append(reinterpret_cast<const char*>(jpeg.data()), jpeg.size());
+  return out;
 }
 
 // An id like "p3". Appending dodges GCC 12's false -Wrestrict on "literal" + string at -O3.
@@ -463,15 +475,17 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
           Encoded enc;
           if (!st->ndjson || st->images) enc = encode_jpeg(job->frame, st->quality);
           record_frame(*job, enc.ms);
-          std::string out = st->ndjson || st->index > 0 ? std::string() : kOpen;
+          std::string out = st->ndjson ? std::string() : st->index == 0 ? kOpen : kNext;
           out += format_frame(job->frame, enc.jpeg, st->ndjson, st->images, st->index, t,
                               job->queue_ms, enc.ms, q);
+          if (!st->ndjson) {
+            const bool last = st->max_frames > 0 && st->index + 1 >= st->max_frames;
+            out += last ? kClose : repeat_part(enc.jpeg, st->index);
+          }
           st->shown_session = sv;
           st->shown_content = cv;
           ++st->steps_shown;
           ++st->index;
-          if (!st->ndjson)
-            out += st->max_frames > 0 && st->index >= st->max_frames ? kClose : kNext;
           return sink.write(out.data(), out.size());
         } catch (const std::exception&) {
           return false;

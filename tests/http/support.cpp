@@ -190,7 +190,8 @@ std::vector<Part> parse_multipart(const std::string& data, const std::string& bo
     const std::size_t len = std::stoul(len_it->second);
     if (head_end + 4 + len > data.size()) break;  // incomplete: wait for more
     part.body = data.substr(head_end + 4, len);
-    parts.push_back(std::move(part));
+    // A session's repeat of the frame before (for browsers' <img>) is not a frame of its own.
+    if (!part.headers.count("x-frame-repeat")) parts.push_back(std::move(part));
     pos = head_end + 4 + len;
   }
   if (consumed) *consumed = pos;

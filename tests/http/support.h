@@ -52,7 +52,8 @@ struct Part {
   std::map<std::string, std::string> headers;  // names lower-cased
   std::string body;
 };
-// Parses a multipart/x-mixed-replace body; incremental: `consumed` tells how much was used.
+// Parses a multipart/x-mixed-replace body, leaving out X-Frame-Repeat parts; incremental:
+// `consumed` tells how much was used.
 std::vector<Part> parse_multipart(const std::string& data, const std::string& boundary,
                                   std::size_t* consumed = nullptr);
 

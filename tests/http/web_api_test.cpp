@@ -22,10 +22,6 @@ json post_json(httplib::Client& c, const std::string& path, const std::string& b
   return json::parse(r->body, nullptr, false);
 }
 
-bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
 // Reads a stream on its own thread and keeps what arrived so far.
 struct StreamReader {
   std::mutex mu;
@@ -97,9 +93,9 @@ TEST(HttpWeb, PathStreamBytesCloseEachPartRightAfterItsJpeg) {
   EXPECT_EQ(pos, b.size()) << "nothing follows the close delimiter";
 }
 
-TEST(HttpWeb, LiveSessionPartIsCompleteBeforeTheNextFrameExists) {
-  // The session sends nothing more until something changes: the first part must already end in
-  // the boundary, or a browser keeps it back.
+TEST(HttpWeb, LiveSessionFrameIsFollowedByTheNextPartsHeadersAtOnce) {
+  // A session sends nothing more until something changes. Chromium shows a part once it has the
+  // next part's headers, so the frame is followed at once by the delimiter and a repeat of it.
   DaemonProcess& d = shared_daemon();
   ASSERT_TRUE(d.ok());
   auto c = d.client();
@@ -109,8 +105,19 @@ TEST(HttpWeb, LiveSessionPartIsCompleteBeforeTheNextFrameExists) {
   ASSERT_EQ(reader.wait_parts(1).size(), 1u);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const std::string got = reader.get();
-  EXPECT_TRUE(ends_with(got, kDelim)) << "the first part is closed while the stream waits";
-  EXPECT_EQ(parse_multipart(got, "arealightframe").size(), 1u);
+  const auto parts = parse_multipart(got, "arealightframe");
+  ASSERT_EQ(parts.size(), 1u) << "the repeat is not a frame";
+  const std::string& jpeg = parts[0].body;
+  const auto first = got.find(jpeg);
+  ASSERT_NE(first, std::string::npos);
+  const std::string after = got.substr(first + jpeg.size());
+  ASSERT_EQ(after.rfind(kDelim, 0), 0u) << "the delimiter follows the JPEG";
+  const auto head_end = after.find("\r\n\r\n", kDelim.size());
+  ASSERT_NE(head_end, std::string::npos) << "the next part's headers are complete";
+  const std::string head = after.substr(kDelim.size(), head_end - kDelim.size());
+  EXPECT_NE(head.find("X-Frame-Repeat: 0"), std::string::npos) << head;
+  EXPECT_NE(head.find("Content-Type: image/jpeg"), std::string::npos) << head;
+  EXPECT_EQ(after.substr(head_end + 4), jpeg) << "the repeat is the same picture";
   EXPECT_EQ(c->Delete(("/v1/scenes/demo/sessions/" + s["id"].get<std::string>()).c_str())->status,
             204);
 }
