@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package that arealight's build, tests and programs need (skipping what is
-# already present), then configures and builds the project (Release, warnings as errors).
+# already present) and the npm packages of the tests (scripts/npm.sh, from package-lock.json),
+# then configures and builds the project (Release, warnings as errors).
 #   scripts/setup.sh            install + build
 #   scripts/setup.sh --deps     install only
 set -euo pipefail
@@ -17,8 +18,8 @@ PACKAGES=(
   glslang-tools googletest libgtest-dev libgmock-dev libbenchmark-dev
   # CPU reference
   libembree-dev
-  # test tooling: HTTP client, video encoder, browser
-  curl ffmpeg python3
+  # test tooling: HTTP client, video encoder, browser (driven by playwright-core), node
+  curl ffmpeg python3 chromium fonts-liberation nodejs
   # benchmark charts
   gnuplot-nox
 )
@@ -38,6 +39,14 @@ if ((${#missing[@]})); then
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
+# Debian 12 packages npm apart from nodejs; elsewhere (NodeSource's nodejs) it comes with node.
+if ! command -v npm >/dev/null; then
+  SUDO=""
+  if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends npm
+fi
+"$root/scripts/npm.sh"
 
 [ "${1:-}" = "--deps" ] && exit 0
 

@@ -24,3 +24,24 @@ arealight_test_binary(test_gl gl arealight_renderer)
 if(TARGET arealight_daemon)
   arealight_test_binary(test_http http arealight_daemon)
 endif()
+
+# The contract and the web viewer, checked with npm tools (installed by scripts/npm.sh from the
+# lockfile): the OpenAPI document by Redocly's linter, the viewer and the JavaScript client in a
+# real headless Chromium (Debian's) driven by playwright-core against a daemon each test starts.
+find_program(AREALIGHT_NODE node)
+if(AREALIGHT_NODE AND TARGET arealightd)
+  add_test(NAME openapi_lint
+           COMMAND ${PROJECT_SOURCE_DIR}/node_modules/.bin/redocly lint
+                   --config ${PROJECT_SOURCE_DIR}/redocly.yaml ${PROJECT_SOURCE_DIR}/proto/openapi.json
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(openapi_lint PROPERTIES LABELS http)
+  file(GLOB AREALIGHT_BROWSER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/browser/*.test.mjs)
+  foreach(test ${AREALIGHT_BROWSER_TESTS})
+    get_filename_component(name ${test} NAME_WE)
+    add_test(NAME browser.${name} COMMAND ${AREALIGHT_NODE} --test --test-concurrency=1 ${test}
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(browser.${name} PROPERTIES LABELS browser TIMEOUT 600
+      ENVIRONMENT "AREALIGHT_BINARY_DIR=${PROJECT_BINARY_DIR};AREALIGHT_SHARED_SCENES=${AREALIGHT_SHARED_SCENES}"
+      RUN_SERIAL TRUE)
+  endforeach()
+endif()

@@ -1,0 +1,229 @@
+// The web viewer in a real headless Chromium against a real arealightd: the page, uploads, live
+// frames, camera drags, progressive quality, a video as a light texture, the timing chart, paths.
+import assert from "node:assert/strict";
+import { execFileSync } from "node:child_process";
+import { mkdtempSync, readFileSync, rmSync } from "node:fs";
+import { tmpdir } from "node:os";
+import { join } from "node:path";
+import { after, before, describe, test } from "node:test";
+import {
+  launch, meanAbsDiff, pagePixels, redMinusBlue, screenshots, sharedScenes, spread, startDaemon,
+} from "./support.mjs";
+
+let daemon, browser, page;
+const tmp = mkdtempSync(join(tmpdir(), "arealight-browser-"));
+
+const viewer = (fn, arg) => page.evaluate(fn, arg);
+const frames = () => viewer(() => window.arealightViewer.frames);
+const view = () => viewer(() => window.__px.view());
+const shot = (name) => page.screenshot({ path: join(screenshots, `viewer-${name}.png`) });
+
+/** Waits until the still view has reached its last quality step; returns that frame's pixels. */
+async function settled(timeout = 60000) {
+  await page.waitForFunction(() => {
+    const v = window.arealightViewer;
+    return v.last && v.last.quality.step === v.last.quality.steps && !v.dirty && !v.sending &&
+      performance.now() - v.last.receivedAt > 300;
+  }, null, { timeout, polling: 50 });
+  return view();
+}
+
+/** A one-shot render, in the page, at the viewer's camera and its session's full settings. */
+function oneShot() {
+  return viewer(async () => {
+    const v = window.arealightViewer;
+    const s = v.session;
+    const cam = await v.client.getSession(v.scene.id, s.id);
+    const { blob } = await v.client.render(v.scene.id, {
+      eye: cam.camera.eye, target: cam.camera.target, up: cam.camera.up, fov: cam.camera.fov,
+      width: s.width, height: s.height, settings: s.settings, view: s.view, format: "jpeg",
+    });
+    return window.__px.blob(blob);
+  });
+}
+
+describe("viewer", () => {
+  before(async () => {
+    daemon = await startDaemon();
+    browser = await launch();
+    page = await browser.newPage({ viewport: { width: 900, height: 700 } });
+    page.on("pageerror", (e) => console.error("page error:", e.message));
+    await page.addInitScript(pagePixels);
+  });
+
+  after(async () => {
+    if (browser) await browser.close();
+    if (daemon) assert.equal(await daemon.stop(), 0);
+    rmSync(tmp, { recursive: true, force: true });
+  });
+
+  test("the page loads and builds a control for every setting of the schema", async () => {
+    const res = await page.goto(`${daemon.base}/?size=96&interactive=16`);
+    assert.equal(res.status(), 200);
+    assert.equal(await page.title(), "arealight viewer");
+    await page.waitForFunction(() => window.arealightViewer.ready, null, { timeout: 60000 });
+    const schema = await (await fetch(`${daemon.base}/v1/schemas/settings.json`)).json();
+    const inputs = await page.$$eval("#settings [data-setting]", (els) => els.map((e) => e.dataset.setting));
+    assert.deepEqual(inputs, Object.keys(schema.properties));
+    const modes = await page.$$eval("select[data-setting=mode] option", (os) => os.map((o) => o.value));
+    assert.deepEqual(modes, schema.properties.mode.enum);
+    const views = await page.$$eval("select[data-setting=view] option", (os) => os.map((o) => o.value));
+    assert.ok(views.includes("albedo") && views.includes("final"), views.join());
+  });
+
+  test("frames of the demo arrive, with non-uniform pixels", async () => {
+    await page.waitForFunction(() => window.arealightViewer.frames > 0, null, { timeout: 60000 });
+    const p = await settled();
+    assert.equal(p.w, 96);
+    assert.ok(spread(p) > 5, `luminance spread ${spread(p)}`);
+    await shot("demo");
+  });
+
+  test("the stage names of the frames appear in the chart", async () => {
+    const names = await viewer(() => window.arealightViewer.last.timings.map((t) => t.name));
+    assert.ok(names.includes("gbuffer"), names.join());
+    const legend = await page.$$eval("#legend .stage", (s) => s.map((e) => e.textContent));
+    for (const n of names.filter((n) => !["queue", "encode", "total"].includes(n))) {
+      assert.ok(legend.includes(n), `${n} in ${legend.join()}`);
+    }
+  });
+
+  test("a drag changes the frame within 1 s; the still view ends equal to a one-shot render", async () => {
+    const before = await settled();
+    const shown = await frames();
+    const box = await (await page.$("#view")).boundingBox();
+    const x = box.x + box.width / 2, y = box.y + box.height / 2;
+    await page.mouse.move(x, y);
+    await page.mouse.down();
+    await page.mouse.move(x + 60, y + 10, { steps: 6 });
+    await page.mouse.up();
+    // A wait bound, not a timing: the first frame of the new pose must be on screen within 1 s.
+    await page.waitForFunction(([n, old]) => {
+      if (window.arealightViewer.frames <= n) return false;
+      const p = window.__px.view();
+      let d = 0;
+      for (let i = 0; i < p.data.length; i++) d += Math.abs(p.data[i] - old[i]);
+      return d / p.data.length > 1;
+    }, [shown, before.data], { timeout: 1000, polling: 20 });
+    const moved = await settled();
+    await shot("after-drag");
+    const q = await viewer(() => window.arealightViewer.last.quality);
+    assert.ok(q.steps > 1, `progressive steps ${JSON.stringify(q)}`);
+    const reference = await oneShot();
+    assert.ok(meanAbsDiff(moved, reference) < 0.5,
+      `last step vs one-shot render: ${meanAbsDiff(moved, reference)}`);
+    assert.ok(meanAbsDiff(before, reference) > 1, "the reference is of the new pose");
+  });
+
+  test("a plain <img> on a session stream shows each frame when it is sent", async () => {
+    const result = await viewer(async () => {
+      const v = window.arealightViewer;
+      const cam = { eye: [0.3, 1.1, 3.0], target: [0, 0.9, 0] };
+      const s = await v.client.createSession("demo", { width: 64, height: 64, ...cam, settings: { vpls: 32 } });
+      const img = document.createElement("img");
+      img.id = "plain";
+      img.src = s.stream;
+      document.body.append(img);
+      const render = async (c) => window.__px.blob((await v.client.render("demo", {
+        width: 64, height: 64, ...c, settings: { vpls: 32 }, format: "jpeg" })).blob);
+      const diff = (a, b) => {
+        let d = 0;
+        for (let i = 0; i < a.data.length; i++) d += Math.abs(a.data[i] - b.data[i]);
+        return d / a.data.length;
+      };
+      // Polls (bounded) until the <img> shows `want`; the session sends nothing after it.
+      const shows = async (want) => {
+        for (let i = 0; i < 300; i++) {
+          if (img.naturalWidth === 64 && diff(window.__px.read(img), want) < 1) return true;
+          await new Promise((r) => setTimeout(r, 50));
+        }
+        return false;
+      };
+      const first = await shows(await render(cam));
+      const cam2 = { eye: [-0.5, 1.3, 2.8], target: [0, 0.9, 0] };
+      await v.client.updateSession("demo", s.id, cam2);
+      const second = await shows(await render(cam2));
+      img.remove();
+      await v.client.deleteSession("demo", s.id);
+      return { first, second };
+    });
+    assert.deepEqual(result, { first: true, second: true });
+  });
+
+  test("a video whose halves alternate colours makes the room's colour follow", async () => {
+    const video = join(tmp, "halves.webm");
+    // 64x32: left red / right blue for 1.5 s, then swapped, and so on.
+    execFileSync("ffmpeg", ["-v", "error", "-y", "-f", "lavfi", "-i", "color=black:s=64x32:r=10:d=12",
+      "-vf", "format=rgb24,geq=r='255*eq(lt(X,W/2),eq(mod(floor(T/1.5),2),0))':g=0:" +
+        "b='255*eq(lt(X,W/2),eq(mod(floor(T/1.5),2),1))',format=yuv420p",
+      "-c:v", "libvpx", "-b:v", "300k", video]);
+    // Every frame at the full settings: the colour is then all that changes.
+    await page.fill("input[data-setting=interactive_vpls]", "0");
+    await page.dispatchEvent("input[data-setting=interactive_vpls]", "change");
+    await page.selectOption("#light", { label: "screen" });
+    await page.setInputFiles("#light-video", video);
+    const samples = [];
+    const t0 = Date.now();
+    let seen = await frames();
+    while (Date.now() - t0 < 9000) {
+      await page.waitForTimeout(100);
+      const n = await frames();
+      if (n === seen) continue;
+      seen = n;
+      const p = await view();
+      // The screen's halves light opposite sides of the room: compare its two image halves.
+      samples.push(redMinusBlue(p, 0, 0.5) - redMinusBlue(p, 0.5, 1));
+      if (samples.length === 3) await shot("video-a");
+    }
+    await shot("video-b");
+    const sent = await viewer(() => window.arealightViewer.texturesSent);
+    await page.click("#stop-video");
+    assert.ok(sent >= 4, `${sent} textures sent`);
+    assert.ok(samples.length >= 4, `${samples.length} frames`);
+    const lo = Math.min(...samples), hi = Math.max(...samples), mid = (lo + hi) / 2;
+    assert.ok(hi - lo > 4, `left-right colour swing ${hi - lo}: ${samples.map((s) => s.toFixed(1))}`);
+    let crossings = 0;
+    for (let i = 1; i < samples.length; i++) if ((samples[i - 1] - mid) * (samples[i] - mid) < 0) crossings++;
+    assert.ok(crossings >= 2, `the colour went back and forth: ${samples.map((s) => s.toFixed(1))}`);
+  });
+
+  test("marked views play back as a path stream", async () => {
+    await page.click("#mark");
+    const box = await (await page.$("#view")).boundingBox();
+    await page.mouse.move(box.x + 30, box.y + 40);
+    await page.mouse.down();
+    await page.mouse.move(box.x + 70, box.y + 40, { steps: 4 });
+    await page.mouse.up();
+    await page.click("#mark");
+    await page.fill("#path-step", "0.2");
+    const shown = await frames();
+    await page.click("#play");
+    await page.waitForFunction(() => window.arealightViewer.pathsPlayed === 1, null, { timeout: 120000 });
+    assert.equal(await page.$eval("#error", (e) => e.textContent), "");
+    // 0.2 s at 15 fps: frames 0..3.
+    assert.ok((await frames()) - shown >= 4, `${(await frames()) - shown} path frames`);
+  });
+
+  test("the current frame downloads as PNG", async () => {
+    const [download] = await Promise.all([page.waitForEvent("download"), page.click("#download-png")]);
+    const file = join(tmp, "frame.png");
+    await download.saveAs(file);
+    const bytes = readFileSync(file);
+    assert.deepEqual([...bytes.subarray(1, 4)], [0x50, 0x4e, 0x47]);
+  });
+
+  test("a shared scene uploads from the file input and renders", async () => {
+    const glb = join(sharedScenes, "cornell-box-original", "CornellBox-Original.glb");
+    const before = await viewer(() => window.arealightViewer.scene.id);
+    await page.setInputFiles("#files", glb);
+    await page.waitForFunction((old) => window.arealightViewer.scene?.id !== old, before, { timeout: 60000 });
+    const scene = await viewer(() => window.arealightViewer.scene);
+    assert.ok(scene.triangles > 10, `${scene.triangles} triangles`);
+    assert.equal(await page.$eval("#scene", (s) => s.value), scene.id);
+    const shown = await frames();
+    await page.waitForFunction((n) => window.arealightViewer.frames > n, shown, { timeout: 60000 });
+    const p = await settled();
+    assert.ok(spread(p) > 5, `luminance spread ${spread(p)}`);
+    await shot("cornell");
+  });
+});
