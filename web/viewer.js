@@ -20,6 +20,7 @@ const state = {
   playing: false, // a camera path is on screen instead of the session
   pathsPlayed: 0,
   frames: 0,
+  sceneFrames: 0, // frames drawn since the scene was opened
   last: null, // {index, quality, sceneTime, timings, receivedAt, cameraVersion}
   history: [], // the last frames' stage timings
   marks: [],
@@ -154,6 +155,7 @@ function draw(frame) {
   canvas.getContext("2d").drawImage(frame.image, 0, 0);
   frame.image.close();
   state.frames++;
+  state.sceneFrames++;
   state.last = { index: frame.index, quality: frame.quality, sceneTime: frame.sceneTime,
     timings: frame.timings, receivedAt: performance.now() };
   $("quality").textContent = `quality ${frame.quality.step}/${frame.quality.steps}`;
@@ -331,6 +333,7 @@ async function openScene(id) {
     state.client.deleteSession(state.scene.id, state.session.id).catch(() => {});
   }
   state.scene = await state.client.getScene(id);
+  state.sceneFrames = 0;
   const s = state.scene;
   $("scene-info").textContent = `${s.triangles} triangles, ${s.lights.length} lights`;
   $("warnings").replaceChildren(...(s.warnings || []).map((w) => {

@@ -59,8 +59,9 @@ export function launch() {
   return chromium.launch({
     executablePath: chromiumPath(),
     headless: true,
+    // A fake camera stands in for the webcam, and no prompt asks for it.
     args: ["--no-sandbox", "--autoplay-policy=no-user-gesture-required", "--use-gl=swiftshader",
-      "--disable-dev-shm-usage"],
+      "--disable-dev-shm-usage", "--use-fake-device-for-media-stream", "--use-fake-ui-for-media-stream"],
   });
 }
 

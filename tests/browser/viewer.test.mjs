@@ -187,6 +187,29 @@ describe("viewer", () => {
     assert.ok(crossings >= 2, `the colour went back and forth: ${samples.map((s) => s.toFixed(1))}`);
   });
 
+  test("an image the user picks lights the room", async () => {
+    const png = join(tmp, "green.png");
+    execFileSync("ffmpeg", ["-v", "error", "-y", "-f", "lavfi", "-i", "color=0x00ff00:s=32x32", "-frames:v", "1", png]);
+    const sent = await viewer(() => window.arealightViewer.texturesSent);
+    const shown = await frames();
+    await page.setInputFiles("#light-image", png);
+    await page.waitForFunction(([s, n]) => window.arealightViewer.texturesSent > s &&
+      window.arealightViewer.frames > n, [sent, shown], { timeout: 60000 });
+    const p = await settled();
+    let r = 0, g = 0, b = 0;
+    for (let i = 0; i < p.data.length; i += 4) { r += p.data[i]; g += p.data[i + 1]; b += p.data[i + 2]; }
+    assert.ok(g > 1.5 * r && g > 1.5 * b, `a green room: r ${r} g ${g} b ${b}`);
+    await shot("green-image");
+  });
+
+  test("the webcam (Chromium's fake one) is sent as a light texture", async () => {
+    const sent = await viewer(() => window.arealightViewer.texturesSent);
+    await page.click("#webcam");
+    await page.waitForFunction((s) => window.arealightViewer.texturesSent >= s + 3, sent, { timeout: 30000 });
+    await page.click("#stop-video");
+    assert.equal(await page.$eval("#error", (e) => e.textContent), "");
+  });
+
   test("marked views play back as a path stream", async () => {
     await page.click("#mark");
     const box = await (await page.$("#view")).boundingBox();
@@ -204,12 +227,13 @@ describe("viewer", () => {
     assert.ok((await frames()) - shown >= 4, `${(await frames()) - shown} path frames`);
   });
 
-  test("the current frame downloads as PNG", async () => {
-    const [download] = await Promise.all([page.waitForEvent("download"), page.click("#download-png")]);
-    const file = join(tmp, "frame.png");
-    await download.saveAs(file);
-    const bytes = readFileSync(file);
-    assert.deepEqual([...bytes.subarray(1, 4)], [0x50, 0x4e, 0x47]);
+  test("the current frame downloads as PNG and as EXR", async () => {
+    for (const [button, magic] of [["#download-png", [0x89, 0x50, 0x4e, 0x47]], ["#download-exr", [0x76, 0x2f, 0x31, 0x01]]]) {
+      const [download] = await Promise.all([page.waitForEvent("download"), page.click(button)]);
+      const file = join(tmp, "frame" + button.slice(-4));
+      await download.saveAs(file);
+      assert.deepEqual([...readFileSync(file).subarray(0, 4)], magic, button);
+    }
   });
 
   test("a shared scene uploads from the file input and renders", async () => {
@@ -220,8 +244,7 @@ describe("viewer", () => {
     const scene = await viewer(() => window.arealightViewer.scene);
     assert.ok(scene.triangles > 10, `${scene.triangles} triangles`);
     assert.equal(await page.$eval("#scene", (s) => s.value), scene.id);
-    const shown = await frames();
-    await page.waitForFunction((n) => window.arealightViewer.frames > n, shown, { timeout: 60000 });
+    await page.waitForFunction(() => window.arealightViewer.sceneFrames > 0, null, { timeout: 60000 });
     const p = await settled();
     assert.ok(spread(p) > 5, `luminance spread ${spread(p)}`);
     await shot("cornell");
