@@ -29,6 +29,10 @@ const state = {
   schema: null,
 };
 window.arealightViewer = state;
+state.cameraOf = () => cameraOf();
+state.ticks = 0; // animation frames seen, so a test can compare camera updates with them
+const tick = () => { state.ticks++; requestAnimationFrame(tick); };
+requestAnimationFrame(tick);
 
 function showError(e) {
   $("error").textContent = e ? (e.field ? `${e.field}: ` : "") + (e.message || String(e)) : "";
@@ -200,7 +204,10 @@ function drawChart() {
   const g = canvas.getContext("2d");
   g.clearRect(0, 0, canvas.width, canvas.height);
   const stages = (t) => t.filter((s) => s.name !== "queue" && s.name !== "encode" && s.name !== "total");
-  const max = Math.max(1, ...state.history.map((t) => stages(t).reduce((a, s) => a + s.ms, 0)));
+  // Scaled to the 90th percentile of the frames' totals: one slow frame (a shader compiled on
+  // first use) must not flatten the rest; its bar is clipped.
+  const totals = state.history.map((t) => stages(t).reduce((a, s) => a + s.ms, 0)).sort((a, b) => a - b);
+  const max = Math.max(1, totals[Math.floor(0.9 * (totals.length - 1))] || 1);
   const w = canvas.width / 60;
   state.history.forEach((t, i) => {
     let y = canvas.height;

@@ -91,6 +91,7 @@ describe("viewer", () => {
   test("a drag changes the frame within 1 s; the still view ends equal to a one-shot render", async () => {
     const before = await settled();
     const shown = await frames();
+    const [updates0, ticks0] = await viewer(() => [window.arealightViewer.updatesSent, window.arealightViewer.ticks]);
     const box = await (await page.$("#view")).boundingBox();
     const x = box.x + box.width / 2, y = box.y + box.height / 2;
     await page.mouse.move(x, y);
@@ -107,6 +108,18 @@ describe("viewer", () => {
     }, [shown, before.data], { timeout: 1000, polling: 20 });
     const moved = await settled();
     await shot("after-drag");
+    // Six pointer moves, at most one update per animation frame, and the last camera is the one
+    // the session has.
+    const sent = await viewer(async () => {
+      const v = window.arealightViewer;
+      const cam = (await v.client.getSession(v.scene.id, v.session.id)).camera;
+      const want = v.cameraOf();
+      return { updates: v.updatesSent, ticks: v.ticks,
+        same: cam.eye.every((x, i) => Math.abs(x - want.eye[i]) < 1e-4) };
+    });
+    assert.ok(sent.updates - updates0 >= 1, "the drag sent a camera");
+    assert.ok(sent.updates - updates0 <= sent.ticks - ticks0, `${sent.updates - updates0} updates in ${sent.ticks - ticks0} frames`);
+    assert.equal(sent.same, true, "the latest camera won");
     const q = await viewer(() => window.arealightViewer.last.quality);
     assert.ok(q.steps > 1, `progressive steps ${JSON.stringify(q)}`);
     const reference = await oneShot();
