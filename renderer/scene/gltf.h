@@ -17,8 +17,8 @@ using FileMap = std::map<std::string, std::vector<std::uint8_t>>;
 
 struct GltfResult {
   bool ok = false;
-  std::string error;                 // what was wrong, and where
-  std::vector<std::string> warnings;  // includes one line per ignored extension
+  std::string error;                            // what was wrong, and where
+  std::vector<std::string> warnings;            // includes one line per ignored extension
   std::vector<std::string> ignored_extensions;  // used by the file, not read by this importer
 };
 

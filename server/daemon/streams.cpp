@@ -139,15 +139,15 @@ int take_interactive_vpls(json& body, int current, const Options& limits) {
 
 // A path's summary; call with the scene's lock held.
 json path_json(const SceneEntry& e, const PathEntry& path) {
-  return {{"id", path.id},
-          {"scene", e.id},
-          {"start", path.start},
-          {"duration", path.duration},
-          {"keyframes", path.keys ? json(path.keys->keys().size()) : json(nullptr)},
-          {"animation", path.animation >= 0
-                            ? json(e.scene.animations[std::size_t(path.animation)].name)
-                            : json(nullptr)},
-          {"stream", "/v1/scenes/" + e.id + "/paths/" + path.id + "/stream"}};
+  return {
+      {"id", path.id},
+      {"scene", e.id},
+      {"start", path.start},
+      {"duration", path.duration},
+      {"keyframes", path.keys ? json(path.keys->keys().size()) : json(nullptr)},
+      {"animation", path.animation >= 0 ? json(e.scene.animations[std::size_t(path.animation)].name)
+                                        : json(nullptr)},
+      {"stream", "/v1/scenes/" + e.id + "/paths/" + path.id + "/stream"}};
 }
 
 // One frame as a stream part (multipart) or a JSON line (ndjson, with the JPEG when `images`).
@@ -448,7 +448,8 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
             }
             cv = st->entry->content_version;
             // A light video advances by wall time: its next frame is a change too.
-            const std::uint64_t vt = video_tick(*st->entry, request.time + seconds_since(st->opened));
+            const std::uint64_t vt =
+                video_tick(*st->entry, request.time + seconds_since(st->opened));
             if (st->index == 0 || sv != st->shown_session || cv != st->shown_content ||
                 vt != st->shown_video) {
               st->shown_video = vt;

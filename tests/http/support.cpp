@@ -354,8 +354,8 @@ bool SchemaValidator::validate(const std::string& file, const json& instance,
   close(fd);
   std::string out;
   if (written) {
-    const std::string cmd = "node " AREALIGHT_SOURCE_DIR "/tests/http/validate.mjs < " +
-                            std::string(path) + " 2>&1";
+    const std::string cmd =
+        "node " AREALIGHT_SOURCE_DIR "/tests/http/validate.mjs < " + std::string(path) + " 2>&1";
     if (FILE* p = popen(cmd.c_str(), "r")) {
       char buf[4096];
       std::size_t n;

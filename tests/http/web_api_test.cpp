@@ -126,7 +126,8 @@ TEST(HttpWeb, SceneJsonCarriesImporterWarningsAndIgnoredExtensions) {
   DaemonProcess& d = shared_daemon();
   ASSERT_TRUE(d.ok());
   auto c = d.client();
-  Model m = load_glb(read_file(AREALIGHT_SHARED_SCENES "/cornell-box-original/CornellBox-Original.glb"));
+  Model m =
+      load_glb(read_file(AREALIGHT_SHARED_SCENES "/cornell-box-original/CornellBox-Original.glb"));
   m.doc["extensionsUsed"] = {"KHR_texture_transform", "EXT_made_up"};
   auto r = c->Put("/v1/scenes/warned", to_glb(m), "model/gltf-binary");
   ASSERT_TRUE(r);
@@ -137,7 +138,8 @@ TEST(HttpWeb, SceneJsonCarriesImporterWarningsAndIgnoredExtensions) {
       << testing::PrintToString(errors);
   EXPECT_EQ(scene["ignored_extensions"], json({"KHR_texture_transform", "EXT_made_up"}));
   bool named = false;
-  for (const auto& w : scene["warnings"]) named |= w.get<std::string>().find("EXT_made_up") != std::string::npos;
+  for (const auto& w : scene["warnings"])
+    named |= w.get<std::string>().find("EXT_made_up") != std::string::npos;
   EXPECT_TRUE(named) << scene["warnings"].dump();
   const json again = json::parse(c->Get("/v1/scenes/warned")->body);
   EXPECT_EQ(again["warnings"], scene["warnings"]);
@@ -150,11 +152,12 @@ TEST(HttpWeb, PathsAndSessionsCanBeReadBack) {
   DaemonProcess& d = shared_daemon();
   ASSERT_TRUE(d.ok());
   auto c = d.client();
-  ASSERT_EQ(c->Put("/v1/scenes/readback", read_file(AREALIGHT_SHARED_SCENES
-                                                    "/cornell-box-original/CornellBox-Original.glb"),
-                   "model/gltf-binary")
-                ->status,
-            201);
+  ASSERT_EQ(
+      c->Put("/v1/scenes/readback",
+             read_file(AREALIGHT_SHARED_SCENES "/cornell-box-original/CornellBox-Original.glb"),
+             "model/gltf-binary")
+          ->status,
+      201);
   std::vector<std::string> errors;
   auto list = c->Get("/v1/scenes/readback/paths");
   ASSERT_EQ(list->status, 200);
@@ -166,8 +169,8 @@ TEST(HttpWeb, PathsAndSessionsCanBeReadBack) {
   auto one = c->Get(("/v1/scenes/readback/paths/" + made["id"].get<std::string>()).c_str());
   ASSERT_EQ(one->status, 200);
   EXPECT_EQ(json::parse(one->body), made);
-  EXPECT_TRUE(matches_contract("GET", "/v1/scenes/{id}/paths/{path}", 200, json::parse(one->body),
-                               errors));
+  EXPECT_TRUE(
+      matches_contract("GET", "/v1/scenes/{id}/paths/{path}", 200, json::parse(one->body), errors));
   const json all = json::parse(c->Get("/v1/scenes/readback/paths")->body);
   EXPECT_TRUE(matches_contract("GET", "/v1/scenes/{id}/paths", 200, all, errors));
   ASSERT_EQ(all["paths"].size(), 1u);
@@ -176,9 +179,9 @@ TEST(HttpWeb, PathsAndSessionsCanBeReadBack) {
   EXPECT_EQ(missing->status, 404);
   EXPECT_EQ(json::parse(missing->body)["error"]["field"], "path");
 
-  const json s = post_json(*c, "/v1/scenes/readback/sessions",
-                           R"({"width":48,"height":32,"interactive_vpls":8,"settings":{"vpls":64}})",
-                           201);
+  const json s =
+      post_json(*c, "/v1/scenes/readback/sessions",
+                R"({"width":48,"height":32,"interactive_vpls":8,"settings":{"vpls":64}})", 201);
   const std::string url = "/v1/scenes/readback/sessions/" + s["id"].get<std::string>();
   ASSERT_EQ(c->Put((url + "/camera").c_str(), R"({"eye":[0.5,1.2,3],"target":[0,1,0]})",
                    "application/json")
@@ -234,10 +237,10 @@ TEST(HttpWeb, StillSessionRefinesToAFrameEqualToAOneShotRender) {
   ASSERT_TRUE(d.ok());
   auto c = d.client();
   const std::string cam = R"("eye":[0.4,1.1,3.0],"target":[0,0.9,0])";
-  const json s = post_json(*c, "/v1/scenes/demo/sessions",
-                           "{\"width\":64,\"height\":48," + cam +
-                               ",\"interactive_vpls\":4,\"settings\":{\"vpls\":64}}",
-                           201);
+  const json s = post_json(
+      *c, "/v1/scenes/demo/sessions",
+      "{\"width\":64,\"height\":48," + cam + ",\"interactive_vpls\":4,\"settings\":{\"vpls\":64}}",
+      201);
   EXPECT_EQ(s["quality_steps"], 3);  // 4, 16, 64
   StreamReader reader(d, s["stream"].get<std::string>());
   auto parts = reader.wait_parts(3);
@@ -247,10 +250,10 @@ TEST(HttpWeb, StillSessionRefinesToAFrameEqualToAOneShotRender) {
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   EXPECT_EQ(parse_multipart(reader.get(), "arealightframe").size(), 3u)
       << "a still view stops at the full settings";
-  auto one = c->Post("/v1/scenes/demo/render",
-                     "{\"width\":64,\"height\":48," + cam +
-                         ",\"format\":\"jpeg\",\"settings\":{\"vpls\":64}}",
-                     "application/json");
+  auto one = c->Post(
+      "/v1/scenes/demo/render",
+      "{\"width\":64,\"height\":48," + cam + ",\"format\":\"jpeg\",\"settings\":{\"vpls\":64}}",
+      "application/json");
   ASSERT_EQ(one->status, 200);
   EXPECT_EQ(parts[2].body, one->body) << "the last step is the one-shot render, byte for byte";
   EXPECT_NE(parts[0].body, one->body);
@@ -271,9 +274,9 @@ TEST(HttpWeb, SessionNdjsonLinesSayTheirQualityStep) {
   DaemonProcess& d = shared_daemon();
   ASSERT_TRUE(d.ok());
   auto c = d.client();
-  const json s = post_json(*c, "/v1/scenes/demo/sessions",
-                           R"({"width":32,"height":32,"interactive_vpls":4,"settings":{"vpls":16}})",
-                           201);
+  const json s =
+      post_json(*c, "/v1/scenes/demo/sessions",
+                R"({"width":32,"height":32,"interactive_vpls":4,"settings":{"vpls":16}})", 201);
   auto r = c->Get((s["stream"].get<std::string>() + "?format=ndjson&max_frames=2").c_str());
   ASSERT_EQ(r->status, 200);
   EXPECT_EQ(r->get_header_value("Content-Type"), "application/x-ndjson");
@@ -284,7 +287,8 @@ TEST(HttpWeb, SessionNdjsonLinesSayTheirQualityStep) {
   while (std::getline(lines, line)) {
     const json j = json::parse(line);
     std::vector<std::string> errors;
-    EXPECT_TRUE(v.validate("schemas/stream_frame.json", j, errors)) << testing::PrintToString(errors);
+    EXPECT_TRUE(v.validate("schemas/stream_frame.json", j, errors))
+        << testing::PrintToString(errors);
     EXPECT_EQ(j["quality"]["step"], n + 1);
     EXPECT_EQ(j["quality"]["steps"], 2);
     ++n;
@@ -326,8 +330,8 @@ TEST(HttpWeb, ViewerFilesAndSchemasAreServedWithTheirTypes) {
   auto schema = c->Get("/v1/schemas/settings.json");
   ASSERT_EQ(schema->status, 200);
   EXPECT_EQ(schema->get_header_value("Content-Type"), "application/json");
-  EXPECT_EQ(json::parse(schema->body), json::parse(read_file(AREALIGHT_SOURCE_DIR
-                                                             "/proto/schemas/settings.json")));
+  EXPECT_EQ(json::parse(schema->body),
+            json::parse(read_file(AREALIGHT_SOURCE_DIR "/proto/schemas/settings.json")));
   for (const char* bad : {"/web/..%2Fproto%2Fopenapi.json", "/web/.hidden.js", "/web/missing.js",
                           "/web/CMakeLists.txt", "/v1/schemas/..%2Fopenapi.json"}) {
     auto r = c->Get(bad);
