@@ -46,7 +46,7 @@ describe("viewer", () => {
   before(async () => {
     daemon = await startDaemon();
     browser = await launch();
-    page = await browser.newPage({ viewport: { width: 900, height: 700 } });
+    page = await browser.newPage({ viewport: { width: 900, height: 700 }, hasTouch: true });
     page.on("pageerror", (e) => console.error("page error:", e.message));
     await page.addInitScript(pagePixels);
   });
@@ -126,6 +126,34 @@ describe("viewer", () => {
     assert.ok(meanAbsDiff(moved, reference) < 0.5,
       `last step vs one-shot render: ${meanAbsDiff(moved, reference)}`);
     assert.ok(meanAbsDiff(before, reference) > 1, "the reference is of the new pose");
+  });
+
+  test("a one-finger touch drag orbits and a wheel zooms", async () => {
+    const before = await settled();
+    const [updates0, eye0] = await viewer(() => [window.arealightViewer.updatesSent, window.arealightViewer.cameraOf().eye]);
+    const box = await (await page.$("#view")).boundingBox();
+    const cdp = await page.context().newCDPSession(page);
+    const x = box.x + box.width / 2, y = box.y + box.height / 2;
+    await cdp.send("Input.dispatchTouchEvent", { type: "touchStart", touchPoints: [{ x, y }] });
+    for (let i = 1; i <= 5; i++) {
+      await cdp.send("Input.dispatchTouchEvent", { type: "touchMove", touchPoints: [{ x: x - 10 * i, y }] });
+    }
+    await cdp.send("Input.dispatchTouchEvent", { type: "touchEnd", touchPoints: [] });
+    await page.waitForFunction((n) => window.arealightViewer.updatesSent > n, updates0, { timeout: 10000 });
+    const orbited = await viewer(() => window.arealightViewer.cameraOf().eye);
+    assert.notDeepEqual(orbited, eye0);
+    const distance = (e, t) => Math.hypot(...e.map((v, i) => v - t[i]));
+    const target = await viewer(() => window.arealightViewer.orbit.target);
+    await page.mouse.move(x, y);
+    await page.mouse.wheel(0, 300);
+    await page.waitForFunction((e) => {
+      const v = window.arealightViewer;
+      return v.cameraOf().eye.some((c, i) => Math.abs(c - e[i]) > 1e-3) && !v.dirty && !v.sending;
+    }, orbited, { timeout: 10000 });
+    const zoomed = await viewer(() => window.arealightViewer.cameraOf().eye);
+    assert.ok(distance(zoomed, target) > distance(orbited, target), "a wheel down moves the camera back");
+    const after = await settled();
+    assert.ok(meanAbsDiff(before, after) > 1, "the frame shows the new view");
   });
 
   test("a plain <img> on a session stream shows each frame when it is sent", async () => {
