@@ -34,7 +34,9 @@ if(AREALIGHT_NODE AND TARGET arealightd)
            COMMAND ${PROJECT_SOURCE_DIR}/node_modules/.bin/redocly lint
                    --config ${PROJECT_SOURCE_DIR}/redocly.yaml ${PROJECT_SOURCE_DIR}/proto/openapi.json
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(openapi_lint PROPERTIES LABELS http)
+  # No usage report and no update check: the lint needs nothing from the network.
+  set_tests_properties(openapi_lint PROPERTIES LABELS http
+    ENVIRONMENT "REDOCLY_TELEMETRY=off;REDOCLY_SUPPRESS_UPDATE_NOTICE=true")
   file(GLOB AREALIGHT_BROWSER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/browser/*.test.mjs)
   foreach(test ${AREALIGHT_BROWSER_TESTS})
     get_filename_component(name ${test} NAME_WE)
