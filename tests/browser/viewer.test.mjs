@@ -290,4 +290,21 @@ describe("viewer", () => {
     assert.ok(spread(p) > 5, `luminance spread ${spread(p)}`);
     await shot("cornell");
   });
+
+  test("a .gltf with its .bin and image uploads as one multipart upload", async () => {
+    const dir = join(sharedScenes, "emission-strength");
+    const before = await viewer(() => window.arealightViewer.scene.id);
+    const uploads = [];
+    page.on("request", (r) => { if (r.url().endsWith("/v1/scenes") && r.method() === "POST") uploads.push(r.headers()["content-type"]); });
+    await page.setInputFiles("#files", ["14_emission_strength.gltf", "14_emission_strength.bin", "14_emission_strength.png"].map((f) => join(dir, f)));
+    await page.waitForFunction((old) => window.arealightViewer.scene?.id !== old, before, { timeout: 60000 });
+    assert.equal(uploads.length, 1);
+    assert.match(uploads[0], /^multipart\/form-data; boundary=/);
+    const scene = await viewer(() => window.arealightViewer.scene);
+    assert.ok(scene.triangles > 10 && scene.lights.length > 0, JSON.stringify(scene).slice(0, 200));
+    await page.waitForFunction(() => window.arealightViewer.sceneFrames > 0, null, { timeout: 60000 });
+    const p = await settled();
+    assert.ok(spread(p) > 5, `luminance spread ${spread(p)}`);
+    await shot("gltf-multipart");
+  });
 });
