@@ -24,6 +24,7 @@
 #include <sstream>
 
 #include "renderer/image/image.h"
+#include "renderer/scene/json_depth.h"
 
 namespace arealight {
 
@@ -35,6 +36,13 @@ constexpr std::size_t kMaxIndices = 50'000'000;
 constexpr std::size_t kMaxAccessorCount = 50'000'000;
 constexpr std::size_t kMaxTextureMegabytes = 2048;
 constexpr std::size_t kMaxInputBytes = std::size_t(2) << 30;  // tinygltf takes 32-bit lengths
+// Zeros that accessors without a bufferView may describe: 1 MiB, or 16 bytes per input byte.
+constexpr std::uint64_t kMinUnbackedBytes = std::uint64_t(1) << 20;
+constexpr std::uint64_t kUnbackedPerInputByte = 16;
+// Animation keys (as the importer stores them, every channel its own copy): 16 MiB, or 64 bytes
+// per input byte.
+constexpr std::uint64_t kMinAnimationKeyBytes = std::uint64_t(16) << 20;
+constexpr std::uint64_t kKeyBytesPerInputByte = 64;
 
 // Extensions whose absence from this importer would change what the file means.
 const std::set<std::string> kSupportedRequired = {
@@ -1122,9 +1130,113 @@ bool check_glb(const std::uint8_t* data, std::size_t size, std::size_t& length, 
 
 // tinygltf takes a pointer into the buffer for an image's bufferView before any range check,
 // so image views are checked here, on the JSON, before tinygltf parses it.
-bool preflight_image_views(const char* text, std::size_t size, std::string& err) {
+// Element count x components of accessor `index` as the importer expands it (floats), or 0 when
+// it does not exist; `backed` says whether a bufferView holds its bytes.
+std::uint64_t accessor_floats(const nlohmann::json& accessors, std::uint64_t index, bool& backed) {
+  backed = false;
+  if (index >= accessors.size() || !accessors[index].is_object()) return 0;
+  const nlohmann::json& a = accessors[index];
+  auto count = a.find("count");
+  auto type = a.find("type");
+  if (count == a.end() || !count->is_number_unsigned() || type == a.end() || !type->is_string())
+    return 0;
+  static const std::map<std::string, std::uint64_t> comps = {
+      {"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}, {"VEC4", 4}, {"MAT2", 4}, {"MAT3", 9}, {"MAT4", 16}};
+  auto c = comps.find(type->get<std::string>());
+  if (c == comps.end()) return 0;
+  backed = a.contains("bufferView");
+  // Counts past the importer's limit are refused by it before anything is allocated.
+  return std::min<std::uint64_t>(count->get<std::uint64_t>(), kMaxAccessorCount) * c->second;
+}
+
+// What tinygltf and the importer would allocate, counted from the document before either runs.
+// Accessors without a bufferView are "count zeros": only as many as the file could plausibly
+// describe are accepted. Animation channels each copy their sampler's keys, so they are counted
+// per channel. A GLB's BIN chunk belongs to buffer 0 alone (tinygltf copies it into every buffer
+// without a uri).
+bool preflight_allocations(const nlohmann::json& doc, bool glb, std::size_t input_size,
+                           std::string& err) {
+  auto array = [&](const char* key) -> const nlohmann::json* {
+    auto it = doc.find(key);
+    return it != doc.end() && it->is_array() ? &*it : nullptr;
+  };
+  if (glb) {
+    if (const nlohmann::json* buffers = array("buffers")) {
+      for (std::size_t i = 1; i < buffers->size(); ++i) {
+        const nlohmann::json& b = (*buffers)[i];
+        if (b.is_object() && !b.contains("uri")) {
+          err = "buffer " + std::to_string(i) +
+                ": has no uri; only buffer 0 of a GLB may use its BIN chunk";
+          return false;
+        }
+      }
+    }
+  }
+  const nlohmann::json* accessors = array("accessors");
+  if (accessors == nullptr) return true;
+  const std::uint64_t unbacked_cap =
+      std::max<std::uint64_t>(kMinUnbackedBytes, std::uint64_t(input_size) * kUnbackedPerInputByte);
+  std::uint64_t unbacked = 0;
+  for (std::size_t i = 0; i < accessors->size(); ++i) {
+    bool backed = false;
+    const std::uint64_t floats = accessor_floats(*accessors, i, backed);
+    if (backed) continue;
+    unbacked += floats * sizeof(float);
+    if (unbacked > unbacked_cap) {
+      err = "accessor " + std::to_string(i) +
+            ": accessors without a bufferView describe " + std::to_string(unbacked) +
+            " bytes of zeros, more than the limit of " + std::to_string(unbacked_cap) +
+            " for a file of " + std::to_string(input_size) + " bytes";
+      return false;
+    }
+  }
+  const std::uint64_t keys_cap = std::max<std::uint64_t>(
+      kMinAnimationKeyBytes, std::uint64_t(input_size) * kKeyBytesPerInputByte);
+  std::uint64_t keys = 0;
+  if (const nlohmann::json* animations = array("animations")) {
+    for (std::size_t ai = 0; ai < animations->size(); ++ai) {
+      const nlohmann::json& an = (*animations)[ai];
+      if (!an.is_object()) continue;
+      auto ch = an.find("channels");
+      auto sa = an.find("samplers");
+      if (ch == an.end() || sa == an.end() || !ch->is_array() || !sa->is_array()) continue;
+      for (const nlohmann::json& c : *ch) {
+        if (!c.is_object()) continue;
+        auto si = c.find("sampler");
+        if (si == c.end() || !si->is_number_unsigned() || si->get<std::uint64_t>() >= sa->size())
+          continue;
+        const nlohmann::json& s = (*sa)[si->get<std::size_t>()];
+        if (!s.is_object()) continue;
+        for (const char* k : {"input", "output"}) {
+          auto a = s.find(k);
+          if (a == s.end() || !a->is_number_unsigned()) continue;
+          bool backed = false;
+          // Each value becomes a vec4 (16 bytes) and passes through a float copy first.
+          keys += accessor_floats(*accessors, a->get<std::uint64_t>(), backed) * 8 * sizeof(float);
+        }
+        if (keys > keys_cap) {
+          err = "animation " + std::to_string(ai) + ": its channels' keyframes need " +
+                std::to_string(keys) + " bytes, more than the limit of " +
+                std::to_string(keys_cap) + " for a file of " + std::to_string(input_size) +
+                " bytes";
+          return false;
+        }
+      }
+    }
+  }
+  return true;
+}
+
+bool preflight(const char* text, std::size_t size, bool glb, std::size_t input_size,
+               std::string& err) {
+  // tinygltf parses extras and extensions by recursion: deep nesting would overflow the stack.
+  if (json_depth(text, size) > kMaxJsonDepth) {
+    err = "JSON nesting deeper than " + std::to_string(kMaxJsonDepth) + " levels";
+    return false;
+  }
   const nlohmann::json doc = nlohmann::json::parse(text, text + size, nullptr, false);
   if (!doc.is_object()) return true;  // tinygltf reports the parse error
+  if (!preflight_allocations(doc, glb, input_size, err)) return false;
   auto array = [&](const char* key) -> const nlohmann::json* {
     auto it = doc.find(key);
     return it != doc.end() && it->is_array() ? &*it : nullptr;
@@ -1192,14 +1304,14 @@ GltfResult load_gltf(const std::uint8_t* data, std::size_t size, const FileMap& 
       std::size_t length = 0;
       std::string glb_err;
       if (!check_glb(data, size, length, glb_err) ||
-          !preflight_image_views(reinterpret_cast<const char*>(data) + 20, read_u32(data + 12),
-                                 glb_err)) {
+          !preflight(reinterpret_cast<const char*>(data) + 20, read_u32(data + 12), true, size,
+                     glb_err)) {
         return failed(glb_err);
       }
       ok = loader.LoadBinaryFromMemory(&model, &err, &warn, data, unsigned(length), "");
     } else {
       std::string pre_err;
-      if (!preflight_image_views(reinterpret_cast<const char*>(data), size, pre_err)) {
+      if (!preflight(reinterpret_cast<const char*>(data), size, false, size, pre_err)) {
         return failed(pre_err);
       }
       ok = loader.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(data),

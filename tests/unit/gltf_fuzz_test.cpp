@@ -419,3 +419,74 @@ TEST(GltfFuzz, RandomByteFlipCorpus) {
 
 }  // namespace
 }  // namespace arealight
+
+namespace arealight {
+namespace {
+
+GltfResult load_text(const std::string& text) {
+  Scene s;
+  return load_gltf(reinterpret_cast<const std::uint8_t*>(text.data()), text.size(), {}, "hostile",
+                   s);
+}
+
+// tinygltf parses extras by recursion: 200,000 levels overflowed an HTTP worker's stack.
+TEST(GltfHostile, DeepNestingIsRefusedBeforeParsing) {
+  const std::string deep = std::string(200000, '[') + std::string(200000, ']');
+  const GltfResult r = load_text(R"({"asset":{"version":"2.0","extras":)" + deep + "}}");
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("nesting"), std::string::npos) << r.error;
+  // Brackets inside strings are not nesting.
+  const std::string in_string = "\"" + std::string(1000, '[') + "\"";
+  const GltfResult ok = load_text(R"({"asset":{"version":"2.0","extras":)" + in_string + "}}");
+  EXPECT_EQ(ok.error.find("nesting"), std::string::npos) << ok.error;
+}
+
+// An accessor without a bufferView is "count zeros": 218 bytes asked for 153 MiB of vertices.
+TEST(GltfHostile, ZerosWithoutABufferViewAreBoundedByTheFileSize) {
+  const std::string doc =
+      R"({"asset":{"version":"2.0"},"accessors":[{"componentType":5126,"count":10000000,)"
+      R"("type":"VEC3"}],"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],)"
+      R"("nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}]})";
+  const GltfResult r = load_text(doc);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("without a bufferView"), std::string::npos) << r.error;
+}
+
+// Every animation channel copies its sampler's keys: many channels on one sampler multiply them.
+TEST(GltfHostile, AnimationKeysAreCountedPerChannel) {
+  json d = json::parse(
+      R"({"asset":{"version":"2.0"},"buffers":[{"byteLength":8,"uri":"data:application/octet-stream;base64,AAAAAAAAgD8="}],)"
+      R"("bufferViews":[{"buffer":0,"byteLength":8}],)"
+      R"("accessors":[{"bufferView":0,"componentType":5126,"count":2,"type":"SCALAR","min":[0],"max":[1]},)"
+      R"({"componentType":5126,"count":2000000,"type":"VEC4"}],)"
+      R"("nodes":[{}],"scenes":[{"nodes":[0]}]})");
+  json channels = json::array();
+  for (int i = 0; i < 100; ++i)
+    channels.push_back({{"sampler", 0}, {"target", {{"node", 0}, {"path", "rotation"}}}});
+  d["animations"] = json::array({{{"channels", channels},
+                                  {"samplers", json::array({{{"input", 0}, {"output", 1}}})}}});
+  const GltfResult r = load_text(d.dump());
+  EXPECT_FALSE(r.ok);
+  EXPECT_TRUE(r.error.find("without a bufferView") != std::string::npos ||
+              r.error.find("keyframes need") != std::string::npos)
+      << r.error;
+}
+
+// Only buffer 0 of a GLB may use its BIN chunk; tinygltf copied it into each buffer without uri.
+TEST(GltfHostile, GlbBuffersMayNotShareTheBinChunk) {
+  json d = {{"asset", {{"version", "2.0"}}}, {"buffers", json::array()}};
+  for (int i = 0; i < 64; ++i) d["buffers"].push_back({{"byteLength", 4}});
+  std::string js = d.dump();
+  while (js.size() % 4) js += ' ';
+  const std::string bin(4, '\0');
+  auto u32 = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+  const std::string glb = "glTF" + u32(2) + u32(std::uint32_t(12 + 8 + js.size() + 8 + bin.size())) +
+                          u32(std::uint32_t(js.size())) + "JSON" + js + u32(4) + "BIN" +
+                          std::string(1, '\0') + bin;
+  const GltfResult r = load_text(glb);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("BIN chunk"), std::string::npos) << r.error;
+}
+
+}  // namespace
+}  // namespace arealight
