@@ -13,6 +13,10 @@ PACKAGES=(
   libglm-dev libtinygltf-dev libopenimageio-dev openimageio-tools
   # HTTP and JSON
   libcpp-httplib-dev nlohmann-json3-dev libssl-dev zlib1g-dev libbrotli-dev
+  # light videos decoded from memory
+  libavformat-dev libavcodec-dev libavutil-dev libswscale-dev
+  # fuzz targets (libFuzzer)
+  clang libclang-rt-dev
   # shader validation, tests, benchmarks
   glslang-tools googletest libgtest-dev libgmock-dev libbenchmark-dev
   # CPU reference

@@ -12,8 +12,9 @@ if(AREALIGHT_DAEMON_SOURCES)
   target_compile_options(arealight_daemon PRIVATE ${AREALIGHT_WARNINGS})
   target_link_libraries(arealight_daemon PUBLIC arealight_renderer PkgConfig::HTTPLIB
                         nlohmann_json::nlohmann_json Threads::Threads)
-  # Light videos are decoded with OpenImageIO's movie reader (renderer/image has no video API).
-  target_link_libraries(arealight_daemon PRIVATE PkgConfig::OIIO)
+  # Light videos are decoded by libavformat/libavcodec from memory (renderer/image has no video).
+  pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil libswscale)
+  target_link_libraries(arealight_daemon PRIVATE PkgConfig::OIIO PkgConfig::LIBAV)
   target_compile_definitions(arealight_daemon PUBLIC AREALIGHT_PROTO_DIR="${PROJECT_SOURCE_DIR}/proto")
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/daemon/main.cpp)
     add_executable(arealightd ${CMAKE_CURRENT_SOURCE_DIR}/daemon/main.cpp)
