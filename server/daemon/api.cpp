@@ -2,7 +2,10 @@
 
 #include <httplib.h>
 
+#include <cctype>
 #include <cmath>
+
+#include "renderer/scene/json_depth.h"
 
 namespace arealight::daemon {
 
@@ -49,10 +52,29 @@ const char* default_error_code(int status) {
 
 json parse_json_object(const std::string& body) {
   if (body.find_first_not_of(" \t\r\n") == std::string::npos) return json::object();
+  if (json_depth(body.data(), body.size()) > kMaxJsonDepth) {
+    bad_request("", "the body nests JSON deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+  }
   json j = json::parse(body, nullptr, false);
   if (j.is_discarded()) bad_request("", "the body is not valid JSON");
   if (!j.is_object()) bad_request("", "the body must be a JSON object");
   return j;
+}
+
+json parse_json_body(const httplib::Request& req) {
+  if (req.body.find_first_not_of(" \t\r\n") != std::string::npos) {
+    // A cross-site page may send text/plain (or no type) without a preflight: JSON must say so.
+    std::string type = req.get_header_value("Content-Type");
+    type = type.substr(0, type.find(';'));
+    while (!type.empty() && type.back() == ' ') type.pop_back();
+    for (char& c : type) c = char(std::tolower((unsigned char)c));
+    if (type != "application/json") {
+      throw ApiError(415, "unsupported_media_type",
+                     "a JSON body needs Content-Type: application/json, not '" + type + "'",
+                     "Content-Type");
+    }
+  }
+  return parse_json_object(req.body);
 }
 
 namespace {

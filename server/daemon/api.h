@@ -10,6 +10,7 @@
 #include <string>
 
 namespace httplib {
+struct Request;
 struct Response;
 }
 
@@ -42,7 +43,10 @@ void send_json(httplib::Response& res, const json& body, int status = 200);
 const char* default_error_code(int status);
 
 // Parses a request body as a JSON object; an empty body is an empty object.
+// Refuses JSON nested deeper than kMaxJsonDepth before parsing it.
 json parse_json_object(const std::string& body);
+// The request's body as a JSON object: 415 unless a non-empty body says application/json.
+json parse_json_body(const httplib::Request& req);
 
 // Strict readers: absent -> default / nullopt; present with the wrong type or range -> 400 naming
 // `path` (the field as the client spelt it, e.g. "settings.vpls").

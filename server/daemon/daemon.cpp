@@ -11,6 +11,7 @@
 #include "server/daemon/api.h"
 #include "server/daemon/connection.h"
 #include "server/daemon/frame_request.h"
+#include "server/daemon/guarded_server.h"
 
 namespace arealight::daemon {
 
@@ -72,6 +73,34 @@ std::string decode_segment(const std::string& s) {
   return out;
 }
 
+ConnectionLimits connection_limits(const Options& o) {
+  ConnectionLimits l;
+  l.max_header_bytes = std::size_t(o.max_header_kb) << 10;
+  // Content-Length bodies are held to --max-upload-mb by cpp-httplib; this bounds any framing.
+  l.max_body_bytes = (o.max_upload_mb << 20) + (64 << 10);
+  l.request_timeout_s = o.request_timeout;
+  l.threads = o.threads;
+  l.reserve = std::max(2, o.threads / 8);
+  return l;
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = char(std::tolower((unsigned char)c));
+  return s;
+}
+
+// "example.com:8080" -> "example.com"; "[::1]:80" -> "[::1]".
+std::string host_name(const std::string& host) {
+  if (!host.empty() && host[0] == '[') return lower(host.substr(0, host.find(']') + 1));
+  return lower(host.substr(0, host.find(':')));
+}
+
+bool is_stream_get(const httplib::Request& req) {
+  const std::string suffix = "/stream";
+  return req.method == "GET" && req.path.size() > suffix.size() &&
+         req.path.compare(req.path.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
 }  // namespace
 
 const std::vector<Route>& route_table() {
@@ -99,7 +128,7 @@ const std::vector<Route>& route_table() {
 
 Daemon::Daemon(Options options)
     : options_(std::move(options)),
-      server_(std::make_unique<httplib::Server>()),
+      server_(std::make_unique<GuardedServer>(connection_limits(options_), stopping_)),
       queue_(options_.queue, options_.gpu),
       store_(options_.max_scenes_mb << 20),
       started_(Clock::now()) {
@@ -141,6 +170,19 @@ void Daemon::stop() {
   server_->stop();
 }
 
+bool Daemon::host_allowed(const httplib::Request& req) const {
+  // DNS rebinding: a page of another site whose name now points here still says its own Host.
+  const std::string host = host_name(req.get_header_value("Host"));
+  if (host.empty()) return false;
+  if (options_.hosts.empty()) {
+    return host == "localhost" || host == "127.0.0.1" || host == "[::1]" ||
+           host == lower(options_.host) || host == "[" + lower(options_.host) + "]";
+  }
+  for (const std::string& h : options_.hosts)
+    if (h == "*" || lower(h) == host) return true;
+  return false;
+}
+
 bool Daemon::authorized(const httplib::Request& req) const {
   if (options_.token.empty()) return true;
   const std::string h = req.get_header_value("Authorization");
@@ -148,8 +190,9 @@ bool Daemon::authorized(const httplib::Request& req) const {
   if (h.size() > prefix.size() && h.compare(0, prefix.size(), prefix) == 0) {
     return equal_constant_time(h.substr(prefix.size()), options_.token);
   }
-  // A plain <img> cannot send headers: a stream may carry the token in the query instead.
-  if (req.has_param("access_token")) {
+  // A plain <img> cannot send headers: a stream may carry the token in the query instead (only a
+  // stream: elsewhere a URL token leaks into logs and histories for nothing).
+  if (is_stream_get(req) && req.has_param("access_token")) {
     return equal_constant_time(req.get_param_value("access_token"), options_.token);
   }
   return false;
@@ -175,8 +218,7 @@ void Daemon::install_routes() {
   svr.set_payload_max_length(options_.max_upload_mb << 20);
   // Headers and body go out as separate writes: without this, Nagle + delayed ACK add ~40 ms.
   svr.set_tcp_nodelay(true);
-  svr.set_keep_alive_timeout(2);  // an idle keep-alive connection holds a worker this long
-  svr.set_read_timeout(10);
+  // Keep-alive, read and whole-request timeouts are GuardedServer's (guarded_server.h).
   svr.set_write_timeout(10);
 
   svr.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
@@ -188,6 +230,31 @@ void Daemon::install_routes() {
       res.set_header("Access-Control-Allow-Methods", "GET, POST, PUT, DELETE, OPTIONS");
       res.set_header("Access-Control-Allow-Headers", "Authorization, Content-Type, Accept");
       res.set_header("Access-Control-Max-Age", "600");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    if (!host_allowed(req)) {
+      res.set_header("Connection", "close");
+      send_error(res, ApiError(421, "misdirected_request",
+                               "Host '" + req.get_header_value("Host") +
+                                   "' is not one this daemon answers to (--allow-host)",
+                               "Host"));
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    // Inflated bodies escape every size limit the library applies: they are refused unread.
+    if (req.has_header("Content-Encoding") &&
+        lower(req.get_header_value("Content-Encoding")) != "identity") {
+      res.set_header("Connection", "close");
+      send_error(res, ApiError(415, "unsupported_media_type",
+                               "request bodies may not be compressed (Content-Encoding)",
+                               "Content-Encoding"));
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    // Chunked bodies are not held to --max-upload-mb by cpp-httplib 0.11: a length is required.
+    if (req.has_header("Transfer-Encoding")) {
+      res.set_header("Connection", "close");
+      send_error(res, ApiError(411, "length_required",
+                               "request bodies need a Content-Length (no Transfer-Encoding)",
+                               "Transfer-Encoding"));
       return httplib::Server::HandlerResponse::Handled;
     }
     if (req.path != "/v1/health" && !authorized(req)) {

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -71,6 +72,10 @@ class Daemon {
  private:
   void install_routes();
   bool authorized(const httplib::Request& req) const;
+  bool host_allowed(const httplib::Request& req) const;
+  // Counts an open stream of `client`; throws 429 past --max-streams or --max-client-streams.
+  void open_stream(const std::string& client);
+  void close_stream(const std::string& client);
   void add_cors_headers(const httplib::Request& req, httplib::Response& res) const;
   std::shared_ptr<SceneEntry> store_scene(const std::string& id, const httplib::Request& req,
                                           bool& replaced);
@@ -91,6 +96,8 @@ class Daemon {
   Metrics metrics_;
   std::atomic<bool> stopping_{false};
   std::atomic<int> open_streams_{0};
+  std::mutex streams_mu_;
+  std::map<std::string, int> client_streams_;  // open streams by client address
   std::chrono::steady_clock::time_point started_;
 };
 

@@ -93,6 +93,35 @@ void check_frame_limits(const RenderSettings& s, const Options& limits) {
     bad_request("settings.vpls",
                 "vpls exceeds this daemon's --max-vpls " + std::to_string(limits.max_vpls));
   }
+  const double cost = frame_cost(s, s.vpls);
+  if (cost > double(limits.max_frame_cost)) {
+    char msg[256];
+    std::snprintf(msg, sizeof msg,
+                  "the frame's cost, width x height x vpls x march_samples = %.4g, exceeds this "
+                  "daemon's --max-frame-cost %lld",
+                  cost, limits.max_frame_cost);
+    bad_request("settings.vpls", msg);
+  }
+}
+
+double frame_cost(const RenderSettings& s, int vpls) {
+  const double march = s.visibility == Visibility::none ? 1.0 : double(std::max(1, s.march_samples));
+  return double(s.width) * double(s.height) * double(std::max(1, vpls)) * march;
+}
+
+void check_scene_vpls(const RenderSettings& s, std::size_t lights, const Options& limits) {
+  // Every light with power gets a VPL whatever `vpls` asks: the light count is a floor.
+  const long long vpls = std::max<long long>(s.vpls, (long long)lights);
+  if (vpls > limits.max_vpls) {
+    bad_request("settings.vpls", "the scene's " + std::to_string(lights) +
+                                     " lights need a VPL each, more than this daemon's --max-vpls " +
+                                     std::to_string(limits.max_vpls));
+  }
+  if (frame_cost(s, int(vpls)) > double(limits.max_frame_cost)) {
+    bad_request("settings.vpls", "the frame's cost with the scene's " + std::to_string(lights) +
+                                     " lights exceeds this daemon's --max-frame-cost " +
+                                     std::to_string(limits.max_frame_cost));
+  }
 }
 
 FrameRequest parse_frame_request(const json& body, const FrameRequest& base, const Options& limits,

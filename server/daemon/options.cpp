@@ -1,7 +1,10 @@
 #include "server/daemon/options.h"
 
+#include <algorithm>
 #include <charconv>
+#include <cstdlib>
 #include <cstring>
+#include <fstream>
 
 namespace arealight::daemon {
 
@@ -31,7 +34,20 @@ std::string usage() {
          "2048)\n"
          "  --queue N             render jobs allowed to wait; more answer 429 (default 16)\n"
          "  --threads N           HTTP worker threads (default 64)\n"
+         "  --max-frame-cost N    largest width x height x VPLs x march samples of a frame\n"
+         "                        (default 137438953472)\n"
+         "  --max-paths N         camera paths per scene (default 64)\n"
+         "  --max-sessions N      live sessions per scene (default 64)\n"
+         "  --max-streams N       open streams in all (default: threads / 2)\n"
+         "  --max-client-streams N  open streams per client address (default 4)\n"
+         "  --request-timeout S   seconds to receive a whole request (default 30)\n"
+         "  --max-header-kb N     request line plus headers (default 16)\n"
+         "  --allow-host H...     Host header values accepted (default: localhost, 127.0.0.1,\n"
+         "                        [::1] and the --host address, any port)\n"
          "  --token T             bearer token required on every route but /v1/health\n"
+         "                        (visible in ps: prefer --token-file or AREALIGHT_TOKEN)\n"
+         "  --token-file PATH     read the token from a file (its first line)\n"
+         "  --insecure            allow no token on a non-loopback --host\n"
          "  --cors ORIGIN...      allow these browser origins (\"*\" for any)\n"
          "  --quiet               no per-request log lines\n";
 }
@@ -80,6 +96,38 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
       if (!number(out.queue, 1, 1 << 16)) return false;
     } else if (arg == "--threads") {
       if (!number(out.threads, 4, 4096)) return false;
+    } else if (arg == "--max-frame-cost") {
+      if (!number(out.max_frame_cost, 1LL, 1LL << 50)) return false;
+    } else if (arg == "--max-paths") {
+      if (!number(out.max_paths, 1, 1 << 16)) return false;
+    } else if (arg == "--max-sessions") {
+      if (!number(out.max_sessions, 1, 1 << 16)) return false;
+    } else if (arg == "--max-streams") {
+      if (!number(out.max_streams, 1, 1 << 16)) return false;
+    } else if (arg == "--max-client-streams") {
+      if (!number(out.max_client_streams, 1, 1 << 16)) return false;
+    } else if (arg == "--request-timeout") {
+      if (!number(out.request_timeout, 1, 3600)) return false;
+    } else if (arg == "--max-header-kb") {
+      if (!number(out.max_header_kb, 1, 1024)) return false;
+    } else if (arg == "--allow-host") {
+      while (i + 1 < argc && std::strncmp(argv[i + 1], "--", 2) != 0)
+        out.hosts.emplace_back(argv[++i]);
+      if (out.hosts.empty()) {
+        error = "--allow-host needs at least one host";
+        return false;
+      }
+    } else if (arg == "--insecure") {
+      out.insecure = true;
+    } else if (arg == "--token-file") {
+      if (!value(v)) return false;
+      std::ifstream in(v);
+      if (!in || !std::getline(in, out.token) || out.token.empty()) {
+        error = "--token-file: cannot read a token from '" + v + "'";
+        return false;
+      }
+      while (!out.token.empty() && (out.token.back() == '\r' || out.token.back() == ' '))
+        out.token.pop_back();
     } else if (arg == "--token") {
       if (!value(out.token)) return false;
       if (out.token.empty()) {
@@ -101,7 +149,25 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
       return false;
     }
   }
+  if (out.token.empty()) {
+    if (const char* env = std::getenv("AREALIGHT_TOKEN"); env && *env) out.token = env;
+  }
+  if (out.max_streams == 0) out.max_streams = std::max(1, out.threads / 2);
+  if (out.max_streams >= out.threads) {
+    error = "--max-streams must be below --threads, so requests still find a worker";
+    return false;
+  }
+  if (out.token.empty() && !out.insecure && !is_loopback(out.host)) {
+    error = "--host " + out.host +
+            " is not a loopback address: give a token (--token-file, AREALIGHT_TOKEN) or "
+            "--insecure";
+    return false;
+  }
   return true;
+}
+
+bool is_loopback(const std::string& host) {
+  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
 }
 
 }  // namespace arealight::daemon

@@ -13,11 +13,23 @@ struct Options {
   int gpu = -1;     // EGL device index, -1: the first hardware device, else software
   std::size_t max_upload_mb = 256;
   long long max_pixels = 4096LL * 4096LL;  // width x height of one frame
-  int max_vpls = 4096;
+  int max_vpls = 4096;  // also bounds the lights of a scene: each takes at least one VPL
+  // width x height x VPLs x march samples of one frame (2^37: 1024^2 x 4096 x 32 passes)
+  long long max_frame_cost = 1LL << 37;
+  int max_paths = 64;       // camera paths per scene
+  int max_sessions = 64;    // live sessions per scene
+  int max_streams = 0;      // open streams in all; 0: threads / 2
+  int max_client_streams = 4;  // open streams per client address
+  int request_timeout = 30;    // seconds to receive a whole request (headers and body)
+  int max_header_kb = 16;      // request line plus headers
+  std::vector<std::string> hosts;  // Host header values accepted; empty: the listen address,
+                                   // localhost and 127.0.0.1 (with the port)
+  bool insecure = false;       // allow no token on a non-loopback address
   std::size_t max_scenes_mb = 2048;  // scenes plus their GPU copies, LRU evicted beyond it
   int queue = 16;                    // render jobs waiting; more answer 429
   int threads = 64;   // HTTP workers: open streams plus idle keep-alive connections hold one each
-  std::string token;  // bearer token; empty: no authentication
+  std::string token;  // bearer token; empty: no authentication (--token, --token-file or
+                      // AREALIGHT_TOKEN)
   std::vector<std::string> cors;  // allowed origins ("*" for any); empty: CORS off
   bool quiet = false;             // no per-request log lines
 };
@@ -25,5 +37,6 @@ struct Options {
 // Parses argv. Returns false with `error` set on a bad option; sets `help` for --help.
 bool parse_options(int argc, char** argv, Options& out, std::string& error, bool& help);
 std::string usage();
+bool is_loopback(const std::string& host);
 
 }  // namespace arealight::daemon

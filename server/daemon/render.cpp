@@ -23,14 +23,9 @@ bool wants_json(const httplib::Request& req) {
 
 void Daemon::render(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
   auto entry = store_.get(p.at("id"));
-  const std::string type = req.get_header_value("Content-Type");
-  if (!req.body.empty() && !type.empty() && type.rfind("application/json", 0) != 0) {
-    throw ApiError(415, "unsupported_media_type", "a render request is application/json",
-                   "Content-Type");
-  }
   ImageFormat format = ImageFormat::png;
   const FrameRequest request =
-      parse_frame_request(parse_json_object(req.body), FrameRequest{}, options_, &format);
+      parse_frame_request(parse_json_body(req), FrameRequest{}, options_, &format);
   Camera camera;
   {
     std::lock_guard lock(entry->mu);

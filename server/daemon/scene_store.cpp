@@ -1,8 +1,40 @@
 #include "server/daemon/scene_store.h"
 
+#include <sys/random.h>
+
+#include <cerrno>
+#include <stdexcept>
+
 #include "server/daemon/api.h"
 
 namespace arealight::daemon {
+
+std::string random_id() {
+  // 16 bytes from the kernel's CSPRNG, base64url without padding: 22 characters, URL-safe.
+  unsigned char bytes[16];
+  for (std::size_t got = 0; got < sizeof bytes;) {
+    const ssize_t n = getrandom(bytes + got, sizeof bytes - got, 0);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error("getrandom failed");
+    }
+    got += std::size_t(n);
+  }
+  static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
+  std::string id;
+  std::uint32_t acc = 0;
+  int bits = 0;
+  for (unsigned char b : bytes) {
+    acc = (acc << 8) | b;
+    bits += 8;
+    while (bits >= 6) {
+      bits -= 6;
+      id += kAlphabet[(acc >> bits) & 63];
+    }
+  }
+  if (bits > 0) id += kAlphabet[(acc << (6 - bits)) & 63];
+  return id;
+}
 
 std::size_t VideoTexture::bytes() const {
   std::size_t n = 0;
@@ -13,6 +45,11 @@ std::size_t VideoTexture::bytes() const {
 void SceneEntry::recount_locked() {
   std::size_t n = scene.byte_size();
   for (const auto& [index, video] : videos) n += video.bytes();
+  for (const auto& [pid, path] : paths) {
+    n += sizeof(PathEntry) + pid.size();
+    if (path.keys) n += path.keys->keys().size() * sizeof(CameraKeyframe);
+  }
+  n += sessions.size() * (sizeof(Session) + 64);
   cpu_bytes = n;
 }
 
@@ -46,9 +83,7 @@ std::shared_ptr<SceneEntry> SceneStore::put(const std::string& id, Scene scene, 
 std::string SceneStore::new_id() {
   std::lock_guard lock(mu_);
   for (;;) {
-    // Appending (not "s" + ...) dodges GCC 12's false -Wrestrict on literal + string at -O3.
-    std::string id = "s";
-    id += std::to_string(next_id_++);
+    std::string id = random_id();
     if (!scenes_.count(id) && !evicted_.count(id)) return id;
   }
 }
@@ -107,6 +142,17 @@ void SceneStore::evict_locked(const std::string& keep) {
     evicted_.insert(victim->first);
     scenes_.erase(victim);
     ++evictions_;
+  }
+}
+
+void SceneStore::check_fits(const SceneEntry& e, std::size_t extra) const {
+  const std::size_t need = e.cpu_bytes + e.gpu_bytes + extra;
+  if (need > budget_) {
+    throw ApiError(413, "payload_too_large",
+                   "the scene would need " + std::to_string(need >> 20) +
+                       " MB, more than the daemon's --max-scenes-mb budget of " +
+                       std::to_string(budget_ >> 20) + " MB",
+                   "");
   }
 }
 

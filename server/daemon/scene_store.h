@@ -73,8 +73,6 @@ struct SceneEntry {
   std::map<int, VideoTexture> videos;  // by texture index
   std::map<std::string, PathEntry> paths;
   std::map<std::string, std::shared_ptr<Session>> sessions;
-  int next_path = 1;
-  int next_session = 1;
   // Bumped on every change a frame would show (textures, lights): live sessions re-render.
   std::atomic<std::uint64_t> content_version{1};
   std::atomic<std::size_t> cpu_bytes{0};
@@ -85,6 +83,9 @@ struct SceneEntry {
   // Recounts cpu_bytes from the scene and videos; call with `mu` held.
   void recount_locked();
 };
+
+// 22 URL-safe characters from 16 random bytes (getrandom): scene, path and session ids.
+std::string random_id();
 
 class SceneStore {
  public:
@@ -101,6 +102,9 @@ class SceneStore {
   // Evicts least recently used scenes (never `keep`) until the budget holds.
   void enforce_budget(const std::string& keep);
 
+  // Throws ApiError 413 when `e` with `extra` more bytes would exceed the budget on its own.
+  void check_fits(const SceneEntry& e, std::size_t extra) const;
+  std::size_t budget() const { return budget_; }
   std::size_t bytes_held() const;
   std::size_t count() const;
   std::size_t evictions() const { return evictions_.load(); }
@@ -113,7 +117,6 @@ class SceneStore {
   std::set<std::string> evicted_;
   std::uint64_t clock_ = 0;
   std::uint64_t next_uid_ = 1;
-  std::uint64_t next_id_ = 1;
   std::atomic<std::size_t> evictions_{0};
 };
 

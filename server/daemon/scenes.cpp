@@ -120,6 +120,24 @@ Image decode_texture(const std::uint8_t* data, std::size_t size, const std::stri
   return im;
 }
 
+std::size_t image_bytes(const Image& im) {
+  return im.rgba8.size() + im.rgba32f.size() * sizeof(float);
+}
+
+// The bytes light `index`'s emissive texture (and its video) holds now.
+std::size_t light_texture_bytes(const SceneEntry& e, std::size_t index) {
+  const Scene& s = e.scene;
+  const AreaLight& l = s.lights[index];
+  if (l.primitive < 0 || l.primitive >= int(s.primitives.size())) return 0;
+  const int mi = s.primitives[std::size_t(l.primitive)].material;
+  if (mi < 0 || mi >= int(s.materials.size())) return 0;
+  const int t = s.materials[std::size_t(mi)].emissive_texture;
+  if (t < 0 || t >= int(s.textures.size())) return 0;
+  std::size_t n = image_bytes(s.textures[std::size_t(t)].image);
+  if (auto v = e.videos.find(t); v != e.videos.end()) n += v->second.bytes();
+  return n;
+}
+
 // Sets `image` as the emissive texture of light `index`'s material; returns the texture index.
 int set_light_texture(SceneEntry& e, std::size_t index, Image image) {
   Scene& s = e.scene;
@@ -241,7 +259,7 @@ void Daemon::list_lights(const httplib::Request&, httplib::Response& res, const 
 
 void Daemon::add_light(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  const json body = parse_json_object(req.body);
+  const json body = parse_json_body(req);
   reject_unknown(body, {"name", "position", "normal", "up", "orientation", "size", "color",
                         "strength", "texture"});
   auto position = opt_vec3(body, "position", "position");
@@ -283,6 +301,15 @@ void Daemon::add_light(const httplib::Request& req, httplib::Response& res, cons
   {
     std::lock_guard lock(e->mu);
     Scene& s = e->scene;
+    // Every light takes at least one VPL of a frame: more lights than --max-vpls never render.
+    if (int(s.lights.size()) >= options_.max_vpls) {
+      throw ApiError(429, "too_many_lights",
+                     "the scene has " + std::to_string(s.lights.size()) +
+                         " lights; each needs a VPL and this daemon's --max-vpls is " +
+                         std::to_string(options_.max_vpls),
+                     "");
+    }
+    store_.check_fits(*e, texture ? image_bytes(*texture) + sizeof(AreaLight) : sizeof(AreaLight));
     const std::string name =
         opt_string(body, "name", "name").value_or("light" + std::to_string(s.lights.size()));
     int tex = -1;
@@ -319,22 +346,35 @@ void Daemon::put_light_texture(const httplib::Request& req, httplib::Response& r
   if (type == "image/png" || type == "image/jpeg" || type == "image/x-exr" || type == "image/exr" ||
       type == "image/aces") {
     image = decode_texture(data, req.body.size(), "body");
-  } else if (type == "video/mp4") {
+  } else if (type == "video/mp4" || type == "video/quicktime" || type == "video/webm") {
+    // The room this scene has left in the budget bounds the decoded frames.
+    VideoLimits limits;
+    const std::size_t held = e->cpu_bytes + e->gpu_bytes;
+    limits.max_bytes = store_.budget() > held ? store_.budget() - held : 0;
     std::string error;
-    if (!decode_video(req.body, video.frames, video.fps, error, 1800,
-                      options_.max_scenes_mb << 20)) {
-      bad_request("body", error);
+    switch (decode_video(req.body, video.frames, video.fps, error, limits)) {
+      case VideoResult::ok:
+        break;
+      case VideoResult::too_large:
+        throw ApiError(413, "payload_too_large", error, "body");
+      case VideoResult::invalid:
+        bad_request("body", error);
     }
   } else {
-    throw ApiError(
-        415, "unsupported_media_type",
-        "a light texture is image/png, image/jpeg, image/x-exr or video/mp4, not '" + type + "'",
-        "Content-Type");
+    throw ApiError(415, "unsupported_media_type",
+                   "a light texture is image/png, image/jpeg, image/x-exr, video/mp4, "
+                   "video/quicktime or video/webm, not '" +
+                       type + "'",
+                   "Content-Type");
   }
   json out;
   {
     std::lock_guard lock(e->mu);
     const std::size_t index = find_light(e->scene, p.at("light"));
+    // The edited scene alone may not outgrow the budget: what this texture replaces is freed.
+    const std::size_t incoming = image ? image_bytes(*image) : video.bytes();
+    const std::size_t replaced = light_texture_bytes(*e, index);
+    if (incoming > replaced) store_.check_fits(*e, incoming - replaced);
     const int tex = set_light_texture(*e, index, image ? std::move(*image) : video.frames.front());
     if (image) {
       e->videos.erase(tex);

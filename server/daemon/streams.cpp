@@ -18,12 +18,6 @@ namespace {
 
 constexpr const char* kBoundary = "arealightframe";
 
-// An id like "p3". Appending dodges GCC 12's false -Wrestrict on "literal" + string at -O3.
-std::string prefixed(const char* prefix, int n) {
-  std::string s = prefix;
-  s += std::to_string(n);
-  return s;
-}
 
 double query_number(const httplib::Request& req, const char* key, double def, double lo,
                     double hi) {
@@ -100,14 +94,46 @@ json session_json(const SceneEntry& e, Session& s, const Camera& cam) {
 
 }  // namespace
 
+void Daemon::open_stream(const std::string& client) {
+  std::lock_guard lock(streams_mu_);
+  if (open_streams_ >= options_.max_streams) {
+    throw ApiError(429, "too_many_streams",
+                   "the daemon has " + std::to_string(open_streams_.load()) +
+                       " open streams, its --max-streams",
+                   "");
+  }
+  int& mine = client_streams_[client];
+  if (mine >= options_.max_client_streams) {
+    throw ApiError(429, "too_many_streams",
+                   "this client has " + std::to_string(mine) +
+                       " open streams, the daemon's --max-client-streams",
+                   "");
+  }
+  ++mine;
+  ++open_streams_;
+}
+
+void Daemon::close_stream(const std::string& client) {
+  std::lock_guard lock(streams_mu_);
+  auto it = client_streams_.find(client);
+  if (it != client_streams_.end() && --it->second <= 0) client_streams_.erase(it);
+  --open_streams_;
+}
+
 void Daemon::create_path(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  const json body = parse_json_object(req.body);
+  const json body = parse_json_body(req);
   json out;
   {
     std::lock_guard lock(e->mu);
+    if (int(e->paths.size()) >= options_.max_paths) {
+      throw ApiError(429, "too_many_paths",
+                     "the scene has " + std::to_string(e->paths.size()) +
+                         " camera paths, this daemon's --max-paths",
+                     "");
+    }
     PathEntry path = parse_path(body, e->scene);
-    path.id = prefixed("p", e->next_path++);
+    path.id = random_id();
     out = {{"id", path.id},
            {"scene", e->id},
            {"start", path.start},
@@ -118,7 +144,9 @@ void Daemon::create_path(const httplib::Request& req, httplib::Response& res, co
                              : json(nullptr)},
            {"stream", "/v1/scenes/" + e->id + "/paths/" + path.id + "/stream"}};
     e->paths[path.id] = std::move(path);
+    e->recount_locked();
   }
+  store_.enforce_budget(e->id);
   res.set_header("Location", out["stream"].get<std::string>());
   send_json(res, out, 201);
 }
@@ -134,8 +162,15 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
     path = it->second;
   }
   const double fps = query_number(req, "fps", 30.0, 0.001, 240.0);
-  const int natural = int(std::floor(double(path.duration) * fps + 1e-6)) + 1;
-  const int count = int(query_number(req, "frames", natural, 1, 100000));
+  // The path's own length at this rate, computed in double so a path ending at 1e30 cannot
+  // overflow; it is held to the same cap as frames= itself.
+  constexpr double kMaxFrames = 100000;
+  const double natural = std::floor(double(path.duration) * fps + 1e-6) + 1.0;
+  if (!(natural <= kMaxFrames) && !req.has_param("frames")) {
+    bad_request("frames", "the path lasts " + std::to_string(natural) + " frames at this fps, " +
+                              "more than 100000: ask for fewer with frames= or a lower fps");
+  }
+  const int count = int(query_number(req, "frames", std::min(natural, kMaxFrames), 1, kMaxFrames));
   const int quality = int(query_number(req, "quality", 90, 1, 100));
   const std::string format = req.has_param("format") ? req.get_param_value("format") : "mjpeg";
   if (format != "mjpeg" && format != "ndjson")
@@ -159,6 +194,11 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
     bool ndjson, images;
     std::shared_ptr<RenderJob> pending;  // the next frame renders while this one is encoded
   };
+  {
+    std::lock_guard lock(e->mu);
+    check_scene_vpls(request.settings, e->scene.lights.size(), options_);
+  }
+  open_stream(req.remote_addr);
   auto st = std::make_shared<State>(State{e, path, request.settings, fps, count, quality, 0,
                                           connection_socket(req), format == "ndjson", ndjson_images,
                                           nullptr});
@@ -173,7 +213,6 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
     const double t = st->path.start + index / st->fps;
     return submit_frame(st->entry, camera_at(t), st->settings, t, st->fd, true);
   };
-  ++open_streams_;
   res.set_header("Cache-Control", "no-cache, no-store");
   res.set_header("X-Frame-Count", std::to_string(count));
   const std::string type = st->ndjson
@@ -183,7 +222,9 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
       type,
       [this, st, submit](std::size_t, httplib::DataSink& sink) {
         try {
-          if (st->index >= st->count || stopping_) {
+          // A deleted, replaced or evicted scene ends its streams: nothing renders outside the
+          // budget.
+          if (st->index >= st->count || stopping_ || st->entry->dropped) {
             if (!st->ndjson) sink.os << "--" << kBoundary << "--\r\n";
             sink.done();
             return true;
@@ -191,7 +232,8 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
           auto job = st->pending ? st->pending : submit(st->index);
           st->pending.reset();
           if (!job || !await_frame(*job, st->fd)) return false;
-          if (st->index + 1 < st->count) st->pending = submit(st->index + 1);
+          if (st->index + 1 < st->count && !st->entry->dropped)
+            st->pending = submit(st->index + 1);
           const double t = st->path.start + st->index / st->fps;
           std::string out;
           Encoded enc;
@@ -220,9 +262,9 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
           return false;  // headers are gone: all that is left is to end the stream
         }
       },
-      [this, st](bool) {
+      [this, st, client = req.remote_addr](bool) {
         if (st->pending) st->pending->cancel = true;
-        --open_streams_;
+        close_stream(client);
       });
 }
 
@@ -232,7 +274,7 @@ void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
   FrameRequest base;
   base.settings.width = base.settings.height = 256;
   const FrameRequest request =
-      parse_frame_request(parse_json_object(req.body), base, options_, nullptr);
+      parse_frame_request(parse_json_body(req), base, options_, nullptr);
   auto s = std::make_shared<Session>();
   s->request = request;
   json out;
@@ -240,10 +282,14 @@ void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
     std::lock_guard lock(e->mu);
     const Camera cam = resolve_camera(
         e->scene, request.camera, float(request.settings.width) / float(request.settings.height));
-    if (e->sessions.size() >= 256)
-      throw ApiError(429, "too_many_sessions", "the scene has 256 sessions");
-    s->id = prefixed("v", e->next_session++);
+    if (int(e->sessions.size()) >= options_.max_sessions) {
+      throw ApiError(429, "too_many_sessions",
+                     "the scene has " + std::to_string(e->sessions.size()) +
+                         " sessions, this daemon's --max-sessions");
+    }
+    s->id = random_id();
     e->sessions[s->id] = s;
+    e->recount_locked();
     out = session_json(*e, *s, cam);
   }
   res.set_header("Location", out["stream"].get<std::string>());
@@ -254,7 +300,7 @@ void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& 
                                 const PathParams& p) {
   auto e = store_.get(p.at("id"));
   auto s = find_session(*e, p.at("session"));
-  const json body = parse_json_object(req.body);
+  const json body = parse_json_body(req);
   FrameRequest current;
   {
     std::lock_guard lock(s->mu);
@@ -301,8 +347,8 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
     std::uint64_t shown_session = 0, shown_content = 0, shown_video = 0;
     Clock::time_point opened = Clock::now();
   };
+  open_stream(req.remote_addr);
   auto st = std::make_shared<State>(State{e, s, connection_socket(req), max_frames, quality});
-  ++open_streams_;
   res.set_header("Cache-Control", "no-cache, no-store");
   res.set_chunked_content_provider(
       std::string("multipart/x-mixed-replace; boundary=") + kBoundary,
@@ -338,6 +384,7 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
           Camera cam;
           {
             std::lock_guard lock(st->entry->mu);
+            check_scene_vpls(request.settings, st->entry->scene.lights.size(), options_);
             cam = resolve_camera(st->entry->scene, request.camera,
                                  float(request.settings.width) / float(request.settings.height));
           }
@@ -358,7 +405,7 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
           return false;
         }
       },
-      [this](bool) { --open_streams_; });
+      [this, client = req.remote_addr](bool) { close_stream(client); });
 }
 
 }  // namespace arealight::daemon

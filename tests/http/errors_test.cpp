@@ -27,11 +27,11 @@ TEST(HttpErrors, TableOfBadRequests) {
   DaemonProcess& d = shared_daemon();
   ASSERT_TRUE(d.ok()) << d.log_path();
   auto c = d.client();
-  ASSERT_EQ(
-      c->Post("/v1/scenes/demo/paths",
-              R"({"keyframes":[{"time":0,"eye":[0,1,3],"target":[0,1,0]}]})", "application/json")
-          ->status,
-      201);
+  auto created = c->Post("/v1/scenes/demo/paths",
+                         R"({"keyframes":[{"time":0,"eye":[0,1,3],"target":[0,1,0]}]})",
+                         "application/json");
+  ASSERT_EQ(created->status, 201);
+  const std::string p1 = json::parse(created->body)["stream"];  // ids are random
   const std::string json_t = "application/json";
   const std::vector<BadRequest> table = {
       {"POST", "/v1/scenes/demo/render", json_t, "{not json", 400, nullptr},
@@ -92,10 +92,10 @@ TEST(HttpErrors, TableOfBadRequests) {
        "keyframes[0]"},
       {"POST", "/v1/scenes/demo/paths", json_t, R"({"animation":"none"})", 400, "animation"},
       {"GET", "/v1/scenes/demo/paths/p999/stream", "", "", 404, "path"},
-      {"GET", "/v1/scenes/demo/paths/p1/stream?fps=0", "", "", 400, "fps"},
-      {"GET", "/v1/scenes/demo/paths/p1/stream?size=big", "", "", 400, "size"},
-      {"GET", "/v1/scenes/demo/paths/p1/stream?size=64x64&vpls=lots", "", "", 400, "settings.vpls"},
-      {"GET", "/v1/scenes/demo/paths/p1/stream?format=gif", "", "", 400, "format"},
+      {"GET", p1 + "?fps=0", "", "", 400, "fps"},
+      {"GET", p1 + "?size=big", "", "", 400, "size"},
+      {"GET", p1 + "?size=64x64&vpls=lots", "", "", 400, "settings.vpls"},
+      {"GET", p1 + "?format=gif", "", "", 400, "format"},
       {"PUT", "/v1/scenes/demo/sessions/v999/camera", json_t, "{}", 404, "session"},
       {"GET", "/v1/scenes/demo/sessions/v999/stream", "", "", 404, "session"},
       {"POST", "/v1/scenes/demo/sessions", json_t, R"({"height":-4})", 400, "height"},
@@ -133,7 +133,11 @@ TEST(HttpErrors, TokenGuardsEveryRouteButHealth) {
   EXPECT_EQ(c->Get("/v1/scenes")->status, 401);
   c->set_bearer_token_auth("s3cret");
   EXPECT_EQ(c->Get("/v1/scenes")->status, 200);
-  EXPECT_EQ(d.client()->Get("/v1/scenes?access_token=s3cret")->status, 200) << "for a plain <img>";
+  // A plain <img> cannot send headers: a stream GET may carry the token in its query, nothing else.
+  EXPECT_EQ(d.client()->Get("/v1/scenes?access_token=s3cret")->status, 401);
+  EXPECT_EQ(d.client()->Get("/v1/scenes/demo/paths/nope/stream?access_token=s3cret")->status, 404)
+      << "authorized, then no such path";
+  EXPECT_EQ(d.client()->Get("/v1/scenes/demo/paths/nope/stream?access_token=wrong")->status, 401);
 }
 
 TEST(HttpErrors, BodyOverTheUploadLimitIs413) {

@@ -1,0 +1,439 @@
+// Issue 9's attacks, each over loopback against a real daemon: none may crash it, read its files,
+// or take memory or workers past its limits.
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <fstream>
+#include <set>
+#include <thread>
+
+#include "support.h"
+
+namespace arealight::test {
+namespace {
+
+// A raw TCP connection, for what httplib's client will not send.
+class Raw {
+ public:
+  explicit Raw(int port) {
+    fd_ = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(std::uint16_t(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+      close(fd_);
+      fd_ = -1;
+    }
+    timeval tv{20, 0};
+    setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  }
+  ~Raw() {
+    if (fd_ >= 0) close(fd_);
+  }
+  bool ok() const { return fd_ >= 0; }
+  bool send_all(const std::string& s) {
+    for (std::size_t at = 0; at < s.size();) {
+      const ssize_t n = ::send(fd_, s.data() + at, s.size() - at, MSG_NOSIGNAL);
+      if (n <= 0) return false;
+      at += std::size_t(n);
+    }
+    return true;
+  }
+  // Everything until the peer closes (or 20 s of silence).
+  std::string read_all() {
+    std::string out;
+    char buf[4096];
+    for (;;) {
+      const ssize_t n = recv(fd_, buf, sizeof buf, 0);
+      if (n <= 0) return out;
+      out.append(buf, std::size_t(n));
+    }
+  }
+  int status() {
+    const std::string r = read_all();
+    return r.size() > 12 && r.rfind("HTTP/1.1 ", 0) == 0 ? std::atoi(r.c_str() + 9) : -1;
+  }
+
+ private:
+  int fd_ = -1;
+};
+
+std::string request(const std::string& head, const std::string& body = {}) {
+  return head + "\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n" + body;
+}
+
+std::string error_field(const httplib::Result& r) {
+  const json j = json::parse(r->body, nullptr, false);
+  if (!j.is_object() || !j["error"]["field"].is_string()) return "";
+  return j["error"]["field"].get<std::string>();
+}
+
+std::string nested(int depth) { return std::string(std::size_t(depth), '[') + std::string(std::size_t(depth), ']'); }
+
+TEST(HttpHardening, DeeplyNestedJsonIs400AndTheDaemonLives) {
+  DaemonProcess d({"--quiet"});
+  ASSERT_TRUE(d.ok());
+  auto c = d.client();
+  const std::string gltf =
+      R"({"asset":{"version":"2.0","extras":)" + nested(200000) + "}}";
+  auto r = c->Post("/v1/scenes", gltf, "model/gltf+json");
+  ASSERT_TRUE(r) << "the daemon died";
+  EXPECT_EQ(r->status, 400) << r->body;
+  EXPECT_NE(r->body.find("nesting"), std::string::npos) << r->body;
+  auto body = c->Post("/v1/scenes/demo/render", R"({"camera":{"name":)" + nested(100000) + "}}",
+                      "application/json");
+  ASSERT_TRUE(body);
+  EXPECT_EQ(body->status, 400);
+  EXPECT_EQ(c->Get("/v1/health")->status, 200);
+}
+
+TEST(HttpHardening, OnlyMp4MovWebmVideosOpenAndNothingNamedInThem) {
+  // A real MP4 on the server's disk, which a DASH manifest or an ffconcat list would name.
+  const std::string mp4 = std::string(AREALIGHT_BINARY_DIR) + "/tests/secret_green.mp4";
+  const std::string cmd = "ffmpeg -loglevel error -y -f lavfi -i color=c=green:size=32x32:rate=4:"
+                          "duration=1 -pix_fmt yuv420p -c:v libx264 '" + mp4 + "' 2>/dev/null";
+  if (std::system(cmd.c_str()) != 0) GTEST_SKIP() << "no ffmpeg with libx264";
+  DaemonProcess d({"--quiet"});
+  ASSERT_TRUE(d.ok());
+  auto c = d.client();
+  const std::string mpd =
+      R"(<?xml version="1.0"?><MPD xmlns="urn:mpeg:dash:schema:mpd:2011" type="static" )"
+      R"(mediaPresentationDuration="PT1S" profiles="urn:mpeg:dash:profile:isoff-on-demand:2011">)"
+      R"(<Period><AdaptationSet mimeType="video/mp4"><Representation id="0" bandwidth="1000">)"
+      R"(<BaseURL>file:)" + mp4 + R"(</BaseURL></Representation></AdaptationSet></Period></MPD>)";
+  const std::string concat = "ffconcat version 1.0\nfile '" + mp4 + "'\n";
+  for (const std::string& body : {mpd, concat}) {
+    auto r = c->Put("/v1/scenes/demo/lights/screen/texture", body, "video/mp4");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << r->body;
+    EXPECT_EQ(error_field(r), "body");
+  }
+  // The file itself, uploaded, is a video.
+  auto ok = c->Put("/v1/scenes/demo/lights/screen/texture", read_file(mp4), "video/mp4");
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->status, 200) << ok->body;
+}
+
+TEST(HttpHardening, VideoFramesCountAgainstTheSceneBudget) {
+  // 40 frames of 512x512 RGBA are 40 MiB decoded, from a file of a few KB.
+  const std::string mp4 = std::string(AREALIGHT_BINARY_DIR) + "/tests/big_frames.mp4";
+  const std::string cmd = "ffmpeg -loglevel error -y -f lavfi -i color=c=red:size=512x512:rate=40:"
+                          "duration=1 -pix_fmt yuv420p -c:v libx264 '" + mp4 + "' 2>/dev/null";
+  if (std::system(cmd.c_str()) != 0) GTEST_SKIP() << "no ffmpeg with libx264";
+  DaemonProcess d({"--quiet", "--max-scenes-mb", "24"});
+  ASSERT_TRUE(d.ok());
+  auto r = d.client()->Put("/v1/scenes/demo/lights/screen/texture", read_file(mp4), "video/mp4");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 413) << r->body;
+  EXPECT_EQ(d.client()->Get("/v1/scenes/demo")->status, 200) << "the scene itself stays";
+}
+
+TEST(HttpHardening, CompressedAndChunkedBodiesAreRefusedUnread) {
+  DaemonProcess d({"--quiet", "--max-upload-mb", "1"});
+  ASSERT_TRUE(d.ok());
+  {
+    Raw raw(d.port());
+    ASSERT_TRUE(raw.ok());
+    // 2 MiB in chunks: over --max-upload-mb, which cpp-httplib applies only to Content-Length.
+    std::string chunks;
+    for (int i = 0; i < 32; ++i) chunks += "10000\r\n" + std::string(0x10000, 'x') + "\r\n";
+    raw.send_all(request("POST /v1/scenes HTTP/1.1\r\nContent-Type: model/gltf-binary\r\n"
+                         "Transfer-Encoding: chunked") +
+                 chunks + "0\r\n\r\n");
+    EXPECT_EQ(raw.status(), 411);
+  }
+  {
+    Raw raw(d.port());
+    raw.send_all(request("POST /v1/scenes HTTP/1.1\r\nContent-Type: model/gltf-binary\r\n"
+                         "Content-Encoding: gzip\r\nContent-Length: 4",
+                         "\x1f\x8b\x08\x00"));
+    EXPECT_EQ(raw.status(), 415);
+  }
+  EXPECT_EQ(d.client()->Get("/v1/health")->status, 200);
+}
+
+TEST(HttpHardening, AHeaderLineIsCutOffAtTheHeaderLimit) {
+  DaemonProcess d({"--quiet", "--max-header-kb", "16"});
+  ASSERT_TRUE(d.ok());
+  Raw raw(d.port());
+  ASSERT_TRUE(raw.ok());
+  ASSERT_TRUE(raw.send_all("GET /v1/health HTTP/1.1\r\nX-Long: "));
+  // 64 MiB with no newline: the daemon stops reading and closes long before, so the writes fail.
+  const std::string block(1 << 20, 'a');
+  bool refused = false;
+  for (int i = 0; i < 64 && !refused; ++i) refused = !raw.send_all(block);
+  EXPECT_TRUE(refused) << "the daemon read 64 MiB of one header line";
+  EXPECT_EQ(d.client()->Get("/v1/health")->status, 200);
+}
+
+TEST(HttpHardening, ManyRangesAreIgnored) {
+  auto c = shared_daemon().client();
+  std::string ranges = "bytes=0-300";
+  // 1000 ranges (6 KB): 4000 would already pass the header limit (400).
+  for (int i = 0; i < 1000; ++i) ranges += ",0-300";
+  auto r = c->Get("/v1/health", {{"Range", ranges}});
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_LT(r->body.size(), 4096u) << "one copy of the answer, not one per range";
+}
+
+TEST(HttpHardening, AnEditedSceneAloneOverTheBudgetIs413) {
+  DaemonProcess d({"--quiet", "--max-scenes-mb", "16"});
+  ASSERT_TRUE(d.ok());
+  auto c = d.client();
+  // 2048^2 RGBA8 is 16 MiB decoded, from a PNG of a few KB.
+  auto r = c->Put("/v1/scenes/demo/lights/screen/texture", solid_png(2048, 2048, 9, 9, 9),
+                  "image/png");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 413) << r->body;
+  const json scene = json::parse(c->Get("/v1/scenes/demo")->body);
+  EXPECT_LE(scene["bytes"].get<std::size_t>(), std::size_t(16) << 20);
+}
+
+TEST(HttpHardening, LightsArePerSceneBoundedByMaxVpls) {
+  DaemonProcess d({"--quiet", "--max-vpls", "8"});
+  ASSERT_TRUE(d.ok());
+  auto c = d.client();
+  int added = 0, refused = 0;
+  for (int i = 0; i < 20 && !refused; ++i) {
+    auto r = c->Post("/v1/scenes/demo/lights",
+                     json{{"position", {0, 1.5, 0}}, {"size", {0.1, 0.1}}}.dump(),
+                     "application/json");
+    if (r->status == 201) ++added;
+    if (r->status == 429) ++refused;
+  }
+  EXPECT_EQ(refused, 1) << "after " << added << " lights";
+  const json scene = json::parse(c->Get("/v1/scenes/demo")->body);
+  EXPECT_LE(scene["lights"].size(), 8u);
+}
+
+TEST(HttpHardening, PathsAndSessionsPerSceneAreBounded) {
+  DaemonProcess d({"--quiet", "--max-paths", "3", "--max-sessions", "2"});
+  ASSERT_TRUE(d.ok());
+  auto c = d.client();
+  const std::string path = R"({"keyframes":[{"time":0,"eye":[0,1,3],"target":[0,1,0]},)"
+                           R"({"time":1,"eye":[1,1,3],"target":[0,1,0]}]})";
+  std::vector<int> statuses;
+  for (int i = 0; i < 4; ++i)
+    statuses.push_back(c->Post("/v1/scenes/demo/paths", path, "application/json")->status);
+  EXPECT_EQ(statuses, (std::vector<int>{201, 201, 201, 429}));
+  statuses.clear();
+  for (int i = 0; i < 3; ++i)
+    statuses.push_back(c->Post("/v1/scenes/demo/sessions", "{}", "application/json")->status);
+  EXPECT_EQ(statuses, (std::vector<int>{201, 201, 429}));
+}
+
+TEST(HttpHardening, APathOfAHugeDurationIsRefusedNotOverflowed) {
+  DaemonProcess d({"--quiet"});
+  ASSERT_TRUE(d.ok());
+  auto c = d.client();
+  for (const char* end : {"1e6", "1e30"}) {
+    auto p = c->Post("/v1/scenes/demo/paths",
+                     std::string(R"({"keyframes":[{"time":0,"eye":[0,1,3],"target":[0,1,0]},)") +
+                         R"({"time":)" + end + R"(,"eye":[1,1,3],"target":[0,1,0]}]})",
+                     "application/json");
+    ASSERT_EQ(p->status, 201) << p->body;
+    const std::string stream = json::parse(p->body)["stream"];
+    auto r = c->Get((stream + "?size=16x16&format=ndjson").c_str());
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << end << ": " << r->body.substr(0, 200);
+    EXPECT_EQ(error_field(r), "frames");
+  }
+}
+
+TEST(HttpHardening, APathStreamEndsWhenItsSceneIsDeleted) {
+  DaemonProcess d({"--quiet"});
+  ASSERT_TRUE(d.ok());
+  auto c = d.client();
+  ASSERT_EQ(c->Put("/v1/scenes/victim", read_file(std::string(AREALIGHT_SHARED_SCENES) +
+                                                  "/cornell-box-original/CornellBox-Original.glb"),
+                   "model/gltf-binary")
+                ->status,
+            201);
+  auto p = c->Post("/v1/scenes/victim/paths",
+                   R"({"keyframes":[{"time":0,"eye":[0,1,3],"target":[0,1,0]},)"
+                   R"({"time":100,"eye":[1,1,3],"target":[0,1,0]}]})",
+                   "application/json");
+  ASSERT_EQ(p->status, 201) << p->body;
+  const std::string stream = json::parse(p->body)["stream"];
+  int lines = 0;
+  bool deleted = false;
+  auto reader = d.client();
+  auto r = reader->Get((stream + "?size=8x8&format=ndjson&frames=2000&vpls=4").c_str(),
+                       [&](const char* data, std::size_t n) {
+                         for (std::size_t i = 0; i < n; ++i) lines += data[i] == '\n';
+                         if (lines >= 2 && !deleted) {
+                           deleted = true;
+                           EXPECT_EQ(d.client()->Delete("/v1/scenes/victim")->status, 204);
+                         }
+                         return true;
+                       });
+  ASSERT_TRUE(r);
+  EXPECT_TRUE(deleted);
+  EXPECT_LT(lines, 2000) << "the stream went on rendering a deleted scene";
+}
+
+TEST(HttpHardening, OpenStreamsPerClientAreBounded) {
+  DaemonProcess d({"--quiet", "--max-client-streams", "1"});
+  ASSERT_TRUE(d.ok());
+  auto c = d.client();
+  auto s = c->Post("/v1/scenes/demo/sessions", R"({"width":8,"height":8})", "application/json");
+  ASSERT_EQ(s->status, 201);
+  const std::string stream = json::parse(s->body)["stream"];
+  std::atomic<bool> first_open{false}, second_done{false};
+  std::thread holder([&] {
+    auto h = d.client();
+    h->Get(stream.c_str(), [&](const char*, std::size_t) {
+      first_open = true;
+      while (!second_done) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      return false;  // then drop the stream
+    });
+    first_open = true;  // (or it failed: do not wait forever)
+  });
+  while (!first_open) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  // The first stream is still open: a second one from the same address is refused.
+  auto second = d.client()->Get(stream.c_str());
+  second_done = true;
+  holder.join();
+  ASSERT_TRUE(second);
+  EXPECT_EQ(second->status, 429);
+}
+
+TEST(HttpHardening, SlowClientsDoNotStarveHealth) {
+  DaemonProcess d({"--quiet", "--threads", "8"});
+  ASSERT_TRUE(d.ok());
+  std::vector<std::unique_ptr<Raw>> slow;
+  for (int i = 0; i < 8; ++i) {
+    slow.push_back(std::make_unique<Raw>(d.port()));
+    slow.back()->send_all("GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+  }
+  // They keep sending a header byte at a time, so no per-recv timeout ever fires.
+  std::atomic<bool> done{false};
+  std::thread dribble([&] {
+    while (!done) {
+      for (auto& s : slow) s->send_all("X");
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
+  });
+  auto r = d.client(60)->Get("/metrics");
+  done = true;
+  dribble.join();
+  ASSERT_TRUE(r) << "no answer while slow clients held the workers";
+  EXPECT_EQ(r->status, 200);
+}
+
+TEST(HttpHardening, SigtermEndsWithASlowUploadOpen) {
+  DaemonProcess d({"--quiet"});
+  ASSERT_TRUE(d.ok());
+  Raw raw(d.port());
+  raw.send_all("PUT /v1/scenes/slow HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: "
+               "model/gltf-binary\r\nContent-Length: 1000000\r\n\r\nglTF");
+  std::atomic<bool> done{false};
+  std::thread dribble([&] {
+    while (!done) {
+      raw.send_all("x");
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const int status = d.terminate(60);
+  done = true;
+  dribble.join();
+  EXPECT_EQ(status, 0) << "killed after 60 s";
+}
+
+TEST(HttpHardening, FrameCostIsBounded) {
+  auto c = shared_daemon().client();
+  auto r = c->Post("/v1/scenes/demo/render",
+                   R"({"width":1024,"height":1024,"settings":{"vpls":4096,"march_samples":64}})",
+                   "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 400);
+  EXPECT_NE(r->body.find("--max-frame-cost"), std::string::npos) << r->body;
+}
+
+TEST(HttpHardening, JsonBodiesMustSayApplicationJson) {
+  auto c = shared_daemon().client();
+  for (const char* path : {"/v1/scenes/demo/lights", "/v1/scenes/demo/paths"}) {
+    auto r = c->Post(path, R"({"position":[0,1,0],"size":[1,1]})", "text/plain");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 415) << path;
+    EXPECT_EQ(error_field(r), "Content-Type");
+  }
+}
+
+TEST(HttpHardening, ForeignHostHeadersAreRefused) {
+  Raw raw(shared_daemon().port());
+  raw.send_all("GET /v1/scenes HTTP/1.1\r\nHost: attacker.example\r\nConnection: close\r\n\r\n");
+  EXPECT_EQ(raw.status(), 421);
+  EXPECT_EQ(shared_daemon().client()->Get("/v1/scenes")->status, 200);
+}
+
+TEST(HttpHardening, GeneratedIdsAreUnguessable) {
+  auto c = shared_daemon().client();
+  const std::string glb = read_file(std::string(AREALIGHT_SHARED_SCENES) + "/cornell-box-original/CornellBox-Original.glb");
+  std::set<std::string> ids;
+  for (int i = 0; i < 2; ++i) {
+    auto r = c->Post("/v1/scenes", glb, "model/gltf-binary");
+    ASSERT_EQ(r->status, 201);
+    const std::string id = json::parse(r->body)["id"];
+    EXPECT_EQ(id.size(), 22u) << id;
+    ids.insert(id);
+    auto p = c->Post(("/v1/scenes/" + id + "/paths").c_str(),
+                     R"({"keyframes":[{"time":0,"eye":[0,1,3],"target":[0,1,0]},)"
+                     R"({"time":1,"eye":[1,1,3],"target":[0,1,0]}]})",
+                     "application/json");
+    ASSERT_EQ(p->status, 201);
+    ids.insert(json::parse(p->body)["id"].get<std::string>());
+    c->Delete(("/v1/scenes/" + id).c_str());
+  }
+  EXPECT_EQ(ids.size(), 4u);
+  for (const std::string& id : ids) EXPECT_GE(id.size(), 22u) << id;
+}
+
+// The daemon's own exit status and stderr for a start that must fail.
+std::pair<int, std::string> start_fails(const std::string& args) {
+  const std::string log = std::string(AREALIGHT_BINARY_DIR) + "/tests/start_fails.log";
+  // One that starts after all is stopped after 20 s (timeout's status 124).
+  const std::string cmd = "timeout 20 " AREALIGHT_BINARY_DIR "/server/arealightd --port 0 " + args +
+                          " >/dev/null 2>'" + log + "' </dev/null";
+  const int s = std::system(cmd.c_str());
+  return {WIFEXITED(s) ? WEXITSTATUS(s) : -1, read_file(log)};
+}
+
+TEST(HttpHardening, NoTokenOnANonLoopbackAddressRefusesToStart) {
+  auto [status, log] = start_fails("--host 0.0.0.0 --quiet");
+  EXPECT_EQ(status, 2) << log;
+  EXPECT_NE(log.find("--insecure"), std::string::npos) << log;
+}
+
+TEST(HttpHardening, TheTokenComesFromTheEnvironmentOrAFile) {
+  const std::string file = std::string(AREALIGHT_BINARY_DIR) + "/tests/token.txt";
+  std::ofstream(file) << "from-a-file\n";
+  DaemonProcess d({"--quiet", "--token-file", file});
+  ASSERT_TRUE(d.ok());
+  auto c = d.client();
+  EXPECT_EQ(c->Get("/v1/scenes")->status, 401);
+  c->set_bearer_token_auth("from-a-file");
+  EXPECT_EQ(c->Get("/v1/scenes")->status, 200);
+
+  setenv("AREALIGHT_TOKEN", "from-the-env", 1);
+  DaemonProcess e({"--quiet"});
+  unsetenv("AREALIGHT_TOKEN");
+  ASSERT_TRUE(e.ok());
+  auto ce = e.client();
+  EXPECT_EQ(ce->Get("/v1/scenes")->status, 401);
+  ce->set_bearer_token_auth("from-the-env");
+  EXPECT_EQ(ce->Get("/v1/scenes")->status, 200);
+}
+
+}  // namespace
+}  // namespace arealight::test
