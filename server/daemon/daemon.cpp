@@ -353,6 +353,13 @@ void Daemon::install_routes() {
   }
 }
 
+void Daemon::check_workers() const {
+  if (server_->nearly_full()) {
+    throw ApiError(429, "workers_busy",
+                   "every HTTP worker but those kept for health and metrics is busy; retry later");
+  }
+}
+
 std::shared_ptr<RenderJob> Daemon::submit_frame(const std::shared_ptr<SceneEntry>& entry,
                                                 const Camera& camera,
                                                 const RenderSettings& settings, double time, int fd,

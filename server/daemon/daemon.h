@@ -23,6 +23,8 @@ struct Response;
 
 namespace arealight::daemon {
 
+class GuardedServer;
+
 // Path parameters by the names the route's pattern gives them ("{id}" -> "id").
 using PathParams = std::map<std::string, std::string>;
 
@@ -76,6 +78,9 @@ class Daemon {
   // Counts an open stream of `client`; throws 429 past --max-streams or --max-client-streams.
   void open_stream(const std::string& client);
   void close_stream(const std::string& client);
+  // Throws 429 when the workers left are the ones kept for quick requests (health, metrics):
+  // a render or a stream would hold one for a long time.
+  void check_workers() const;
   void add_cors_headers(const httplib::Request& req, httplib::Response& res) const;
   std::shared_ptr<SceneEntry> store_scene(const std::string& id, const httplib::Request& req,
                                           bool& replaced);
@@ -90,7 +95,7 @@ class Daemon {
   double uptime_s() const;
 
   Options options_;
-  std::unique_ptr<httplib::Server> server_;
+  std::unique_ptr<GuardedServer> server_;
   RenderQueue queue_;
   SceneStore store_;
   Metrics metrics_;

@@ -29,6 +29,8 @@ class GuardedServer : public httplib::Server {
       : limits_(limits), stopping_(stopping) {}
 
   int busy() const { return busy_.load(); }
+  // True when only the reserved workers are left.
+  bool nearly_full() const { return busy_.load() > limits_.threads - limits_.reserve; }
   std::size_t refused_headers() const { return refused_headers_.load(); }
   std::size_t timed_out() const { return timed_out_.load(); }
 

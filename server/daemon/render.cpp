@@ -32,6 +32,7 @@ void Daemon::render(const httplib::Request& req, httplib::Response& res, const P
     camera = resolve_camera(entry->scene, request.camera,
                             float(request.settings.width) / float(request.settings.height));
   }
+  check_workers();
   const int fd = connection_socket(req);
   auto job = submit_frame(entry, camera, request.settings, request.time, fd, false);
   if (!job || !await_frame(*job, fd)) {

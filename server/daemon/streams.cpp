@@ -95,6 +95,7 @@ json session_json(const SceneEntry& e, Session& s, const Camera& cam) {
 }  // namespace
 
 void Daemon::open_stream(const std::string& client) {
+  check_workers();
   std::lock_guard lock(streams_mu_);
   if (open_streams_ >= options_.max_streams) {
     throw ApiError(429, "too_many_streams",

@@ -1,0 +1,44 @@
+// libFuzzer: every JSON request body reader — render and session bodies (parse_frame_request,
+// with and without `format`), camera paths (parse_path) — on the demo scene, as the daemon runs
+// them. ApiError and json exceptions are the expected answers (400); anything else is a bug.
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "renderer/scene/demo.h"
+#include "server/daemon/api.h"
+#include "server/daemon/frame_request.h"
+
+using namespace arealight::daemon;
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  static const arealight::Scene scene = arealight::make_demo_scene();
+  static const Options options;
+  const std::string body(reinterpret_cast<const char*>(data), size);
+  json j;
+  try {
+    j = parse_json_object(body);
+  } catch (const ApiError&) {
+    return 0;
+  }
+  try {
+    arealight::ImageFormat format = arealight::ImageFormat::png;
+    const FrameRequest r = parse_frame_request(j, FrameRequest{}, options, &format);
+    resolve_camera(scene, r.camera, float(r.settings.width) / float(r.settings.height));
+  } catch (const ApiError&) {
+  } catch (const json::exception&) {
+  }
+  try {
+    FrameRequest base;
+    base.settings.width = base.settings.height = 256;
+    parse_frame_request(j, base, options, nullptr);
+  } catch (const ApiError&) {
+  } catch (const json::exception&) {
+  }
+  try {
+    parse_path(j, scene);
+  } catch (const ApiError&) {
+  } catch (const json::exception&) {
+  }
+  return 0;
+}
