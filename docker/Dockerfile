@@ -1,6 +1,7 @@
 # arealightd in a Debian 12 image. Build from the repository root:
 #   docker build -f docker/Dockerfile -t arealight .
-#   docker run --rm -p 8080:8080 arealight                       # llvmpipe (CPU)
+#   docker run --rm -e AREALIGHT_TOKEN=... -p 8080:8080 arealight  # llvmpipe (CPU); 0.0.0.0
+#                                                                  # needs a token or --insecure
 #   docker run --rm --gpus all -e NVIDIA_DRIVER_CAPABILITIES=graphics,compute,utility \
 #              -p 8080:8080 arealight                            # NVIDIA EGL device platform
 FROM debian:12
