@@ -184,16 +184,26 @@ bool Daemon::host_allowed(const httplib::Request& req) const {
 }
 
 bool Daemon::authorized(const httplib::Request& req) const {
-  if (options_.token.empty()) return true;
+  SceneStore::set_principal("");
+  if (options_.token.empty() && options_.tokens.empty()) return true;
+  std::string given;
   const std::string h = req.get_header_value("Authorization");
   const std::string prefix = "Bearer ";
   if (h.size() > prefix.size() && h.compare(0, prefix.size(), prefix) == 0) {
-    return equal_constant_time(h.substr(prefix.size()), options_.token);
+    given = h.substr(prefix.size());
+  } else if (is_stream_get(req) && req.has_param("access_token")) {
+    // A plain <img> cannot send headers: a stream may carry the token in the query instead (only
+    // a stream: elsewhere a URL token leaks into logs and histories for nothing).
+    given = req.get_param_value("access_token");
+  } else {
+    return false;
   }
-  // A plain <img> cannot send headers: a stream may carry the token in the query instead (only a
-  // stream: elsewhere a URL token leaks into logs and histories for nothing).
-  if (is_stream_get(req) && req.has_param("access_token")) {
-    return equal_constant_time(req.get_param_value("access_token"), options_.token);
+  if (!options_.token.empty() && equal_constant_time(given, options_.token)) return true;
+  for (const std::string& t : options_.tokens) {
+    if (equal_constant_time(given, t)) {
+      SceneStore::set_principal(t);  // this worker serves that client until the next request
+      return true;
+    }
   }
   return false;
 }
@@ -224,6 +234,7 @@ void Daemon::install_routes() {
   svr.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
     tl_start = Clock::now();
     tl_route = nullptr;
+    SceneStore::set_principal("");
     add_cors_headers(req, res);
     if (req.method == "OPTIONS" && !options_.cors.empty()) {
       res.status = 204;

@@ -47,6 +47,8 @@ std::string usage() {
          "  --token T             bearer token required on every route but /v1/health\n"
          "                        (visible in ps: prefer --token-file or AREALIGHT_TOKEN)\n"
          "  --token-file PATH     read the token from a file (its first line)\n"
+         "  --tokens PATH         several tokens, one a line: each reads, renders and deletes\n"
+         "                        only the scenes it created (and the built-in demo)\n"
          "  --insecure            allow no token on a non-loopback --host\n"
          "  --cors ORIGIN...      allow these browser origins (\"*\" for any)\n"
          "  --quiet               no per-request log lines\n";
@@ -128,6 +130,18 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
       }
       while (!out.token.empty() && (out.token.back() == '\r' || out.token.back() == ' '))
         out.token.pop_back();
+    } else if (arg == "--tokens") {
+      if (!value(v)) return false;
+      std::ifstream in(v);
+      std::string line;
+      while (in && std::getline(in, line)) {
+        while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+        if (!line.empty() && line[0] != '#') out.tokens.push_back(line);
+      }
+      if (out.tokens.empty()) {
+        error = "--tokens: no token in '" + v + "'";
+        return false;
+      }
     } else if (arg == "--token") {
       if (!value(out.token)) return false;
       if (out.token.empty()) {
@@ -157,7 +171,7 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
     error = "--max-streams must be below --threads, so requests still find a worker";
     return false;
   }
-  if (out.token.empty() && !out.insecure && !is_loopback(out.host)) {
+  if (out.token.empty() && out.tokens.empty() && !out.insecure && !is_loopback(out.host)) {
     error = "--host " + out.host +
             " is not a loopback address: give a token (--token-file, AREALIGHT_TOKEN) or "
             "--insecure";

@@ -24,6 +24,7 @@ struct Options {
   int max_header_kb = 16;      // request line plus headers
   std::vector<std::string> hosts;  // Host header values accepted; empty: the listen address,
                                    // localhost and 127.0.0.1 (with the port)
+  std::vector<std::string> tokens;  // --tokens FILE: each token owns the scenes it creates
   bool insecure = false;       // allow no token on a non-loopback address
   std::size_t max_scenes_mb = 2048;  // scenes plus their GPU copies, LRU evicted beyond it
   int queue = 16;                    // render jobs waiting; more answer 429

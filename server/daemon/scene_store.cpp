@@ -53,9 +53,19 @@ void SceneEntry::recount_locked() {
   cpu_bytes = n;
 }
 
+namespace {
+thread_local std::string tl_principal;
+
+bool visible(const SceneEntry& e) { return e.owner.empty() || e.owner == tl_principal; }
+}  // namespace
+
+void SceneStore::set_principal(const std::string& owner) { tl_principal = owner; }
+const std::string& SceneStore::principal() { return tl_principal; }
+
 std::shared_ptr<SceneEntry> SceneStore::put(const std::string& id, Scene scene, bool& replaced) {
   auto entry = std::make_shared<SceneEntry>();
   entry->id = id;
+  entry->owner = tl_principal;
   entry->scene = std::move(scene);
   entry->recount_locked();
   if (entry->cpu_bytes > budget_) {
@@ -69,6 +79,9 @@ std::shared_ptr<SceneEntry> SceneStore::put(const std::string& id, Scene scene, 
   entry->last_used = ++clock_;
   auto it = scenes_.find(id);
   replaced = it != scenes_.end();
+  if (replaced && !visible(*it->second)) {
+    throw ApiError(409, "conflict", "the scene id '" + id + "' is taken", "id");
+  }
   if (replaced) {
     it->second->dropped = true;
     it->second = entry;
@@ -91,8 +104,8 @@ std::string SceneStore::new_id() {
 std::shared_ptr<SceneEntry> SceneStore::get(const std::string& id) {
   std::lock_guard lock(mu_);
   auto it = scenes_.find(id);
-  if (it == scenes_.end()) {
-    if (evicted_.count(id)) {
+  if (it == scenes_.end() || !visible(*it->second)) {
+    if (it == scenes_.end() && evicted_.count(id)) {
       throw ApiError(404, "evicted",
                      "scene '" + id +
                          "' was evicted to keep within the daemon's memory budget; upload it again",
@@ -107,7 +120,7 @@ std::shared_ptr<SceneEntry> SceneStore::get(const std::string& id) {
 bool SceneStore::remove(const std::string& id) {
   std::lock_guard lock(mu_);
   auto it = scenes_.find(id);
-  if (it == scenes_.end()) return false;
+  if (it == scenes_.end() || !visible(*it->second)) return false;
   it->second->dropped = true;
   scenes_.erase(it);
   return true;
@@ -116,7 +129,8 @@ bool SceneStore::remove(const std::string& id) {
 std::vector<std::shared_ptr<SceneEntry>> SceneStore::list() const {
   std::lock_guard lock(mu_);
   std::vector<std::shared_ptr<SceneEntry>> out;
-  for (const auto& [id, e] : scenes_) out.push_back(e);
+  for (const auto& [id, e] : scenes_)
+    if (visible(*e)) out.push_back(e);
   return out;
 }
 

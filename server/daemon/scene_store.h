@@ -64,6 +64,7 @@ struct Session {
 
 struct SceneEntry {
   std::string id;
+  std::string owner;      // the token that created it (--tokens); empty: everyone's
   std::uint64_t uid = 0;  // unique for the process' life: keys the render thread's GPU copies
   // Guards the scene and the maps below: HTTP threads change lights, the render thread reads.
   std::mutex mu;
@@ -89,6 +90,11 @@ std::string random_id();
 
 class SceneStore {
  public:
+  // The client the calling thread serves (its --tokens token; empty without --tokens). Scenes
+  // owned by another client are invisible to it: 404 as if absent.
+  static void set_principal(const std::string& owner);
+  static const std::string& principal();
+
   explicit SceneStore(std::size_t budget_bytes) : budget_(budget_bytes) {}
 
   // Adds or replaces `id`. Throws ApiError 413 when the scene alone exceeds the budget.

@@ -435,5 +435,30 @@ TEST(HttpHardening, TheTokenComesFromTheEnvironmentOrAFile) {
   EXPECT_EQ(ce->Get("/v1/scenes")->status, 200);
 }
 
+TEST(HttpHardening, WithTokensEachClientSeesOnlyItsOwnScenes) {
+  const std::string file = std::string(AREALIGHT_BINARY_DIR) + "/tests/tokens.txt";
+  std::ofstream(file) << "# one token a line\nalice-token\nbob-token\n";
+  DaemonProcess d({"--quiet", "--tokens", file});
+  ASSERT_TRUE(d.ok());
+  auto alice = d.client(), bob = d.client();
+  alice->set_bearer_token_auth("alice-token");
+  bob->set_bearer_token_auth("bob-token");
+  const std::string glb =
+      read_file(std::string(AREALIGHT_SHARED_SCENES) + "/cornell-box-original/CornellBox-Original.glb");
+  auto made = alice->Post("/v1/scenes", glb, "model/gltf-binary");
+  ASSERT_EQ(made->status, 201);
+  const std::string id = json::parse(made->body)["id"];
+  const std::string path = "/v1/scenes/" + id;
+  EXPECT_EQ(alice->Get(path.c_str())->status, 200);
+  EXPECT_EQ(bob->Get(path.c_str())->status, 404);
+  EXPECT_EQ(bob->Post((path + "/render").c_str(), "{}", "application/json")->status, 404);
+  EXPECT_EQ(bob->Delete(path.c_str())->status, 404);
+  EXPECT_EQ(bob->Put(path.c_str(), glb, "model/gltf-binary")->status, 409);
+  for (const auto& s : json::parse(bob->Get("/v1/scenes")->body)["scenes"])
+    EXPECT_NE(s["id"], id) << "listed to another client";
+  EXPECT_EQ(bob->Get("/v1/scenes/demo")->status, 200) << "the built-in scene is everyone's";
+  EXPECT_EQ(alice->Delete(path.c_str())->status, 204);
+}
+
 }  // namespace
 }  // namespace arealight::test
