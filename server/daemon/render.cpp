@@ -28,7 +28,7 @@ void Daemon::render(const httplib::Request& req, httplib::Response& res, const P
       parse_frame_request(parse_json_body(req), FrameRequest{}, options_, &format);
   Camera camera;
   {
-    std::lock_guard lock(entry->mu);
+    std::shared_lock lock(entry->mu);
     camera = resolve_camera(entry->scene, request.camera,
                             float(request.settings.width) / float(request.settings.height));
   }

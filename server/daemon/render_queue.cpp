@@ -202,6 +202,7 @@ void RenderQueue::render(RenderJob& job) {
   SceneEntry& entry = *job.scene;
   bool uploaded = false;
   {
+    // Swapping in a video's frame writes the scene: exclusive, briefly.
     std::lock_guard lock(entry.mu);
     // A video on a light texture shows the frame of the job's scene time.
     for (auto& [texture, video] : entry.videos) {
@@ -217,6 +218,10 @@ void RenderQueue::render(RenderJob& job) {
         video.shown = frame;
       }
     }
+  }
+  {
+    // The frame only reads the scene: shared, so metadata answers need not wait for it.
+    std::shared_lock lock(entry.mu);
     Gpu::Copy& copy = gpu_->copies[entry.uid];
     if (!copy.gpu || copy.geometry_version != entry.geometry_version) {
       copy.gpu.reset();  // free the old copy before building the new one

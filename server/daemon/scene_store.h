@@ -11,6 +11,7 @@
 #include <mutex>
 #include <optional>
 #include <set>
+#include <shared_mutex>
 #include <string>
 #include <vector>
 
@@ -66,8 +67,9 @@ struct SceneEntry {
   std::string id;
   std::string owner;      // the token that created it (--tokens); empty: everyone's
   std::uint64_t uid = 0;  // unique for the process' life: keys the render thread's GPU copies
-  // Guards the scene and the maps below: HTTP threads change lights, the render thread reads.
-  std::mutex mu;
+  // Guards the scene and the maps below: HTTP threads change lights (exclusive), the render
+  // thread's frame and metadata answers read (shared), so a long frame does not hold up GETs.
+  std::shared_mutex mu;
   Scene scene;
   // Bumped when geometry or materials change (the GPU copy is rebuilt).
   std::uint64_t geometry_version = 1;

@@ -65,7 +65,7 @@ json light_json(const Scene& scene, const std::map<int, VideoTexture>& videos, s
 }
 
 json scene_json(SceneEntry& e) {
-  std::lock_guard lock(e.mu);
+  std::shared_lock lock(e.mu);
   const Scene& s = e.scene;
   json lights = json::array();
   for (std::size_t i = 0; i < s.lights.size(); ++i) lights.push_back(light_json(s, e.videos, i));
@@ -250,7 +250,7 @@ void Daemon::delete_scene(const httplib::Request&, httplib::Response& res, const
 
 void Daemon::list_lights(const httplib::Request&, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  std::lock_guard lock(e->mu);
+  std::shared_lock lock(e->mu);
   json lights = json::array();
   for (std::size_t i = 0; i < e->scene.lights.size(); ++i)
     lights.push_back(light_json(e->scene, e->videos, i));

@@ -435,6 +435,38 @@ TEST(HttpHardening, TheTokenComesFromTheEnvironmentOrAFile) {
   EXPECT_EQ(ce->Get("/v1/scenes")->status, 200);
 }
 
+// The frame holds the scene for reading only: its metadata answers while the frame runs. Order,
+// not time, is asserted: the GET is sent once the frame is running and must come back first.
+TEST(HttpHardening, SceneMetadataAnswersDuringALongFrame) {
+  DaemonProcess d({"--quiet"});
+  ASSERT_TRUE(d.ok());
+  std::atomic<int> order{0};
+  int render_done = 0;
+  std::thread render([&] {
+    auto r = d.client(600)->Post(
+        "/v1/scenes/demo/render",
+        R"({"width":512,"height":512,"settings":{"mode":"full","vpls":256,"march_samples":16}})",
+        "application/json");
+    render_done = ++order;
+    EXPECT_EQ(r->status, 200);
+  });
+  // Wait until the render thread is on it (the queue is empty and a frame is in flight).
+  auto c = d.client();
+  for (int i = 0; i < 200; ++i) {
+    const std::string m = c->Get("/metrics")->body;
+    if (m.find("\narealight_queue_depth 0") != std::string::npos && i > 10) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  auto g = c->Get("/v1/scenes/demo");
+  const int get_done = ++order;
+  auto l = c->Get("/v1/scenes/demo/lights");
+  render.join();
+  ASSERT_TRUE(g);
+  EXPECT_EQ(g->status, 200);
+  EXPECT_EQ(l->status, 200);
+  EXPECT_LT(get_done, render_done) << "the scene's GET waited for the frame";
+}
+
 TEST(HttpHardening, WithTokensEachClientSeesOnlyItsOwnScenes) {
   const std::string file = std::string(AREALIGHT_BINARY_DIR) + "/tests/tokens.txt";
   std::ofstream(file) << "# one token a line\nalice-token\nbob-token\n";
