@@ -155,8 +155,8 @@ bool GuardedServer::process_and_close_socket(socket_t sock) {
     const bool busy = busy_.load() > limits_.threads - limits_.reserve;
     // A new connection has the request timeout to start; a kept-alive one the keep-alive timeout,
     // and none at all when the workers are nearly all held.
-    const int wait_ms = n == 0 ? (busy ? limits_.busy_header_timeout_s : limits_.request_timeout_s) *
-                                     1000
+    const int first_s = std::min(limits_.request_timeout_s, limits_.first_byte_timeout_s);
+    const int wait_ms = n == 0 ? (busy ? limits_.busy_header_timeout_s : first_s) * 1000
                                : (busy ? 0 : limits_.keep_alive_timeout_s * 1000);
     if (!strm.wait_for_request(wait_ms)) break;
     strm.begin_request(busy);

@@ -17,6 +17,7 @@ struct ConnectionLimits {
   int request_timeout_s = 30;               // to receive one whole request
   int busy_header_timeout_s = 2;            // for the headers, when few workers are free
   int keep_alive_timeout_s = 2;
+  int first_byte_timeout_s = 10;            // a new connection that sends nothing
   int read_slice_ms = 250;                  // how often a blocked read looks at `stopping`
   int write_timeout_s = 10;
   int threads = 64;
