@@ -122,6 +122,27 @@ TEST(HttpHardening, OnlyMp4MovWebmVideosOpenAndNothingNamedInThem) {
   EXPECT_EQ(ok->status, 200) << ok->body;
 }
 
+// Decoded from memory by libavcodec: MOV and WebM open, and B-frames keep every frame.
+TEST(HttpHardening, MovWithBFramesAndWebmDecodeEveryFrame) {
+  const std::string dir = std::string(AREALIGHT_BINARY_DIR) + "/tests/";
+  const std::string mov = dir + "bframes.mov", webm = dir + "clip.webm";
+  const std::string src = "-f lavfi -i color=c=red:size=32x32:rate=8:duration=1 ";
+  if (std::system(("ffmpeg -loglevel error -y " + src + "-c:v libx264 -bf 2 '" + mov +
+                   "' 2>/dev/null && ffmpeg -loglevel error -y " + src + "-c:v libvpx '" + webm +
+                   "' 2>/dev/null")
+                      .c_str()) != 0)
+    GTEST_SKIP() << "no ffmpeg with libx264 and libvpx";
+  DaemonProcess d({"--quiet"});
+  ASSERT_TRUE(d.ok());
+  auto c = d.client();
+  for (const auto& [file, type] : {std::pair{mov, "video/quicktime"}, std::pair{webm, "video/webm"}}) {
+    auto r = c->Put("/v1/scenes/demo/lights/screen/texture", read_file(file), type);
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 200) << type << ": " << r->body;
+    EXPECT_EQ(json::parse(r->body)["texture"]["video"]["frames"], 8) << type;
+  }
+}
+
 TEST(HttpHardening, VideoFramesCountAgainstTheSceneBudget) {
   // 40 frames of 512x512 RGBA are 40 MiB decoded, from a file of a few KB.
   const std::string mp4 = std::string(AREALIGHT_BINARY_DIR) + "/tests/big_frames.mp4";
