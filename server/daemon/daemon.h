@@ -6,6 +6,7 @@
 #include <chrono>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,8 @@ struct Response;
 }  // namespace httplib
 
 namespace arealight::daemon {
+
+class GuardedServer;
 
 // Path parameters by the names the route's pattern gives them ("{id}" -> "id").
 using PathParams = std::map<std::string, std::string>;
@@ -78,6 +81,13 @@ class Daemon {
  private:
   void install_routes();
   bool authorized(const httplib::Request& req) const;
+  bool host_allowed(const httplib::Request& req) const;
+  // Counts an open stream of `client`; throws 429 past --max-streams or --max-client-streams.
+  void open_stream(const std::string& client);
+  void close_stream(const std::string& client);
+  // Throws 429 when the workers left are the ones kept for quick requests (health, metrics):
+  // a render or a stream would hold one for a long time.
+  void check_workers() const;
   void add_cors_headers(const httplib::Request& req, httplib::Response& res) const;
   std::shared_ptr<SceneEntry> store_scene(const std::string& id, const httplib::Request& req,
                                           bool& replaced);
@@ -93,12 +103,14 @@ class Daemon {
   std::string web_dir() const;
 
   Options options_;
-  std::unique_ptr<httplib::Server> server_;
+  std::unique_ptr<GuardedServer> server_;
   RenderQueue queue_;
   SceneStore store_;
   Metrics metrics_;
   std::atomic<bool> stopping_{false};
   std::atomic<int> open_streams_{0};
+  std::mutex streams_mu_;
+  std::map<std::string, int> client_streams_;  // open streams by client address
   std::chrono::steady_clock::time_point started_;
 };
 

@@ -1,8 +1,40 @@
 #include "server/daemon/scene_store.h"
 
+#include <sys/random.h>
+
+#include <cerrno>
+#include <stdexcept>
+
 #include "server/daemon/api.h"
 
 namespace arealight::daemon {
+
+std::string random_id() {
+  // 16 bytes from the kernel's CSPRNG, base64url without padding: 22 characters, URL-safe.
+  unsigned char bytes[16];
+  for (std::size_t got = 0; got < sizeof bytes;) {
+    const ssize_t n = getrandom(bytes + got, sizeof bytes - got, 0);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error("getrandom failed");
+    }
+    got += std::size_t(n);
+  }
+  static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
+  std::string id;
+  std::uint32_t acc = 0;
+  int bits = 0;
+  for (unsigned char b : bytes) {
+    acc = (acc << 8) | b;
+    bits += 8;
+    while (bits >= 6) {
+      bits -= 6;
+      id += kAlphabet[(acc >> bits) & 63];
+    }
+  }
+  if (bits > 0) id += kAlphabet[(acc << (6 - bits)) & 63];
+  return id;
+}
 
 std::size_t VideoTexture::bytes() const {
   std::size_t n = 0;
@@ -13,12 +45,27 @@ std::size_t VideoTexture::bytes() const {
 void SceneEntry::recount_locked() {
   std::size_t n = scene.byte_size();
   for (const auto& [index, video] : videos) n += video.bytes();
+  for (const auto& [pid, path] : paths) {
+    n += sizeof(PathEntry) + pid.size();
+    if (path.keys) n += path.keys->keys().size() * sizeof(CameraKeyframe);
+  }
+  n += sessions.size() * (sizeof(Session) + 64);
   cpu_bytes = n;
 }
+
+namespace {
+thread_local std::string tl_principal;
+
+bool visible(const SceneEntry& e) { return e.owner.empty() || e.owner == tl_principal; }
+}  // namespace
+
+void SceneStore::set_principal(const std::string& owner) { tl_principal = owner; }
+const std::string& SceneStore::principal() { return tl_principal; }
 
 std::shared_ptr<SceneEntry> SceneStore::put(const std::string& id, Scene scene, bool& replaced) {
   auto entry = std::make_shared<SceneEntry>();
   entry->id = id;
+  entry->owner = tl_principal;
   entry->scene = std::move(scene);
   entry->recount_locked();
   if (entry->cpu_bytes > budget_) {
@@ -32,6 +79,9 @@ std::shared_ptr<SceneEntry> SceneStore::put(const std::string& id, Scene scene, 
   entry->last_used = ++clock_;
   auto it = scenes_.find(id);
   replaced = it != scenes_.end();
+  if (replaced && !visible(*it->second)) {
+    throw ApiError(409, "conflict", "the scene id '" + id + "' is taken", "id");
+  }
   if (replaced) {
     it->second->dropped = true;
     it->second = entry;
@@ -46,9 +96,7 @@ std::shared_ptr<SceneEntry> SceneStore::put(const std::string& id, Scene scene, 
 std::string SceneStore::new_id() {
   std::lock_guard lock(mu_);
   for (;;) {
-    // Appending (not "s" + ...) dodges GCC 12's false -Wrestrict on literal + string at -O3.
-    std::string id = "s";
-    id += std::to_string(next_id_++);
+    std::string id = random_id();
     if (!scenes_.count(id) && !evicted_.count(id)) return id;
   }
 }
@@ -56,8 +104,8 @@ std::string SceneStore::new_id() {
 std::shared_ptr<SceneEntry> SceneStore::get(const std::string& id) {
   std::lock_guard lock(mu_);
   auto it = scenes_.find(id);
-  if (it == scenes_.end()) {
-    if (evicted_.count(id)) {
+  if (it == scenes_.end() || !visible(*it->second)) {
+    if (it == scenes_.end() && evicted_.count(id)) {
       throw ApiError(404, "evicted",
                      "scene '" + id +
                          "' was evicted to keep within the daemon's memory budget; upload it again",
@@ -72,7 +120,7 @@ std::shared_ptr<SceneEntry> SceneStore::get(const std::string& id) {
 bool SceneStore::remove(const std::string& id) {
   std::lock_guard lock(mu_);
   auto it = scenes_.find(id);
-  if (it == scenes_.end()) return false;
+  if (it == scenes_.end() || !visible(*it->second)) return false;
   it->second->dropped = true;
   scenes_.erase(it);
   return true;
@@ -81,7 +129,8 @@ bool SceneStore::remove(const std::string& id) {
 std::vector<std::shared_ptr<SceneEntry>> SceneStore::list() const {
   std::lock_guard lock(mu_);
   std::vector<std::shared_ptr<SceneEntry>> out;
-  for (const auto& [id, e] : scenes_) out.push_back(e);
+  for (const auto& [id, e] : scenes_)
+    if (visible(*e)) out.push_back(e);
   return out;
 }
 
@@ -107,6 +156,17 @@ void SceneStore::evict_locked(const std::string& keep) {
     evicted_.insert(victim->first);
     scenes_.erase(victim);
     ++evictions_;
+  }
+}
+
+void SceneStore::check_fits(const SceneEntry& e, std::size_t extra) const {
+  const std::size_t need = e.cpu_bytes + e.gpu_bytes + extra;
+  if (need > budget_) {
+    throw ApiError(413, "payload_too_large",
+                   "the scene would need " + std::to_string(need >> 20) +
+                       " MB, more than the daemon's --max-scenes-mb budget of " +
+                       std::to_string(budget_ >> 20) + " MB",
+                   "");
   }
 }
 

@@ -11,6 +11,7 @@
 #include <mutex>
 #include <optional>
 #include <set>
+#include <shared_mutex>
 #include <string>
 #include <vector>
 
@@ -66,17 +67,17 @@ struct Session {
 
 struct SceneEntry {
   std::string id;
+  std::string owner;      // the token that created it (--tokens); empty: everyone's
   std::uint64_t uid = 0;  // unique for the process' life: keys the render thread's GPU copies
-  // Guards the scene and the maps below: HTTP threads change lights, the render thread reads.
-  std::mutex mu;
+  // Guards the scene and the maps below: HTTP threads change lights (exclusive), the render
+  // thread's frame and metadata answers read (shared), so a long frame does not hold up GETs.
+  std::shared_mutex mu;
   Scene scene;
   // Bumped when geometry or materials change (the GPU copy is rebuilt).
   std::uint64_t geometry_version = 1;
   std::map<int, VideoTexture> videos;  // by texture index
   std::map<std::string, PathEntry> paths;
   std::map<std::string, std::shared_ptr<Session>> sessions;
-  int next_path = 1;
-  int next_session = 1;
   // Bumped on every change a frame would show (textures, lights): live sessions re-render.
   std::atomic<std::uint64_t> content_version{1};
   std::atomic<std::size_t> cpu_bytes{0};
@@ -91,8 +92,16 @@ struct SceneEntry {
   void recount_locked();
 };
 
+// 22 URL-safe characters from 16 random bytes (getrandom): scene, path and session ids.
+std::string random_id();
+
 class SceneStore {
  public:
+  // The client the calling thread serves (its --tokens token; empty without --tokens). Scenes
+  // owned by another client are invisible to it: 404 as if absent.
+  static void set_principal(const std::string& owner);
+  static const std::string& principal();
+
   explicit SceneStore(std::size_t budget_bytes) : budget_(budget_bytes) {}
 
   // Adds or replaces `id`. Throws ApiError 413 when the scene alone exceeds the budget.
@@ -106,6 +115,9 @@ class SceneStore {
   // Evicts least recently used scenes (never `keep`) until the budget holds.
   void enforce_budget(const std::string& keep);
 
+  // Throws ApiError 413 when `e` with `extra` more bytes would exceed the budget on its own.
+  void check_fits(const SceneEntry& e, std::size_t extra) const;
+  std::size_t budget() const { return budget_; }
   std::size_t bytes_held() const;
   std::size_t count() const;
   std::size_t evictions() const { return evictions_.load(); }
@@ -118,7 +130,6 @@ class SceneStore {
   std::set<std::string> evicted_;
   std::uint64_t clock_ = 0;
   std::uint64_t next_uid_ = 1;
-  std::uint64_t next_id_ = 1;
   std::atomic<std::size_t> evictions_{0};
 };
 

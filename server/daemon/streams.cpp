@@ -41,12 +41,6 @@ std::string repeat_part(const std::vector<std::uint8_t>& jpeg, int index) {
   return out;
 }
 
-// An id like "p3". Appending dodges GCC 12's false -Wrestrict on "literal" + string at -O3.
-std::string prefixed(const char* prefix, int n) {
-  std::string s = prefix;
-  s += std::to_string(n);
-  return s;
-}
 
 double query_number(const httplib::Request& req, const char* key, double def, double lo,
                     double hi) {
@@ -187,17 +181,52 @@ json session_json(const SceneEntry& e, Session& s, const Camera& cam) {
 
 }  // namespace
 
+void Daemon::open_stream(const std::string& client) {
+  check_workers();
+  std::lock_guard lock(streams_mu_);
+  if (open_streams_ >= options_.max_streams) {
+    throw ApiError(429, "too_many_streams",
+                   "the daemon has " + std::to_string(open_streams_.load()) +
+                       " open streams, its --max-streams",
+                   "");
+  }
+  int& mine = client_streams_[client];
+  if (mine >= options_.max_client_streams) {
+    throw ApiError(429, "too_many_streams",
+                   "this client has " + std::to_string(mine) +
+                       " open streams, the daemon's --max-client-streams",
+                   "");
+  }
+  ++mine;
+  ++open_streams_;
+}
+
+void Daemon::close_stream(const std::string& client) {
+  std::lock_guard lock(streams_mu_);
+  auto it = client_streams_.find(client);
+  if (it != client_streams_.end() && --it->second <= 0) client_streams_.erase(it);
+  --open_streams_;
+}
+
 void Daemon::create_path(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  const json body = parse_json_object(req.body);
+  const json body = parse_json_body(req);
   json out;
   {
     std::lock_guard lock(e->mu);
+    if (int(e->paths.size()) >= options_.max_paths) {
+      throw ApiError(429, "too_many_paths",
+                     "the scene has " + std::to_string(e->paths.size()) +
+                         " camera paths, this daemon's --max-paths",
+                     "");
+    }
     PathEntry path = parse_path(body, e->scene);
-    path.id = prefixed("p", e->next_path++);
+    path.id = random_id();
     out = path_json(*e, path);
     e->paths[path.id] = std::move(path);
+    e->recount_locked();
   }
+  store_.enforce_budget(e->id);
   res.set_header("Location", out["stream"].get<std::string>());
   send_json(res, out, 201);
 }
@@ -230,8 +259,15 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
     path = it->second;
   }
   const double fps = query_number(req, "fps", 30.0, 0.001, 240.0);
-  const int natural = int(std::floor(double(path.duration) * fps + 1e-6)) + 1;
-  const int count = int(query_number(req, "frames", natural, 1, 100000));
+  // The path's own length at this rate, computed in double so a path ending at 1e30 cannot
+  // overflow; it is held to the same cap as frames= itself.
+  constexpr double kMaxFrames = 100000;
+  const double natural = std::floor(double(path.duration) * fps + 1e-6) + 1.0;
+  if (!(natural <= kMaxFrames) && !req.has_param("frames")) {
+    bad_request("frames", "the path lasts " + std::to_string(natural) + " frames at this fps, " +
+                              "more than 100000: ask for fewer with frames= or a lower fps");
+  }
+  const int count = int(query_number(req, "frames", std::min(natural, kMaxFrames), 1, kMaxFrames));
   const int quality = int(query_number(req, "quality", 90, 1, 100));
   const std::string format = req.has_param("format") ? req.get_param_value("format") : "mjpeg";
   if (format != "mjpeg" && format != "ndjson")
@@ -255,6 +291,11 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
     bool ndjson, images;
     std::shared_ptr<RenderJob> pending;  // the next frame renders while this one is encoded
   };
+  {
+    std::lock_guard lock(e->mu);
+    check_scene_vpls(request.settings, e->scene.lights.size(), options_);
+  }
+  open_stream(req.remote_addr);
   auto st = std::make_shared<State>(State{e, path, request.settings, fps, count, quality, 0,
                                           connection_socket(req), format == "ndjson", ndjson_images,
                                           nullptr});
@@ -269,7 +310,6 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
     const double t = st->path.start + index / st->fps;
     return submit_frame(st->entry, camera_at(t), st->settings, t, st->fd, true);
   };
-  ++open_streams_;
   res.set_header("Cache-Control", "no-cache, no-store");
   res.set_header("X-Frame-Count", std::to_string(count));
   const std::string type = st->ndjson
@@ -279,7 +319,9 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
       type,
       [this, st, submit](std::size_t, httplib::DataSink& sink) {
         try {
-          if (st->index >= st->count || stopping_) {
+          // A deleted, replaced or evicted scene ends its streams: nothing renders outside the
+          // budget.
+          if (st->index >= st->count || stopping_ || st->entry->dropped) {
             // After the last frame the close delimiter is already out.
             if (!st->ndjson && st->index < st->count) sink.os << close_after(st->index);
             sink.done();
@@ -288,7 +330,8 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
           auto job = st->pending ? st->pending : submit(st->index);
           st->pending.reset();
           if (!job || !await_frame(*job, st->fd)) return false;
-          if (st->index + 1 < st->count) st->pending = submit(st->index + 1);
+          if (st->index + 1 < st->count && !st->entry->dropped)
+            st->pending = submit(st->index + 1);
           const double t = st->path.start + st->index / st->fps;
           Encoded enc;
           if (!st->ndjson || st->images) enc = encode_jpeg(job->frame, st->quality);
@@ -303,9 +346,9 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
           return false;  // headers are gone: all that is left is to end the stream
         }
       },
-      [this, st](bool) {
+      [this, st, client = req.remote_addr](bool) {
         if (st->pending) st->pending->cancel = true;
-        --open_streams_;
+        close_stream(client);
       });
 }
 
@@ -314,7 +357,7 @@ void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
   auto e = store_.get(p.at("id"));
   FrameRequest base;
   base.settings.width = base.settings.height = 256;
-  json body = parse_json_object(req.body);
+  json body = parse_json_body(req);
   const int interactive = take_interactive_vpls(body, 0, options_);
   const FrameRequest request = parse_frame_request(body, base, options_, nullptr);
   auto s = std::make_shared<Session>();
@@ -325,10 +368,14 @@ void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
     std::lock_guard lock(e->mu);
     const Camera cam = resolve_camera(
         e->scene, request.camera, float(request.settings.width) / float(request.settings.height));
-    if (e->sessions.size() >= 256)
-      throw ApiError(429, "too_many_sessions", "the scene has 256 sessions");
-    s->id = prefixed("v", e->next_session++);
+    if (int(e->sessions.size()) >= options_.max_sessions) {
+      throw ApiError(429, "too_many_sessions",
+                     "the scene has " + std::to_string(e->sessions.size()) +
+                         " sessions, this daemon's --max-sessions");
+    }
+    s->id = random_id();
     e->sessions[s->id] = s;
+    e->recount_locked();
     out = session_json(*e, *s, cam);
   }
   res.set_header("Location", out["stream"].get<std::string>());
@@ -339,7 +386,7 @@ void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& 
                                 const PathParams& p) {
   auto e = store_.get(p.at("id"));
   auto s = find_session(*e, p.at("session"));
-  json body = parse_json_object(req.body);
+  json body = parse_json_body(req);
   FrameRequest current;
   int interactive = 0;
   {
@@ -415,9 +462,9 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
     std::uint64_t shown_session = 0, shown_content = 0, shown_video = 0;
     Clock::time_point opened = Clock::now();
   };
+  open_stream(req.remote_addr);
   auto st = std::make_shared<State>(State{e, s, connection_socket(req), max_frames, quality,
                                           format == "ndjson", images == "1" || images == "true"});
-  ++open_streams_;
   res.set_header("Cache-Control", "no-cache, no-store");
   const std::string type = st->ndjson
                                ? "application/x-ndjson"
@@ -464,9 +511,12 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
           const Quality q{st->steps_shown + 1, int(ladder.size())};
           RenderSettings settings = request.settings;
           settings.vpls = ladder[std::size_t(st->steps_shown)];
+          // Anti-aliasing only in the last step: the ones before it are quick previews.
+          if (q.step < q.steps) settings.samples = 1;
           Camera cam;
           {
             std::lock_guard lock(st->entry->mu);
+            check_scene_vpls(request.settings, st->entry->scene.lights.size(), options_);
             cam = resolve_camera(st->entry->scene, request.camera,
                                  float(request.settings.width) / float(request.settings.height));
           }
@@ -492,7 +542,7 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
           return false;
         }
       },
-      [this](bool) { --open_streams_; });
+      [this, client = req.remote_addr](bool) { close_stream(client); });
 }
 
 }  // namespace arealight::daemon
