@@ -53,6 +53,16 @@ float irradiance_at(const Frame& f, const Camera& cam, const Scene& s, glm::vec3
   return (e.r + e.g + e.b) / 3.0f;
 }
 
+// The share of its unoccluded irradiance that `receiver` gets under `r` (96x96, irradiance view).
+float lit_share(Pipeline& p, const Scene& s, const Camera& cam, glm::vec3 receiver, RenderSettings r) {
+  r.view = View::irradiance;
+  RenderSettings open = r;
+  open.visibility = Visibility::none;
+  const float unoccluded = irradiance_at(p.render(s, cam, open), cam, s, receiver);
+  EXPECT_GT(unoccluded, 0.0f);
+  return irradiance_at(p.render(s, cam, r), cam, s, receiver) / std::max(unoccluded, 1e-12f);
+}
+
 TEST_F(FidelityTest, AnOpenBoxCastsItsUmbraAtEveryVoxelResolution) {
   // Light 1.2 wide (x in [-1.8, -0.6]) at height 2 beside an open box 0.6 wide and 0.8 tall: the
   // floor at x = 0.6 is in the umbra (as in the visibility test's closed box).
@@ -64,19 +74,12 @@ TEST_F(FidelityTest, AnOpenBoxCastsItsUmbraAtEveryVoxelResolution) {
   s.finalize();
   const Camera cam = look_at({0.6f, 3.0f, 0.01f}, {0.6f, 0.0f, 0.0f}, 50.0f, {0.0f, 0.0f, -1.0f});
   const glm::vec3 receiver{0.6f, 0.0f, 0.0f};
-  RenderSettings rs = testing::small_settings(96, 256);
-  rs.view = View::irradiance;
-  RenderSettings open = rs;
-  open.visibility = Visibility::none;
-  const float unoccluded = irradiance_at(pipeline().render(s, cam, open), cam, s, receiver);
-  ASSERT_GT(unoccluded, 0.0f);
   for (const Variant& v : kVariants) {
     for (int res : {64, 128, 256}) {
-      RenderSettings r = rs;
+      RenderSettings r = testing::small_settings(96, 256);
       v.apply(r);
       r.voxel_res = res;
-      const float lit = irradiance_at(pipeline().render(s, cam, r), cam, s, receiver);
-      EXPECT_LT(lit, 0.1f * unoccluded) << v.name << ", voxel_res " << res;
+      EXPECT_LT(lit_share(pipeline(), s, cam, receiver, r), 0.1f) << v.name << ", voxel_res " << res;
     }
   }
 }
@@ -92,17 +95,10 @@ TEST_F(FidelityTest, AZeroThicknessWallBlocksTheLightBehindIt) {
   s.finalize();
   const Camera cam = look_at({1.2f, 3.0f, 0.01f}, {0.6f, 0.0f, 0.0f}, 50.0f, {0.0f, 0.0f, -1.0f});
   const glm::vec3 receiver{0.6f, 0.0f, 0.0f};
-  RenderSettings rs = testing::small_settings(96, 256);
-  rs.view = View::irradiance;
-  RenderSettings open = rs;
-  open.visibility = Visibility::none;
-  const float unoccluded = irradiance_at(pipeline().render(s, cam, open), cam, s, receiver);
-  ASSERT_GT(unoccluded, 0.0f);
   for (const Variant& v : kVariants) {
-    RenderSettings r = rs;
+    RenderSettings r = testing::small_settings(96, 256);
     v.apply(r);
-    const float lit = irradiance_at(pipeline().render(s, cam, r), cam, s, receiver);
-    EXPECT_LT(lit, 0.05f * unoccluded) << v.name;
+    EXPECT_LT(lit_share(pipeline(), s, cam, receiver, r), 0.05f) << v.name;
   }
 }
 
