@@ -5,7 +5,7 @@
 #   scripts/validation.sh                       everything, writes docs/validation/ and the table
 #   scripts/validation.sh --deps                install only
 #   AREALIGHT=/path/to/arealight scripts/validation.sh --scenes cornell --variants default
-#   scripts/validation.sh --variant 'aa 4=--samples-per-pixel 4'   one more variant (CLI flags)
+#   scripts/validation.sh --variant 'res 128=--voxel-res 128'   one more variant (CLI flags)
 # Arguments other than --deps go to validate.py (see its --help). The work folder (Cycles images,
 # cached between runs; delete it or pass --force-cycles after changing a scene) is build/validation.
 set -euo pipefail
