@@ -28,6 +28,7 @@ for t in "${targets[@]}"; do
   # Full malloc stacks, so the suppressions (OpenImageIO inside libpng errors) match.
   (cd "$build" && ASAN_OPTIONS="detect_leaks=1:fast_unwind_on_malloc=0" UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
     LSAN_OPTIONS="suppressions=$root/tests/lsan.supp" \
-    "$build/tests/fuzz/$t" -max_total_time="$seconds" -rss_limit_mb=3072 -timeout=10 \
-    -max_len=1048576 -print_final_stats=1 "$work" "${seeds[@]}" 2>&1 | tail -n 12)
+    "$build/tests/fuzz/$t" -seed="${FUZZ_SEED:-1}" -max_total_time="$seconds" -rss_limit_mb=3072 -timeout=10 \
+    -max_len=1048576 -print_final_stats=1 "$work" "${seeds[@]}" > "$build/$t.log" 2>&1 || { tail -n 60 "$build/$t.log"; exit 1; }
+  tail -n 6 "$build/$t.log")
 done
