@@ -158,6 +158,12 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
   const MultiresLayout layout = make_multires_layout(w, h, settings.levels, settings.coarsest_texels);
   const bool refinement_view = multires && settings.view == View::refinement;
   std::vector<gl::Query> gather_queries;  // multires: texels gathered per level, read at the end
+  // Per frame, not per anti-aliasing sample: the VPL runs of the gather (set once the grid is
+  // built) and the VPLs the visibility refinement compares.
+  std::vector<std::pair<int, int>> runs;
+  const std::vector<int> subset = multires && settings.visibility == Visibility::voxel
+                                      ? refinement_subset(sampling)
+                                      : std::vector<int>{};
   for (int k = 0; k < samples; ++k) {
     const CameraMatrices cam = jittered(base_cam, sample_offset(k, samples), w, h);
     {
@@ -181,8 +187,11 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
       gather_in.march_samples = settings.march_samples;
     }
     // A GPU gathers every VPL in one draw; llvmpipe in draws within its loop limit.
-    gather_in.runs = vpl_runs(sampling, context_.info().software ? kLlvmpipeLoopLimit - 64 : (1ll << 60),
-                              march_bound(gather_in.voxels, settings.march, settings.march_samples));
+    if (k == 0) {
+      runs = vpl_runs(sampling, context_.info().software ? kLlvmpipeLoopLimit - 64 : (1ll << 60),
+                      march_bound(gather_in.voxels, settings.march, settings.march_samples));
+    }
+    gather_in.runs = runs;
 
     ComposeInputs compose_in;
     compose_in.gbuffer = &s.gbuffer;
@@ -196,7 +205,7 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
         VisibilityRefinement vis;
         if (gather_in.voxels != nullptr) {
           vis = {gather_in.voxels, settings.march, settings.march_samples, gather_in.vpl_buffer,
-                 refinement_subset(sampling), settings.visibility_level, settings.visibility_threshold};
+                 subset, settings.visibility_level, settings.visibility_threshold};
         }
         run_discontinuity(s.programs, s.gbuffer, {settings.depth_threshold, settings.normal_threshold},
                           vis, s.pyramid);

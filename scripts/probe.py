@@ -135,15 +135,19 @@ def run_probes():
         lambda: call("POST", "/v1/scenes/demo/render", '{"camera":%s}' % ("[" * 100000 + "]" * 100000),
                      "application/json")[0])
 
-    secret = None
-    try:
-        fd, secret = tempfile.mkstemp(suffix=".mp4")
+    def make_mp4(source):
+        """A one-second MP4 from an ffmpeg lavfi source in a temporary file; None if ffmpeg fails."""
+        fd, path = tempfile.mkstemp(suffix=".mp4")
         os.close(fd)
-        subprocess.run(["ffmpeg", "-loglevel", "error", "-y", "-f", "lavfi", "-i",
-                        "color=c=green:size=32x32:rate=4:duration=1", "-pix_fmt", "yuv420p", secret],
-                       check=True)
-    except Exception:
-        secret = "/nonexistent.mp4"
+        try:
+            subprocess.run(["ffmpeg", "-loglevel", "error", "-y", "-f", "lavfi", "-i", source,
+                            "-pix_fmt", "yuv420p", path], check=True)
+            return path
+        except Exception:
+            os.unlink(path)
+            return None
+
+    secret = make_mp4("color=c=green:size=32x32:rate=4:duration=1") or "/nonexistent.mp4"
     mpd = ('<?xml version="1.0"?><MPD xmlns="urn:mpeg:dash:schema:mpd:2011" type="static" '
            'mediaPresentationDuration="PT1S"><Period><AdaptationSet mimeType="video/mp4">'
            '<Representation id="0" bandwidth="1"><BaseURL>file:%s</BaseURL></Representation>'
@@ -153,18 +157,11 @@ def run_probes():
     probe("ffconcat list sent as video/mp4", is_(400))(
         lambda: call("PUT", "/v1/scenes/demo/lights/screen/texture",
                      "ffconcat version 1.0\nfile '%s'\n" % secret, "video/mp4")[0])
-    big = None
-    try:
-        fd, big = tempfile.mkstemp(suffix=".mp4")
-        os.close(fd)
-        subprocess.run(["ffmpeg", "-loglevel", "error", "-y", "-f", "lavfi", "-i",
-                        "color=c=red:size=4112x16:rate=1:duration=1", "-pix_fmt", "yuv420p", big],
-                       check=True)
+    big = make_mp4("color=c=red:size=4112x16:rate=1:duration=1")
+    if big:
         probe("MP4 with 4112-wide frames", is_(400))(
             lambda: call("PUT", "/v1/scenes/demo/lights/screen/texture", open(big, "rb").read(),
                          "video/mp4")[0])
-    except Exception:
-        pass
     for f in (secret, big):
         if f and os.path.exists(f):
             os.unlink(f)

@@ -69,6 +69,16 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
       return true;
     };
     std::string v;
+    // Every following argument that is not an option goes into `list`, which must get one.
+    auto rest = [&](std::vector<std::string>& list, const char* what) {
+      while (i + 1 < argc && std::strncmp(argv[i + 1], "--", 2) != 0) list.emplace_back(argv[++i]);
+      if (list.empty()) error = arg + " needs at least one " + what;
+      return !list.empty();
+    };
+    // A token file's line, without the line end or trailing blanks.
+    auto trim_end = [](std::string& line) {
+      while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+    };
     auto number = [&](auto& field, auto lo, auto hi) {
       using T = std::remove_reference_t<decltype(field)>;
       if (!value(v)) return false;
@@ -115,12 +125,7 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
     } else if (arg == "--max-header-kb") {
       if (!number(out.max_header_kb, 1, 1024)) return false;
     } else if (arg == "--allow-host") {
-      while (i + 1 < argc && std::strncmp(argv[i + 1], "--", 2) != 0)
-        out.hosts.emplace_back(argv[++i]);
-      if (out.hosts.empty()) {
-        error = "--allow-host needs at least one host";
-        return false;
-      }
+      if (!rest(out.hosts, "host")) return false;
     } else if (arg == "--insecure") {
       out.insecure = true;
     } else if (arg == "--token-file") {
@@ -130,14 +135,13 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
         error = "--token-file: cannot read a token from '" + v + "'";
         return false;
       }
-      while (!out.token.empty() && (out.token.back() == '\r' || out.token.back() == ' '))
-        out.token.pop_back();
+      trim_end(out.token);
     } else if (arg == "--tokens") {
       if (!value(v)) return false;
       std::ifstream in(v);
       std::string line;
       while (in && std::getline(in, line)) {
-        while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+        trim_end(line);
         if (!line.empty() && line[0] != '#') out.tokens.push_back(line);
       }
       if (out.tokens.empty()) {
@@ -151,13 +155,7 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
         return false;
       }
     } else if (arg == "--cors") {
-      // Every following argument that is not an option is an origin.
-      while (i + 1 < argc && std::strncmp(argv[i + 1], "--", 2) != 0)
-        out.cors.emplace_back(argv[++i]);
-      if (out.cors.empty()) {
-        error = "--cors needs at least one origin";
-        return false;
-      }
+      if (!rest(out.cors, "origin")) return false;
     } else if (arg == "--quiet") {
       out.quiet = true;
     } else if (arg == "--web") {
