@@ -2,12 +2,17 @@
 // full-resolution gather, over image sizes and VPL counts, with the error of multires against
 // full. Prints a table, writes JSON and (with gnuplot) a PNG chart of fps against VPL count.
 //
-//   render_bench [--scene FILE] [--sizes 256,512] [--vpls 64,128,256,512,1024] [--frames 10]
+//   render_bench [--scene FILE] [--sizes 256,512,1920x1080] [--vpls 64,128,256,512,1024] [--frames 10]
 //                [--warmup 2] [--visibility none|voxel|both] [--json FILE] [--chart FILE.png]
 //                [--max-seconds S]   (skip a configuration whose first full frame is slower)
 //                [--reference-size N] (error against the CPU references at N x N; 0 skips)
 //                [--voxel-scaling 10000,100000,1000000] (voxelization time against triangles;
 //                                      an empty list skips)
+//                [--no-full] (multires only) and settings every row starts from: [--march M]
+//                [--voxels G] [--voxel-res N] [--visibility-level N] [--visibility-samples N]
+//                [--samples N] [--coarsest-texels N]
+// Rows report frame_ms (the stages' sum: GPU timer queries on a GPU) and wall_ms (the wall time
+// of the whole render call), so the two can be compared on a GPU.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -37,6 +42,24 @@ std::vector<int> parse_list(const std::string& s) {
   std::stringstream ss(s);
   std::string item;
   while (std::getline(ss, item, ',')) out.push_back(std::atoi(item.c_str()));
+  return out;
+}
+
+// --sizes: N (N x N) or WxH entries, comma-separated.
+struct Size {
+  int w = 0, h = 0;
+  std::string label() const { return w == h ? std::to_string(w) : std::to_string(w) + "x" + std::to_string(h); }
+};
+
+std::vector<Size> parse_sizes(const std::string& s) {
+  std::vector<Size> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    const std::size_t x = item.find('x');
+    const int w = std::atoi(item.substr(0, x).c_str());
+    out.push_back({w, x == std::string::npos ? w : std::atoi(item.substr(x + 1).c_str())});
+  }
   return out;
 }
 
@@ -87,7 +110,8 @@ double psnr_kept(const Image& test, const Image& ref, const std::vector<bool>& k
 struct Run {
   std::map<std::string, double> stage_ms;  // medians
   std::vector<std::string> stage_order;
-  double frame_ms = 0.0;
+  double frame_ms = 0.0;  // the median of the stages' sum (GPU timer queries where there are any)
+  double wall_ms = 0.0;   // the median wall time of Pipeline::render, readback included
   double marked = 0.0;
   Frame last;
 };
@@ -97,9 +121,11 @@ Run measure(Pipeline& p, GpuScene& gpu, const Scene& scene, const Camera& cam,
   Run r;
   for (int i = 0; i < warmup; ++i) p.render(gpu, scene, cam, rs);
   std::map<std::string, std::vector<double>> samples;
-  std::vector<double> totals;
+  std::vector<double> totals, walls;
   for (int i = 0; i < frames; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
     Frame f = p.render(gpu, scene, cam, rs);
+    walls.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     for (const StageTiming& t : f.timings) {
       if (!samples.count(t.name)) r.stage_order.push_back(t.name);
       samples[t.name].push_back(t.ms);
@@ -110,6 +136,7 @@ Run measure(Pipeline& p, GpuScene& gpu, const Scene& scene, const Camera& cam,
   }
   for (auto& [name, v] : samples) r.stage_ms[name] = median(v);
   r.frame_ms = median(totals);
+  r.wall_ms = median(walls);
   return r;
 }
 
@@ -128,7 +155,8 @@ int main(int argc, char** argv) {
   using namespace arealight;
   std::string scene_path, json_path = "render_bench.json", chart_path = "render_bench.png";
   std::string visibility_arg = "none";
-  std::vector<int> sizes = {256, 512}, vpl_counts = {64, 128, 256, 512, 1024};
+  std::vector<Size> sizes = {{256, 256}, {512, 512}};
+  std::vector<int> vpl_counts = {64, 128, 256, 512, 1024};
   int frames = 10, warmup = 2;
   double max_seconds = 30.0;
   int reference_size = 128;
@@ -145,7 +173,7 @@ int main(int argc, char** argv) {
       return argv[++i];
     };
     if (a == "--scene") scene_path = value();
-    else if (a == "--sizes") sizes = parse_list(value());
+    else if (a == "--sizes") sizes = parse_sizes(value());
     else if (a == "--vpls") vpl_counts = parse_list(value());
     else if (a == "--frames") frames = std::max(1, std::atoi(value().c_str()));
     else if (a == "--warmup") warmup = std::max(0, std::atoi(value().c_str()));
@@ -162,6 +190,7 @@ int main(int argc, char** argv) {
     else if (a == "--visibility-level") base.visibility_level = std::atoi(value().c_str());
     else if (a == "--visibility-samples") base.visibility_samples = std::atoi(value().c_str());
     else if (a == "--samples") base.samples = std::max(1, std::atoi(value().c_str()));
+    else if (a == "--coarsest-texels") base.coarsest_texels = std::atoi(value().c_str());
     else {
       std::cerr << "render_bench: unknown option " << a << "\n";
       return 2;
@@ -210,20 +239,24 @@ int main(int argc, char** argv) {
               "frame_ms", "fps", "speedup", "marked", "psnr_lin", "psnr_img", "stages (ms)");
   std::fflush(stdout);
   for (Visibility vis : visibilities) {
-    for (int size : sizes) {
+    for (const Size& size : sizes) {
+      const std::string label = size.label();
       for (int vpls : vpl_counts) {
         RenderSettings rs = base;
-        rs.width = rs.height = size;
+        rs.width = size.w;
+        rs.height = size.h;
         rs.vpls = vpls;
         rs.visibility = vis;
         const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
         if (no_full) {
           rs.mode = RenderMode::multires;
           const Run multi = measure(pipeline, *gpu, scene, cam, rs, warmup, frames);
-          std::printf("%-6d %-5d %-10s %-8s %9.2f %8.2f  %s\n", size, vpls, to_string(vis), "multires",
-                      multi.frame_ms, 1000.0 / std::max(multi.frame_ms, 1e-6), stage_list(multi).c_str());
-          out["rows"].push_back({{"size", size}, {"vpls", vpls}, {"visibility", to_string(vis)},
-                                 {"mode", "multires"}, {"frame_ms", multi.frame_ms}});
+          std::printf("%-6s %-5d %-10s %-8s %9.2f %8.2f %7.1f%%  %s\n", label.c_str(), vpls, to_string(vis), "multires",
+                      multi.frame_ms, 1000.0 / std::max(multi.frame_ms, 1e-6), 100.0 * multi.marked,
+                      stage_list(multi).c_str());
+          out["rows"].push_back({{"size", size.w}, {"height", size.h}, {"vpls", vpls}, {"visibility", to_string(vis)},
+                                 {"mode", "multires"}, {"frame_ms", multi.frame_ms}, {"wall_ms", multi.wall_ms},
+                                 {"marked_fraction", multi.marked}});
           continue;
         }
         rs.mode = RenderMode::full;
@@ -231,7 +264,7 @@ int main(int argc, char** argv) {
         pipeline.render(*gpu, scene, cam, rs);
         const double first_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         if (first_s > max_seconds) {
-          std::printf("%-6d %-5d %-10s skipped: a full frame took %.1f s (> --max-seconds %.0f)\n", size,
+          std::printf("%-6s %-5d %-10s skipped: a full frame took %.1f s (> --max-seconds %.0f)\n", label.c_str(),
                       vpls, to_string(vis), first_s, max_seconds);
           continue;
         }
@@ -255,16 +288,18 @@ int main(int argc, char** argv) {
           const double speedup = is_multi ? full.frame_ms / std::max(multi.frame_ms, 1e-6) : 1.0;
           char marked[16];
           std::snprintf(marked, sizeof marked, "%.1f%%", 100.0 * r->marked);
-          std::printf("%-6d %-5d %-10s %-8s %9.2f %8.2f %8.2f %7s %9s %9s  %s\n", size, vpls, to_string(vis),
+          std::printf("%-6s %-5d %-10s %-8s %9.2f %8.2f %8.2f %7s %9s %9s  %s\n", label.c_str(), vpls, to_string(vis),
                       is_multi ? "multires" : "full", r->frame_ms, fps, speedup, marked,
                       is_multi ? std::to_string(psnr_lin).substr(0, 5).c_str() : "-",
                       is_multi ? std::to_string(psnr_img).substr(0, 5).c_str() : "-", stages.str().c_str());
           std::fflush(stdout);
-          nlohmann::json row = {{"size", size},
+          nlohmann::json row = {{"size", size.w},
+                                {"height", size.h},
                                 {"vpls", vpls},
                                 {"visibility", to_string(vis)},
                                 {"mode", is_multi ? "multires" : "full"},
                                 {"frame_ms", r->frame_ms},
+                                {"wall_ms", r->wall_ms},
                                 {"fps", fps},
                                 {"speedup_vs_full", speedup},
                                 {"marked_fraction", r->marked},
@@ -282,7 +317,8 @@ int main(int argc, char** argv) {
   // share set by the coarsest level (levels 0: every pixel marked at level 0).
   {
     RenderSettings rs;
-    rs.width = rs.height = sizes.empty() ? 256 : sizes.back();
+    rs.width = sizes.empty() ? 256 : sizes.back().w;
+    rs.height = sizes.empty() ? 256 : sizes.back().h;
     rs.vpls = 256;
     rs.visibility = Visibility::none;
     const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
@@ -382,19 +418,19 @@ int main(int argc, char** argv) {
     std::ofstream d(dat);
     std::vector<std::string> series;
     for (Visibility vis : visibilities) {
-      for (int size : sizes) {
+      for (const Size& size : sizes) {
         for (const char* mode : {"multires", "full"}) {
           bool any = false;
           std::ostringstream block;
           for (const auto& row : out["rows"]) {
-            if (row["size"] == size && row["mode"] == mode && row["visibility"] == to_string(vis)) {
+            if (row["size"] == size.w && row["height"] == size.h && row["mode"] == mode && row["visibility"] == to_string(vis)) {
               block << row["vpls"].get<int>() << " " << row["fps"].get<double>() << "\n";
               any = true;
             }
           }
           if (!any) continue;
           d << block.str() << "\n\n";
-          series.push_back(std::string(mode) + " " + std::to_string(size) + "^2" +
+          series.push_back(std::string(mode) + " " + (size.w == size.h ? size.label() + "^2" : size.label()) +
                            (visibilities.size() > 1 ? std::string(", ") + to_string(vis) : ""));
         }
       }

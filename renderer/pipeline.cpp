@@ -3,6 +3,7 @@
 #include <epoxy/gl.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -93,19 +94,46 @@ Image read_f32(GLuint tex, int w, int h) {
 
 namespace {
 
-// Sub-pixel offsets of the anti-aliasing samples, in pixels from the centre: the Halton (2, 3)
-// points, the same every frame so edges do not crawl as the camera moves.
+// Sub-pixel offsets of the anti-aliasing samples, in pixels from the centre. The pixel filter is
+// a Blackman-Harris window 3 px wide: each axis maps a Halton (2, 3) point through the window's
+// inverse CDF, so the samples' plain mean is the filtered pixel. The width was measured against
+// Cycles' default filter (Blackman-Harris, "width 1.5"): on the Cornell box at 16 samples, windows
+// of 1.5, 2, 2.5, 3 and 3.5 px scored 37.4, 37.7, 37.9, 38.1 and 38.1 dB, a box 37.8
+// (docs/validation.md). The points are the same every frame, so edges do not crawl as the camera
+// moves.
+constexpr float kFilterWidth = 3.0f;
+
+// The Blackman-Harris window's CDF over t in [0, 1] (t = x / width + 1/2), normalised to 1 at t = 1.
+double blackman_harris_cdf(double t) {
+  constexpr double a0 = 0.35875, a1 = 0.48829, a2 = 0.14128, a3 = 0.01168;
+  constexpr double two_pi = 6.283185307179586;
+  const double integral = a0 * t - a1 * std::sin(two_pi * t) / two_pi +
+                          a2 * std::sin(2.0 * two_pi * t) / (2.0 * two_pi) -
+                          a3 * std::sin(3.0 * two_pi * t) / (3.0 * two_pi);
+  return integral / a0;
+}
+
+// The offset in pixels whose filter CDF is u (bisection: the CDF is monotonic).
+float filter_offset(double u) {
+  double lo = 0.0, hi = 1.0;
+  for (int i = 0; i < 40; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (blackman_harris_cdf(mid) < u ? lo : hi) = mid;
+  }
+  return float((0.5 * (lo + hi) - 0.5) * kFilterWidth);
+}
+
 glm::vec2 sample_offset(int k, int samples) {
   if (samples <= 1) return glm::vec2(0.0f);
   auto halton = [](int i, int base) {
-    float f = 1.0f, r = 0.0f;
+    double f = 1.0, r = 0.0;
     for (; i > 0; i /= base) {
-      f /= float(base);
-      r += f * float(i % base);
+      f /= double(base);
+      r += f * double(i % base);
     }
     return r;
   };
-  return {halton(k + 1, 2) - 0.5f, halton(k + 1, 3) - 0.5f};
+  return {filter_offset(halton(k + 1, 2)), filter_offset(halton(k + 1, 3))};
 }
 
 // The camera's projection moved by `offset` pixels (a shear of clip x, y by a constant NDC step).
@@ -204,8 +232,9 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
         s.pyramid.resize(w, h, layout.levels());
         VisibilityRefinement vis;
         if (gather_in.voxels != nullptr) {
-          vis = {gather_in.voxels, settings.march, settings.march_samples, gather_in.vpl_buffer,
-                 subset, settings.visibility_level, settings.visibility_threshold};
+          // A visibility level past the coarsest compares visibility at the coarsest level.
+          vis = {gather_in.voxels, settings.march, settings.march_samples, gather_in.vpl_buffer, subset,
+                 std::min(settings.visibility_level, layout.levels() - 1), settings.visibility_threshold};
         }
         run_discontinuity(s.programs, s.gbuffer, {settings.depth_threshold, settings.normal_threshold},
                           vis, s.pyramid);

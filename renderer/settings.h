@@ -30,8 +30,9 @@ struct RenderSettings {
   RenderMode mode = RenderMode::multires;
   int levels = 6;                 // multiresolution levels 0..levels
   // ...but the coarsest level keeps at least this many texels across the image's smaller side, so
-  // a small image is not lit from a handful of texels (at 1024 pixels: level 6; at 256: level 4).
-  int coarsest_texels = 16;
+  // the interpolation of coarse levels stays within what a smooth area light's irradiance allows
+  // (at 1024 pixels: level 4; at 256: level 2). 64 was chosen against Cycles (docs/validation.md).
+  int coarsest_texels = 64;
   float depth_threshold = 0.1f;   // relative depth step that marks a discontinuity at level 1
   float normal_threshold = 0.1f;  // 1 - cos of the normal turn that marks a crease
   // A coarse footprint whose normals span more than this (per component) is refined, so curved

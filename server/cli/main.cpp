@@ -40,7 +40,7 @@ render options:
   --vpls N               virtual point lights (default 256, at most 4096)
   --mode multires|full   lighting hierarchy or every pixel at full resolution (default multires)
   --levels N             multiresolution levels (default 6)
-  --coarsest-texels N    the coarsest level keeps N texels across the smaller side (default 16)
+  --coarsest-texels N    the coarsest level keeps N texels across the smaller side (default 64)
   --depth-threshold X    depth discontinuity threshold (default 0.1)
   --normal-threshold X   normal discontinuity threshold (default 0.1)
   --normal-spread X      normal range in a coarse footprint that refines it (default 0.4)

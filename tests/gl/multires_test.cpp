@@ -56,6 +56,7 @@ TEST_F(MultiresTest, CornellBoxMatchesFullResolutionAbove30dB) {
 TEST_F(MultiresTest, DemoSceneMarksAtMost35PercentOfThePixels) {
   const Scene s = make_demo_scene();
   RenderSettings rs = testing::small_settings(256, 64);
+  rs.coarsest_texels = 16;  // the paper's depth of hierarchy at this size
   const Frame f = pipeline().render(s, s.cameras[0], rs);
   EXPECT_GT(f.stats.marked_fraction, 0.0);
   EXPECT_LE(f.stats.marked_fraction, 0.35);
@@ -102,6 +103,7 @@ TEST_F(MultiresTest, PixelsAlongADepthEdgeUseLevelZero) {
   const Camera cam = look_at({0.0f, 0.0f, 3.0f}, {0.0f, 0.0f, 0.0f}, 50.0f);
   RenderSettings rs = testing::small_settings(128, 64);
   rs.view = View::levels;
+  rs.coarsest_texels = 16;  // levels 0..3 at this size
   const Frame f = pipeline().render(s, cam, rs);
   const std::vector<int> levels = decode_levels(f.image);
   // The edge x = 0 projects to the image's centre column: pixels 63 | 64.

@@ -180,6 +180,7 @@ TEST_F(VisibilityTest, ShadowEdgesGetFinerLevels) {
   auto fine_pixels = [&](float threshold) {
     RenderSettings rs = testing::small_settings(128, 64);
     rs.view = View::levels;
+    rs.coarsest_texels = 16;  // levels 0..3 at this size, so the visibility level (3) exists
     rs.visibility_threshold = threshold;
     const Frame f = pipeline().render(s, cam, rs);
     // Below the visibility level: its marked texels are lit from the level below it.
