@@ -319,6 +319,7 @@ int main(int argc, char** argv) {
     RenderSettings rs;
     rs.width = sizes.empty() ? 256 : sizes.back().w;
     rs.height = sizes.empty() ? 256 : sizes.back().h;
+    rs.coarsest_texels = 1;  // the level count alone sets the coarsest level
     rs.vpls = 256;
     rs.visibility = Visibility::none;
     const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
