@@ -45,5 +45,5 @@ done
 echo "== load_bench ($(left) s left)"
 timeout "$(( $(left) > 30 ? $(left) : 30 ))" "$build/bench/load_bench" \
   --spawn "$build/server/arealightd" --clients 8 --requests 64 --size 512 --vpls 256 \
-  --json "$out/load_bench.json" 2>&1 | tee "$out/load_bench.log"
+  --json "$out/load_bench.json" 2>&1 | tee "$out/load_bench.log" || echo "load_bench: cut off or failed"
 echo "wrote $out ($(( $(date +%s) - start )) s)"
