@@ -369,6 +369,64 @@ PathEntry parse_path(const json& body, const Scene& scene) {
   return p;
 }
 
+LightRequest parse_light(const json& body) {
+  reject_unknown(body, {"name", "position", "normal", "up", "orientation", "size", "color",
+                        "strength", "texture"});
+  LightRequest l;
+  l.name = opt_string(body, "name", "name");
+  auto position = opt_vec3(body, "position", "position");
+  if (!position) bad_request("position", "position is required");
+  l.position = *position;
+  auto size = opt_vec2(body, "size", "size");
+  if (!size) bad_request("size", "size is required");
+  if (!(size->x > 0 && size->y > 0)) bad_request("size", "size must be positive");
+  l.size = *size;
+  if (auto q = opt_quat(body, "orientation", "orientation")) {
+    if (body.contains("normal") || body.contains("up")) {
+      bad_request("orientation", "give orientation or normal/up, not both");
+    }
+    l.normal = *q * glm::vec3(0, 0, 1);
+    l.up = *q * glm::vec3(0, 1, 0);
+  }
+  if (auto n = opt_vec3(body, "normal", "normal")) {
+    if (!(glm::length(*n) >= 1e-6f)) bad_request("normal", "normal must be non-zero");
+    l.normal = glm::normalize(*n);
+    if (!body.contains("up"))
+      l.up = std::abs(l.normal.y) > 0.9f ? glm::vec3(0, 0, -1) : glm::vec3(0, 1, 0);
+  }
+  if (auto u = opt_vec3(body, "up", "up")) l.up = *u;
+  l.up -= glm::dot(l.up, l.normal) * l.normal;  // keep up within the light's plane
+  if (!(glm::length(l.up) >= 1e-4f)) bad_request("up", "up must not be parallel to the normal");
+  l.up = glm::normalize(l.up);
+  l.color = opt_vec3(body, "color", "color").value_or(glm::vec3(1.0f));
+  if (!(l.color.r >= 0 && l.color.g >= 0 && l.color.b >= 0))
+    bad_request("color", "color must not be negative");
+  const double strength = opt_number(body, "strength", "strength").value_or(1.0);
+  if (!(strength >= 0)) bad_request("strength", "strength must not be negative");
+  l.strength = float(strength);
+  if (auto t = opt_string(body, "texture", "texture")) {
+    std::string bytes;
+    if (!base64_decode(*t, bytes))
+      bad_request("texture", "texture must be a base64 PNG, JPEG or EXR");
+    l.texture = decode_light_texture(reinterpret_cast<const std::uint8_t*>(bytes.data()),
+                                     bytes.size(), "texture");
+  }
+  return l;
+}
+
+Image decode_light_texture(const std::uint8_t* data, std::size_t size, const std::string& field) {
+  Image im;
+  std::string error;
+  DecodeLimits limits;
+  limits.max_width = 8192;
+  limits.max_height = 8192;
+  limits.max_megabytes = 512;
+  if (!decode_image(data, size, im, error, limits)) {
+    bad_request(field, "cannot decode the image: " + error);
+  }
+  return im;
+}
+
 namespace {
 const char kB64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
 }

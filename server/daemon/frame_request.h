@@ -44,6 +44,24 @@ std::string server_timing(const Frame& f, double queue_ms, double encode_ms);
 // Keyframes or an animation name; throws 400 naming the field.
 PathEntry parse_path(const json& body, const Scene& scene);
 
+// A rectangular area light to add (POST /v1/scenes/{id}/lights), validated; its texture decoded.
+struct LightRequest {
+  std::optional<std::string> name;
+  glm::vec3 position{0.0f};
+  glm::vec3 normal{0.0f, -1.0f, 0.0f};
+  glm::vec3 up{0.0f, 0.0f, -1.0f};  // within the light's plane, unit length
+  glm::vec2 size{1.0f};
+  glm::vec3 color{1.0f};
+  float strength = 1.0f;
+  std::optional<Image> texture;
+};
+// Throws 400 naming the field.
+LightRequest parse_light(const json& body);
+
+// A light texture image (PNG, JPEG, EXR) within the daemon's decode limits; 400 naming `field`.
+// EXR stays float (linear radiance, its HDR range kept); 8-bit images are sRGB.
+Image decode_light_texture(const std::uint8_t* data, std::size_t size, const std::string& field);
+
 std::string base64_encode(const std::uint8_t* data, std::size_t n);
 bool base64_decode(const std::string& in, std::string& out);
 

@@ -107,21 +107,6 @@ std::size_t find_light(const Scene& scene, const std::string& key) {
   throw ApiError(404, "not_found", "the scene has no light '" + key + "'", "light");
 }
 
-// Decodes a light texture image. EXR stays float (linear radiance, its HDR range kept); 8-bit
-// images are sRGB.
-Image decode_texture(const std::uint8_t* data, std::size_t size, const std::string& field) {
-  Image im;
-  std::string error;
-  DecodeLimits limits;
-  limits.max_width = 8192;
-  limits.max_height = 8192;
-  limits.max_megabytes = 512;
-  if (!decode_image(data, size, im, error, limits)) {
-    bad_request(field, "cannot decode the image: " + error);
-  }
-  return im;
-}
-
 std::size_t image_bytes(const Image& im) {
   return im.rgba8.size() + im.rgba32f.size() * sizeof(float);
 }
@@ -265,44 +250,7 @@ void Daemon::list_lights(const httplib::Request&, httplib::Response& res, const 
 
 void Daemon::add_light(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  const json body = parse_json_body(req);
-  reject_unknown(body, {"name", "position", "normal", "up", "orientation", "size", "color",
-                        "strength", "texture"});
-  auto position = opt_vec3(body, "position", "position");
-  if (!position) bad_request("position", "position is required");
-  auto size = opt_vec2(body, "size", "size");
-  if (!size) bad_request("size", "size is required");
-  if (!(size->x > 0 && size->y > 0)) bad_request("size", "size must be positive");
-  glm::vec3 normal{0.0f, -1.0f, 0.0f}, up{0.0f, 0.0f, -1.0f};
-  if (auto q = opt_quat(body, "orientation", "orientation")) {
-    if (body.contains("normal") || body.contains("up")) {
-      bad_request("orientation", "give orientation or normal/up, not both");
-    }
-    normal = *q * glm::vec3(0, 0, 1);
-    up = *q * glm::vec3(0, 1, 0);
-  }
-  if (auto n = opt_vec3(body, "normal", "normal")) {
-    if (glm::length(*n) < 1e-6f) bad_request("normal", "normal must be non-zero");
-    normal = glm::normalize(*n);
-    if (!body.contains("up"))
-      up = std::abs(normal.y) > 0.9f ? glm::vec3(0, 0, -1) : glm::vec3(0, 1, 0);
-  }
-  if (auto u = opt_vec3(body, "up", "up")) up = *u;
-  up -= glm::dot(up, normal) * normal;  // keep up within the light's plane
-  if (glm::length(up) < 1e-4f) bad_request("up", "up must not be parallel to the normal");
-  up = glm::normalize(up);
-  const glm::vec3 color = opt_vec3(body, "color", "color").value_or(glm::vec3(1.0f));
-  if (color.r < 0 || color.g < 0 || color.b < 0) bad_request("color", "color must not be negative");
-  const double strength = opt_number(body, "strength", "strength").value_or(1.0);
-  if (strength < 0) bad_request("strength", "strength must not be negative");
-  std::optional<Image> texture;
-  if (auto t = opt_string(body, "texture", "texture")) {
-    std::string bytes;
-    if (!base64_decode(*t, bytes))
-      bad_request("texture", "texture must be a base64 PNG, JPEG or EXR");
-    texture = decode_texture(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(),
-                             "texture");
-  }
+  LightRequest light = parse_light(parse_json_body(req));
   json out;
   {
     std::lock_guard lock(e->mu);
@@ -315,19 +263,19 @@ void Daemon::add_light(const httplib::Request& req, httplib::Response& res, cons
                          std::to_string(options_.max_vpls),
                      "");
     }
-    store_.check_fits(*e, texture ? image_bytes(*texture) + sizeof(AreaLight) : sizeof(AreaLight));
-    const std::string name =
-        opt_string(body, "name", "name").value_or("light" + std::to_string(s.lights.size()));
+    store_.check_fits(*e, light.texture ? image_bytes(*light.texture) + sizeof(AreaLight)
+                                        : sizeof(AreaLight));
+    const std::string name = light.name.value_or("light" + std::to_string(s.lights.size()));
     int tex = -1;
-    if (texture) {
+    if (light.texture) {
       Texture t;
       t.name = name + "/texture";
-      t.image = std::move(*texture);
+      t.image = std::move(*light.texture);
       s.textures.push_back(std::move(t));
       tex = int(s.textures.size()) - 1;
     }
-    const int index =
-        s.add_rect_light(name, *position, normal, up, *size, color, float(strength), tex);
+    const int index = s.add_rect_light(name, light.position, light.normal, light.up, light.size,
+                                       light.color, light.strength, tex);
     ++e->geometry_version;
     ++e->content_version;
     e->recount_locked();
@@ -351,7 +299,7 @@ void Daemon::put_light_texture(const httplib::Request& req, httplib::Response& r
   VideoTexture video;
   if (type == "image/png" || type == "image/jpeg" || type == "image/x-exr" || type == "image/exr" ||
       type == "image/aces") {
-    image = decode_texture(data, req.body.size(), "body");
+    image = decode_light_texture(data, req.body.size(), "body");
   } else if (type == "video/mp4" || type == "video/quicktime" || type == "video/webm") {
     // The room this scene has left in the budget bounds the decoded frames.
     VideoLimits limits;

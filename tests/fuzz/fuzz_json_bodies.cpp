@@ -1,5 +1,5 @@
 // libFuzzer: every JSON request body reader — render and session bodies (parse_frame_request,
-// with and without `format`), camera paths (parse_path) — on the demo scene, as the daemon runs
+// with and without `format`), camera paths (parse_path), added lights (parse_light) — on the demo scene, as the daemon runs
 // them. ApiError and json exceptions are the expected answers (400); anything else is a bug.
 #include <cstddef>
 #include <cstdint>
@@ -37,6 +37,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   try {
     parse_path(j, scene);
+  } catch (const ApiError&) {
+  } catch (const json::exception&) {
+  }
+  try {
+    parse_light(j);
   } catch (const ApiError&) {
   } catch (const json::exception&) {
   }
