@@ -173,9 +173,10 @@ int Daemon::start(std::string& error) {
   return port;
 }
 
-void Daemon::serve() {
+bool Daemon::serve() {
   if (!stopping_) server_->listen_after_bind();  // a signal during start-up: do not listen at all
-  queue_.stop();
+  // Every HTTP worker has ended; the render thread may still be inside a long frame.
+  return queue_.stop(kShutdownGrace);
 }
 
 void Daemon::stop() {
@@ -237,8 +238,7 @@ void Daemon::add_cors_headers(const httplib::Request& req, httplib::Response& re
 
 void Daemon::install_routes() {
   httplib::Server& svr = *server_;
-  const int threads = options_.threads;
-  svr.new_task_queue = [threads] { return new httplib::ThreadPool(std::size_t(threads)); };
+  // The worker pools are GuardedServer's (its own task queue): options_.threads in the main pool.
   svr.set_payload_max_length(options_.max_upload_mb << 20);
   // Headers and body go out as separate writes: without this, Nagle + delayed ACK add ~40 ms.
   svr.set_tcp_nodelay(true);
@@ -433,6 +433,10 @@ std::shared_ptr<RenderJob> Daemon::submit_frame(const std::shared_ptr<SceneEntry
 
 bool Daemon::await_frame(RenderJob& job, int fd) {
   while (!job.wait_for(std::chrono::milliseconds(20))) {
+    if (stopping_) {
+      job.cancel = true;  // skipped if still queued; a running frame is not waited for
+      throw ApiError(503, "unavailable", "the daemon is shutting down");
+    }
     if (peer_closed(fd)) {
       job.cancel = true;  // skipped if still queued; a running frame finishes
       metrics_.job_cancelled();

@@ -47,8 +47,13 @@ class Daemon {
 
   // Starts the render thread and binds; returns the port (the picked one for port 0) or -1.
   int start(std::string& error);
-  // Serves until stop(); returns when the listener closed and the workers finished.
-  void serve();
+  // How long, after stop(), serve() waits for a frame still running on the render thread.
+  static constexpr std::chrono::milliseconds kShutdownGrace{5000};
+
+  // Serves until stop(); returns when the listener closed, the HTTP workers ended and the render
+  // thread stopped: true, or false when a frame still ran after kShutdownGrace (the caller
+  // exits without it: a GL draw cannot be interrupted).
+  bool serve();
   // Stops accepting, ends streams after their current frame, cancels waiting jobs. Thread-safe.
   void stop();
 

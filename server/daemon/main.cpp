@@ -3,6 +3,7 @@
 #include <signal.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <cstdio>
 #include <iostream>
 #include <thread>
@@ -45,10 +46,19 @@ int main(int argc, char** argv) {
     daemon.stop();
   });
   std::cout << "arealightd listening on http://" << options.host << ":" << port << std::endl;
-  daemon.serve();
+  const bool joined = daemon.serve();
   // serve() also returns when listening failed: wake the signal thread so it can be joined.
   if (!signalled) pthread_kill(signals.native_handle(), SIGTERM);
   signals.join();
+  if (!joined) {
+    // A frame is still drawing: GL cannot be interrupted, so the process ends without it (the
+    // render thread still owns the context; no destructor may run under it).
+    std::cerr << "arealightd: a frame still ran "
+              << Daemon::kShutdownGrace.count() / 1000 << " s after the stop; exiting without it"
+              << std::endl;
+    std::cout << std::flush;
+    std::_Exit(0);
+  }
   std::cerr << "arealightd: stopped" << std::endl;
   return 0;
 }

@@ -75,11 +75,12 @@ void RenderQueue::start() {
   ready_cv_.wait(lock, [&] { return ready_; });
 }
 
-void RenderQueue::stop() {
+void RenderQueue::stop() { stop(std::chrono::milliseconds::max()); }
+
+bool RenderQueue::stop(std::chrono::milliseconds grace) {
   std::deque<std::shared_ptr<RenderJob>> dropped;
   {
     std::lock_guard lock(mu_);
-    if (stopping_ && !thread_.joinable()) return;
     stopping_ = true;
     dropped.swap(jobs_);
   }
@@ -89,7 +90,18 @@ void RenderQueue::stop() {
   }
   cv_.notify_all();
   space_cv_.notify_all();
-  if (thread_.joinable()) thread_.join();
+  if (!thread_.joinable()) return true;
+  {
+    std::unique_lock lock(mu_);
+    const auto exited = [&] { return exited_; };
+    if (grace == std::chrono::milliseconds::max()) {
+      exited_cv_.wait(lock, exited);
+    } else if (!exited_cv_.wait_for(lock, grace, exited)) {
+      return false;
+    }
+  }
+  thread_.join();
+  return true;
 }
 
 bool RenderQueue::submit(const std::shared_ptr<RenderJob>& job) {
@@ -196,6 +208,11 @@ void RenderQueue::run() {
   gpu_->copies.clear();
   gpu_->pipeline.reset();
   gpu_->context.reset();
+  {
+    std::lock_guard lock(mu_);
+    exited_ = true;
+  }
+  exited_cv_.notify_all();
 }
 
 void RenderQueue::render(RenderJob& job) {

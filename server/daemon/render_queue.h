@@ -62,6 +62,9 @@ class RenderQueue {
   void start();
   // Cancels what waits, finishes what runs, joins the thread.
   void stop();
+  // The same, waiting at most `grace` for a running frame: false when the thread is still in it
+  // (not joined; the process must exit without destroying this queue).
+  bool stop(std::chrono::milliseconds grace);
 
   // False when the queue is full (the caller answers 429) or stopped.
   bool submit(const std::shared_ptr<RenderJob>& job);
@@ -89,6 +92,8 @@ class RenderQueue {
   std::condition_variable ready_cv_;
   bool ready_ = false;
   bool stopping_ = false;
+  bool exited_ = false;  // run() returned
+  std::condition_variable exited_cv_;
   std::deque<std::shared_ptr<RenderJob>> jobs_;
   std::thread thread_;
 };

@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
@@ -57,6 +58,7 @@ class Raw {
       out.append(buf, std::size_t(n));
     }
   }
+  int fd() const { return fd_; }
   int status() {
     const std::string r = read_all();
     return r.size() > 12 && r.rfind("HTTP/1.1 ", 0) == 0 ? std::atoi(r.c_str() + 9) : -1;
@@ -369,6 +371,106 @@ TEST(HttpHardening, SigtermEndsWithASlowUploadOpen) {
   done = true;
   dribble.join();
   EXPECT_EQ(status, 0) << "killed after 60 s";
+}
+
+// The metrics' gauge `name` (its first sample), or -1.
+double gauge(httplib::Client& c, const std::string& name) {
+  auto m = c.Get("/metrics");
+  if (!m) return -1;
+  const std::size_t at = m->body.find("\n" + name + " ");
+  return at == std::string::npos ? -1 : std::atof(m->body.c_str() + at + name.size() + 2);
+}
+
+// True when nothing came back on `fd` yet: no answer, no close.
+bool silent(int fd) {
+  pollfd p{fd, short(POLLIN | POLLRDHUP), 0};
+  return poll(&p, 1, 0) == 0;
+}
+
+// Health and metrics have a pool of their own, and no worker waits for a request's headers: both
+// answer while slow uploads hold every worker of the main pool (until the 30 s request timeout)
+// and 20 more connections trickle their headers. The old daemon queued them behind the uploads.
+TEST(HttpHardening, HealthAndMetricsAnswerWithEveryWorkerHeld) {
+  DaemonProcess d({"--quiet", "--threads", "8"});
+  ASSERT_TRUE(d.ok());
+  std::vector<std::unique_ptr<Raw>> uploads, headers;
+  for (int i = 0; i < 8; ++i) {
+    uploads.push_back(std::make_unique<Raw>(d.port()));
+    ASSERT_TRUE(uploads.back()->send_all(
+        "PUT /v1/scenes/slow" + std::to_string(i) +
+        " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/gltf-binary\r\n"
+        "Content-Length: 1000000\r\n\r\nglTF"));
+  }
+  for (int i = 0; i < 20; ++i) {
+    headers.push_back(std::make_unique<Raw>(d.port()));
+    headers.back()->send_all("GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+  }
+  std::atomic<bool> done{false};
+  std::thread dribble([&] {
+    while (!done) {
+      for (auto& u : uploads) u->send_all("x");
+      for (auto& h : headers) h->send_all("X");
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  // Well inside the request timeout that would free a worker of the main pool.
+  auto c = d.client(10);
+  auto health = c->Get("/v1/health");
+  auto metrics = c->Get("/metrics");
+  bool held = true;
+  for (auto& u : uploads) held = held && silent(u->fd());
+  done = true;
+  dribble.join();
+  ASSERT_TRUE(health) << "no health answer while the workers were held";
+  EXPECT_EQ(health->status, 200);
+  ASSERT_TRUE(metrics) << "no metrics answer while the workers were held";
+  EXPECT_EQ(metrics->status, 200);
+  EXPECT_NE(metrics->body.find("arealight_queue_depth"), std::string::npos);
+  EXPECT_TRUE(held) << "a slow upload was answered or dropped: the workers were not all held";
+}
+
+// SIGTERM with a long frame drawing (about 80 s on llvmpipe here), frames queued behind it and a
+// slow upload open: the queued frames are cancelled, the upload dropped, and the running frame
+// is abandoned after Daemon::kShutdownGrace (5 s). The old daemon waited for every frame.
+TEST(HttpHardening, SigtermEndsWithinItsBoundDuringALongFrame) {
+  DaemonProcess d({"--quiet"});
+  ASSERT_TRUE(d.ok());
+  std::vector<std::thread> renders;
+  auto render = [&](const std::string& body) {
+    renders.emplace_back([&d, body] {
+      d.client(600)->Post("/v1/scenes/demo/render", body, "application/json");
+    });
+  };
+  render(R"({"width":1024,"height":1024,"settings":{"mode":"full","vpls":1024,"march_samples":16}})");
+  auto c = d.client();
+  for (int i = 0; i < 100 && gauge(*c, "arealight_queue_depth") != 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  for (int i = 0; i < 2; ++i) render(R"({"width":64,"height":64})");
+  // Two waiting: the long frame is the one drawing.
+  bool queued = false;
+  for (int i = 0; i < 200 && !queued; ++i) {
+    queued = gauge(*c, "arealight_queue_depth") == 2;
+    if (!queued) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(queued) << "the small frames never waited behind the long one";
+  Raw upload(d.port());
+  upload.send_all("PUT /v1/scenes/slow HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: "
+                  "model/gltf-binary\r\nContent-Length: 1000000\r\n\r\nglTF");
+  std::atomic<bool> done{false};
+  std::thread dribble([&] {
+    while (!done) {
+      upload.send_all("x");
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  // The bound: the 5 s grace plus the workers' 250 ms slices, with room for a loaded machine.
+  const int status = d.terminate(15);
+  done = true;
+  dribble.join();
+  for (auto& t : renders) t.join();
+  EXPECT_EQ(status, 0) << "still running 15 s after SIGTERM (killed)";
 }
 
 TEST(HttpHardening, FrameCostIsBounded) {
