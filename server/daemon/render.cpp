@@ -29,7 +29,7 @@ void Daemon::render(const httplib::Request& req, httplib::Response& res, const P
   Camera camera;
   {
     std::shared_lock lock(entry->mu);
-    camera = resolve_camera(entry->scene, request.camera,
+    camera = resolve_camera(*entry->scene, request.camera,
                             float(request.settings.width) / float(request.settings.height));
   }
   check_workers();

@@ -217,39 +217,66 @@ void RenderQueue::run() {
 
 void RenderQueue::render(RenderJob& job) {
   SceneEntry& entry = *job.scene;
-  bool uploaded = false;
+  // A video on a light texture shows the frame of the job's scene time: decoded here, one frame
+  // per video that moved on, with no lock held; then swapped into the scene, briefly exclusive.
+  struct Due {
+    int texture;
+    std::shared_ptr<VideoDecoder> decoder;
+    int frame;
+  };
+  std::vector<Due> due;
   {
-    // Swapping in a video's frame writes the scene: exclusive, briefly.
-    std::lock_guard lock(entry.mu);
-    // A video on a light texture shows the frame of the job's scene time.
-    for (auto& [texture, video] : entry.videos) {
-      if (video.frames.empty() || texture < 0 || texture >= int(entry.scene.textures.size())) {
+    std::shared_lock lock(entry.mu);
+    for (const auto& [texture, video] : entry.videos) {
+      if (video.frames() <= 0 || texture < 0 || texture >= int(entry.scene->textures.size())) {
         continue;
       }
       const double t = std::max(0.0, job.time);
-      const int frame = int(std::fmod(std::floor(t * video.fps), double(video.frames.size())));
-      if (frame != video.shown) {
-        Texture& tex = entry.scene.textures[std::size_t(texture)];
-        tex.image = video.frames[std::size_t(frame)];
-        ++tex.version;
-        video.shown = frame;
-      }
+      const int frame = int(std::fmod(std::floor(t * video.fps()), double(video.frames())));
+      if (frame != video.shown) due.push_back({texture, video.decoder, frame});
     }
   }
+  for (Due& d : due) {
+    Image image;
+    std::string error;
+    if (!d.decoder->frame(d.frame, image, error)) continue;  // a damaged frame: keep the last
+    std::unique_lock lock(entry.mu);
+    auto v = entry.videos.find(d.texture);
+    // Replaced or removed meanwhile: this frame is of a video no longer shown.
+    if (v == entry.videos.end() || v->second.decoder != d.decoder) continue;
+    // No frame holds the scene now (frames are drawn one at a time, here): no copy is made.
+    Scene& scene = entry.edit(lock, 0);
+    if (d.texture >= int(scene.textures.size())) continue;
+    Texture& tex = scene.textures[std::size_t(d.texture)];
+    tex.image = std::move(image);
+    ++tex.version;
+    v->second.shown = d.frame;
+  }
+  // The frame draws from a snapshot of the scene, with no lock held: an edit meanwhile copies
+  // the scene (copy-on-write) rather than waiting for the frame.
+  std::shared_ptr<const Scene> scene;
+  std::uint64_t geometry_version = 0;
   {
-    // The frame only reads the scene: shared, so metadata answers need not wait for it.
     std::shared_lock lock(entry.mu);
-    Gpu::Copy& copy = gpu_->copies[entry.uid];
-    if (!copy.gpu || copy.geometry_version != entry.geometry_version) {
-      copy.gpu.reset();  // free the old copy before building the new one
-      copy.entry = job.scene;
-      copy.gpu = gpu_->pipeline->upload(entry.scene);
-      copy.geometry_version = entry.geometry_version;
-      entry.gpu_bytes = gpu_bytes(*copy.gpu);
-      uploaded = true;
-    }
-    job.frame = gpu_->pipeline->render(*copy.gpu, entry.scene, job.camera, job.settings);
+    scene = entry.share();
+    geometry_version = entry.geometry_version;
   }
+  struct Release {
+    SceneEntry& entry;
+    std::shared_ptr<const Scene>& scene;
+    ~Release() { entry.release(scene); }
+  } release{entry, scene};
+  bool uploaded = false;
+  Gpu::Copy& copy = gpu_->copies[entry.uid];
+  if (!copy.gpu || copy.geometry_version != geometry_version) {
+    copy.gpu.reset();  // free the old copy before building the new one
+    copy.entry = job.scene;
+    copy.gpu = gpu_->pipeline->upload(*scene);
+    copy.geometry_version = geometry_version;
+    entry.gpu_bytes = gpu_bytes(*copy.gpu);
+    uploaded = true;
+  }
+  job.frame = gpu_->pipeline->render(*copy.gpu, *scene, job.camera, job.settings);
   if (uploaded && on_upload) on_upload(entry);
 }
 

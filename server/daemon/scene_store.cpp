@@ -36,14 +36,31 @@ std::string random_id() {
   return id;
 }
 
-std::size_t VideoTexture::bytes() const {
-  std::size_t n = 0;
-  for (const Image& f : frames) n += f.rgba8.size() + f.rgba32f.size() * sizeof(float);
-  return n;
+Scene& SceneEntry::edit(std::unique_lock<std::shared_mutex>& lock, std::size_t room) {
+  // Only the render thread shares the scene, one frame at a time.
+  while (scene.use_count() > 1) {
+    const std::size_t bytes = scene->byte_size();
+    if (bytes <= room && frame_copy_bytes == 0) {
+      frame_copy_bytes = bytes;
+      scene = std::make_shared<Scene>(*scene);
+      break;
+    }
+    frame_done.wait(lock);
+  }
+  return *scene;
+}
+
+void SceneEntry::release(std::shared_ptr<const Scene>& snapshot) {
+  {
+    std::unique_lock lock(mu);
+    snapshot.reset();  // the last holder of a copied-away scene frees it here
+    if (scene.use_count() == 1) frame_copy_bytes = 0;
+  }
+  frame_done.notify_all();
 }
 
 void SceneEntry::recount_locked() {
-  std::size_t n = scene.byte_size();
+  std::size_t n = scene->byte_size();
   for (const auto& [index, video] : videos) n += video.bytes();
   for (const auto& [pid, path] : paths) {
     n += sizeof(PathEntry) + pid.size();
@@ -66,7 +83,7 @@ std::shared_ptr<SceneEntry> SceneStore::put(const std::string& id, Scene scene, 
   auto entry = std::make_shared<SceneEntry>();
   entry->id = id;
   entry->owner = tl_principal;
-  entry->scene = std::move(scene);
+  entry->scene = std::make_shared<Scene>(std::move(scene));
   entry->recount_locked();
   if (entry->cpu_bytes > budget_) {
     throw ApiError(413, "payload_too_large",
@@ -142,7 +159,7 @@ void SceneStore::enforce_budget(const std::string& keep) {
 void SceneStore::evict_locked(const std::string& keep) {
   auto total = [&] {
     std::size_t n = 0;
-    for (const auto& [id, e] : scenes_) n += e->cpu_bytes + e->gpu_bytes;
+    for (const auto& [id, e] : scenes_) n += e->cpu_bytes + e->gpu_bytes + e->frame_copy_bytes;
     return n;
   };
   while (total() > budget_) {
@@ -159,8 +176,13 @@ void SceneStore::evict_locked(const std::string& keep) {
   }
 }
 
+std::size_t SceneStore::room(const SceneEntry& e) const {
+  const std::size_t held = e.cpu_bytes + e.gpu_bytes + e.frame_copy_bytes;
+  return budget_ > held ? budget_ - held : 0;
+}
+
 void SceneStore::check_fits(const SceneEntry& e, std::size_t extra) const {
-  const std::size_t need = e.cpu_bytes + e.gpu_bytes + extra;
+  const std::size_t need = e.cpu_bytes + e.gpu_bytes + e.frame_copy_bytes + extra;
   if (need > budget_) {
     throw ApiError(413, "payload_too_large",
                    "the scene would need " + std::to_string(need >> 20) +
@@ -173,7 +195,7 @@ void SceneStore::check_fits(const SceneEntry& e, std::size_t extra) const {
 std::size_t SceneStore::bytes_held() const {
   std::lock_guard lock(mu_);
   std::size_t n = 0;
-  for (const auto& [id, e] : scenes_) n += e->cpu_bytes + e->gpu_bytes;
+  for (const auto& [id, e] : scenes_) n += e->cpu_bytes + e->gpu_bytes + e->frame_copy_bytes;
   return n;
 }
 

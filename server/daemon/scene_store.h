@@ -19,15 +19,18 @@
 #include "renderer/scene/camera_path.h"
 #include "renderer/scene/scene.h"
 #include "renderer/settings.h"
+#include "server/daemon/video.h"
 
 namespace arealight::daemon {
 
-// A decoded video playing on a light's emissive texture, frame chosen by scene time.
+// A video playing on a light's emissive texture, frame chosen by scene time. The upload is kept
+// and decoded on the render thread, one frame when the frame shown changes.
 struct VideoTexture {
-  std::vector<Image> frames;
-  double fps = 30.0;
+  std::shared_ptr<VideoDecoder> decoder;
   int shown = -1;  // frame currently in the texture
-  std::size_t bytes() const;
+  int frames() const { return decoder ? decoder->frames() : 0; }
+  double fps() const { return decoder ? decoder->fps() : 30.0; }
+  std::size_t bytes() const { return decoder ? decoder->bytes() : 0; }
 };
 
 // A camera path: keyframes, or a glTF animation moving one of the scene's cameras.
@@ -69,10 +72,17 @@ struct SceneEntry {
   std::string id;
   std::string owner;      // the token that created it (--tokens); empty: everyone's
   std::uint64_t uid = 0;  // unique for the process' life: keys the render thread's GPU copies
-  // Guards the scene and the maps below: HTTP threads change lights (exclusive), the render
-  // thread's frame and metadata answers read (shared), so a long frame does not hold up GETs.
+  // Guards the scene pointer and the maps below: edits hold it exclusively, metadata answers
+  // shared, each for as long as it reads or writes; a frame only while it takes its snapshot.
   std::shared_mutex mu;
-  Scene scene;
+  // Copy-on-write: the render thread draws from a snapshot (share()) without the lock, so edits
+  // and metadata requests do not wait for a frame. Read with `mu` held; change only through
+  // edit(), with `mu` held exclusively.
+  std::shared_ptr<Scene> scene = std::make_shared<Scene>();
+  // Bytes of the snapshot a frame still draws from after an edit copied the scene (counted in the
+  // budget until the frame lets go of it).
+  std::atomic<std::size_t> frame_copy_bytes{0};
+  std::condition_variable_any frame_done;  // the render thread let go of its snapshot
   // Bumped when geometry or materials change (the GPU copy is rebuilt).
   std::uint64_t geometry_version = 1;
   std::map<int, VideoTexture> videos;  // by texture index
@@ -90,6 +100,13 @@ struct SceneEntry {
 
   // Recounts cpu_bytes from the scene and videos; call with `mu` held.
   void recount_locked();
+  // The scene to change, with `lock` (on `mu`) held exclusively. When a frame is drawing from it,
+  // it is copied first if the copy fits in `room` bytes; else this waits (releasing `lock`) for
+  // the frame to let go of it.
+  Scene& edit(std::unique_lock<std::shared_mutex>& lock, std::size_t room);
+  // A snapshot for a frame: call with `mu` held; release() it with `mu` not held.
+  std::shared_ptr<const Scene> share() const { return scene; }
+  void release(std::shared_ptr<const Scene>& snapshot);
 };
 
 // 22 URL-safe characters from 16 random bytes (getrandom): scene, path and session ids.
@@ -117,6 +134,8 @@ class SceneStore {
 
   // Throws ApiError 413 when `e` with `extra` more bytes would exceed the budget on its own.
   void check_fits(const SceneEntry& e, std::size_t extra) const;
+  // The bytes `e` may still grow by within the budget on its own.
+  std::size_t room(const SceneEntry& e) const;
   std::size_t budget() const { return budget_; }
   std::size_t bytes_held() const;
   std::size_t count() const;

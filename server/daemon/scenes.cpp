@@ -57,7 +57,7 @@ json light_json(const Scene& scene, const std::map<int, VideoTexture>& videos, s
                {"version", t.version},
                {"video", nullptr}};
     if (auto v = videos.find(m->emissive_texture); v != videos.end()) {
-      tj["video"] = {{"frames", v->second.frames.size()}, {"fps", v->second.fps}};
+      tj["video"] = {{"frames", v->second.frames()}, {"fps", v->second.fps()}};
     }
     j["texture"] = tj;
   }
@@ -66,7 +66,7 @@ json light_json(const Scene& scene, const std::map<int, VideoTexture>& videos, s
 
 json scene_json(SceneEntry& e) {
   std::shared_lock lock(e.mu);
-  const Scene& s = e.scene;
+  const Scene& s = *e.scene;
   json lights = json::array();
   for (std::size_t i = 0; i < s.lights.size(); ++i) lights.push_back(light_json(s, e.videos, i));
   json cameras = json::array();
@@ -113,7 +113,7 @@ std::size_t image_bytes(const Image& im) {
 
 // The bytes light `index`'s emissive texture (and its video) holds now.
 std::size_t light_texture_bytes(const SceneEntry& e, std::size_t index) {
-  const Scene& s = e.scene;
+  const Scene& s = *e.scene;
   const AreaLight& l = s.lights[index];
   if (l.primitive < 0 || l.primitive >= int(s.primitives.size())) return 0;
   const int mi = s.primitives[std::size_t(l.primitive)].material;
@@ -126,8 +126,7 @@ std::size_t light_texture_bytes(const SceneEntry& e, std::size_t index) {
 }
 
 // Sets `image` as the emissive texture of light `index`'s material; returns the texture index.
-int set_light_texture(SceneEntry& e, std::size_t index, Image image) {
-  Scene& s = e.scene;
+int set_light_texture(SceneEntry& e, Scene& s, std::size_t index, Image image) {
   const AreaLight& l = s.lights[index];
   if (l.primitive < 0 || l.primitive >= int(s.primitives.size())) {
     throw ApiError(409, "conflict", "the light has no primitive to texture", "light");
@@ -243,8 +242,8 @@ void Daemon::list_lights(const httplib::Request&, httplib::Response& res, const 
   auto e = store_.get(p.at("id"));
   std::shared_lock lock(e->mu);
   json lights = json::array();
-  for (std::size_t i = 0; i < e->scene.lights.size(); ++i)
-    lights.push_back(light_json(e->scene, e->videos, i));
+  for (std::size_t i = 0; i < e->scene->lights.size(); ++i)
+    lights.push_back(light_json(*e->scene, e->videos, i));
   send_json(res, {{"lights", lights}});
 }
 
@@ -253,8 +252,8 @@ void Daemon::add_light(const httplib::Request& req, httplib::Response& res, cons
   LightRequest light = parse_light(parse_json_body(req));
   json out;
   {
-    std::lock_guard lock(e->mu);
-    Scene& s = e->scene;
+    std::unique_lock lock(e->mu);
+    Scene& s = e->edit(lock, store_.room(*e));
     // Every light takes at least one VPL of a frame: more lights than --max-vpls never render.
     if (int(s.lights.size()) >= options_.max_vpls) {
       throw ApiError(429, "too_many_lights",
@@ -289,24 +288,24 @@ void Daemon::put_light_texture(const httplib::Request& req, httplib::Response& r
                                const PathParams& p) {
   auto e = store_.get(p.at("id"));
   {
-    std::lock_guard lock(e->mu);
-    find_light(e->scene, p.at("light"));  // 404 before decoding anything
+    std::shared_lock lock(e->mu);
+    find_light(*e->scene, p.at("light"));  // 404 before decoding anything
   }
   const std::string type = media_type(req);
   const auto* data = reinterpret_cast<const std::uint8_t*>(req.body.data());
   if (req.body.empty()) bad_request("body", "the body is empty");
   std::optional<Image> image;
   VideoTexture video;
+  Image first;  // a video's first frame, on the texture until a frame asks for another
   if (type == "image/png" || type == "image/jpeg" || type == "image/x-exr" || type == "image/exr" ||
       type == "image/aces") {
     image = decode_light_texture(data, req.body.size(), "body");
   } else if (type == "video/mp4" || type == "video/quicktime" || type == "video/webm") {
-    // The room this scene has left in the budget bounds the decoded frames.
+    // The room this scene has left in the budget bounds what the decoder holds.
     VideoLimits limits;
-    const std::size_t held = e->cpu_bytes + e->gpu_bytes;
-    limits.max_bytes = store_.budget() > held ? store_.budget() - held : 0;
+    limits.max_bytes = store_.room(*e);
     std::string error;
-    switch (decode_video(req.body, video.frames, video.fps, error, limits)) {
+    switch (VideoDecoder::open(req.body, limits, video.decoder, first, error)) {
       case VideoResult::ok:
         break;
       case VideoResult::too_large:
@@ -323,13 +322,14 @@ void Daemon::put_light_texture(const httplib::Request& req, httplib::Response& r
   }
   json out;
   {
-    std::lock_guard lock(e->mu);
-    const std::size_t index = find_light(e->scene, p.at("light"));
+    std::unique_lock lock(e->mu);
+    Scene& s = e->edit(lock, store_.room(*e));
+    const std::size_t index = find_light(s, p.at("light"));
     // The edited scene alone may not outgrow the budget: what this texture replaces is freed.
-    const std::size_t incoming = image ? image_bytes(*image) : video.bytes();
+    const std::size_t incoming = image ? image_bytes(*image) : image_bytes(first) + video.bytes();
     const std::size_t replaced = light_texture_bytes(*e, index);
     if (incoming > replaced) store_.check_fits(*e, incoming - replaced);
-    const int tex = set_light_texture(*e, index, image ? std::move(*image) : video.frames.front());
+    const int tex = set_light_texture(*e, s, index, image ? std::move(*image) : std::move(first));
     if (image) {
       e->videos.erase(tex);
     } else {
@@ -338,7 +338,7 @@ void Daemon::put_light_texture(const httplib::Request& req, httplib::Response& r
     }
     ++e->content_version;
     e->recount_locked();
-    out = light_json(e->scene, e->videos, index);
+    out = light_json(s, e->videos, index);
   }
   store_.enforce_budget(e->id);
   send_json(res, out);

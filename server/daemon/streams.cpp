@@ -57,7 +57,7 @@ double query_number(const httplib::Request& req, const char* key, double def, do
 }
 
 std::shared_ptr<Session> find_session(SceneEntry& e, const std::string& id) {
-  std::lock_guard lock(e.mu);
+  std::shared_lock lock(e.mu);
   auto it = e.sessions.find(id);
   if (it == e.sessions.end())
     throw ApiError(404, "not_found", "no session '" + id + "'", "session");
@@ -95,11 +95,12 @@ double seconds_since(Clock::time_point t) {
 
 // Changes whenever any light video of the scene reaches its next frame at scene time `t`.
 std::uint64_t video_tick(SceneEntry& e, double t) {
-  std::lock_guard lock(e.mu);
+  std::shared_lock lock(e.mu);
   std::uint64_t tick = 0;
   for (const auto& [texture, video] : e.videos) {
-    if (video.frames.empty()) continue;
-    tick = tick * 1000003u + std::uint64_t(std::floor(t * video.fps)) % video.frames.size();
+    if (video.frames() <= 0) continue;
+    tick = tick * 1000003u +
+           std::uint64_t(std::floor(t * video.fps())) % std::uint64_t(video.frames());
   }
   return tick;
 }
@@ -139,7 +140,7 @@ json path_json(const SceneEntry& e, const PathEntry& path) {
       {"start", path.start},
       {"duration", path.duration},
       {"keyframes", path.keys ? json(path.keys->keys().size()) : json(nullptr)},
-      {"animation", path.animation >= 0 ? json(e.scene.animations[std::size_t(path.animation)].name)
+      {"animation", path.animation >= 0 ? json(e.scene->animations[std::size_t(path.animation)].name)
                                         : json(nullptr)},
       {"stream", "/v1/scenes/" + e.id + "/paths/" + path.id + "/stream"}};
 }
@@ -213,14 +214,14 @@ void Daemon::create_path(const httplib::Request& req, httplib::Response& res, co
   const json body = parse_json_body(req);
   json out;
   {
-    std::lock_guard lock(e->mu);
+    std::lock_guard lock(e->mu);  // paths are the entry's, not the scene's: no copy
     if (int(e->paths.size()) >= options_.max_paths) {
       throw ApiError(429, "too_many_paths",
                      "the scene has " + std::to_string(e->paths.size()) +
                          " camera paths, this daemon's --max-paths",
                      "");
     }
-    PathEntry path = parse_path(body, e->scene);
+    PathEntry path = parse_path(body, *e->scene);
     path.id = random_id();
     out = path_json(*e, path);
     e->paths[path.id] = std::move(path);
@@ -234,14 +235,14 @@ void Daemon::create_path(const httplib::Request& req, httplib::Response& res, co
 void Daemon::list_paths(const httplib::Request&, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
   json list = json::array();
-  std::lock_guard lock(e->mu);
+  std::shared_lock lock(e->mu);
   for (const auto& [id, path] : e->paths) list.push_back(path_json(*e, path));
   send_json(res, {{"paths", list}});
 }
 
 void Daemon::get_path(const httplib::Request&, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  std::lock_guard lock(e->mu);
+  std::shared_lock lock(e->mu);
   auto it = e->paths.find(p.at("path"));
   if (it == e->paths.end())
     throw ApiError(404, "not_found", "no camera path '" + p.at("path") + "'", "path");
@@ -252,7 +253,7 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
   auto e = store_.get(p.at("id"));
   PathEntry path;
   {
-    std::lock_guard lock(e->mu);
+    std::shared_lock lock(e->mu);
     auto it = e->paths.find(p.at("path"));
     if (it == e->paths.end())
       throw ApiError(404, "not_found", "no camera path '" + p.at("path") + "'", "path");
@@ -292,17 +293,17 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
     std::shared_ptr<RenderJob> pending;  // the next frame renders while this one is encoded
   };
   {
-    std::lock_guard lock(e->mu);
-    check_scene_vpls(request.settings, e->scene.lights.size(), options_);
+    std::shared_lock lock(e->mu);
+    check_scene_vpls(request.settings, e->scene->lights.size(), options_);
   }
   open_stream(req.remote_addr);
   auto st = std::make_shared<State>(State{e, path, request.settings, fps, count, quality, 0,
                                           connection_socket(req), format == "ndjson", ndjson_images,
                                           nullptr});
   auto camera_at = [st](double t) {
-    std::lock_guard lock(st->entry->mu);
+    std::shared_lock lock(st->entry->mu);
     if (st->path.keys) return st->path.keys->evaluate(float(t), st->path.up);
-    const Scene& s = st->entry->scene;
+    const Scene& s = *st->entry->scene;
     return evaluate_camera_animation(s, s.animations[std::size_t(st->path.animation)],
                                      st->path.camera, float(t));
   };
@@ -365,9 +366,9 @@ void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
   s->interactive_vpls = interactive;
   json out;
   {
-    std::lock_guard lock(e->mu);
+    std::lock_guard lock(e->mu);  // sessions are the entry's, not the scene's: no copy
     const Camera cam = resolve_camera(
-        e->scene, request.camera, float(request.settings.width) / float(request.settings.height));
+        *e->scene, request.camera, float(request.settings.width) / float(request.settings.height));
     if (int(e->sessions.size()) >= options_.max_sessions) {
       throw ApiError(429, "too_many_sessions",
                      "the scene has " + std::to_string(e->sessions.size()) +
@@ -398,8 +399,8 @@ void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& 
   const FrameRequest next = parse_frame_request(body, current, options_, nullptr);
   Camera cam;
   {
-    std::lock_guard lock(e->mu);
-    cam = resolve_camera(e->scene, next.camera,
+    std::shared_lock lock(e->mu);
+    cam = resolve_camera(*e->scene, next.camera,
                          float(next.settings.width) / float(next.settings.height));
   }
   json out;
@@ -423,8 +424,8 @@ void Daemon::get_session(const httplib::Request&, httplib::Response& res, const 
   }
   Camera cam;
   {
-    std::lock_guard lock(e->mu);
-    cam = resolve_camera(e->scene, request.camera,
+    std::shared_lock lock(e->mu);
+    cam = resolve_camera(*e->scene, request.camera,
                          float(request.settings.width) / float(request.settings.height));
   }
   std::lock_guard lock(s->mu);
@@ -515,9 +516,9 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
           if (q.step < q.steps) settings.samples = 1;
           Camera cam;
           {
-            std::lock_guard lock(st->entry->mu);
-            check_scene_vpls(request.settings, st->entry->scene.lights.size(), options_);
-            cam = resolve_camera(st->entry->scene, request.camera,
+            std::shared_lock lock(st->entry->mu);
+            check_scene_vpls(request.settings, st->entry->scene->lights.size(), options_);
+            cam = resolve_camera(*st->entry->scene, request.camera,
                                  float(request.settings.width) / float(request.settings.height));
           }
           const double t = request.time + seconds_since(st->opened);

@@ -12,6 +12,7 @@ extern "C" {
 #include <algorithm>
 #include <cstring>
 #include <memory>
+#include <utility>
 
 namespace arealight::daemon {
 
@@ -110,10 +111,40 @@ const char* video_container(const std::uint8_t* data, std::size_t size) {
   return nullptr;
 }
 
-VideoResult decode_video(const std::string& bytes, std::vector<Image>& frames, double& fps,
-                         std::string& error, const VideoLimits& limits) {
-  frames.clear();
-  fps = 30.0;
+namespace {
+
+// What a decoder holds per pixel of its frame size besides the upload: up to 16 reference frames
+// of 4:2:0 (1.5 bytes a pixel each), the RGBA frame it converts to, and room for its own buffers.
+constexpr std::size_t kWorkingBytesPerPixel = 32;
+
+}  // namespace
+
+// An open demuxer and decoder over the upload, at some frame.
+struct VideoDecoder::State {
+  Memory mem{nullptr, 0};
+  std::unique_ptr<AVIOContext, IoCloser> io;
+  std::unique_ptr<AVFormatContext, FormatCloser> fmt;
+  std::unique_ptr<AVCodecContext, CodecCloser> dec;
+  std::unique_ptr<AVPacket, PacketCloser> pkt;
+  std::unique_ptr<AVFrame, FrameCloser> frame;
+  std::unique_ptr<SwsContext, SwsCloser> sws;
+  int sws_w = 0, sws_h = 0, sws_fmt = -1;
+  int stream = -1;
+  int width = 0, height = 0;  // as the container declares them
+  double fps = 30.0;
+  bool flushed = false;
+
+  // Opens `bytes` (kept by the caller for the state's life).
+  VideoResult open(const std::string& bytes, const VideoLimits& limits, std::string& error);
+  // The packets of the video stream, counting at most `cap`.
+  int count_packets(int cap);
+  // The next frame in presentation order, converted into `out` unless null: 1, 0 at the end,
+  // -1 with `error` for a frame out of bounds.
+  int next(Image* out, const VideoLimits& limits, std::string& error);
+};
+
+VideoResult VideoDecoder::State::open(const std::string& bytes, const VideoLimits& limits,
+                                      std::string& error) {
   const auto* data = reinterpret_cast<const std::uint8_t*>(bytes.data());
   const char* container = video_container(data, bytes.size());
   if (!container) {
@@ -126,16 +157,14 @@ VideoResult decode_video(const std::string& bytes, std::vector<Image>& frames, d
     error = "this build of libavformat has no " + std::string(container) + " demuxer";
     return VideoResult::invalid;
   }
-
-  Memory mem{data, std::int64_t(bytes.size())};
+  mem = Memory{data, std::int64_t(bytes.size())};
   constexpr int kIoBuffer = 1 << 16;
   auto* buffer = static_cast<std::uint8_t*>(av_malloc(kIoBuffer));
   if (!buffer) {
     error = "out of memory";
     return VideoResult::too_large;
   }
-  std::unique_ptr<AVIOContext, IoCloser> io(
-      avio_alloc_context(buffer, kIoBuffer, 0, &mem, &read_packet, nullptr, &seek));
+  io.reset(avio_alloc_context(buffer, kIoBuffer, 0, &mem, &read_packet, nullptr, &seek));
   if (!io) {
     av_free(buffer);
     error = "out of memory";
@@ -161,13 +190,13 @@ VideoResult decode_video(const std::string& bytes, std::vector<Image>& frames, d
     error = "not a readable video: " + av_error(opened);
     return VideoResult::invalid;
   }
-  std::unique_ptr<AVFormatContext, FormatCloser> fmt(raw);
+  fmt.reset(raw);
   fmt->max_analyze_duration = 5 * AV_TIME_BASE;
   if (const int r = avformat_find_stream_info(fmt.get(), nullptr); r < 0) {
     error = "not a readable video: " + av_error(r);
     return VideoResult::invalid;
   }
-  const int stream = av_find_best_stream(fmt.get(), AVMEDIA_TYPE_VIDEO, -1, -1, nullptr, 0);
+  stream = av_find_best_stream(fmt.get(), AVMEDIA_TYPE_VIDEO, -1, -1, nullptr, 0);
   if (stream < 0) {
     error = "the file has no video stream";
     return VideoResult::invalid;
@@ -182,17 +211,22 @@ VideoResult decode_video(const std::string& bytes, std::vector<Image>& frames, d
             std::to_string(limits.max_height) + ")";
     return VideoResult::invalid;
   }
+  width = par->width;
+  height = par->height;
   const AVCodec* codec = avcodec_find_decoder(par->codec_id);
   if (!codec || !av_match_list(codec->name, kDecoders, ',')) {
     error = std::string("video codec '") + avcodec_get_name(par->codec_id) + "' is not accepted";
     return VideoResult::invalid;
   }
-  std::unique_ptr<AVCodecContext, CodecCloser> dec(avcodec_alloc_context3(codec));
+  dec.reset(avcodec_alloc_context3(codec));
   if (!dec || avcodec_parameters_to_context(dec.get(), par) < 0) {
     error = "cannot set up the video decoder";
     return VideoResult::invalid;
   }
-  dec->max_pixels = std::int64_t(limits.max_width) * limits.max_height;
+  // The decoder may make no frame much larger than the container declares: bytes() is counted
+  // on that size (the margin is the decoder's own alignment of its buffers).
+  dec->max_pixels = std::min(std::int64_t(width + 128) * (height + 128),
+                             std::int64_t(limits.max_width) * limits.max_height);
   dec->thread_count = 1;
   if (const int r = avcodec_open2(dec.get(), codec, nullptr); r < 0) {
     error = "cannot open the video decoder: " + av_error(r);
@@ -201,87 +235,142 @@ VideoResult decode_video(const std::string& bytes, std::vector<Image>& frames, d
   AVRational rate = st->avg_frame_rate.num > 0 ? st->avg_frame_rate : st->r_frame_rate;
   if (rate.num > 0 && rate.den > 0) fps = av_q2d(rate);
   if (!(fps > 0.0 && fps <= 1000.0)) fps = 30.0;
+  pkt.reset(av_packet_alloc());
+  frame.reset(av_frame_alloc());
+  if (!pkt || !frame) {
+    error = "out of memory";
+    return VideoResult::too_large;
+  }
+  return VideoResult::ok;
+}
 
-  std::unique_ptr<AVPacket, PacketCloser> pkt(av_packet_alloc());
-  std::unique_ptr<AVFrame, FrameCloser> frame(av_frame_alloc());
-  std::unique_ptr<SwsContext, SwsCloser> sws;
-  int sws_w = 0, sws_h = 0, sws_fmt = -1;
-  std::size_t total = 0;
-  VideoResult failure = VideoResult::ok;
-
-  // Converts one decoded frame to RGBA8; false (with `error`, `failure`) ends decoding.
-  auto take = [&]() {
-    if (frame->width <= 0 || frame->height <= 0 || frame->width > limits.max_width ||
-        frame->height > limits.max_height) {
-      error = "video frame size out of range";
-      failure = VideoResult::invalid;
-      return false;
-    }
-    if (int(frames.size()) >= limits.max_frames) {
-      error = "the video has more than " + std::to_string(limits.max_frames) + " frames";
-      failure = VideoResult::invalid;
-      return false;
-    }
-    const std::size_t need = std::size_t(frame->width) * std::size_t(frame->height) * 4;
-    if (total + need > limits.max_bytes) {
-      error = "the decoded video needs more than " + std::to_string(limits.max_bytes >> 20) +
-              " MB, the room left in the daemon's --max-scenes-mb budget";
-      failure = VideoResult::too_large;
-      return false;
-    }
-    if (!sws || sws_w != frame->width || sws_h != frame->height || sws_fmt != frame->format) {
-      sws.reset(sws_getContext(frame->width, frame->height, AVPixelFormat(frame->format),
-                               frame->width, frame->height, AV_PIX_FMT_RGBA, SWS_BILINEAR,
-                               nullptr, nullptr, nullptr));
-      sws_w = frame->width;
-      sws_h = frame->height;
-      sws_fmt = frame->format;
-      if (!sws) {
-        error = "cannot convert the video's pixel format";
-        failure = VideoResult::invalid;
-        return false;
-      }
-    }
-    Image im = Image::make_u8(frame->width, frame->height);
-    std::uint8_t* dst[4] = {im.rgba8.data(), nullptr, nullptr, nullptr};
-    int dst_stride[4] = {frame->width * 4, 0, 0, 0};
-    sws_scale(sws.get(), frame->data, frame->linesize, 0, frame->height, dst, dst_stride);
-    total += need;
-    frames.push_back(std::move(im));
-    return true;
-  };
-  auto drain = [&]() {
-    for (;;) {
-      const int r = avcodec_receive_frame(dec.get(), frame.get());
-      if (r == AVERROR(EAGAIN) || r == AVERROR_EOF) return true;
-      if (r < 0) return true;  // a damaged frame: keep what decoded
-      const bool ok = take();
-      av_frame_unref(frame.get());
-      if (!ok) return false;
-    }
-  };
-  bool ok = true;
-  while (ok && av_read_frame(fmt.get(), pkt.get()) >= 0) {
-    if (pkt->stream_index == stream) {
-      // A packet the decoder refuses (damaged) is skipped; the frames before it are kept.
-      avcodec_send_packet(dec.get(), pkt.get());
-      ok = drain();
-    }
+int VideoDecoder::State::count_packets(int cap) {
+  int n = 0;
+  while (n < cap && av_read_frame(fmt.get(), pkt.get()) >= 0) {
+    if (pkt->stream_index == stream) ++n;
     av_packet_unref(pkt.get());
   }
-  if (ok) {
-    avcodec_send_packet(dec.get(), nullptr);  // flush the frames held back for reordering
-    ok = drain();
+  return n;
+}
+
+int VideoDecoder::State::next(Image* out, const VideoLimits& limits, std::string& error) {
+  for (;;) {
+    const int r = avcodec_receive_frame(dec.get(), frame.get());
+    if (r == 0) {
+      struct Unref {
+        AVFrame* f;
+        ~Unref() { av_frame_unref(f); }
+      } unref{frame.get()};
+      if (frame->width <= 0 || frame->height <= 0 || frame->width > width ||
+          frame->height > height || frame->width > limits.max_width ||
+          frame->height > limits.max_height) {
+        error = "a video frame is larger than the size the video declares";
+        return -1;
+      }
+      if (!out) return 1;
+      if (!sws || sws_w != frame->width || sws_h != frame->height || sws_fmt != frame->format) {
+        sws.reset(sws_getContext(frame->width, frame->height, AVPixelFormat(frame->format),
+                                 frame->width, frame->height, AV_PIX_FMT_RGBA, SWS_BILINEAR,
+                                 nullptr, nullptr, nullptr));
+        sws_w = frame->width;
+        sws_h = frame->height;
+        sws_fmt = frame->format;
+        if (!sws) {
+          error = "cannot convert the video's pixel format";
+          return -1;
+        }
+      }
+      *out = Image::make_u8(frame->width, frame->height);
+      std::uint8_t* dst[4] = {out->rgba8.data(), nullptr, nullptr, nullptr};
+      int dst_stride[4] = {frame->width * 4, 0, 0, 0};
+      sws_scale(sws.get(), frame->data, frame->linesize, 0, frame->height, dst, dst_stride);
+      return 1;
+    }
+    if (r == AVERROR_EOF) return 0;
+    // EAGAIN: it needs the next packet. Another error is a damaged frame: go on with the next.
+    if (flushed) return 0;
+    for (;;) {
+      if (av_read_frame(fmt.get(), pkt.get()) < 0) {
+        avcodec_send_packet(dec.get(), nullptr);  // flush the frames held back for reordering
+        flushed = true;
+        break;
+      }
+      const bool ours = pkt->stream_index == stream;
+      // A packet the decoder refuses (damaged) is skipped.
+      if (ours) avcodec_send_packet(dec.get(), pkt.get());
+      av_packet_unref(pkt.get());
+      if (ours) break;
+    }
   }
-  if (!ok) {
-    frames.clear();
-    return failure;
+}
+
+VideoDecoder::~VideoDecoder() = default;
+
+std::size_t VideoDecoder::bytes() const {
+  return bytes_.size() + std::size_t(width_) * std::size_t(height_) * kWorkingBytesPerPixel;
+}
+
+VideoResult VideoDecoder::open(std::string bytes, const VideoLimits& limits,
+                               std::shared_ptr<VideoDecoder>& out, Image& first,
+                               std::string& error) {
+  std::shared_ptr<VideoDecoder> d(new VideoDecoder());
+  d->bytes_ = std::move(bytes);
+  d->limits_ = limits;
+  auto st = std::make_unique<State>();
+  if (const VideoResult r = st->open(d->bytes_, limits, error); r != VideoResult::ok) return r;
+  d->fps_ = st->fps;
+  d->width_ = st->width;
+  d->height_ = st->height;
+  if (d->bytes() > limits.max_bytes) {
+    error = "the video and its decoder need " + std::to_string(d->bytes() >> 20) +
+            " MB, more than the " + std::to_string(limits.max_bytes >> 20) +
+            " MB left to the scene in the daemon's --max-scenes-mb budget";
+    return VideoResult::too_large;
   }
-  if (frames.empty()) {
+  const int packets = st->count_packets(limits.max_frames + 1);
+  if (packets > limits.max_frames) {
+    error = "the video has more than " + std::to_string(limits.max_frames) + " frames";
+    return VideoResult::invalid;
+  }
+  // Counting read the file through: start again for the first frame.
+  st = std::make_unique<State>();
+  if (const VideoResult r = st->open(d->bytes_, limits, error); r != VideoResult::ok) return r;
+  const int got = st->next(&first, limits, error);
+  if (got < 0) return VideoResult::invalid;
+  if (got == 0 || packets == 0) {
     error = "the video has no decodable frames";
     return VideoResult::invalid;
   }
+  d->frames_ = packets;
+  d->state_ = std::move(st);
+  d->next_ = 1;
+  out = std::move(d);
   return VideoResult::ok;
+}
+
+bool VideoDecoder::frame(int index, Image& out, std::string& error) {
+  std::lock_guard lock(mu_);
+  if (index < 0 || index >= frames_) {
+    error = "no video frame " + std::to_string(index);
+    return false;
+  }
+  if (!state_ || index < next_) {
+    auto st = std::make_unique<State>();
+    if (st->open(bytes_, limits_, error) != VideoResult::ok) return false;
+    state_ = std::move(st);
+    next_ = 0;
+  }
+  // Frames before the one asked for are decoded (the codec needs them) but not converted.
+  while (next_ <= index) {
+    const int r = state_->next(next_ == index ? &out : nullptr, limits_, error);
+    if (r <= 0) {
+      if (r == 0) error = "the video stops decoding at frame " + std::to_string(next_);
+      state_.reset();
+      return false;
+    }
+    ++next_;
+  }
+  return true;
 }
 
 }  // namespace arealight::daemon

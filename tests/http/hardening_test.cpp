@@ -145,18 +145,42 @@ TEST(HttpHardening, MovWithBFramesAndWebmDecodeEveryFrame) {
   }
 }
 
-TEST(HttpHardening, VideoFramesCountAgainstTheSceneBudget) {
-  // 40 frames of 512x512 RGBA are 40 MiB decoded, from a file of a few KB.
-  const std::string mp4 = std::string(AREALIGHT_BINARY_DIR) + "/tests/big_frames.mp4";
-  const std::string cmd = "ffmpeg -loglevel error -y -f lavfi -i color=c=red:size=512x512:rate=40:"
-                          "duration=1 -pix_fmt yuv420p -c:v libx264 '" + mp4 + "' 2>/dev/null";
-  if (std::system(cmd.c_str()) != 0) GTEST_SKIP() << "no ffmpeg with libx264";
+// A video is kept as uploaded and decoded a frame at a time at render time: 40 frames of 512^2
+// (40 MiB decoded) fit a 24 MiB budget, counted as the upload plus the decoder's working frames;
+// a video whose decoder alone needs more than the budget (2048^2 frames) is 413.
+TEST(HttpHardening, VideosAreDecodedAFrameAtATimeAndCountedInTheBudget) {
+  const std::string dir = std::string(AREALIGHT_BINARY_DIR) + "/tests/";
+  const std::string mp4 = dir + "big_frames.mp4", huge = dir + "huge_frames.mp4";
+  const std::string enc = "-pix_fmt yuv420p -c:v libx264 ";
+  if (std::system(("ffmpeg -loglevel error -y -f lavfi -i color=c=red:size=512x512:rate=40:"
+                   "duration=1 " + enc + "'" + mp4 + "' 2>/dev/null && ffmpeg -loglevel error -y "
+                   "-f lavfi -i color=c=red:size=2048x2048:rate=2:duration=1 " + enc + "'" + huge +
+                   "' 2>/dev/null").c_str()) != 0)
+    GTEST_SKIP() << "no ffmpeg with libx264";
   DaemonProcess d({"--quiet", "--max-scenes-mb", "24"});
   ASSERT_TRUE(d.ok());
-  auto r = d.client()->Put("/v1/scenes/demo/lights/screen/texture", read_file(mp4), "video/mp4");
+  auto c = d.client();
+  const auto bytes = [&] { return json::parse(c->Get("/v1/scenes/demo")->body)["bytes"].get<double>(); };
+  const double before = bytes();
+  auto r = c->Put("/v1/scenes/demo/lights/screen/texture", read_file(mp4), "video/mp4");
   ASSERT_TRUE(r);
-  EXPECT_EQ(r->status, 413) << r->body;
-  EXPECT_EQ(d.client()->Get("/v1/scenes/demo")->status, 200) << "the scene itself stays";
+  ASSERT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(json::parse(r->body)["texture"]["video"]["frames"], 40);
+  const double grown = bytes() - before;
+  // One frame on the texture (1 MiB) and the decoder's 512^2 x 32 bytes: far below 40 frames.
+  EXPECT_GE(grown, double(1 << 20));
+  EXPECT_LT(grown, double(16 << 20)) << "every frame was decoded and held";
+  for (double t : {0.5, 0.9, 0.1}) {  // forward, then back to an earlier frame
+    auto f = c->Post("/v1/scenes/demo/render",
+                     json{{"width", 32}, {"height", 32}, {"settings", {{"vpls", 8}}}, {"time", t}}.dump(),
+                     "application/json");
+    ASSERT_TRUE(f);
+    EXPECT_EQ(f->status, 200) << t;
+  }
+  auto big = c->Put("/v1/scenes/demo/lights/screen/texture", read_file(huge), "video/mp4");
+  ASSERT_TRUE(big);
+  EXPECT_EQ(big->status, 413) << big->body;
+  EXPECT_EQ(c->Get("/v1/scenes/demo")->status, 200) << "the scene itself stays";
 }
 
 TEST(HttpHardening, CompressedAndChunkedBodiesAreRefusedUnread) {
@@ -563,9 +587,12 @@ TEST(HttpHardening, TheTokenComesFromTheEnvironmentOrAFile) {
   EXPECT_EQ(ce->Get("/v1/scenes")->status, 200);
 }
 
-// The frame holds the scene for reading only: its metadata answers while the frame runs. Order,
-// not time, is asserted: the GET is sent once the frame is running and must come back first.
-TEST(HttpHardening, SceneMetadataAnswersDuringALongFrame) {
+// A frame draws from a snapshot of the scene (copy-on-write): metadata requests and edits (a
+// light, a light texture, a path, a session and its camera) answer while a long frame of that
+// scene runs. Order, not time, is asserted: they are sent once the frame is drawing (a second
+// frame waits behind it) and must all come back before it ends. The old daemon made every edit
+// wait for the frame.
+TEST(HttpHardening, EditsAndMetadataAnswerDuringALongFrame) {
   DaemonProcess d({"--quiet"});
   ASSERT_TRUE(d.ok());
   std::atomic<int> order{0};
@@ -576,23 +603,45 @@ TEST(HttpHardening, SceneMetadataAnswersDuringALongFrame) {
         R"({"width":512,"height":512,"settings":{"mode":"full","vpls":256,"march_samples":16}})",
         "application/json");
     render_done = ++order;
+    ASSERT_TRUE(r);
     EXPECT_EQ(r->status, 200);
   });
-  // Wait until the render thread is on it (the queue is empty and a frame is in flight).
   auto c = d.client();
-  for (int i = 0; i < 200; ++i) {
-    const std::string m = c->Get("/metrics")->body;
-    if (m.find("\narealight_queue_depth 0") != std::string::npos && i > 10) break;
+  for (int i = 0; i < 100 && gauge(*c, "arealight_queue_depth") != 0; ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  std::thread next([&] {
+    d.client(600)->Post("/v1/scenes/demo/render", R"({"width":16,"height":16})", "application/json");
+  });
+  bool drawing = false;
+  for (int i = 0; i < 200 && !drawing; ++i) {
+    drawing = gauge(*c, "arealight_queue_depth") == 1;
+    if (!drawing) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  auto g = c->Get("/v1/scenes/demo");
-  const int get_done = ++order;
-  auto l = c->Get("/v1/scenes/demo/lights");
+  ASSERT_TRUE(drawing) << "the second frame never waited behind the long one";
+  const std::size_t lights_before = json::parse(c->Get("/v1/scenes/demo/lights")->body)["lights"].size();
+  std::vector<int> statuses;
+  statuses.push_back(c->Get("/v1/scenes/demo")->status);
+  statuses.push_back(c->Post("/v1/scenes/demo/lights",
+                             R"({"position":[0,1.5,0],"size":[0.2,0.2],"strength":2})",
+                             "application/json")->status);
+  statuses.push_back(c->Put("/v1/scenes/demo/lights/screen/texture", solid_png(8, 8, 200, 0, 0),
+                            "image/png")->status);
+  statuses.push_back(c->Post("/v1/scenes/demo/paths",
+                             R"({"keyframes":[{"time":0,"eye":[0,1,3],"target":[0,1,0]},)"
+                             R"({"time":1,"eye":[1,1,3],"target":[0,1,0]}]})",
+                             "application/json")->status);
+  auto session = c->Post("/v1/scenes/demo/sessions", R"({"width":16,"height":16})", "application/json");
+  statuses.push_back(session->status);
+  const std::string sid = json::parse(session->body)["id"];
+  statuses.push_back(c->Put(("/v1/scenes/demo/sessions/" + sid + "/camera").c_str(),
+                            R"({"eye":[0,1,2]})", "application/json")->status);
+  auto lights = c->Get("/v1/scenes/demo/lights");
+  const int edits_done = ++order;
   render.join();
-  ASSERT_TRUE(g);
-  EXPECT_EQ(g->status, 200);
-  EXPECT_EQ(l->status, 200);
-  EXPECT_LT(get_done, render_done) << "the scene's GET waited for the frame";
+  next.join();
+  EXPECT_EQ(statuses, (std::vector<int>{200, 201, 200, 201, 201, 200}));
+  EXPECT_EQ(json::parse(lights->body)["lights"].size(), lights_before + 1);
+  EXPECT_LT(edits_done, render_done) << "the edits waited for the frame";
 }
 
 TEST(HttpHardening, WithTokensEachClientSeesOnlyItsOwnScenes) {
