@@ -210,7 +210,7 @@ def run_probes():
     probe("header line with no newline (400 MiB)", lambda g: g.startswith("cut"))(header_flood)
 
     ranges = "bytes=0-300" + ",0-300" * 4000
-    probe("4000 ranges on /v1/health", lambda g: g[0] in (200, 400) and g[1] < 4096)(
+    probe("4000 ranges on /v1/health", lambda g: g[0] in (200, 400, 431) and g[1] < 4096)(
         lambda: (lambda r: (r[0], len(r[1])))(call("GET", "/v1/health", extra={"Range": ranges})))
     probe("900 ranges on /v1/health", lambda g: g[0] == 200 and g[1] < 4096)(
         lambda: (lambda r: (r[0], len(r[1])))(
@@ -310,7 +310,19 @@ def run_probes():
         stream_after_delete)
 
     def slowloris():
-        socks = []
+        # --threads uploads whose bodies trickle hold every worker of the main pool; --threads+4
+        # more connections trickle their headers. Health and metrics must still answer.
+        socks, uploads = [], []
+        for i in range(ARGS.threads):
+            try:
+                s = socket.create_connection((ARGS.host, ARGS.port), timeout=5)
+                h = "".join("%s: %s\r\n" % kv for kv in headers().items())
+                s.sendall(("PUT /v1/scenes/probe-slow%d HTTP/1.1\r\nHost: 127.0.0.1\r\n%s"
+                           "Content-Type: model/gltf-binary\r\nContent-Length: 1000000\r\n\r\n"
+                           "glTF" % (i, h)).encode())
+                uploads.append(s)
+            except OSError:
+                pass
         for _ in range(ARGS.threads + 4):
             try:
                 s = socket.create_connection((ARGS.host, ARGS.port), timeout=5)
@@ -322,7 +334,7 @@ def run_probes():
 
         def dribble():
             while not stop.is_set():
-                for s in socks:
+                for s in socks + uploads:
                     try:
                         s.sendall(b"X")
                     except OSError:
@@ -330,18 +342,21 @@ def run_probes():
                 time.sleep(0.5)
         t = threading.Thread(target=dribble)
         t.start()
+        time.sleep(1)
         t0 = time.time()
         try:
-            code = call("GET", "/v1/health", timeout=30)[0]
+            code = "%d,%d" % (call("GET", "/v1/health", timeout=30)[0],
+                              call("GET", "/metrics", timeout=30)[0])
         except Exception:
             code = "timeout"
         took = time.time() - t0
         stop.set()
         t.join()
-        for s in socks:
+        for s in socks + uploads:
             s.close()
-        return "%s in %.1f s (%d slow)" % (code, took, len(socks))
-    probe("slowloris: --threads+4 slow connections", lambda g: g.startswith("200"))(slowloris)
+        return "%s in %.1f s (%d+%d slow)" % (code, took, len(socks), len(uploads))
+    probe("slowloris + every worker held by an upload", lambda g: g.startswith("200,200"))(
+        slowloris)
 
     probe("frame 4096^2, full, 4096 VPLs, 64 march", is_(400))(
         lambda: call("POST", "/v1/scenes/demo/render", json.dumps(
