@@ -222,7 +222,8 @@ void GuardedServer::close_conn(Conn& c) {
 }
 
 void GuardedServer::to_reader(Conn c) {
-  if (stopping_ || !reader_.joinable()) {
+  // Stopping: the reader may be gone (what is queued after it is closed by stop_workers).
+  if (stopping_) {
     close_conn(c);
     return;
   }

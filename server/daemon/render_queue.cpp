@@ -245,6 +245,7 @@ void RenderQueue::render(RenderJob& job) {
     // Replaced or removed meanwhile: this frame is of a video no longer shown.
     if (v == entry.videos.end() || v->second.decoder != d.decoder) continue;
     // No frame holds the scene now (frames are drawn one at a time, here): no copy is made.
+    if (entry.scene.use_count() > 1) continue;
     Scene& scene = entry.edit(lock, 0);
     if (d.texture >= int(scene.textures.size())) continue;
     Texture& tex = scene.textures[std::size_t(d.texture)];
