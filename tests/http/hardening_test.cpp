@@ -218,6 +218,13 @@ TEST(HttpHardening, AHeaderLineIsCutOffAtTheHeaderLimit) {
   bool refused = false;
   for (int i = 0; i < 64 && !refused; ++i) refused = !raw.send_all(block);
   EXPECT_TRUE(refused) << "the daemon read 64 MiB of one header line";
+  // Headers that end, but past the limit: 431 naming them, before any route.
+  Raw big(d.port());
+  big.send_all("GET /v1/scenes HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: " +
+               std::string(20 << 10, 'b') + "\r\n\r\n");
+  const std::string answer = big.read_all();
+  EXPECT_EQ(answer.rfind("HTTP/1.1 431", 0), 0u) << answer.substr(0, 80);
+  EXPECT_NE(answer.find("\"field\":\"headers\""), std::string::npos) << answer;
   EXPECT_EQ(d.client()->Get("/v1/health")->status, 200);
 }
 
