@@ -1,5 +1,5 @@
 // A video on a light's texture plays by scene time: an MP4 that turns from red to blue lights the
-// room red early and blue late.
+// room red early, blue late, and red again when asked for an early time after a late one.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -11,7 +11,7 @@ namespace {
 
 TEST(HttpVideo, LightVideoPlaysByTime) {
   const std::string mp4 = std::string(AREALIGHT_BINARY_DIR) + "/tests/red_blue.mp4";
-  // -bf 0: OpenImageIO's movie reader fails on the last frames of files with B-frames.
+  // -bf 0: no B-frames here (HttpHardening.MovWithBFramesAndWebmDecodeEveryFrame has them).
   const std::string cmd =
       "ffmpeg -loglevel error -y -f lavfi -i color=c=red:size=32x32:rate=4:duration=1 -f lavfi -i "
       "color=c=blue:size=32x32:rate=4:duration=1 -filter_complex "
@@ -39,6 +39,9 @@ TEST(HttpVideo, LightVideoPlaysByTime) {
   const auto early = at(0.1), late = at(1.6);
   EXPECT_GT(early[0] / (early[2] + 1), late[0] / (late[2] + 1)) << "red early, blue late";
   EXPECT_GT(late[2], early[2]);
+  // Frames are decoded when a render asks for them: an earlier time decodes from the start again.
+  const auto again = at(0.1);
+  EXPECT_GT(again[0] / (again[2] + 1), late[0] / (late[2] + 1)) << "red again after a rewind";
 }
 
 }  // namespace
