@@ -50,7 +50,9 @@ bool quick_request(const std::string& buf) {
   return false;
 }
 
-void send_now(int fd, const std::string& s) { (void)send(fd, s.data(), s.size(), MSG_NOSIGNAL | MSG_DONTWAIT); }
+void send_now(int fd, const std::string& s) {
+  (void)send(fd, s.data(), s.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+}
 
 }  // namespace
 
@@ -207,8 +209,8 @@ bool GuardedServer::process_and_close_socket(socket_t sock) {
   ++open_;
   Conn c;
   c.fd = sock;
-  c.deadline = Clock::now() + std::chrono::seconds(
-                                  std::min(limits_.request_timeout_s, limits_.first_byte_timeout_s));
+  c.deadline = Clock::now() + std::chrono::seconds(std::min(limits_.request_timeout_s,
+                                                            limits_.first_byte_timeout_s));
   to_reader(std::move(c));
   return true;
 }
@@ -241,8 +243,9 @@ void GuardedServer::read_loop() {
   const std::string too_large =
       "HTTP/1.1 431 Request Header Fields Too Large\r\nContent-Type: application/json\r\n"
       "Connection: close\r\nContent-Length: ";
-  const std::string body = R"({"error":{"code":"header_too_large","message":"the request line )"
-                           R"(and headers exceed the daemon's --max-header-kb","field":"headers"}})";
+  const std::string body =
+      R"({"error":{"code":"header_too_large","message":"the request line )"
+      R"(and headers exceed the daemon's --max-header-kb","field":"headers"}})";
   const std::string refusal = too_large + std::to_string(body.size()) + "\r\n\r\n" + body;
   while (!stopping_) {
     {

@@ -31,8 +31,8 @@ struct ConnectionLimits {
   int read_slice_ms = 250;        // how often a blocked read or write looks at `stopping`
   int write_timeout_s = 10;
   int threads = 64;
-  int reserve = 4;          // workers kept for quick requests when renders and streams hold the rest
-  int quick_threads = 2;    // the pool of health and metrics alone
+  int reserve = 4;        // workers kept for quick requests when renders and streams hold the rest
+  int quick_threads = 2;  // the pool of health and metrics alone
   int max_connections = 512;  // open in all; past it the oldest still sending headers is dropped
 };
 

@@ -15,7 +15,7 @@ namespace arealight::daemon {
 
 struct VideoLimits {
   int max_frames = 1800;
-  int max_width = 4096, max_height = 4096;        // checked before a frame buffer is made
+  int max_width = 4096, max_height = 4096;       // checked before a frame buffer is made
   std::size_t max_bytes = std::size_t(1) << 30;  // what the decoder holds (VideoDecoder::bytes)
 };
 

@@ -15,8 +15,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::shared_ptr<arealight::daemon::VideoDecoder> video;
   arealight::Image frame;
   if (arealight::daemon::VideoDecoder::open(std::string(reinterpret_cast<const char*>(data), size),
-                                            limits, video, frame, error) !=
-      arealight::daemon::VideoResult::ok)
+                                            limits, video, frame,
+                                            error) != arealight::daemon::VideoResult::ok)
     return 0;
   for (int i = 1; i < video->frames(); ++i) {
     if (!video->frame(i, frame, error)) break;
