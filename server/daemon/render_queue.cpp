@@ -75,11 +75,12 @@ void RenderQueue::start() {
   ready_cv_.wait(lock, [&] { return ready_; });
 }
 
-void RenderQueue::stop() {
+void RenderQueue::stop() { stop(std::chrono::milliseconds::max()); }
+
+bool RenderQueue::stop(std::chrono::milliseconds grace) {
   std::deque<std::shared_ptr<RenderJob>> dropped;
   {
     std::lock_guard lock(mu_);
-    if (stopping_ && !thread_.joinable()) return;
     stopping_ = true;
     dropped.swap(jobs_);
   }
@@ -89,7 +90,18 @@ void RenderQueue::stop() {
   }
   cv_.notify_all();
   space_cv_.notify_all();
-  if (thread_.joinable()) thread_.join();
+  if (!thread_.joinable()) return true;
+  {
+    std::unique_lock lock(mu_);
+    const auto exited = [&] { return exited_; };
+    if (grace == std::chrono::milliseconds::max()) {
+      exited_cv_.wait(lock, exited);
+    } else if (!exited_cv_.wait_for(lock, grace, exited)) {
+      return false;
+    }
+  }
+  thread_.join();
+  return true;
 }
 
 bool RenderQueue::submit(const std::shared_ptr<RenderJob>& job) {
@@ -196,43 +208,76 @@ void RenderQueue::run() {
   gpu_->copies.clear();
   gpu_->pipeline.reset();
   gpu_->context.reset();
+  {
+    std::lock_guard lock(mu_);
+    exited_ = true;
+  }
+  exited_cv_.notify_all();
 }
 
 void RenderQueue::render(RenderJob& job) {
   SceneEntry& entry = *job.scene;
-  bool uploaded = false;
+  // A video on a light texture shows the frame of the job's scene time: decoded here, one frame
+  // per video that moved on, with no lock held; then swapped into the scene, briefly exclusive.
+  struct Due {
+    int texture;
+    std::shared_ptr<VideoDecoder> decoder;
+    int frame;
+  };
+  std::vector<Due> due;
   {
-    // Swapping in a video's frame writes the scene: exclusive, briefly.
-    std::lock_guard lock(entry.mu);
-    // A video on a light texture shows the frame of the job's scene time.
-    for (auto& [texture, video] : entry.videos) {
-      if (video.frames.empty() || texture < 0 || texture >= int(entry.scene.textures.size())) {
+    std::shared_lock lock(entry.mu);
+    for (const auto& [texture, video] : entry.videos) {
+      if (video.frames() <= 0 || texture < 0 || texture >= int(entry.scene->textures.size())) {
         continue;
       }
       const double t = std::max(0.0, job.time);
-      const int frame = int(std::fmod(std::floor(t * video.fps), double(video.frames.size())));
-      if (frame != video.shown) {
-        Texture& tex = entry.scene.textures[std::size_t(texture)];
-        tex.image = video.frames[std::size_t(frame)];
-        ++tex.version;
-        video.shown = frame;
-      }
+      const int frame = int(std::fmod(std::floor(t * video.fps()), double(video.frames())));
+      if (frame != video.shown) due.push_back({texture, video.decoder, frame});
     }
   }
+  for (Due& d : due) {
+    Image image;
+    std::string error;
+    if (!d.decoder->frame(d.frame, image, error)) continue;  // a damaged frame: keep the last
+    std::unique_lock lock(entry.mu);
+    auto v = entry.videos.find(d.texture);
+    // Replaced or removed meanwhile: this frame is of a video no longer shown.
+    if (v == entry.videos.end() || v->second.decoder != d.decoder) continue;
+    // No frame holds the scene now (frames are drawn one at a time, here): no copy is made.
+    if (entry.scene.use_count() > 1) continue;
+    Scene& scene = entry.edit(lock, 0);
+    if (d.texture >= int(scene.textures.size())) continue;
+    Texture& tex = scene.textures[std::size_t(d.texture)];
+    tex.image = std::move(image);
+    ++tex.version;
+    v->second.shown = d.frame;
+  }
+  // The frame draws from a snapshot of the scene, with no lock held: an edit meanwhile copies
+  // the scene (copy-on-write) rather than waiting for the frame.
+  std::shared_ptr<const Scene> scene;
+  std::uint64_t geometry_version = 0;
   {
-    // The frame only reads the scene: shared, so metadata answers need not wait for it.
     std::shared_lock lock(entry.mu);
-    Gpu::Copy& copy = gpu_->copies[entry.uid];
-    if (!copy.gpu || copy.geometry_version != entry.geometry_version) {
-      copy.gpu.reset();  // free the old copy before building the new one
-      copy.entry = job.scene;
-      copy.gpu = gpu_->pipeline->upload(entry.scene);
-      copy.geometry_version = entry.geometry_version;
-      entry.gpu_bytes = gpu_bytes(*copy.gpu);
-      uploaded = true;
-    }
-    job.frame = gpu_->pipeline->render(*copy.gpu, entry.scene, job.camera, job.settings);
+    scene = entry.share();
+    geometry_version = entry.geometry_version;
   }
+  struct Release {
+    SceneEntry& entry;
+    std::shared_ptr<const Scene>& scene;
+    ~Release() { entry.release(scene); }
+  } release{entry, scene};
+  bool uploaded = false;
+  Gpu::Copy& copy = gpu_->copies[entry.uid];
+  if (!copy.gpu || copy.geometry_version != geometry_version) {
+    copy.gpu.reset();  // free the old copy before building the new one
+    copy.entry = job.scene;
+    copy.gpu = gpu_->pipeline->upload(*scene);
+    copy.geometry_version = geometry_version;
+    entry.gpu_bytes = gpu_bytes(*copy.gpu);
+    uploaded = true;
+  }
+  job.frame = gpu_->pipeline->render(*copy.gpu, *scene, job.camera, job.settings);
   if (uploaded && on_upload) on_upload(entry);
 }
 

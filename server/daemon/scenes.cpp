@@ -57,7 +57,7 @@ json light_json(const Scene& scene, const std::map<int, VideoTexture>& videos, s
                {"version", t.version},
                {"video", nullptr}};
     if (auto v = videos.find(m->emissive_texture); v != videos.end()) {
-      tj["video"] = {{"frames", v->second.frames.size()}, {"fps", v->second.fps}};
+      tj["video"] = {{"frames", v->second.frames()}, {"fps", v->second.fps()}};
     }
     j["texture"] = tj;
   }
@@ -66,7 +66,7 @@ json light_json(const Scene& scene, const std::map<int, VideoTexture>& videos, s
 
 json scene_json(SceneEntry& e) {
   std::shared_lock lock(e.mu);
-  const Scene& s = e.scene;
+  const Scene& s = *e.scene;
   json lights = json::array();
   for (std::size_t i = 0; i < s.lights.size(); ++i) lights.push_back(light_json(s, e.videos, i));
   json cameras = json::array();
@@ -107,28 +107,13 @@ std::size_t find_light(const Scene& scene, const std::string& key) {
   throw ApiError(404, "not_found", "the scene has no light '" + key + "'", "light");
 }
 
-// Decodes a light texture image. EXR stays float (linear radiance, its HDR range kept); 8-bit
-// images are sRGB.
-Image decode_texture(const std::uint8_t* data, std::size_t size, const std::string& field) {
-  Image im;
-  std::string error;
-  DecodeLimits limits;
-  limits.max_width = 8192;
-  limits.max_height = 8192;
-  limits.max_megabytes = 512;
-  if (!decode_image(data, size, im, error, limits)) {
-    bad_request(field, "cannot decode the image: " + error);
-  }
-  return im;
-}
-
 std::size_t image_bytes(const Image& im) {
   return im.rgba8.size() + im.rgba32f.size() * sizeof(float);
 }
 
 // The bytes light `index`'s emissive texture (and its video) holds now.
 std::size_t light_texture_bytes(const SceneEntry& e, std::size_t index) {
-  const Scene& s = e.scene;
+  const Scene& s = *e.scene;
   const AreaLight& l = s.lights[index];
   if (l.primitive < 0 || l.primitive >= int(s.primitives.size())) return 0;
   const int mi = s.primitives[std::size_t(l.primitive)].material;
@@ -141,8 +126,7 @@ std::size_t light_texture_bytes(const SceneEntry& e, std::size_t index) {
 }
 
 // Sets `image` as the emissive texture of light `index`'s material; returns the texture index.
-int set_light_texture(SceneEntry& e, std::size_t index, Image image) {
-  Scene& s = e.scene;
+int set_light_texture(SceneEntry& e, Scene& s, std::size_t index, Image image) {
   const AreaLight& l = s.lights[index];
   if (l.primitive < 0 || l.primitive >= int(s.primitives.size())) {
     throw ApiError(409, "conflict", "the light has no primitive to texture", "light");
@@ -258,55 +242,18 @@ void Daemon::list_lights(const httplib::Request&, httplib::Response& res, const 
   auto e = store_.get(p.at("id"));
   std::shared_lock lock(e->mu);
   json lights = json::array();
-  for (std::size_t i = 0; i < e->scene.lights.size(); ++i)
-    lights.push_back(light_json(e->scene, e->videos, i));
+  for (std::size_t i = 0; i < e->scene->lights.size(); ++i)
+    lights.push_back(light_json(*e->scene, e->videos, i));
   send_json(res, {{"lights", lights}});
 }
 
 void Daemon::add_light(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  const json body = parse_json_body(req);
-  reject_unknown(body, {"name", "position", "normal", "up", "orientation", "size", "color",
-                        "strength", "texture"});
-  auto position = opt_vec3(body, "position", "position");
-  if (!position) bad_request("position", "position is required");
-  auto size = opt_vec2(body, "size", "size");
-  if (!size) bad_request("size", "size is required");
-  if (!(size->x > 0 && size->y > 0)) bad_request("size", "size must be positive");
-  glm::vec3 normal{0.0f, -1.0f, 0.0f}, up{0.0f, 0.0f, -1.0f};
-  if (auto q = opt_quat(body, "orientation", "orientation")) {
-    if (body.contains("normal") || body.contains("up")) {
-      bad_request("orientation", "give orientation or normal/up, not both");
-    }
-    normal = *q * glm::vec3(0, 0, 1);
-    up = *q * glm::vec3(0, 1, 0);
-  }
-  if (auto n = opt_vec3(body, "normal", "normal")) {
-    if (glm::length(*n) < 1e-6f) bad_request("normal", "normal must be non-zero");
-    normal = glm::normalize(*n);
-    if (!body.contains("up"))
-      up = std::abs(normal.y) > 0.9f ? glm::vec3(0, 0, -1) : glm::vec3(0, 1, 0);
-  }
-  if (auto u = opt_vec3(body, "up", "up")) up = *u;
-  up -= glm::dot(up, normal) * normal;  // keep up within the light's plane
-  if (glm::length(up) < 1e-4f) bad_request("up", "up must not be parallel to the normal");
-  up = glm::normalize(up);
-  const glm::vec3 color = opt_vec3(body, "color", "color").value_or(glm::vec3(1.0f));
-  if (color.r < 0 || color.g < 0 || color.b < 0) bad_request("color", "color must not be negative");
-  const double strength = opt_number(body, "strength", "strength").value_or(1.0);
-  if (strength < 0) bad_request("strength", "strength must not be negative");
-  std::optional<Image> texture;
-  if (auto t = opt_string(body, "texture", "texture")) {
-    std::string bytes;
-    if (!base64_decode(*t, bytes))
-      bad_request("texture", "texture must be a base64 PNG, JPEG or EXR");
-    texture = decode_texture(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(),
-                             "texture");
-  }
+  LightRequest light = parse_light(parse_json_body(req));
   json out;
   {
-    std::lock_guard lock(e->mu);
-    Scene& s = e->scene;
+    std::unique_lock lock(e->mu);
+    Scene& s = e->edit(lock, store_.room(*e));
     // Every light takes at least one VPL of a frame: more lights than --max-vpls never render.
     if (int(s.lights.size()) >= options_.max_vpls) {
       throw ApiError(429, "too_many_lights",
@@ -315,19 +262,19 @@ void Daemon::add_light(const httplib::Request& req, httplib::Response& res, cons
                          std::to_string(options_.max_vpls),
                      "");
     }
-    store_.check_fits(*e, texture ? image_bytes(*texture) + sizeof(AreaLight) : sizeof(AreaLight));
-    const std::string name =
-        opt_string(body, "name", "name").value_or("light" + std::to_string(s.lights.size()));
+    store_.check_fits(*e, light.texture ? image_bytes(*light.texture) + sizeof(AreaLight)
+                                        : sizeof(AreaLight));
+    const std::string name = light.name.value_or("light" + std::to_string(s.lights.size()));
     int tex = -1;
-    if (texture) {
+    if (light.texture) {
       Texture t;
       t.name = name + "/texture";
-      t.image = std::move(*texture);
+      t.image = std::move(*light.texture);
       s.textures.push_back(std::move(t));
       tex = int(s.textures.size()) - 1;
     }
-    const int index =
-        s.add_rect_light(name, *position, normal, up, *size, color, float(strength), tex);
+    const int index = s.add_rect_light(name, light.position, light.normal, light.up, light.size,
+                                       light.color, light.strength, tex);
     ++e->geometry_version;
     ++e->content_version;
     e->recount_locked();
@@ -341,24 +288,24 @@ void Daemon::put_light_texture(const httplib::Request& req, httplib::Response& r
                                const PathParams& p) {
   auto e = store_.get(p.at("id"));
   {
-    std::lock_guard lock(e->mu);
-    find_light(e->scene, p.at("light"));  // 404 before decoding anything
+    std::shared_lock lock(e->mu);
+    find_light(*e->scene, p.at("light"));  // 404 before decoding anything
   }
   const std::string type = media_type(req);
   const auto* data = reinterpret_cast<const std::uint8_t*>(req.body.data());
   if (req.body.empty()) bad_request("body", "the body is empty");
   std::optional<Image> image;
   VideoTexture video;
+  Image first;  // a video's first frame, on the texture until a frame asks for another
   if (type == "image/png" || type == "image/jpeg" || type == "image/x-exr" || type == "image/exr" ||
       type == "image/aces") {
-    image = decode_texture(data, req.body.size(), "body");
+    image = decode_light_texture(data, req.body.size(), "body");
   } else if (type == "video/mp4" || type == "video/quicktime" || type == "video/webm") {
-    // The room this scene has left in the budget bounds the decoded frames.
+    // The room this scene has left in the budget bounds what the decoder holds.
     VideoLimits limits;
-    const std::size_t held = e->cpu_bytes + e->gpu_bytes;
-    limits.max_bytes = store_.budget() > held ? store_.budget() - held : 0;
+    limits.max_bytes = store_.room(*e);
     std::string error;
-    switch (decode_video(req.body, video.frames, video.fps, error, limits)) {
+    switch (VideoDecoder::open(req.body, limits, video.decoder, first, error)) {
       case VideoResult::ok:
         break;
       case VideoResult::too_large:
@@ -375,13 +322,14 @@ void Daemon::put_light_texture(const httplib::Request& req, httplib::Response& r
   }
   json out;
   {
-    std::lock_guard lock(e->mu);
-    const std::size_t index = find_light(e->scene, p.at("light"));
+    std::unique_lock lock(e->mu);
+    Scene& s = e->edit(lock, store_.room(*e));
+    const std::size_t index = find_light(s, p.at("light"));
     // The edited scene alone may not outgrow the budget: what this texture replaces is freed.
-    const std::size_t incoming = image ? image_bytes(*image) : video.bytes();
+    const std::size_t incoming = image ? image_bytes(*image) : image_bytes(first) + video.bytes();
     const std::size_t replaced = light_texture_bytes(*e, index);
     if (incoming > replaced) store_.check_fits(*e, incoming - replaced);
-    const int tex = set_light_texture(*e, index, image ? std::move(*image) : video.frames.front());
+    const int tex = set_light_texture(*e, s, index, image ? std::move(*image) : std::move(first));
     if (image) {
       e->videos.erase(tex);
     } else {
@@ -390,7 +338,7 @@ void Daemon::put_light_texture(const httplib::Request& req, httplib::Response& r
     }
     ++e->content_version;
     e->recount_locked();
-    out = light_json(e->scene, e->videos, index);
+    out = light_json(s, e->videos, index);
   }
   store_.enforce_budget(e->id);
   send_json(res, out);

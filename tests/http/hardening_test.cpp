@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
@@ -57,6 +58,7 @@ class Raw {
       out.append(buf, std::size_t(n));
     }
   }
+  int fd() const { return fd_; }
   int status() {
     const std::string r = read_all();
     return r.size() > 12 && r.rfind("HTTP/1.1 ", 0) == 0 ? std::atoi(r.c_str() + 9) : -1;
@@ -143,18 +145,42 @@ TEST(HttpHardening, MovWithBFramesAndWebmDecodeEveryFrame) {
   }
 }
 
-TEST(HttpHardening, VideoFramesCountAgainstTheSceneBudget) {
-  // 40 frames of 512x512 RGBA are 40 MiB decoded, from a file of a few KB.
-  const std::string mp4 = std::string(AREALIGHT_BINARY_DIR) + "/tests/big_frames.mp4";
-  const std::string cmd = "ffmpeg -loglevel error -y -f lavfi -i color=c=red:size=512x512:rate=40:"
-                          "duration=1 -pix_fmt yuv420p -c:v libx264 '" + mp4 + "' 2>/dev/null";
-  if (std::system(cmd.c_str()) != 0) GTEST_SKIP() << "no ffmpeg with libx264";
+// A video is kept as uploaded and decoded a frame at a time at render time: 40 frames of 512^2
+// (40 MiB decoded) fit a 24 MiB budget, counted as the upload plus the decoder's working frames;
+// a video whose decoder alone needs more than the budget (2048^2 frames) is 413.
+TEST(HttpHardening, VideosAreDecodedAFrameAtATimeAndCountedInTheBudget) {
+  const std::string dir = std::string(AREALIGHT_BINARY_DIR) + "/tests/";
+  const std::string mp4 = dir + "big_frames.mp4", huge = dir + "huge_frames.mp4";
+  const std::string enc = "-pix_fmt yuv420p -c:v libx264 ";
+  if (std::system(("ffmpeg -loglevel error -y -f lavfi -i color=c=red:size=512x512:rate=40:"
+                   "duration=1 " + enc + "'" + mp4 + "' 2>/dev/null && ffmpeg -loglevel error -y "
+                   "-f lavfi -i color=c=red:size=2048x2048:rate=2:duration=1 " + enc + "'" + huge +
+                   "' 2>/dev/null").c_str()) != 0)
+    GTEST_SKIP() << "no ffmpeg with libx264";
   DaemonProcess d({"--quiet", "--max-scenes-mb", "24"});
   ASSERT_TRUE(d.ok());
-  auto r = d.client()->Put("/v1/scenes/demo/lights/screen/texture", read_file(mp4), "video/mp4");
+  auto c = d.client();
+  const auto bytes = [&] { return json::parse(c->Get("/v1/scenes/demo")->body)["bytes"].get<double>(); };
+  const double before = bytes();
+  auto r = c->Put("/v1/scenes/demo/lights/screen/texture", read_file(mp4), "video/mp4");
   ASSERT_TRUE(r);
-  EXPECT_EQ(r->status, 413) << r->body;
-  EXPECT_EQ(d.client()->Get("/v1/scenes/demo")->status, 200) << "the scene itself stays";
+  ASSERT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(json::parse(r->body)["texture"]["video"]["frames"], 40);
+  const double grown = bytes() - before;
+  // One frame on the texture (1 MiB) and the decoder's 512^2 x 32 bytes: far below 40 frames.
+  EXPECT_GE(grown, double(1 << 20));
+  EXPECT_LT(grown, double(16 << 20)) << "every frame was decoded and held";
+  for (double t : {0.5, 0.9, 0.1}) {  // forward, then back to an earlier frame
+    auto f = c->Post("/v1/scenes/demo/render",
+                     json{{"width", 32}, {"height", 32}, {"settings", {{"vpls", 8}}}, {"time", t}}.dump(),
+                     "application/json");
+    ASSERT_TRUE(f);
+    EXPECT_EQ(f->status, 200) << t;
+  }
+  auto big = c->Put("/v1/scenes/demo/lights/screen/texture", read_file(huge), "video/mp4");
+  ASSERT_TRUE(big);
+  EXPECT_EQ(big->status, 413) << big->body;
+  EXPECT_EQ(c->Get("/v1/scenes/demo")->status, 200) << "the scene itself stays";
 }
 
 TEST(HttpHardening, CompressedAndChunkedBodiesAreRefusedUnread) {
@@ -192,6 +218,13 @@ TEST(HttpHardening, AHeaderLineIsCutOffAtTheHeaderLimit) {
   bool refused = false;
   for (int i = 0; i < 64 && !refused; ++i) refused = !raw.send_all(block);
   EXPECT_TRUE(refused) << "the daemon read 64 MiB of one header line";
+  // Headers that end, but past the limit: 431 naming them, before any route.
+  Raw big(d.port());
+  big.send_all("GET /v1/scenes HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: " +
+               std::string(20 << 10, 'b') + "\r\n\r\n");
+  const std::string answer = big.read_all();
+  EXPECT_EQ(answer.rfind("HTTP/1.1 431", 0), 0u) << answer.substr(0, 80);
+  EXPECT_NE(answer.find("\"field\":\"headers\""), std::string::npos) << answer;
   EXPECT_EQ(d.client()->Get("/v1/health")->status, 200);
 }
 
@@ -371,6 +404,106 @@ TEST(HttpHardening, SigtermEndsWithASlowUploadOpen) {
   EXPECT_EQ(status, 0) << "killed after 60 s";
 }
 
+// The metrics' gauge `name` (its first sample), or -1.
+double gauge(httplib::Client& c, const std::string& name) {
+  auto m = c.Get("/metrics");
+  if (!m) return -1;
+  const std::size_t at = m->body.find("\n" + name + " ");
+  return at == std::string::npos ? -1 : std::atof(m->body.c_str() + at + name.size() + 2);
+}
+
+// True when nothing came back on `fd` yet: no answer, no close.
+bool silent(int fd) {
+  pollfd p{fd, short(POLLIN | POLLRDHUP), 0};
+  return poll(&p, 1, 0) == 0;
+}
+
+// Health and metrics have a pool of their own, and no worker waits for a request's headers: both
+// answer while slow uploads hold every worker of the main pool (until the 30 s request timeout)
+// and 20 more connections trickle their headers. The old daemon queued them behind the uploads.
+TEST(HttpHardening, HealthAndMetricsAnswerWithEveryWorkerHeld) {
+  DaemonProcess d({"--quiet", "--threads", "8"});
+  ASSERT_TRUE(d.ok());
+  std::vector<std::unique_ptr<Raw>> uploads, headers;
+  for (int i = 0; i < 8; ++i) {
+    uploads.push_back(std::make_unique<Raw>(d.port()));
+    ASSERT_TRUE(uploads.back()->send_all(
+        "PUT /v1/scenes/slow" + std::to_string(i) +
+        " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/gltf-binary\r\n"
+        "Content-Length: 1000000\r\n\r\nglTF"));
+  }
+  for (int i = 0; i < 20; ++i) {
+    headers.push_back(std::make_unique<Raw>(d.port()));
+    headers.back()->send_all("GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+  }
+  std::atomic<bool> done{false};
+  std::thread dribble([&] {
+    while (!done) {
+      for (auto& u : uploads) u->send_all("x");
+      for (auto& h : headers) h->send_all("X");
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  // Well inside the request timeout that would free a worker of the main pool.
+  auto c = d.client(10);
+  auto health = c->Get("/v1/health");
+  auto metrics = c->Get("/metrics");
+  bool held = true;
+  for (auto& u : uploads) held = held && silent(u->fd());
+  done = true;
+  dribble.join();
+  ASSERT_TRUE(health) << "no health answer while the workers were held";
+  EXPECT_EQ(health->status, 200);
+  ASSERT_TRUE(metrics) << "no metrics answer while the workers were held";
+  EXPECT_EQ(metrics->status, 200);
+  EXPECT_NE(metrics->body.find("arealight_queue_depth"), std::string::npos);
+  EXPECT_TRUE(held) << "a slow upload was answered or dropped: the workers were not all held";
+}
+
+// SIGTERM with a long frame drawing (about 80 s on llvmpipe here), frames queued behind it and a
+// slow upload open: the queued frames are cancelled, the upload dropped, and the running frame
+// is abandoned after Daemon::kShutdownGrace (5 s). The old daemon waited for every frame.
+TEST(HttpHardening, SigtermEndsWithinItsBoundDuringALongFrame) {
+  DaemonProcess d({"--quiet"});
+  ASSERT_TRUE(d.ok());
+  std::vector<std::thread> renders;
+  auto render = [&](const std::string& body) {
+    renders.emplace_back([&d, body] {
+      d.client(600)->Post("/v1/scenes/demo/render", body, "application/json");
+    });
+  };
+  render(R"({"width":1024,"height":1024,"settings":{"mode":"full","vpls":1024,"march_samples":16}})");
+  auto c = d.client();
+  for (int i = 0; i < 100 && gauge(*c, "arealight_queue_depth") != 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  for (int i = 0; i < 2; ++i) render(R"({"width":64,"height":64})");
+  // Two waiting: the long frame is the one drawing.
+  bool queued = false;
+  for (int i = 0; i < 200 && !queued; ++i) {
+    queued = gauge(*c, "arealight_queue_depth") == 2;
+    if (!queued) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(queued) << "the small frames never waited behind the long one";
+  Raw upload(d.port());
+  upload.send_all("PUT /v1/scenes/slow HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: "
+                  "model/gltf-binary\r\nContent-Length: 1000000\r\n\r\nglTF");
+  std::atomic<bool> done{false};
+  std::thread dribble([&] {
+    while (!done) {
+      upload.send_all("x");
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  // The bound: the 5 s grace plus the workers' 250 ms slices, with room for a loaded machine.
+  const int status = d.terminate(15);
+  done = true;
+  dribble.join();
+  for (auto& t : renders) t.join();
+  EXPECT_EQ(status, 0) << "still running 15 s after SIGTERM (killed)";
+}
+
 TEST(HttpHardening, FrameCostIsBounded) {
   auto c = shared_daemon().client();
   // The jittered march's cost is its points; the voxel walk's voxel_res / 8; each anti-aliasing
@@ -461,9 +594,12 @@ TEST(HttpHardening, TheTokenComesFromTheEnvironmentOrAFile) {
   EXPECT_EQ(ce->Get("/v1/scenes")->status, 200);
 }
 
-// The frame holds the scene for reading only: its metadata answers while the frame runs. Order,
-// not time, is asserted: the GET is sent once the frame is running and must come back first.
-TEST(HttpHardening, SceneMetadataAnswersDuringALongFrame) {
+// A frame draws from a snapshot of the scene (copy-on-write): metadata requests and edits (a
+// light, a light texture, a path, a session and its camera) answer while a long frame of that
+// scene runs. Order, not time, is asserted: they are sent once the frame is drawing (a second
+// frame waits behind it) and must all come back before it ends. The old daemon made every edit
+// wait for the frame.
+TEST(HttpHardening, EditsAndMetadataAnswerDuringALongFrame) {
   DaemonProcess d({"--quiet"});
   ASSERT_TRUE(d.ok());
   std::atomic<int> order{0};
@@ -474,23 +610,45 @@ TEST(HttpHardening, SceneMetadataAnswersDuringALongFrame) {
         R"({"width":512,"height":512,"settings":{"mode":"full","vpls":256,"march_samples":16}})",
         "application/json");
     render_done = ++order;
+    ASSERT_TRUE(r);
     EXPECT_EQ(r->status, 200);
   });
-  // Wait until the render thread is on it (the queue is empty and a frame is in flight).
   auto c = d.client();
-  for (int i = 0; i < 200; ++i) {
-    const std::string m = c->Get("/metrics")->body;
-    if (m.find("\narealight_queue_depth 0") != std::string::npos && i > 10) break;
+  for (int i = 0; i < 100 && gauge(*c, "arealight_queue_depth") != 0; ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  std::thread next([&] {
+    d.client(600)->Post("/v1/scenes/demo/render", R"({"width":16,"height":16})", "application/json");
+  });
+  bool drawing = false;
+  for (int i = 0; i < 200 && !drawing; ++i) {
+    drawing = gauge(*c, "arealight_queue_depth") == 1;
+    if (!drawing) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  auto g = c->Get("/v1/scenes/demo");
-  const int get_done = ++order;
-  auto l = c->Get("/v1/scenes/demo/lights");
+  ASSERT_TRUE(drawing) << "the second frame never waited behind the long one";
+  const std::size_t lights_before = json::parse(c->Get("/v1/scenes/demo/lights")->body)["lights"].size();
+  std::vector<int> statuses;
+  statuses.push_back(c->Get("/v1/scenes/demo")->status);
+  statuses.push_back(c->Post("/v1/scenes/demo/lights",
+                             R"({"position":[0,1.5,0],"size":[0.2,0.2],"strength":2})",
+                             "application/json")->status);
+  statuses.push_back(c->Put("/v1/scenes/demo/lights/screen/texture", solid_png(8, 8, 200, 0, 0),
+                            "image/png")->status);
+  statuses.push_back(c->Post("/v1/scenes/demo/paths",
+                             R"({"keyframes":[{"time":0,"eye":[0,1,3],"target":[0,1,0]},)"
+                             R"({"time":1,"eye":[1,1,3],"target":[0,1,0]}]})",
+                             "application/json")->status);
+  auto session = c->Post("/v1/scenes/demo/sessions", R"({"width":16,"height":16})", "application/json");
+  statuses.push_back(session->status);
+  const std::string sid = json::parse(session->body)["id"];
+  statuses.push_back(c->Put(("/v1/scenes/demo/sessions/" + sid + "/camera").c_str(),
+                            R"({"eye":[0,1,2]})", "application/json")->status);
+  auto lights = c->Get("/v1/scenes/demo/lights");
+  const int edits_done = ++order;
   render.join();
-  ASSERT_TRUE(g);
-  EXPECT_EQ(g->status, 200);
-  EXPECT_EQ(l->status, 200);
-  EXPECT_LT(get_done, render_done) << "the scene's GET waited for the frame";
+  next.join();
+  EXPECT_EQ(statuses, (std::vector<int>{200, 201, 200, 201, 201, 200}));
+  EXPECT_EQ(json::parse(lights->body)["lights"].size(), lights_before + 1);
+  EXPECT_LT(edits_done, render_done) << "the edits waited for the frame";
 }
 
 TEST(HttpHardening, WithTokensEachClientSeesOnlyItsOwnScenes) {
