@@ -39,6 +39,10 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(glm REQUIRED)
 find_package(embree 3 REQUIRED)
+# Compressed glTF meshes (KHR_draco_mesh_compression, EXT_meshopt_compression): both ship CMake
+# configs in Debian.
+find_package(draco REQUIRED)
+find_package(meshoptimizer REQUIRED)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 
 include(cmake/shaders.cmake)

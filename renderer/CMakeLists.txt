@@ -8,7 +8,8 @@ add_library(arealight_core STATIC ${AREALIGHT_CORE_SOURCES})
 target_include_directories(arealight_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(arealight_core PRIVATE ${AREALIGHT_WARNINGS})
 target_compile_definitions(arealight_core PUBLIC GLM_FORCE_CXX17 GLM_ENABLE_EXPERIMENTAL)
-target_link_libraries(arealight_core PUBLIC glm::glm PRIVATE PkgConfig::OIIO nlohmann_json::nlohmann_json)
+target_link_libraries(arealight_core PUBLIC glm::glm PRIVATE PkgConfig::OIIO nlohmann_json::nlohmann_json
+                      draco::draco meshoptimizer::meshoptimizer)
 
 # arealight_renderer: the GL context, the passes, the pipeline and the CPU reference.
 file(GLOB AREALIGHT_RENDERER_SOURCES CONFIGURE_DEPENDS

@@ -119,7 +119,10 @@ CameraMatrices jittered(CameraMatrices cam, glm::vec2 offset, int w, int h) {
 // The VPLs' view depths, which the frustum grid's slices must reach.
 DepthRange vpl_depths(const LightSampling& sampling, const glm::mat4& view) {
   DepthRange r;
-  for (const VplRecord& v : sampling.vpls) r.add(-(view * glm::vec4(glm::vec3(v.position_area), 1.0f)).z);
+  for (const VplRecord& v : sampling.vpls) {
+    if (v.radiance.w > 2.5f) continue;  // directional (kVplDirectional): a direction, not a place
+    r.add(-(view * glm::vec4(glm::vec3(v.position_area), 1.0f)).z);
+  }
   return r;
 }
 

@@ -12,6 +12,8 @@ PACKAGES=(
   libegl-dev libegl-mesa0 libgl1-mesa-dri libgbm1 libepoxy-dev
   # math, scenes, images
   libglm-dev libtinygltf-dev libopenimageio-dev openimageio-tools
+  # compressed glTF meshes (Draco, meshoptimizer)
+  libdraco-dev libmeshoptimizer-dev
   # HTTP and JSON
   libcpp-httplib-dev nlohmann-json3-dev libssl-dev zlib1g-dev libbrotli-dev
   # light videos decoded from memory

@@ -1,5 +1,6 @@
 #version 450 core
-// Gather: every shaded texel sums all VPLs: radiance * cos(surface) * cos(light) * area / d^2,
+// Gather: every shaded texel sums all VPLs: radiance * cos(surface) * cos(light) * area / d^2 (for
+// point, spot and directional lights, their own terms: vpl_irradiance in common.glsl),
 // kept as irradiance (the diffuse term, albedo applied at compose) and specular radiance.
 // MULTIRES: the fragment is a texel of the flattened multiresolution buffer; its level's
 // G-buffer mip is read. Otherwise it is a full-resolution pixel.
@@ -61,23 +62,24 @@ void main() {
     int cluster = int(vpl.uv_light.w);
     if (cluster > 0) {
       // The cluster's visibility, towards its centre (a draw's VPLs start at a cluster start).
+      // A punctual light is a cluster of one, tested towards its target with no surface offset.
+      bool punctual = vpl_is_punctual(vpl);
       vec3 centre = vec3(0.0);
-      for (int k = 0; k < cluster; ++k) centre += vpls[i + k].position_area.xyz;
-      centre /= float(cluster);
+      if (punctual) {
+        centre = vpl_target(vpl, x);
+      } else {
+        for (int k = 0; k < cluster; ++k) centre += vpls[i + k].position_area.xyz;
+        centre /= float(cluster);
+      }
+      vec3 centre_n = punctual ? vec3(0.0) : vpl.normal_lod.xyz;
       vec3 dc = centre - x;
-      cluster_seen = dot(n, dc) <= 0.0 || dot(vpl.normal_lod.xyz, dc) >= 0.0 ||
-                     vpl_visible(x, n, centre, vpl.normal_lod.xyz, seed + uint(i) * 0x9E3779B9u);
+      cluster_seen = dot(n, dc) <= 0.0 || (!punctual && dot(centre_n, dc) >= 0.0) ||
+                     vpl_visible(x, n, centre, centre_n, seed + uint(i) * 0x9E3779B9u);
     }
 #endif
-    vec3 d = vpl.position_area.xyz - x;
-    float d2 = dot(d, d);
-    vec3 l = d * inversesqrt(max(d2, 1e-12));
-    float cos_s = dot(n, l);
-    float cos_l = -dot(vpl.normal_lod.xyz, l);
-    if (cos_s <= 0.0 || cos_l <= 0.0) continue;
-    float area = vpl.position_area.w;
-    // Clamp d^2 to the patch's own area: closer than that the point-light model blows up.
-    vec3 e = vpl.radiance.rgb * (area * cos_s * cos_l / max(d2, 0.5 * area));
+    vec3 l;
+    vec3 e = vpl_irradiance(vpl, x, n, l);
+    if (e == vec3(0.0)) continue;
     unshadowed += dot(e, vec3(0.2126, 0.7152, 0.0722));
 #ifdef VISIBILITY
     if (!cluster_seen) continue;

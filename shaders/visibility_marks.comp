@@ -24,10 +24,13 @@ void main() {
     vec3 n = normalize(texelFetch(u_normal, t, u_level).xyz);
     for (int k = 0; k < u_subset_count; ++k) {
       Vpl vpl = vpls[u_subset[k]];
-      vec3 l = vpl.position_area.xyz - x;
-      if (dot(n, l) <= 0.0 || dot(vpl.normal_lod.xyz, l) >= 0.0) continue;
+      bool punctual = vpl_is_punctual(vpl);
+      vec3 target = vpl_target(vpl, x);
+      vec3 target_n = punctual ? vec3(0.0) : vpl.normal_lod.xyz;
+      vec3 l = target - x;
+      if (dot(n, l) <= 0.0 || (!punctual && dot(target_n, l) >= 0.0)) continue;
       // One seed per VPL, not per texel: neighbours differ only where the occluders do.
-      if (vpl_visible(x, n, vpl.position_area.xyz, vpl.normal_lod.xyz, uint(k) * 0x9E3779B9u)) bits |= 1u << uint(k);
+      if (vpl_visible(x, n, target, target_n, uint(k) * 0x9E3779B9u)) bits |= 1u << uint(k);
     }
   }
   imageStore(u_bits, t, uvec4(bits, 0u, 0u, 0u));

@@ -6,8 +6,12 @@
 // the inside of closed objects (Eisemann & Decoret's solid slicemap).
 // VOXEL_TARGETS render targets of 128 slices each.
 in float v_depth;
+in vec2 v_uv;
+in vec2 v_uv1;
+in float v_alpha;
 uniform int u_voxel_res;
 #include "slices.glsl"
+#include "alpha_mask.glsl"
 
 layout(location = 0) out uvec4 out_slices0;
 #if VOXEL_TARGETS > 1
@@ -21,6 +25,7 @@ layout(location = 3) out uvec4 out_slices3;
 #endif
 
 void main() {
+  if (alpha_masked(v_uv, v_uv1, v_alpha)) discard;  // a hole: no voxel
   float centre = depth_to_slice(v_depth);
   float half_span = 0.5 * fwidth(centre);
   int s0 = clamp(int(floor(centre - half_span)), 0, u_voxel_res - 1);

@@ -1,7 +1,10 @@
 #version 450 core
 in vec3 g_grid;
+in vec4 g_uvs;
+in float g_alpha;
 flat in int g_axis;
 uniform int u_voxel_res;
+#include "alpha_mask.glsl"
 layout(r32ui, binding = 0) uniform coherent uimage3D u_grid;
 
 void set_voxel(ivec3 v) {
@@ -10,6 +13,7 @@ void set_voxel(ivec3 v) {
 }
 
 void main() {
+  if (alpha_masked(g_uvs.xy, g_uvs.zw, g_alpha)) discard;  // a hole: no voxel
   // Along the projection axis the surface may cross two voxels within one pixel.
   float depth = g_grid[g_axis];
   float half_span = 0.5 * fwidth(depth);

@@ -4,8 +4,12 @@
 layout(triangles) in;
 layout(triangle_strip, max_vertices = 3) out;
 in vec3 v_grid[];
+in vec4 v_uvs[];
+in float v_alpha[];
 uniform int u_voxel_res;
 out vec3 g_grid;
+out vec4 g_uvs;
+out float g_alpha;
 flat out int g_axis;
 
 void main() {
@@ -16,6 +20,8 @@ void main() {
     vec2 uv = axis == 0 ? g.yz : (axis == 1 ? g.xz : g.xy);
     gl_Position = vec4(uv / float(u_voxel_res) * 2.0 - 1.0, 0.0, 1.0);
     g_grid = g;
+    g_uvs = v_uvs[i];
+    g_alpha = v_alpha[i];
     g_axis = axis;
     EmitVertex();
   }

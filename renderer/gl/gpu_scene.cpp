@@ -29,9 +29,10 @@ void GpuScene::upload_geometry(const Scene& scene) {
     gl::VertexArray vao = gl::make_vertex_array();
     glVertexArrayVertexBuffer(vao.id(), 0, vertices_.id(), 0, sizeof(Vertex));
     glVertexArrayElementBuffer(vao.id(), elements);
-    const GLuint offsets[3] = {offsetof(Vertex, position), offsetof(Vertex, normal), offsetof(Vertex, uv)};
-    const GLint sizes[3] = {3, 3, 2};
-    for (GLuint a = 0; a < 3; ++a) {
+    const GLuint offsets[6] = {offsetof(Vertex, position), offsetof(Vertex, normal), offsetof(Vertex, uv),
+                               offsetof(Vertex, uv1),      offsetof(Vertex, color),  offsetof(Vertex, tangent)};
+    const GLint sizes[6] = {3, 3, 2, 2, 4, 4};
+    for (GLuint a = 0; a < 6; ++a) {
       glEnableVertexArrayAttrib(vao.id(), a);
       glVertexArrayAttribFormat(vao.id(), a, sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
       glVertexArrayAttribBinding(vao.id(), a, 0);
@@ -57,10 +58,21 @@ void GpuScene::upload_texture(const Scene& scene, std::size_t index, bool emissi
   const GLenum internal = linear_float ? GL_RGBA16F : (tex.srgb ? GL_SRGB8_ALPHA8 : GL_RGBA8);
   gl::Texture t = gl::make_texture_2d(internal, im.width, im.height, levels);
   const GLuint id = t.id();
-  glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  const GLint wrap = tex.repeat ? GL_REPEAT : GL_CLAMP_TO_EDGE;
-  glTextureParameteri(id, GL_TEXTURE_WRAP_S, wrap);
-  glTextureParameteri(id, GL_TEXTURE_WRAP_T, wrap);
+  auto wrap = [](Wrap w) -> GLint {
+    return w == Wrap::clamp ? GL_CLAMP_TO_EDGE : w == Wrap::mirror ? GL_MIRRORED_REPEAT : GL_REPEAT;
+  };
+  glTextureParameteri(id, GL_TEXTURE_WRAP_S, wrap(tex.wrap_s));
+  glTextureParameteri(id, GL_TEXTURE_WRAP_T, wrap(tex.wrap_t));
+  // Light textures keep trilinear filtering: their mips are what each VPL reads.
+  const bool sampled = !emissive;
+  glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, sampled && tex.mag_nearest ? GL_NEAREST : GL_LINEAR);
+  GLint min = GL_LINEAR_MIPMAP_LINEAR;
+  if (sampled) {
+    if (!tex.min_mipmaps) min = tex.min_nearest ? GL_NEAREST : GL_LINEAR;
+    else if (tex.min_mip_nearest) min = tex.min_nearest ? GL_NEAREST_MIPMAP_NEAREST : GL_LINEAR_MIPMAP_NEAREST;
+    else min = tex.min_nearest ? GL_NEAREST_MIPMAP_LINEAR : GL_LINEAR_MIPMAP_LINEAR;
+  }
+  glTextureParameteri(id, GL_TEXTURE_MIN_FILTER, min);
   // Images are stored top row first; glTF's uv (0,0) is the image's top-left, which GL addresses
   // as t = 0 when the first row uploaded is the top row. So no flip is needed.
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);

@@ -49,6 +49,21 @@ CameraMatrices camera_matrices(const Camera& camera, const Bounds& bounds, float
   return m;
 }
 
+void set_uv_uniforms(unsigned program, const Material& m) {
+  const UvTransform* uv[5] = {&m.base_color_uv, &m.metallic_roughness_uv, &m.emissive_uv, &m.normal_uv,
+                              &m.occlusion_uv};
+  glm::mat3 matrices[5];
+  GLint sets[5];
+  for (int k = 0; k < 5; ++k) {
+    matrices[k] = uv[k]->matrix();
+    sets[k] = uv[k]->tex_coord;
+  }
+  glUniformMatrix3fv(glGetUniformLocation(program, "u_uv_transform"), 5, GL_FALSE, glm::value_ptr(matrices[0]));
+  glUniform1iv(glGetUniformLocation(program, "u_uv_set"), 5, sets);
+  glUniform1i(glGetUniformLocation(program, "u_alpha_mask"), m.alpha_mask);
+  glUniform1f(glGetUniformLocation(program, "u_alpha_cutoff"), m.alpha_cutoff);
+}
+
 void run_gbuffer(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
                  const CameraMatrices& cam, GBuffer& gb) {
   glBindFramebuffer(GL_FRAMEBUFFER, gb.fbo.id());
@@ -85,12 +100,21 @@ void run_gbuffer(gl::ProgramCache& programs, const Scene& scene, const GpuScene&
     const GLuint base = gpu.texture(m.base_color_texture);
     const GLuint mr = gpu.texture(m.metallic_roughness_texture);
     const GLuint em = gpu.texture(m.emissive_texture);
+    const GLuint nt = gpu.texture(m.normal_texture);
+    const GLuint occ = gpu.texture(m.occlusion_texture);
     glUniform1i(prog.uniform("u_has_base_tex"), base != 0);
     glUniform1i(prog.uniform("u_has_mr_tex"), mr != 0);
     glUniform1i(prog.uniform("u_has_emissive_tex"), em != 0);
+    glUniform1i(prog.uniform("u_has_normal_tex"), nt != 0);
+    glUniform1i(prog.uniform("u_has_occlusion_tex"), occ != 0);
+    glUniform1f(prog.uniform("u_normal_scale"), m.normal_scale);
+    glUniform1f(prog.uniform("u_occlusion_strength"), m.occlusion_strength);
+    set_uv_uniforms(prog.id(), m);
     glBindTextureUnit(0, base);
     glBindTextureUnit(1, mr);
     glBindTextureUnit(2, em);
+    glBindTextureUnit(3, nt);
+    glBindTextureUnit(4, occ);
     glDrawElements(GL_TRIANGLES, GLsizei(p.index_count), GL_UNSIGNED_INT,
                    reinterpret_cast<const void*>(std::uintptr_t(p.first_index) * 4));
   }

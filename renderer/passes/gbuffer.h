@@ -38,6 +38,11 @@ struct CameraMatrices {
 // Near and far planes fitted to the scene's bounds.
 CameraMatrices camera_matrices(const Camera& camera, const Bounds& bounds, float aspect);
 
+// Sets a material's per-texture uv sets and transforms (u_uv_transform[5], u_uv_set[5]: base,
+// metallic-roughness, emissive, normal, occlusion) and its alpha mask (u_alpha_mask,
+// u_alpha_cutoff) on the bound program. The voxelization reads the same uniforms.
+void set_uv_uniforms(unsigned program, const Material& m);
+
 void run_gbuffer(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
                  const CameraMatrices& cam, GBuffer& gb);
 

@@ -214,7 +214,68 @@ void place_on_mesh(const Scene& scene, const Primitive& prim, const Texture* tex
   out.ranges.push_back(r);
 }
 
+// Point, spot and directional lights, one VPL each (see kVplPoint).
+void place_punctual(const Scene& scene, LightSampling& out) {
+  const float reach = 2.0f * std::max(glm::length(scene.bounds.extent()), 1e-3f);
+  for (const PunctualLight& p : scene.punctual_lights) {
+    const glm::vec3 power = p.color * p.intensity;
+    VplRecord v{};
+    v.uv_light = glm::vec4(0.0f, 0.0f, -1.0f, 1.0f);
+    if (p.type == PunctualLight::Type::directional) {
+      v.position_area = glm::vec4(p.direction, reach);
+      v.radiance = glm::vec4(power, kVplDirectional);
+    } else {
+      v.position_area = glm::vec4(p.position, p.range);
+      v.radiance = glm::vec4(power, kVplPoint);
+      if (p.type == PunctualLight::Type::spot) {
+        // The extension's smooth cone: t = clamp(cos(angle) * scale + offset), attenuation t^2.
+        const float cos_outer = std::cos(p.outer_cone), cos_inner = std::cos(p.inner_cone);
+        const float scale = 1.0f / std::max(1e-3f, cos_inner - cos_outer);
+        v.normal_lod = glm::vec4(p.direction, 0.0f);
+        v.uv_light.x = scale;
+        v.uv_light.y = -cos_outer * scale;
+      }
+    }
+    out.vpls.push_back(v);
+  }
+}
+
 }  // namespace
+
+glm::vec3 vpl_irradiance(const VplRecord& v, glm::vec3 x, glm::vec3 n, glm::vec3& l) {
+  if (v.radiance.w > 2.5f) {
+    l = -glm::vec3(v.position_area);
+    return glm::vec3(v.radiance) * std::max(glm::dot(n, l), 0.0f);
+  }
+  const glm::vec3 d = glm::vec3(v.position_area) - x;
+  const float d2 = glm::dot(d, d);
+  l = d / std::sqrt(std::max(d2, 1e-12f));
+  const float cos_s = glm::dot(n, l);
+  if (cos_s <= 0.0f) return glm::vec3(0.0f);
+  if (v.radiance.w > 1.5f) {
+    float att = 1.0f / std::max(d2, 1e-12f);
+    const float range = v.position_area.w;
+    if (range > 0.0f) {
+      const float r = d2 / (range * range);
+      const float w = std::clamp(1.0f - r * r, 0.0f, 1.0f);
+      att *= w * w;
+    }
+    const glm::vec3 axis(v.normal_lod);
+    if (glm::dot(axis, axis) > 0.0f) {
+      const float t = std::clamp(glm::dot(axis, -l) * v.uv_light.x + v.uv_light.y, 0.0f, 1.0f);
+      att *= t * t;
+    }
+    return glm::vec3(v.radiance) * (cos_s * att);
+  }
+  const float cos_l = -glm::dot(glm::vec3(v.normal_lod), l);
+  if (cos_l <= 0.0f) return glm::vec3(0.0f);
+  const float area = v.position_area.w;
+  return glm::vec3(v.radiance) * (area * cos_s * cos_l / std::max(d2, 0.5f * area));
+}
+
+glm::vec3 vpl_target(const VplRecord& v, glm::vec3 x) {
+  return v.radiance.w > 2.5f ? x - glm::vec3(v.position_area) * v.position_area.w : glm::vec3(v.position_area);
+}
 
 glm::vec3 light_mean_radiance(const Scene& scene, int light) {
   const Material& m = light_material(scene, light);
@@ -226,7 +287,10 @@ glm::vec3 light_mean_radiance(const Scene& scene, int light) {
 LightSampling place_vpls(const Scene& scene, int total, int visibility_samples) {
   LightSampling out;
   const std::size_t nl = scene.lights.size();
-  if (nl == 0 || total <= 0) return out;
+  if (nl == 0 || total <= 0) {
+    place_punctual(scene, out);
+    return out;
+  }
   std::vector<double> power(nl);
   std::vector<glm::vec3> mean(nl);
   double sum = 0.0;
@@ -262,8 +326,9 @@ LightSampling place_vpls(const Scene& scene, int total, int visibility_samples) 
     }
   }
   for (VplRecord& v : out.vpls) {
-    v.radiance = glm::vec4(mean[std::size_t(v.uv_light.z)], 1.0f);
+    v.radiance = glm::vec4(mean[std::size_t(v.uv_light.z)], kVplArea);
   }
+  place_punctual(scene, out);
   return out;
 }
 

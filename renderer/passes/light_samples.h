@@ -18,10 +18,29 @@ namespace arealight {
 struct VplRecord {
   glm::vec4 position_area;  // world position, patch area
   glm::vec4 normal_lod;     // unit normal (emitting side), light-texture mip level
-  glm::vec4 radiance;       // rgb radiance of the patch
+  glm::vec4 radiance;       // rgb radiance of the patch; w: the kind (below)
   glm::vec4 uv_light;       // texture coordinate, light index, cluster size (see below)
 };
 static_assert(sizeof(VplRecord) == 64);
+
+// radiance.w. Punctual lights (KHR_lights_punctual) are VPLs of their own after the area lights'
+// ones, each a visibility cluster of one, outside LightSampling::ranges (their values are final):
+// - kVplPoint: position_area = (position, range or 0 for infinite), normal_lod = (spot axis, the
+//   way it shines; 0 for a point light), uv_light = (cone scale, cone offset, -1, 1), rgb the
+//   intensity (candela x colour).
+// - kVplDirectional: position_area = (the way it travels, length of its visibility segment),
+//   rgb the illuminance (lux x colour).
+inline constexpr float kVplArea = 1.0f;
+inline constexpr float kVplPoint = 2.0f;
+inline constexpr float kVplDirectional = 3.0f;
+inline bool is_punctual(const VplRecord& v) { return v.radiance.w > 1.5f; }
+
+// What a VPL gives a surface at x with normal n: irradiance (0 when it does not reach), and the
+// unit direction l towards it. The same terms as vpl_irradiance in shaders/common.glsl.
+glm::vec3 vpl_irradiance(const VplRecord& v, glm::vec3 x, glm::vec3 n, glm::vec3& l);
+// The point a VPL's visibility test aims at from x (for a directional light, far along its
+// reverse direction).
+glm::vec3 vpl_target(const VplRecord& v, glm::vec3 x);
 
 struct LightSampling {
   std::vector<VplRecord> vpls;
@@ -53,7 +72,8 @@ std::vector<std::pair<int, int>> vpl_runs(const LightSampling& sampling, long lo
 // Mean linear emitted radiance of a light per unit area (factor x strength x texture mean).
 glm::vec3 light_mean_radiance(const Scene& scene, int light);
 
-// Places `total` VPLs (at least one per light with power). Quads (two triangles forming a
+// Places `total` VPLs (at least one per light with power) over the area lights, then one per
+// punctual light. Quads (two triangles forming a
 // parallelogram) get a grid in texture space (16x16 for 256 over a square texture); other meshes
 // get area-stratified samples. Radiance is the light's mean radiance until the GPU fills it.
 // `visibility_samples` (0: every VPL) sets the visibility clusters (see cluster_size).

@@ -72,9 +72,32 @@ void build_occupancy(gl::ProgramCache& programs, const VoxelGrid& grid) {
   }
 }
 
-void draw_scene(const Scene& scene, const GpuScene& gpu) {
+// Every triangle in one draw, unless some material is alpha-masked: then one draw per primitive,
+// each with its material's mask (shaders/alpha_mask.glsl).
+void draw_scene(unsigned program, const Scene& scene, const GpuScene& gpu) {
   glBindVertexArray(gpu.vertex_array());
-  glDrawElements(GL_TRIANGLES, GLsizei(scene.indices.size()), GL_UNSIGNED_INT, nullptr);
+  const bool masked = std::any_of(scene.materials.begin(), scene.materials.end(),
+                                  [](const Material& m) { return m.alpha_mask; });
+  const Material kOpaque{};
+  set_uv_uniforms(program, kOpaque);
+  if (!masked) {
+    glDrawElements(GL_TRIANGLES, GLsizei(scene.indices.size()), GL_UNSIGNED_INT, nullptr);
+    return;
+  }
+  for (const Primitive& p : scene.primitives) {
+    if (p.index_count == 0) continue;
+    const Material& m = (p.material >= 0 && std::size_t(p.material) < scene.materials.size())
+                            ? scene.materials[std::size_t(p.material)]
+                            : kOpaque;
+    set_uv_uniforms(program, m);
+    const GLuint base = m.alpha_mask ? gpu.texture(m.base_color_texture) : 0;
+    glUniform4fv(glGetUniformLocation(program, "u_base_color"), 1, glm::value_ptr(m.base_color_factor));
+    glUniform1i(glGetUniformLocation(program, "u_has_base_tex"), base != 0);
+    glBindTextureUnit(0, base);
+    glDrawElements(GL_TRIANGLES, GLsizei(p.index_count), GL_UNSIGNED_INT,
+                   reinterpret_cast<const void*>(std::uintptr_t(p.first_index) * 4));
+  }
+  glBindTextureUnit(0, 0);
 }
 
 }  // namespace
@@ -137,7 +160,7 @@ void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene
         glBindVertexArray(gpu.solid_vertex_array());
         glDrawElements(GL_TRIANGLES, gpu.solid_index_count(), GL_UNSIGNED_INT, nullptr);
       } else {
-        draw_scene(scene, gpu);
+        draw_scene(prog.id(), scene, gpu);
       }
     }
     glDisable(GL_COLOR_LOGIC_OP);
@@ -155,7 +178,7 @@ void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene
     glUniform3fv(prog.uniform("u_grid_size"), 1, glm::value_ptr(grid.grid_size));
     glUniform1i(prog.uniform("u_voxel_res"), res);
     glBindImageTexture(0, grid.texture.id(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_R32UI);
-    draw_scene(scene, gpu);
+    draw_scene(prog.id(), scene, gpu);
     glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
     build_occupancy(programs, grid);
     glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);

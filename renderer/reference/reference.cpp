@@ -49,9 +49,9 @@ struct MipChain {
     std::vector<glm::vec4> texels;
   };
   std::vector<Level> levels;
-  bool repeat = true;
+  Wrap wrap_s = Wrap::repeat, wrap_t = Wrap::repeat;
 
-  explicit MipChain(const Texture& t) : repeat(t.repeat) {
+  explicit MipChain(const Texture& t) : wrap_s(t.wrap_s), wrap_t(t.wrap_t) {
     const Image& im = t.image;
     const std::vector<float> lin = linear_rgba(im, t.srgb);
     Level base{im.width, im.height, std::vector<glm::vec4>(im.pixel_count())};
@@ -82,14 +82,17 @@ struct MipChain {
     const float x = uv.x * float(l.w) - 0.5f, y = uv.y * float(l.h) - 0.5f;
     const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
     const float fx = x - float(x0), fy = y - float(y0);
-    auto texel = [&](int tx, int ty) {
-      if (repeat) {
-        tx = ((tx % l.w) + l.w) % l.w;
-        ty = ((ty % l.h) + l.h) % l.h;
-      } else {
-        tx = std::clamp(tx, 0, l.w - 1);
-        ty = std::clamp(ty, 0, l.h - 1);
+    auto wrap = [](int i, int n, Wrap mode) {
+      if (mode == Wrap::clamp) return std::clamp(i, 0, n - 1);
+      if (mode == Wrap::mirror) {
+        const int m = ((i % (2 * n)) + 2 * n) % (2 * n);
+        return m < n ? m : 2 * n - 1 - m;
       }
+      return ((i % n) + n) % n;
+    };
+    auto texel = [&](int tx, int ty) {
+      tx = wrap(tx, l.w, wrap_s);
+      ty = wrap(ty, l.h, wrap_t);
       return l.texels[std::size_t(ty) * std::size_t(l.w) + std::size_t(tx)];
     };
     return (1 - fx) * (1 - fy) * texel(x0, y0) + fx * (1 - fy) * texel(x0 + 1, y0) +
@@ -128,6 +131,48 @@ const Texture* texture_at(const Scene& s, int index) {
   return s.textures[std::size_t(index)].image.empty() ? nullptr : &s.textures[std::size_t(index)];
 }
 
+// What the alpha-mask filter needs: the scene, each triangle's primitive, the base textures.
+struct MaskData {
+  const Scene* scene = nullptr;
+  const std::vector<int>* prim_of = nullptr;
+  const std::vector<std::unique_ptr<MipChain>>* mips = nullptr;
+};
+
+// A hit on an alpha-masked material where its alpha is below the cutoff is no hit at all, for
+// camera rays and shadow rays alike (the G-buffer discards it, the voxelization leaves it out).
+// The alpha is read from the base texture's finest level.
+bool masked_out(const MaskData& d, std::uint32_t tri, float u, float v) {
+  const Scene& s = *d.scene;
+  const int prim = (*d.prim_of)[tri];
+  if (prim < 0) return false;
+  const int mi = s.primitives[std::size_t(prim)].material;
+  if (mi < 0 || std::size_t(mi) >= s.materials.size()) return false;
+  const Material& m = s.materials[std::size_t(mi)];
+  if (!m.alpha_mask) return false;
+  const Vertex& v0 = s.vertices[s.indices[3 * tri]];
+  const Vertex& v1 = s.vertices[s.indices[3 * tri + 1]];
+  const Vertex& v2 = s.vertices[s.indices[3 * tri + 2]];
+  float a = m.base_color_factor.a * ((1 - u - v) * v0.color.a + u * v1.color.a + v * v2.color.a);
+  if (texture_at(s, m.base_color_texture) && (*d.mips)[std::size_t(m.base_color_texture)]) {
+    Vertex at;
+    at.uv = (1 - u - v) * v0.uv + u * v1.uv + v * v2.uv;
+    at.uv1 = (1 - u - v) * v0.uv1 + u * v1.uv1 + v * v2.uv1;
+    a *= (*d.mips)[std::size_t(m.base_color_texture)]->bilinear(0, m.base_color_uv.apply(at)).a;
+  }
+  return a < m.alpha_cutoff;
+}
+
+void mask_filter(const RTCFilterFunctionNArguments* args) {
+  const auto& d = *static_cast<const MaskData*>(args->geometryUserPtr);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] == 0) continue;
+    const std::uint32_t tri = RTCHitN_primID(args->hit, args->N, i);
+    if (masked_out(d, tri, RTCHitN_u(args->hit, args->N, i), RTCHitN_v(args->hit, args->N, i))) {
+      args->valid[i] = 0;
+    }
+  }
+}
+
 }  // namespace
 
 ReferenceImage render_reference(const Scene& scene, const Camera& camera, const RenderSettings& settings,
@@ -146,23 +191,7 @@ ReferenceImage render_reference(const Scene& scene, const Camera& camera, const 
   fill_vpl_radiance_cpu(scene, sampling);
   out.vpl_count = int(sampling.vpls.size());
 
-  EmbreeScene es;
-  es.device = rtcNewDevice(nullptr);
-  if (es.device == nullptr) throw std::runtime_error("Embree: rtcNewDevice failed");
-  es.scene = rtcNewScene(es.device);
   const std::size_t tris = scene.triangle_count();
-  if (tris > 0) {
-    RTCGeometry g = rtcNewGeometry(es.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, scene.vertices.data(), 0,
-                               sizeof(Vertex), scene.vertices.size());
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, scene.indices.data(), 0,
-                               3 * sizeof(std::uint32_t), tris);
-    rtcCommitGeometry(g);
-    rtcAttachGeometry(es.scene, g);
-    rtcReleaseGeometry(g);
-  }
-  rtcCommitScene(es.scene);
-
   // Triangle -> primitive, for materials.
   std::vector<int> prim_of(tris, -1);
   for (std::size_t p = 0; p < scene.primitives.size(); ++p) {
@@ -171,19 +200,44 @@ ReferenceImage render_reference(const Scene& scene, const Camera& camera, const 
       prim_of[t] = int(p);
     }
   }
-  const CameraMatrices cam = camera_matrices(camera, scene.bounds, float(w) / float(h));
-  const glm::mat4 inv = glm::inverse(cam.view_proj);
-  const float scene_size = std::max(glm::length(scene.bounds.extent()), 1e-3f);
-  const float eps = 1e-4f * scene_size;
-  const Material kDefault{};
   std::vector<std::unique_ptr<MipChain>> mips(scene.textures.size());
   for (const Material& m : scene.materials) {
-    for (int t : {m.base_color_texture, m.metallic_roughness_texture, m.emissive_texture}) {
+    for (int t : {m.base_color_texture, m.metallic_roughness_texture, m.emissive_texture, m.normal_texture,
+                  m.occlusion_texture}) {
       if (t >= 0 && std::size_t(t) < mips.size() && !mips[std::size_t(t)] && !scene.textures[std::size_t(t)].image.empty()) {
         mips[std::size_t(t)] = std::make_unique<MipChain>(scene.textures[std::size_t(t)]);
       }
     }
   }
+  const MaskData mask{&scene, &prim_of, &mips};
+  const bool any_mask = std::any_of(scene.materials.begin(), scene.materials.end(),
+                                    [](const Material& m) { return m.alpha_mask; });
+
+  EmbreeScene es;
+  es.device = rtcNewDevice(nullptr);
+  if (es.device == nullptr) throw std::runtime_error("Embree: rtcNewDevice failed");
+  es.scene = rtcNewScene(es.device);
+  if (tris > 0) {
+    RTCGeometry g = rtcNewGeometry(es.device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, scene.vertices.data(), 0,
+                               sizeof(Vertex), scene.vertices.size());
+    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, scene.indices.data(), 0,
+                               3 * sizeof(std::uint32_t), tris);
+    if (any_mask) {
+      rtcSetGeometryUserData(g, const_cast<MaskData*>(&mask));
+      rtcSetGeometryIntersectFilterFunction(g, &mask_filter);
+      rtcSetGeometryOccludedFilterFunction(g, &mask_filter);
+    }
+    rtcCommitGeometry(g);
+    rtcAttachGeometry(es.scene, g);
+    rtcReleaseGeometry(g);
+  }
+  rtcCommitScene(es.scene);
+  const CameraMatrices cam = camera_matrices(camera, scene.bounds, float(w) / float(h));
+  const glm::mat4 inv = glm::inverse(cam.view_proj);
+  const float scene_size = std::max(glm::length(scene.bounds.extent()), 1e-3f);
+  const float eps = 1e-4f * scene_size;
+  const Material kDefault{};
   auto pixel_ray = [&](float px, float py, glm::vec3& org, glm::vec3& dir) {
     const glm::vec2 ndc(px / float(w) * 2.0f - 1.0f, 1.0f - py / float(h) * 2.0f);
     const glm::vec4 a = inv * glm::vec4(ndc, -1.0f, 1.0f), b = inv * glm::vec4(ndc, 1.0f, 1.0f);
@@ -232,33 +286,60 @@ ReferenceImage render_reference(const Scene& scene, const Camera& camera, const 
         const glm::vec3 p = org + rh.ray.tfar * dir;
         glm::vec3 n = glm::normalize((1 - u - v) * v0.normal + u * v1.normal + v * v2.normal);
         if (!front) n = -n;
-        const glm::vec2 uv = (1 - u - v) * v0.uv + u * v1.uv + v * v2.uv;
-        // Ray differentials: the uv of the neighbouring pixels' rays on this triangle's plane.
-        glm::vec2 duv_dx(0.0f), duv_dy(0.0f);
+        // The hit as a vertex (both uv sets, colour, tangent), interpolated.
+        auto interpolate = [&](float b1, float b2) {
+          Vertex at;
+          at.uv = (1 - b1 - b2) * v0.uv + b1 * v1.uv + b2 * v2.uv;
+          at.uv1 = (1 - b1 - b2) * v0.uv1 + b1 * v1.uv1 + b2 * v2.uv1;
+          at.color = (1 - b1 - b2) * v0.color + b1 * v1.color + b2 * v2.color;
+          at.tangent = (1 - b1 - b2) * v0.tangent + b1 * v1.tangent + b2 * v2.tangent;
+          return at;
+        };
+        const Vertex at = interpolate(u, v);
+        // Ray differentials: the neighbouring pixels' rays on this triangle's plane.
+        Vertex at_dx = at, at_dy = at;
         for (int axis = 0; axis < 2; ++axis) {
           glm::vec3 o2, d2;
           pixel_ray(float(x) + 0.5f + (axis == 0 ? 1.0f : 0.0f), float(y) + 0.5f + (axis == 1 ? 1.0f : 0.0f), o2, d2);
           float b1 = 0.0f, b2 = 0.0f;
           if (plane_barycentrics(o2, d2, v0.position, v1.position, v2.position, b1, b2)) {
-            const glm::vec2 uv2 = (1 - b1 - b2) * v0.uv + b1 * v1.uv + b2 * v2.uv;
-            (axis == 0 ? duv_dx : duv_dy) = uv2 - uv;
+            (axis == 0 ? at_dx : at_dy) = interpolate(b1, b2);
           }
         }
-        auto sample = [&](int index) {
-          return mips[std::size_t(index)]->sample(uv, duv_dx, duv_dy);
+        auto sample = [&](int index, const UvTransform& t) {
+          const glm::vec2 st = t.apply(at);
+          return mips[std::size_t(index)]->sample(st, t.apply(at_dx) - st, t.apply(at_dy) - st);
         };
-        glm::vec4 base = m.base_color_factor;
-        if (texture_at(scene, m.base_color_texture)) base *= sample(m.base_color_texture);
+        glm::vec4 base = m.base_color_factor * at.color;
+        if (texture_at(scene, m.base_color_texture)) base *= sample(m.base_color_texture, m.base_color_uv);
         float metallic = m.metallic, roughness = m.roughness;
         if (texture_at(scene, m.metallic_roughness_texture)) {
-          const glm::vec4 mr = sample(m.metallic_roughness_texture);
+          const glm::vec4 mr = sample(m.metallic_roughness_texture, m.metallic_roughness_uv);
           roughness *= mr.g;
           metallic *= mr.b;
+        }
+        if (texture_at(scene, m.normal_texture)) {
+          // As gbuffer.frag: the tangent frame from the interpolated normal and tangent.
+          const glm::vec3 gn = glm::normalize((1 - u - v) * v0.normal + u * v1.normal + v * v2.normal);
+          glm::vec3 t = glm::vec3(at.tangent) - gn * glm::dot(gn, glm::vec3(at.tangent));
+          if (glm::dot(t, t) > 1e-12f) {
+            t = glm::normalize(t);
+            const glm::vec3 b = glm::cross(gn, t) * (at.tangent.w < 0.0f ? -1.0f : 1.0f);
+            glm::vec3 tn = glm::vec3(sample(m.normal_texture, m.normal_uv)) * 2.0f - 1.0f;
+            tn.x *= m.normal_scale;
+            tn.y *= m.normal_scale;
+            n = glm::normalize(t * tn.x + b * tn.y + gn * tn.z);
+            if (!front) n = -n;
+          }
+        }
+        if (texture_at(scene, m.occlusion_texture)) {
+          const float ao = sample(m.occlusion_texture, m.occlusion_uv).r;
+          base = glm::vec4(glm::vec3(base) * (1.0f + (ao - 1.0f) * m.occlusion_strength), base.a);
         }
         metallic = std::clamp(metallic, 0.0f, 1.0f);
         roughness = std::clamp(roughness, 0.0f, 1.0f);
         glm::vec3 emission = front ? m.emissive_factor * m.emissive_strength : glm::vec3(0.0f);
-        if (texture_at(scene, m.emissive_texture)) emission *= glm::vec3(sample(m.emissive_texture));
+        if (texture_at(scene, m.emissive_texture)) emission *= glm::vec3(sample(m.emissive_texture, m.emissive_uv));
         const glm::vec3 view = -dir;
         const glm::vec3 f0 = reference::specular_f0(glm::vec3(base), metallic, m.dielectric_f0);
         glm::vec3 irradiance(0.0f), specular(0.0f);
@@ -266,22 +347,16 @@ ReferenceImage render_reference(const Scene& scene, const Camera& camera, const 
         // GPU's visibility view reports it).
         float unshadowed = 0.0f, shadowed = 0.0f;
         for (const VplRecord& vpl : sampling.vpls) {
-          const glm::vec3 d = glm::vec3(vpl.position_area) - p;
-          const float d2 = glm::dot(d, d);
-          const float dist = std::sqrt(std::max(d2, 1e-24f));
-          const glm::vec3 l = d / dist;
-          const float cos_s = glm::dot(n, l);
-          const float cos_l = -glm::dot(glm::vec3(vpl.normal_lod), l);
-          if (cos_s <= 0.0f || cos_l <= 0.0f) continue;
-          const float area = vpl.position_area.w;
-          const glm::vec3 e = glm::vec3(vpl.radiance) * (area * cos_s * cos_l / std::max(d2, 0.5f * area));
+          glm::vec3 l(0.0f);
+          const glm::vec3 e = vpl_irradiance(vpl, p, n, l);
+          if (e == glm::vec3(0.0f)) continue;
           const float lum = 0.2126f * e.r + 0.7152f * e.g + 0.0722f * e.b;
           unshadowed += lum;
           if (options.visibility) {
             RTCRay r{};
             // Leave the surface along its normal and stop short of the light's own surface.
             const glm::vec3 o = p + n * eps;
-            const glm::vec3 to_light = glm::vec3(vpl.position_area) - o;
+            const glm::vec3 to_light = vpl_target(vpl, p) - o;
             const float reach = glm::length(to_light);
             const glm::vec3 dir_l = to_light / std::max(reach, 1e-12f);
             r.org_x = o.x;

@@ -62,7 +62,7 @@ Scene make_demo_scene() {
   pattern.name = "test_pattern";
   pattern.image = make_test_pattern(256);
   pattern.srgb = true;
-  pattern.repeat = false;
+  pattern.wrap_s = pattern.wrap_t = Wrap::clamp;
   s.textures.push_back(std::move(pattern));
   s.add_rect_light("screen", {-0.97f, 1.1f, -0.15f}, {1, 0, 0}, {0, 1, 0}, {1.5f, 0.84f},
                    glm::vec3(1.0f), 4.0f, 0);

@@ -2,15 +2,8 @@
 // caller's FileMap and images decoded by our own codec, so a hostile file can name no server path.
 #include "renderer/scene/gltf.h"
 
-// tinygltf 2.7 uses std::ofstream without including <fstream> when TINYGLTF_NO_FS is defined.
-#include <fstream>
-
 #define TINYGLTF_IMPLEMENTATION
-#define TINYGLTF_NO_STB_IMAGE
-#define TINYGLTF_NO_STB_IMAGE_WRITE
-#define TINYGLTF_NO_EXTERNAL_IMAGE
-#define TINYGLTF_NO_FS
-#include <tiny_gltf.h>
+#include "renderer/scene/gltf_internal.h"
 
 #include <algorithm>
 #include <cmath>
@@ -22,6 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "renderer/image/image.h"
 #include "renderer/scene/json_depth.h"
@@ -44,14 +38,21 @@ constexpr std::uint64_t kUnbackedPerInputByte = 16;
 constexpr std::uint64_t kMinAnimationKeyBytes = std::uint64_t(16) << 20;
 constexpr std::uint64_t kKeyBytesPerInputByte = 64;
 
-// Extensions whose absence from this importer would change what the file means.
+// The extensions this importer reads: a file may require these; any other it uses is ignored with
+// a warning, and any other it requires is refused.
 const std::set<std::string> kSupportedRequired = {
+    "KHR_draco_mesh_compression",
+    "KHR_lights_punctual",
     "KHR_materials_emissive_strength",
     "KHR_materials_ior",
     "KHR_materials_pbrSpecularGlossiness",
     "KHR_materials_specular",
     "KHR_mesh_quantization",
+    "KHR_texture_transform",
 };
+
+// Where a Draco primitive's indices accessor waits for the importer (see rewrite_draco_indices).
+constexpr const char* kDracoIndices = "arealight_indices";
 
 std::string percent_decode(const std::string& s) {
   std::string out;
@@ -225,6 +226,11 @@ class Importer {
   bool dielectric_f0(const tinygltf::Material& gm, const std::string& where, float& out);
   bool flatten_node(int node, const glm::mat4& world);
   bool flatten_primitive(int mesh, int prim_index, int node, const glm::mat4& world);
+  // Replaces a primitive's attribute arrays (targets[k] for the glTF attribute names[k], comps[k]
+  // components, when the payload has it) and its indices with a Draco payload's.
+  bool decode_draco_primitive(const tinygltf::Value& ext, const std::string& where, const tinygltf::Primitive& gp,
+                              std::size_t vertex_count, std::vector<std::uint32_t>& indices,
+                              std::vector<float>* const targets[6], const char* const names[6], const int comps[6]);
   bool build_camera(int node, const glm::mat4& world);
   bool build_animations();
 
@@ -234,7 +240,10 @@ class Importer {
   bool read_floats(int index, const std::string& what, int want_comps, bool allow_int,
                    std::vector<float>& out, std::size_t& count);
   bool read_indices(int index, const std::string& what, std::vector<std::uint32_t>& out);
-  bool texture(int gltf_texture, int tex_coord, bool srgb, const std::string& where, int& out);
+  bool texture(int gltf_texture, bool srgb, const std::string& where, int& out);
+  // A textureInfo: its texture and its uv set and transform.
+  bool texture_info(const tinygltf::TextureInfo& info, bool srgb, const std::string& where, int& out,
+                    UvTransform& uv);
   bool image(int index, Image& out);
 
   const tinygltf::Model& m_;
@@ -244,7 +253,7 @@ class Importer {
   std::string error_;
   std::vector<glm::mat4> world_;
   std::vector<bool> in_scene_;
-  std::map<std::pair<int, bool>, int> texture_map_;  // (image, srgb) -> Scene::textures index
+  std::map<std::tuple<int, int, bool>, int> texture_map_;  // (image, sampler, srgb) -> texture
 };
 
 std::string accessor_name(int index) { return "accessor " + std::to_string(index); }
@@ -536,23 +545,35 @@ bool Importer::image(int index, Image& out) {
   return true;
 }
 
-bool Importer::texture(int gltf_texture, int tex_coord, bool srgb, const std::string& where,
-                       int& out) {
+bool Importer::texture_info(const tinygltf::TextureInfo& info, bool srgb, const std::string& where,
+                            int& out, UvTransform& uv) {
+  out = -1;
+  if (info.index < 0) return true;
+  std::string error;
+  if (!gltf_detail::read_uv_transform(info.extensions, info.texCoord, where, uv, error)) return fail(error);
+  return texture(info.index, srgb, where, out);
+}
+
+bool Importer::texture(int gltf_texture, bool srgb, const std::string& where, int& out) {
   out = -1;
   if (gltf_texture < 0) return true;
   if (std::size_t(gltf_texture) >= m_.textures.size()) {
     return fail(where + ": texture " + std::to_string(gltf_texture) + " does not exist (" +
                 std::to_string(m_.textures.size()) + " textures)");
   }
-  if (tex_coord != 0) {
-    warn(where + ": uses TEXCOORD_" + std::to_string(tex_coord) + ", read as TEXCOORD_0");
-  }
-  const int source = m_.textures[std::size_t(gltf_texture)].source;
+  const tinygltf::Texture& gt = m_.textures[std::size_t(gltf_texture)];
+  const int source = gt.source;
   if (source < 0) {
-    warn(where + ": texture " + std::to_string(gltf_texture) + " has no image we can read");
+    if (gt.extensions.count("KHR_texture_basisu")) {
+      warn(where + ": texture " + std::to_string(gltf_texture) +
+           " is KTX2 (KHR_texture_basisu), which is not read; the texture is skipped");
+    } else {
+      warn(where + ": texture " + std::to_string(gltf_texture) + " has no image we can read");
+    }
     return true;
   }
-  auto key = std::make_pair(source, srgb);
+  const int sampler = gt.sampler >= 0 && std::size_t(gt.sampler) < m_.samplers.size() ? gt.sampler : -1;
+  auto key = std::make_tuple(source, sampler, srgb);
   auto it = texture_map_.find(key);
   if (it != texture_map_.end()) {
     out = it->second;
@@ -565,11 +586,8 @@ bool Importer::texture(int gltf_texture, int tex_coord, bool srgb, const std::st
            : !im.uri.empty() && !is_data_uri(im.uri) ? im.uri
                                                      : "image" + std::to_string(source);
   t.srgb = srgb;
-  // The sampler's wrap mode (glTF's default repeats); 33071 is CLAMP_TO_EDGE.
-  const int sampler = m_.textures[std::size_t(gltf_texture)].sampler;
-  if (sampler >= 0 && std::size_t(sampler) < m_.samplers.size()) {
-    t.repeat = m_.samplers[std::size_t(sampler)].wrapS != 33071 && m_.samplers[std::size_t(sampler)].wrapT != 33071;
-  }
+  // The sampler's wrap modes and filters (glTF's defaults: repeat, trilinear).
+  if (sampler >= 0) gltf_detail::apply_sampler(m_.samplers[std::size_t(sampler)], t);
   out = int(scene_.textures.size());
   scene_.textures.push_back(std::move(t));
   texture_map_[key] = out;
@@ -639,9 +657,17 @@ bool Importer::build_materials() {
           return fail(where + ": diffuseTexture has no valid index");
         }
         value_number(dt, "texCoord", tc);
-        if (!texture(int(idx), int(tc), true, where + " diffuseTexture", mat.base_color_texture)) {
-          return false;
+        tinygltf::ExtensionMap dt_ext;
+        if (dt.Has("extensions") && dt.Get("extensions").IsObject()) {
+          const tinygltf::Value& ev = dt.Get("extensions");
+          for (const std::string& k : ev.Keys()) dt_ext[k] = ev.Get(k);
         }
+        std::string error;
+        if (!gltf_detail::read_uv_transform(dt_ext, tc >= 0 && tc < 1e6 ? int(tc) : -1,
+                                            where + " diffuseTexture", mat.base_color_uv, error)) {
+          return fail(error);
+        }
+        if (!texture(int(idx), true, where + " diffuseTexture", mat.base_color_texture)) return false;
       }
       if (sg->Has("specularGlossinessTexture")) {
         warn(where + ": specularGlossinessTexture is ignored");
@@ -654,18 +680,43 @@ bool Importer::build_materials() {
         mat.base_color_factor[c] = float(pbr.baseColorFactor[std::size_t(c)]);
       mat.metallic = float(std::clamp(pbr.metallicFactor, 0.0, 1.0));
       mat.roughness = float(std::clamp(pbr.roughnessFactor, 0.0, 1.0));
-      if (!texture(pbr.baseColorTexture.index, pbr.baseColorTexture.texCoord, true,
-                   where + " baseColorTexture", mat.base_color_texture) ||
-          !texture(pbr.metallicRoughnessTexture.index, pbr.metallicRoughnessTexture.texCoord, false,
-                   where + " metallicRoughnessTexture", mat.metallic_roughness_texture)) {
+      if (!texture_info(pbr.baseColorTexture, true, where + " baseColorTexture", mat.base_color_texture,
+                        mat.base_color_uv) ||
+          !texture_info(pbr.metallicRoughnessTexture, false, where + " metallicRoughnessTexture",
+                        mat.metallic_roughness_texture, mat.metallic_roughness_uv)) {
         return false;
       }
     }
     if (gm.emissiveFactor.size() != 3) return fail(where + ": emissiveFactor must have 3 numbers");
     for (int c = 0; c < 3; ++c) mat.emissive_factor[c] = float(gm.emissiveFactor[std::size_t(c)]);
-    if (!texture(gm.emissiveTexture.index, gm.emissiveTexture.texCoord, true,
-                 where + " emissiveTexture", mat.emissive_texture)) {
+    if (!texture_info(gm.emissiveTexture, true, where + " emissiveTexture", mat.emissive_texture,
+                      mat.emissive_uv)) {
       return false;
+    }
+    // Normal and occlusion textures: textureInfos with a scale or strength of their own.
+    {
+      tinygltf::TextureInfo ni;
+      ni.index = gm.normalTexture.index;
+      ni.texCoord = gm.normalTexture.texCoord;
+      ni.extensions = gm.normalTexture.extensions;
+      if (!texture_info(ni, false, where + " normalTexture", mat.normal_texture, mat.normal_uv)) return false;
+      mat.normal_scale = float(gm.normalTexture.scale);
+      tinygltf::TextureInfo oi;
+      oi.index = gm.occlusionTexture.index;
+      oi.texCoord = gm.occlusionTexture.texCoord;
+      oi.extensions = gm.occlusionTexture.extensions;
+      if (!texture_info(oi, false, where + " occlusionTexture", mat.occlusion_texture, mat.occlusion_uv)) {
+        return false;
+      }
+      mat.occlusion_strength = float(std::clamp(gm.occlusionTexture.strength, 0.0, 1.0));
+      if (!std::isfinite(mat.normal_scale) || std::abs(mat.normal_scale) > 1e6f ||
+          !std::isfinite(gm.occlusionTexture.strength)) {
+        return fail(where + ": normalTexture scale and occlusionTexture strength must be finite");
+      }
+    }
+    {
+      std::string error;
+      if (!gltf_detail::read_alpha(gm, where, mat, result_.warnings, error)) return fail(error);
     }
     if (const tinygltf::Value* es = find_ext(gm.extensions, "KHR_materials_emissive_strength")) {
       double s = 1.0;
@@ -916,7 +967,7 @@ bool Importer::flatten_primitive(int mesh_index, int prim_index, int node, const
   if (!gp.targets.empty()) warn(where + ": morph targets ignored");
 
   std::vector<float> pos, nrm, uv;
-  std::size_t n = 0, nn = 0, nuv = 0;
+  std::size_t n = 0, nn = 0;
   if (!read_floats(pos_it->second, where + " POSITION", 3, true, pos, n)) return false;
   auto nrm_it = gp.attributes.find("NORMAL");
   const bool has_normals = nrm_it != gp.attributes.end();
@@ -927,18 +978,51 @@ bool Importer::flatten_primitive(int mesh_index, int prim_index, int node, const
                   std::to_string(n));
     }
   }
-  auto uv_it = gp.attributes.find("TEXCOORD_0");
-  if (uv_it != gp.attributes.end()) {
-    if (!read_floats(uv_it->second, where + " TEXCOORD_0", 2, true, uv, nuv)) return false;
-    if (nuv != n) {
-      return fail(where + ": TEXCOORD_0 count " + std::to_string(nuv) +
-                  " differs from POSITION count " + std::to_string(n));
+  // Optional per-vertex attributes, each checked against the vertex count.
+  auto optional = [&](const char* name, int comps, std::vector<float>& out) {
+    auto it = gp.attributes.find(name);
+    if (it == gp.attributes.end()) return true;
+    std::size_t count = 0;
+    if (!read_floats(it->second, where + " " + name, comps, true, out, count)) return false;
+    if (count != n) {
+      return fail(where + ": " + name + " count " + std::to_string(count) + " differs from POSITION count " +
+                  std::to_string(n));
+    }
+    return true;
+  };
+  std::vector<float> uv1, color, tangent;
+  int color_comps = 4;
+  if (auto c = gp.attributes.find("COLOR_0"); c != gp.attributes.end() && c->second >= 0 &&
+                                               std::size_t(c->second) < m_.accessors.size() &&
+                                               m_.accessors[std::size_t(c->second)].type == TINYGLTF_TYPE_VEC3) {
+    color_comps = 3;
+  }
+  if (!optional("TEXCOORD_0", 2, uv) || !optional("TEXCOORD_1", 2, uv1) ||
+      !optional("COLOR_0", color_comps, color) || !optional("TANGENT", 4, tangent)) {
+    return false;
+  }
+  for (const auto& entry : gp.attributes) {
+    const std::string& attr = entry.first;
+    if (attr.rfind("TEXCOORD_", 0) == 0 && attr != "TEXCOORD_0" && attr != "TEXCOORD_1") {
+      warn(where + ": " + attr + " ignored (only TEXCOORD_0 and TEXCOORD_1 are read)");
+    } else if (attr.rfind("COLOR_", 0) == 0 && attr != "COLOR_0") {
+      warn(where + ": " + attr + " ignored (only COLOR_0 is read)");
     }
   }
 
   std::vector<std::uint32_t> idx;
   if (gp.indices >= 0) {
     if (!read_indices(gp.indices, where + " indices", idx)) return false;
+  }
+  // KHR_draco_mesh_compression: the attributes it names and the indices come from its payload;
+  // the accessors above only gave their counts (they have no bufferView).
+  if (const tinygltf::Value* draco = find_ext(gp.extensions, "KHR_draco_mesh_compression")) {
+    std::vector<float>* targets[] = {&pos, &nrm, &uv, &uv1, &color, &tangent};
+    const char* names[] = {"POSITION", "NORMAL", "TEXCOORD_0", "TEXCOORD_1", "COLOR_0", "TANGENT"};
+    const int comps[] = {3, 3, 2, 2, color_comps, 4};
+    if (!decode_draco_primitive(*draco, where, gp, n, idx, targets, names, comps)) return false;
+  }
+  if (gp.indices >= 0) {
     for (std::size_t i = 0; i < idx.size(); ++i) {
       if (idx[i] >= n) {
         return fail(where + ": index " + std::to_string(idx[i]) + " at position " +
@@ -946,7 +1030,7 @@ bool Importer::flatten_primitive(int mesh_index, int prim_index, int node, const
                     accessor_name(gp.indices) + ")");
       }
     }
-  } else {
+  } else if (idx.empty()) {
     idx.resize(n);
     for (std::size_t i = 0; i < n; ++i) idx[i] = std::uint32_t(i);
   }
@@ -981,6 +1065,15 @@ bool Importer::flatten_primitive(int mesh_index, int prim_index, int node, const
   auto tex = [&](std::uint32_t i) {
     return uv.empty() ? glm::vec2(0.0f) : glm::vec2(uv[i * 2], uv[i * 2 + 1]);
   };
+  // TEXCOORD_1 falls back to TEXCOORD_0, so a texture asking for set 1 still reads something.
+  auto tex1 = [&](std::uint32_t i) { return uv1.empty() ? tex(i) : glm::vec2(uv1[i * 2], uv1[i * 2 + 1]); };
+  auto vertex_color = [&](std::uint32_t i) {
+    if (color.empty()) return glm::vec4(1.0f);
+    const float* c = &color[std::size_t(i) * std::size_t(color_comps)];
+    return glm::vec4(c[0], c[1], c[2], color_comps == 4 ? c[3] : 1.0f);
+  };
+  const Material* material = gp.material >= 0 ? &scene_.materials[std::size_t(gp.material)] : nullptr;
+  const bool wants_tangents = material != nullptr && material->normal_texture >= 0;
 
   Primitive prim;
   prim.name = (mesh.name.empty() ? "mesh" + std::to_string(mesh_index) : mesh.name) + "/" +
@@ -990,7 +1083,19 @@ bool Importer::flatten_primitive(int mesh_index, int prim_index, int node, const
   prim.first_index = std::uint32_t(scene_.indices.size());
   prim.index_count = std::uint32_t(tri.size());
   const auto base = std::uint32_t(scene_.vertices.size());
+  // The tangent the file gives, to world space; its handedness flips with a mirroring transform.
+  auto file_tangent = [&](std::uint32_t i) {
+    const glm::vec3 wt = linear * glm::vec3(tangent[i * 4], tangent[i * 4 + 1], tangent[i * 4 + 2]);
+    const float len = glm::length(wt);
+    const float w = (tangent[i * 4 + 3] < 0.0f ? -1.0f : 1.0f) * (det < 0.0f ? -1.0f : 1.0f);
+    return len > 0.0f && std::isfinite(len) ? glm::vec4(wt / len, w) : glm::vec4(1, 0, 0, w);
+  };
+  std::vector<Vertex> verts;
+  std::vector<std::uint32_t> local;  // triangles, into verts
+  // The source vertex of each of verts (for the tangents the file gives).
+  std::vector<std::uint32_t> source;
   if (has_normals) {
+    verts.reserve(n);
     for (std::uint32_t i = 0; i < n; ++i) {
       Vertex v;
       v.position = world_pos(i);
@@ -998,11 +1103,15 @@ bool Importer::flatten_primitive(int mesh_index, int prim_index, int node, const
       const float len = glm::length(wn);
       v.normal = len > 0.0f && std::isfinite(len) ? wn / len : glm::vec3(0, 0, 1);
       v.uv = tex(i);
-      scene_.vertices.push_back(v);
+      v.uv1 = tex1(i);
+      v.color = vertex_color(i);
+      verts.push_back(v);
+      source.push_back(i);
     }
-    for (std::uint32_t t : tri) scene_.indices.push_back(base + t);
+    local = tri;
   } else {
     // Flat normals, as the spec asks: each face gets its own three vertices.
+    verts.reserve(tri.size());
     for (std::size_t t = 0; t + 2 < tri.size(); t += 3) {
       const glm::vec3 a = world_pos(tri[t]), b = world_pos(tri[t + 1]), c = world_pos(tri[t + 2]);
       const glm::vec3 fn = glm::cross(b - a, c - a);
@@ -1010,12 +1119,95 @@ bool Importer::flatten_primitive(int mesh_index, int prim_index, int node, const
       const glm::vec3 normal = len > 0.0f && std::isfinite(len) ? fn / len : glm::vec3(0, 0, 1);
       const glm::vec3 p[3] = {a, b, c};
       for (int k = 0; k < 3; ++k) {
-        scene_.indices.push_back(std::uint32_t(scene_.vertices.size()));
-        scene_.vertices.push_back(Vertex{p[k], normal, tex(tri[t + std::size_t(k)])});
+        const std::uint32_t i = tri[t + std::size_t(k)];
+        local.push_back(std::uint32_t(verts.size()));
+        Vertex v{p[k], normal, tex(i)};
+        v.uv1 = tex1(i);
+        v.color = vertex_color(i);
+        verts.push_back(v);
+        source.push_back(i);
       }
     }
   }
+  if (wants_tangents) {
+    if (!tangent.empty()) {
+      for (std::size_t k = 0; k < verts.size(); ++k) verts[k].tangent = file_tangent(source[k]);
+    } else {
+      // MikkTSpace-like tangents from the uvs the normal texture reads (transform included).
+      std::vector<glm::vec3> ps(verts.size()), ns(verts.size());
+      std::vector<glm::vec2> us(verts.size());
+      for (std::size_t k = 0; k < verts.size(); ++k) {
+        ps[k] = verts[k].position;
+        ns[k] = verts[k].normal;
+        us[k] = material->normal_uv.apply(verts[k]);
+      }
+      const std::vector<glm::vec4> ts = gltf_detail::compute_tangents(ps, ns, us, local);
+      for (std::size_t k = 0; k < verts.size(); ++k) verts[k].tangent = ts[k];
+    }
+  }
+  scene_.vertices.insert(scene_.vertices.end(), verts.begin(), verts.end());
+  for (std::uint32_t t : local) scene_.indices.push_back(base + t);
   scene_.primitives.push_back(prim);
+  return true;
+}
+
+bool Importer::decode_draco_primitive(const tinygltf::Value& ext, const std::string& where,
+                                      const tinygltf::Primitive& gp, std::size_t vertex_count,
+                                      std::vector<std::uint32_t>& indices, std::vector<float>* const targets[6],
+                                      const char* const names[6], const int comps[6]) {
+  const std::string dw = where + " KHR_draco_mesh_compression";
+  double view = -1;
+  if (!value_number(ext, "bufferView", view) || view < 0 || view > 1e9 || !ext.Has("attributes") ||
+      !ext.Get("attributes").IsObject()) {
+    return fail(dw + ": needs a bufferView and an attributes object");
+  }
+  std::map<std::string, int> ids;
+  const tinygltf::Value& attrs = ext.Get("attributes");
+  for (const std::string& key : attrs.Keys()) {
+    double id = -1;
+    if (!attrs.Get(key).IsNumber() || !((id = attrs.Get(key).GetNumberAsDouble()) >= 0) || id > 1e9) {
+      return fail(dw + ": attribute " + key + " has no valid id");
+    }
+    if (gp.attributes.count(key) == 0) return fail(dw + ": attribute " + key + " is not one of the primitive's");
+    ids[key] = int(id);
+  }
+  if (ids.count("POSITION") == 0) return fail(dw + ": POSITION is not compressed");
+  const int bv = int(view);
+  const std::size_t len = std::size_t(bv) < m_.bufferViews.size() ? m_.bufferViews[std::size_t(bv)].byteLength : 0;
+  const std::uint8_t* base = nullptr;
+  if (!view_range(bv, 0, 1, len, 1, dw, base)) return false;
+  // The accessors' counts bound what the payload may decode to.
+  std::size_t max_indices = gp.indices >= 0 ? indices.size() : vertex_count;
+  double index_accessor = -1;
+  if (value_number(ext, kDracoIndices, index_accessor)) {
+    if (index_accessor < 0 || index_accessor >= double(m_.accessors.size())) {
+      return fail(where + ": indices accessor " + std::to_string(index_accessor) + " does not exist");
+    }
+    max_indices = std::min<std::size_t>(m_.accessors[std::size_t(index_accessor)].count, kMaxAccessorCount);
+  }
+  gltf_detail::DracoPrimitive decoded;
+  std::string error;
+  if (!gltf_detail::decode_draco(base, len, ids, vertex_count, std::max<std::size_t>(max_indices, 3), decoded,
+                                 error)) {
+    return fail(dw + ": " + error);
+  }
+  if (decoded.vertex_count != vertex_count) {
+    return fail(dw + ": decodes " + std::to_string(decoded.vertex_count) + " vertices, POSITION's accessor has " +
+                std::to_string(vertex_count));
+  }
+  for (int k = 0; k < 6; ++k) {
+    auto it = decoded.attributes.find(names[k]);
+    if (it == decoded.attributes.end()) continue;
+    if (decoded.components[names[k]] != comps[k]) {
+      return fail(dw + ": " + names[k] + " has " + std::to_string(decoded.components[names[k]]) +
+                  " components, its accessor " + std::to_string(comps[k]));
+    }
+    *targets[k] = std::move(it->second);
+  }
+  for (const float f : *targets[0]) {
+    if (!std::isfinite(f)) return fail(dw + ": POSITION is not finite");
+  }
+  indices = std::move(decoded.indices);
   return true;
 }
 
@@ -1098,8 +1290,12 @@ bool Importer::build_animations() {
 }
 
 bool Importer::run() {
-  return check_extensions() && check_image_uris() && build_materials() && build_nodes() &&
-         build_animations();
+  if (!(check_extensions() && check_image_uris() && build_materials() && build_nodes())) return false;
+  std::string error;
+  if (!gltf_detail::read_punctual_lights(m_, world_, in_scene_, scene_, result_.warnings, error)) {
+    return fail(error);
+  }
+  return build_animations();
 }
 
 void split_lines(const std::string& text, std::vector<std::string>& out) {
@@ -1312,6 +1508,53 @@ bool preflight(const char* text, std::size_t size, bool glb, std::size_t input_s
   return true;
 }
 
+// tinygltf 2.7 refuses a primitive whose indices accessor has no bufferView, which is how Draco
+// primitives come: their indices are in the payload. Such a primitive's "indices" moves into its
+// KHR_draco_mesh_compression object (as kDracoIndices) before tinygltf parses the document; a
+// GLB is rebuilt around the new JSON with its BIN chunk unchanged. False when nothing moved.
+bool rewrite_draco_indices(const std::uint8_t* data, std::size_t size, bool glb, std::vector<std::uint8_t>& out) {
+  const char* text = reinterpret_cast<const char*>(glb ? data + 20 : data);
+  const std::size_t text_len = glb ? read_u32(data + 12) : size;
+  nlohmann::json doc = nlohmann::json::parse(text, text + text_len, nullptr, false);
+  if (!doc.is_object() || !doc.contains("meshes") || !doc["meshes"].is_array()) return false;
+  bool moved = false;
+  for (nlohmann::json& mesh : doc["meshes"]) {
+    if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
+    for (nlohmann::json& p : mesh["primitives"]) {
+      if (!p.is_object() || !p.contains("indices") || !p.contains("extensions") || !p["extensions"].is_object())
+        continue;
+      nlohmann::json& ext = p["extensions"];
+      auto d = ext.find("KHR_draco_mesh_compression");
+      if (d == ext.end() || !d->is_object()) continue;
+      (*d)[kDracoIndices] = p["indices"];
+      p.erase("indices");
+      moved = true;
+    }
+  }
+  if (!moved) return false;
+  std::string json = doc.dump();
+  if (!glb) {
+    out.assign(json.begin(), json.end());
+    return true;
+  }
+  while (json.size() % 4) json.push_back(' ');
+  const std::size_t bin_at = 20 + std::size_t(read_u32(data + 12));
+  const std::size_t rest = size > bin_at ? size - bin_at : 0;  // the BIN chunk, header included
+  const std::size_t total = 20 + json.size() + rest;
+  out.assign(total, 0);
+  auto put_u32 = [&](std::size_t at, std::uint32_t v) {
+    for (int k = 0; k < 4; ++k) out[at + std::size_t(k)] = std::uint8_t(v >> (8 * k));
+  };
+  std::memcpy(out.data(), "glTF", 4);
+  put_u32(4, 2);
+  put_u32(8, std::uint32_t(total));
+  put_u32(12, std::uint32_t(json.size()));
+  put_u32(16, 0x4E4F534Au);
+  std::memcpy(out.data() + 20, json.data(), json.size());
+  if (rest) std::memcpy(out.data() + 20 + json.size(), data + bin_at, rest);
+  return true;
+}
+
 }  // namespace
 
 GltfResult load_gltf(const std::uint8_t* data, std::size_t size, const FileMap& files,
@@ -1347,14 +1590,25 @@ GltfResult load_gltf(const std::uint8_t* data, std::size_t size, const FileMap& 
                      glb_err)) {
         return failed(glb_err);
       }
-      ok = loader.LoadBinaryFromMemory(&model, &err, &warn, data, unsigned(length), "");
+      std::vector<std::uint8_t> rewritten;
+      if (rewrite_draco_indices(data, length, true, rewritten)) {
+        ok = loader.LoadBinaryFromMemory(&model, &err, &warn, rewritten.data(), unsigned(rewritten.size()), "");
+      } else {
+        ok = loader.LoadBinaryFromMemory(&model, &err, &warn, data, unsigned(length), "");
+      }
     } else {
       std::string pre_err;
       if (!preflight(reinterpret_cast<const char*>(data), size, false, size, pre_err)) {
         return failed(pre_err);
       }
-      ok = loader.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(data),
-                                      unsigned(size), "");
+      std::vector<std::uint8_t> rewritten;
+      if (rewrite_draco_indices(data, size, false, rewritten)) {
+        ok = loader.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(rewritten.data()),
+                                        unsigned(rewritten.size()), "");
+      } else {
+        ok = loader.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(data),
+                                        unsigned(size), "");
+      }
     }
   } catch (const std::exception& e) {
     ok = false;

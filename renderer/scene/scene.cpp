@@ -21,6 +21,19 @@ float triangle_area(const Vertex& a, const Vertex& b, const Vertex& c) {
 
 }  // namespace
 
+glm::mat3 UvTransform::matrix() const {
+  // KHR_texture_transform: translation * rotation * scale, column-major as its GLSL writes them.
+  const float c = std::cos(rotation), s = std::sin(rotation);
+  const glm::mat3 t(1, 0, 0, 0, 1, 0, offset.x, offset.y, 1);
+  const glm::mat3 r(c, s, 0, -s, c, 0, 0, 0, 1);
+  const glm::mat3 k(scale.x, 0, 0, 0, scale.y, 0, 0, 0, 1);
+  return t * r * k;
+}
+
+glm::vec2 UvTransform::apply(const Vertex& v) const {
+  return glm::vec2(matrix() * glm::vec3(tex_coord == 1 ? v.uv1 : v.uv, 1.0f));
+}
+
 void Scene::finalize() {
   if (vertices.empty()) {
     bounds = Bounds{};

@@ -16,19 +16,46 @@ namespace arealight {
 struct Vertex {
   glm::vec3 position{0.0f};  // world space
   glm::vec3 normal{0.0f, 0.0f, 1.0f};  // world space, unit length
-  glm::vec2 uv{0.0f};
+  glm::vec2 uv{0.0f};   // TEXCOORD_0
+  glm::vec2 uv1{0.0f};  // TEXCOORD_1 (a copy of TEXCOORD_0 when the file has none)
+  glm::vec4 color{1.0f};  // COLOR_0, linear RGBA; multiplies the base colour
+  // World-space tangent (xyz) and bitangent sign (w), for normal textures: from the file's TANGENT
+  // or computed from the uvs the normal texture reads.
+  glm::vec4 tangent{1.0f, 0.0f, 0.0f, 1.0f};
 };
+
+// glTF sampler wrap modes, per axis.
+enum class Wrap { repeat, clamp, mirror };
 
 // A texture: an image plus how its 8-bit values are to be read.
 struct Texture {
   std::string name;
   Image image;
   bool srgb = true;  // colour textures (base colour, emissive) are sRGB; data textures are not
-  // Wrap: repeat (glTF's default) or clamp to the edge (screens: a filtered edge must not take
-  // colour from the opposite side).
-  bool repeat = true;
   // Bumped whenever the image is replaced (a dynamic light texture), so GPU copies can refresh.
   std::uint64_t version = 1;
+  // Wrap per axis: repeat (glTF's default), mirrored repeat, or clamp to the edge (screens: a
+  // filtered edge must not take colour from the opposite side).
+  Wrap wrap_s = Wrap::repeat;
+  Wrap wrap_t = Wrap::repeat;
+  // The sampler's filters: magnification nearest or linear; minification nearest or linear
+  // within a level, and whether (and how) it uses mips. glTF's defaults are left to the renderer:
+  // linear, trilinear.
+  bool mag_nearest = false;
+  bool min_nearest = false;
+  bool min_mipmaps = true;
+  bool min_mip_nearest = false;  // between levels: nearest level instead of blending two
+};
+
+// Which uv set a texture reads, and KHR_texture_transform's affine map of it.
+struct UvTransform {
+  int tex_coord = 0;  // 0 or 1
+  glm::vec2 offset{0.0f};
+  float rotation = 0.0f;  // radians, counter-clockwise in uv space as the extension defines it
+  glm::vec2 scale{1.0f};
+  // uv' = T(offset) * R(rotation) * S(scale) * uv, as a 3x3 matrix on (u, v, 1).
+  glm::mat3 matrix() const;
+  glm::vec2 apply(const Vertex& v) const;
 };
 
 struct Material {
@@ -45,6 +72,19 @@ struct Material {
   // KHR_materials_ior / KHR_materials_specular say otherwise (0 for no specular at all).
   float dielectric_f0 = 0.04f;
   bool double_sided = false;
+  // Tangent-space normal texture (linear), its scale on the xy perturbation.
+  int normal_texture = -1;
+  float normal_scale = 1.0f;
+  // Occlusion texture (R, linear): multiplies the gathered light reflected by the base colour,
+  // lerped towards 1 by (1 - strength). An approximation: the VPLs' own visibility is exact.
+  int occlusion_texture = -1;
+  float occlusion_strength = 1.0f;
+  UvTransform base_color_uv, metallic_roughness_uv, emissive_uv, normal_uv, occlusion_uv;
+  // alphaMode MASK: fragments whose alpha (base colour factor x texture x vertex colour) is below
+  // the cutoff are not surfaces at all (G-buffer, voxels, the reference's rays). BLEND is read as
+  // MASK at 0.5.
+  bool alpha_mask = false;
+  float alpha_cutoff = 0.5f;
 
   bool is_emissive() const {
     return emissive_strength > 0.0f &&
@@ -107,6 +147,21 @@ struct AreaLight {
   float area = 0.0f;  // world-space surface area of its triangles
 };
 
+// KHR_lights_punctual: a light with no surface, placed by its node. Point and spot lights become
+// one VPL each; a directional light is a VPL at infinity.
+struct PunctualLight {
+  enum class Type { point, spot, directional } type = Type::point;
+  std::string name;
+  glm::vec3 color{1.0f};  // linear
+  float intensity = 1.0f;  // candela (point, spot) or lux (directional)
+  float range = 0.0f;      // 0: infinite; else the smooth cut-off distance
+  float inner_cone = 0.0f;  // spot: radians from the axis, full intensity within
+  float outer_cone = 0.7853981634f;  // spot: none beyond
+  glm::vec3 position{0.0f};  // world
+  glm::vec3 direction{0.0f, 0.0f, -1.0f};  // world, unit: the way the light travels (-Z of its node)
+  int node = -1;
+};
+
 struct Bounds {
   glm::vec3 min{0.0f};
   glm::vec3 max{0.0f};
@@ -125,6 +180,7 @@ struct Scene {
   std::vector<Node> nodes;
   std::vector<Animation> animations;
   std::vector<AreaLight> lights;
+  std::vector<PunctualLight> punctual_lights;
   Bounds bounds;
   // Bumped whenever vertices, indices, primitives or materials change (add_rect_light bumps it),
   // so GPU copies can refresh.

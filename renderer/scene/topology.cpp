@@ -35,6 +35,11 @@ std::vector<std::uint32_t> closed_surface_indices(const Scene& scene) {
   std::map<long, std::vector<const Primitive*>> groups;
   for (std::size_t i = 0; i < scene.primitives.size(); ++i) {
     const Primitive& p = scene.primitives[i];
+    // An alpha-masked surface has holes: it bounds no volume.
+    if (p.material >= 0 && std::size_t(p.material) < scene.materials.size() &&
+        scene.materials[std::size_t(p.material)].alpha_mask) {
+      continue;
+    }
     groups[p.node >= 0 ? long(p.node) : -1 - long(i)].push_back(&p);
   }
   std::vector<std::uint32_t> out;

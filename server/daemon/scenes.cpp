@@ -162,7 +162,7 @@ int set_light_texture(SceneEntry& e, std::size_t index, Image image) {
   Texture t;
   t.name = l.name + "/dynamic";
   t.image = std::move(image);
-  t.repeat = false;  // a screen's edge must not filter in colour from the opposite edge
+  t.wrap_s = t.wrap_t = Wrap::clamp;  // a screen's edge must not filter in colour from the opposite edge
   s.textures.push_back(std::move(t));
   m.emissive_texture = int(s.textures.size()) - 1;
   ++e.geometry_version;  // a material gained a texture: rebuild the GPU copy

@@ -128,7 +128,7 @@ TEST(HttpWeb, SceneJsonCarriesImporterWarningsAndIgnoredExtensions) {
   auto c = d.client();
   Model m =
       load_glb(read_file(AREALIGHT_SHARED_SCENES "/cornell-box-original/CornellBox-Original.glb"));
-  m.doc["extensionsUsed"] = {"KHR_texture_transform", "EXT_made_up"};
+  m.doc["extensionsUsed"] = {"KHR_materials_clearcoat", "EXT_made_up"};
   auto r = c->Put("/v1/scenes/warned", to_glb(m), "model/gltf-binary");
   ASSERT_TRUE(r);
   ASSERT_EQ(r->status, 201) << r->body;
@@ -136,7 +136,7 @@ TEST(HttpWeb, SceneJsonCarriesImporterWarningsAndIgnoredExtensions) {
   std::vector<std::string> errors;
   EXPECT_TRUE(matches_contract("PUT", "/v1/scenes/{id}", 201, scene, errors))
       << testing::PrintToString(errors);
-  EXPECT_EQ(scene["ignored_extensions"], json({"KHR_texture_transform", "EXT_made_up"}));
+  EXPECT_EQ(scene["ignored_extensions"], json({"KHR_materials_clearcoat", "EXT_made_up"}));
   bool named = false;
   for (const auto& w : scene["warnings"])
     named |= w.get<std::string>().find("EXT_made_up") != std::string::npos;

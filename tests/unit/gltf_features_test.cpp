@@ -330,14 +330,14 @@ TEST(GltfFeatures, IorAndSpecularSetTheDielectricSpecularLevel) {
 TEST(GltfFeatures, UnsupportedRequiredExtensionsAreListed) {
   GltfBuilder b;
   b.add_node({{"mesh", b.add_quad_mesh()}});
-  b.doc["extensionsUsed"] = {"KHR_texture_transform", "EXT_made_up",
+  b.doc["extensionsUsed"] = {"KHR_materials_transmission", "EXT_made_up",
                              "KHR_materials_emissive_strength"};
-  b.doc["extensionsRequired"] = {"KHR_texture_transform", "KHR_materials_emissive_strength",
+  b.doc["extensionsRequired"] = {"KHR_materials_transmission", "KHR_materials_emissive_strength",
                                  "EXT_made_up"};
   Scene s;
   const GltfResult r = load(b.glb(), s);
   ASSERT_FALSE(r.ok);
-  EXPECT_NE(r.error.find("KHR_texture_transform"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("KHR_materials_transmission"), std::string::npos) << r.error;
   EXPECT_NE(r.error.find("EXT_made_up"), std::string::npos) << r.error;
   EXPECT_EQ(r.error.find("KHR_materials_emissive_strength"), std::string::npos) << r.error;
   b.doc["extensionsRequired"] = {"KHR_materials_emissive_strength"};

@@ -1,0 +1,378 @@
+// glTF features as rendered: punctual lights against their closed forms, an alpha-masked wall's
+// light and shadow (GPU voxels and the CPU reference's rays), texture transforms, uv sets, vertex
+// colours, mirrored wrapping, normal and occlusion textures. Scenes are glTF documents built in
+// code and imported.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "gl/gl_fixture.h"
+#include "renderer/passes/gbuffer.h"
+#include "renderer/reference/reference.h"
+#include "renderer/scene/gltf.h"
+#include "unit/gltf_builder.h"
+
+namespace arealight {
+namespace {
+
+using gltftest::GltfBuilder;
+using nlohmann::json;
+using testing::GlTest;
+using testing::look_at;
+using testing::pixel;
+
+const float kH = std::sqrt(0.5f);
+
+// A quad with corners c0..c3 counter-clockwise seen from its front, uv (0,1), (1,1), (1,0), (0,0).
+int add_quad(GltfBuilder& b, glm::vec3 c0, glm::vec3 c1, glm::vec3 c2, glm::vec3 c3, int material,
+             json extra = json::object()) {
+  const glm::vec3 n = glm::normalize(glm::cross(c1 - c0, c2 - c0));
+  const int pos = b.add_floats({c0.x, c0.y, c0.z, c1.x, c1.y, c1.z, c2.x, c2.y, c2.z, c3.x, c3.y, c3.z}, "VEC3", 3);
+  const int nrm = b.add_floats({n.x, n.y, n.z, n.x, n.y, n.z, n.x, n.y, n.z, n.x, n.y, n.z}, "VEC3", 3);
+  const int uv = b.add_floats({0, 1, 1, 1, 1, 0, 0, 0}, "VEC2", 2);
+  json attr = {{"POSITION", pos}, {"NORMAL", nrm}, {"TEXCOORD_0", uv}};
+  attr.update(extra);
+  const int idx = b.add_indices_u16({0, 1, 2, 0, 2, 3});
+  return b.add_node({{"mesh", b.add_mesh(attr, idx, material)}});
+}
+
+// A white, rough floor at y = 0 over x in [x0, x1], z in [-3, 3], facing up; no specular lobe, so
+// its radiance is exactly albedo / pi x irradiance.
+int add_floor(GltfBuilder& b, float x0 = -3.0f, float x1 = 3.0f) {
+  const int mat = b.push("materials", {{"name", "floor"},
+                                       {"pbrMetallicRoughness", {{"metallicFactor", 0.0}}},
+                                       {"extensions", {{"KHR_materials_specular", {{"specularFactor", 0.0}}}}}});
+  return add_quad(b, {x0, 0, 3}, {x1, 0, 3}, {x1, 0, -3}, {x0, 0, -3}, mat);
+}
+
+int add_light(GltfBuilder& b, json light, json node) {
+  json& lights = b.doc["extensions"]["KHR_lights_punctual"]["lights"];
+  lights.push_back(std::move(light));
+  node["extensions"] = {{"KHR_lights_punctual", {{"light", lights.size() - 1}}}};
+  return b.add_node(node);
+}
+
+Scene import(GltfBuilder& b) {
+  std::vector<int> roots;
+  for (std::size_t i = 0; i < b.doc["nodes"].size(); ++i) roots.push_back(int(i));
+  b.set_scene(roots);
+  b.doc["extensionsUsed"] = {"KHR_lights_punctual", "KHR_materials_specular", "KHR_texture_transform"};
+  Scene s;
+  const std::vector<std::uint8_t> glb = b.glb();
+  const GltfResult r = load_gltf(glb.data(), glb.size(), {}, "generated", s);
+  EXPECT_TRUE(r.ok) << r.error;
+  return s;
+}
+
+// The pixel (top-left origin) where world point p lands.
+glm::ivec2 project(const Scene& s, const Camera& cam, glm::vec3 p, int size) {
+  const CameraMatrices m = camera_matrices(cam, s.bounds, 1.0f);
+  const glm::vec4 c = m.view_proj * glm::vec4(p, 1.0f);
+  const glm::vec2 ndc = glm::vec2(c) / c.w;
+  return {int((ndc.x * 0.5f + 0.5f) * float(size)), int((0.5f - ndc.y * 0.5f) * float(size))};
+}
+
+// The floor point a pixel centre sees (the ray through it meets y = 0).
+glm::vec3 floor_point(const Scene& s, const Camera& cam, int px, int py, int size) {
+  const glm::mat4 inv = glm::inverse(camera_matrices(cam, s.bounds, 1.0f).view_proj);
+  const glm::vec2 ndc((float(px) + 0.5f) / float(size) * 2.0f - 1.0f, 1.0f - (float(py) + 0.5f) / float(size) * 2.0f);
+  const glm::vec4 a = inv * glm::vec4(ndc, -1.0f, 1.0f), b = inv * glm::vec4(ndc, 1.0f, 1.0f);
+  const glm::vec3 p0 = glm::vec3(a) / a.w, p1 = glm::vec3(b) / b.w;
+  return p0 + (-p0.y / (p1.y - p0.y)) * (p1 - p0);
+}
+
+class GltfRenderTest : public GlTest {
+ protected:
+  Frame irradiance(const Scene& s, const Camera& cam, int size, Visibility vis = Visibility::none) {
+    RenderSettings rs = testing::small_settings(size, 16);
+    rs.view = View::irradiance;
+    rs.mode = RenderMode::full;
+    rs.visibility = vis;
+    rs.voxels = VoxelSpace::world;
+    return pipeline().render(s, cam, rs);
+  }
+  Frame final_view(const Scene& s, const Camera& cam, int size) {
+    RenderSettings rs = testing::small_settings(size, 16);
+    rs.mode = RenderMode::full;
+    rs.visibility = Visibility::none;
+    return pipeline().render(s, cam, rs);
+  }
+};
+
+const Camera kTop = look_at({0.0f, 5.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 60.0f, {0.0f, 0.0f, -1.0f});
+
+TEST_F(GltfRenderTest, PointLightIrradianceFollowsTheInverseSquareWithin2Percent) {
+  GltfBuilder b;
+  add_floor(b);
+  const glm::vec3 L(0.3f, 1.5f, -0.2f);
+  const float I = 10.0f;
+  add_light(b, {{"type", "point"}, {"intensity", I}}, {{"translation", {L.x, L.y, L.z}}});
+  const Scene s = import(b);
+  ASSERT_EQ(s.punctual_lights.size(), 1u);
+  ASSERT_TRUE(s.lights.empty());  // lit by the lamp alone
+  const int n = 80;
+  const Frame f = irradiance(s, kTop, n);
+  EXPECT_EQ(f.stats.vpl_count, 1);
+  RenderSettings rs = testing::small_settings(n, 16);
+  ReferenceOptions ro;
+  ro.visibility = false;
+  const ReferenceImage ref = render_reference(s, kTop, rs, ro);
+  int checked = 0;
+  for (int py = 6; py < n; py += 17) {
+    for (int px = 6; px < n; px += 17) {
+      const glm::vec3 x = floor_point(s, kTop, px, py, n);
+      const float d = glm::length(L - x);
+      const double expected = double(I) * double(L.y) / double(d * d * d);  // I cos / d^2
+      EXPECT_NEAR(pixel(f.radiance, px, py).r, expected, 0.02 * expected) << "at " << x.x << "," << x.z;
+      // The reference: radiance = albedo / pi x irradiance, albedo 1.
+      EXPECT_NEAR(pixel(ref.radiance, px, py).r * 3.14159265, expected, 0.02 * expected);
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 25);
+}
+
+TEST_F(GltfRenderTest, RangeAndSpotConeShapeTheLightAsTheExtensionDefines) {
+  GltfBuilder b;
+  add_floor(b);
+  const float I = 8.0f, range = 2.5f, h = 1.5f;
+  const float inner = 0.35f, outer = 0.6f;
+  // Two lamps 3 units apart, each over its own half of the floor: a point with a range at -x and a
+  // spot facing down at +x.
+  add_light(b, {{"type", "point"}, {"intensity", I}, {"range", range}}, {{"translation", {-1.5, h, 0}}});
+  add_light(b, {{"type", "spot"}, {"intensity", I}, {"spot", {{"innerConeAngle", inner}, {"outerConeAngle", outer}}}},
+            {{"translation", {1.5, h, 0}}, {"rotation", {-kH, 0, 0, kH}}});
+  const Scene s = import(b);
+  ASSERT_EQ(s.punctual_lights.size(), 2u);
+  const int n = 80;
+  const Frame f = irradiance(s, kTop, n);
+  const glm::vec3 P(-1.5f, h, 0.0f), S(1.5f, h, 0.0f);
+  const float scale = 1.0f / (std::cos(inner) - std::cos(outer)), offset = -std::cos(outer) * scale;
+  int zero = 0, lit = 0;
+  for (int py = 3; py < n; py += 7) {
+    for (int px = 3; px < n; px += 7) {
+      const glm::vec3 x = floor_point(s, kTop, px, py, n);
+      double expected = 0.0;
+      {
+        const glm::vec3 d = P - x;
+        const float dist = glm::length(d);
+        const float w = std::clamp(1.0f - std::pow(dist / range, 4.0f), 0.0f, 1.0f);
+        expected += double(I * h / (dist * dist * dist) * w * w);
+      }
+      {
+        const glm::vec3 d = S - x;
+        const float dist = glm::length(d);
+        const float t = std::clamp(h / dist * scale + offset, 0.0f, 1.0f);  // cos(angle) = h / dist
+        expected += double(I * h / (dist * dist * dist) * t * t);
+      }
+      const double got = pixel(f.radiance, px, py).r;
+      EXPECT_NEAR(got, expected, 0.02 * expected + 1e-4) << "at " << x.x << "," << x.z;
+      (expected == 0.0 ? zero : lit) += 1;
+    }
+  }
+  // Both the dark outside (beyond the range, outside the cone) and the lit inside were checked.
+  EXPECT_GT(zero, 10);
+  EXPECT_GT(lit, 10);
+}
+
+// A horizontal panel at y = 1 over x in [-1, 1], its left half cut away by its texture's alpha,
+// under a directional light travelling along (1, -1, 0) / sqrt(2). Seen from low down, below it.
+struct WallScene {
+  Scene scene;
+  Camera cam = look_at({1.0f, 0.5f, 4.0f}, {1.0f, 0.0f, 0.0f}, 50.0f);
+};
+
+WallScene wall_scene(const char* alpha_mode) {
+  GltfBuilder b;
+  add_floor(b, -3.0f, 4.0f);
+  Image tex = Image::make_u8(2, 1);
+  tex.rgba8 = {255, 255, 255, 0, 255, 255, 255, 255};  // left texel transparent, right opaque
+  std::vector<std::uint8_t> png;
+  std::string err;
+  EXPECT_TRUE(encode_image(tex, ImageFormat::png, png, err)) << err;
+  const int img = b.push("images", {{"bufferView", b.add_view(png.data(), png.size())}, {"mimeType", "image/png"}});
+  b.push("samplers", {{"magFilter", 9728}, {"minFilter", 9728}, {"wrapS", 33071}, {"wrapT", 33071}});
+  b.push("textures", {{"source", img}, {"sampler", 0}});
+  const int mat = b.push("materials", {{"name", "wall"},
+                                       {"alphaMode", alpha_mode},
+                                       {"doubleSided", true},
+                                       {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}});
+  add_quad(b, {-1, 1, 1}, {1, 1, 1}, {1, 1, -1}, {-1, 1, -1}, mat);
+  // The node's -z is the light's direction: columns x = (0,0,1), y = (h,h,0), z = (-h,h,0).
+  add_light(b, {{"type", "directional"}, {"intensity", 1.0}},
+            {{"matrix", {0, 0, 1, 0, kH, kH, 0, 0, -kH, kH, 0, 0, 0, 0, 0, 1}}});
+  WallScene w;
+  w.scene = import(b);
+  return w;
+}
+
+TEST_F(GltfRenderTest, AlphaMaskedWallLetsLightThroughItsHolesAndShadowsWhereOpaque) {
+  const int n = 96;
+  // Floor points whose way to the light crosses y = 1 at x - 1: under the hole, under the opaque
+  // half, and past the panel.
+  const glm::vec3 hole(0.5f, 0.0f, 0.0f), opaque(1.5f, 0.0f, 0.0f), open(3.0f, 0.0f, 0.0f);
+  const double lit = kH;  // illuminance 1 at 45 degrees
+  const WallScene masked = wall_scene("MASK");
+  ASSERT_EQ(masked.scene.punctual_lights.size(), 1u);
+  ASSERT_TRUE(masked.scene.materials[1].alpha_mask);
+  const Frame f = irradiance(masked.scene, masked.cam, n, Visibility::voxel);
+  auto at = [&](const Image& im, const Scene& s, const Camera& c, glm::vec3 p) {
+    const glm::ivec2 q = project(s, c, p, n);
+    return double(pixel(im, q.x, q.y).r);
+  };
+  EXPECT_NEAR(at(f.radiance, masked.scene, masked.cam, hole), lit, 0.05 * lit);
+  EXPECT_NEAR(at(f.radiance, masked.scene, masked.cam, open), lit, 0.05 * lit);
+  EXPECT_LT(at(f.radiance, masked.scene, masked.cam, opaque), 0.05 * lit);
+
+  // The same wall opaque: its whole width shadows.
+  const WallScene solid = wall_scene("OPAQUE");
+  const Frame g = irradiance(solid.scene, solid.cam, n, Visibility::voxel);
+  EXPECT_LT(at(g.radiance, solid.scene, solid.cam, hole), 0.05 * lit);
+  EXPECT_LT(at(g.radiance, solid.scene, solid.cam, opaque), 0.05 * lit);
+  EXPECT_NEAR(at(g.radiance, solid.scene, solid.cam, open), lit, 0.05 * lit);
+
+  // The CPU reference's rays pass the holes too.
+  RenderSettings rs = testing::small_settings(n, 16);
+  const ReferenceImage ref = render_reference(masked.scene, masked.cam, rs);
+  EXPECT_GT(at(ref.visibility, masked.scene, masked.cam, hole), 0.99);
+  EXPECT_LT(at(ref.visibility, masked.scene, masked.cam, opaque), 0.01);
+  EXPECT_GT(at(ref.visibility, masked.scene, masked.cam, open), 0.99);
+  const ReferenceImage ref_solid = render_reference(solid.scene, solid.cam, rs);
+  EXPECT_LT(at(ref_solid.visibility, solid.scene, solid.cam, hole), 0.01);
+}
+
+// A floor lit from straight above with illuminance pi: its radiance is its base colour.
+struct TexturedFloor {
+  GltfBuilder b;
+  int material = -1;
+};
+
+TexturedFloor textured_floor(json base_texture_info, json sampler = json::object(), json extra_attr = json::object()) {
+  TexturedFloor t;
+  GltfBuilder& b = t.b;
+  // Texels: red, green (top row); blue, white (bottom row).
+  Image tex = Image::make_u8(2, 2);
+  tex.rgba8 = {255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255, 255, 255, 255, 255};
+  std::vector<std::uint8_t> png;
+  std::string err;
+  EXPECT_TRUE(encode_image(tex, ImageFormat::png, png, err)) << err;
+  const int img = b.push("images", {{"bufferView", b.add_view(png.data(), png.size())}, {"mimeType", "image/png"}});
+  json smp = {{"magFilter", 9728}, {"minFilter", 9728}};
+  smp.update(sampler);
+  b.push("samplers", smp);
+  b.push("textures", {{"source", img}, {"sampler", 0}});
+  base_texture_info["index"] = 0;
+  t.material = b.push("materials", {{"pbrMetallicRoughness", {{"baseColorTexture", base_texture_info}, {"metallicFactor", 0.0}}},
+                                    {"extensions", {{"KHR_materials_specular", {{"specularFactor", 0.0}}}}}});
+  add_quad(b, {-2, 0, 2}, {2, 0, 2}, {2, 0, -2}, {-2, 0, -2}, t.material, extra_attr);
+  add_light(b, {{"type", "directional"}, {"intensity", 3.14159265}}, {{"rotation", {-kH, 0, 0, kH}}});
+  return t;
+}
+
+TEST_F(GltfRenderTest, TextureTransformUvSetVertexColourAndMirroredWrapMoveTheTexture) {
+  const int n = 64;
+  const Camera cam = look_at({0.0f, 6.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 45.0f, {0.0f, 0.0f, -1.0f});
+  // Radiance at uv (0.25, 0.25) and (0.75, 0.25) of the floor: world (-1, 0, -1) and (1, 0, -1).
+  auto sample = [&](TexturedFloor tf) {
+    const Scene s = import(tf.b);
+    const Frame f = final_view(s, cam, n);
+    const glm::ivec2 l = project(s, cam, {-1.0f, 0.0f, -1.0f}, n), r = project(s, cam, {1.0f, 0.0f, -1.0f}, n);
+    return std::make_pair(pixel(f.radiance, l.x, l.y), pixel(f.radiance, r.x, r.y));
+  };
+  auto near = [](glm::vec3 a, glm::vec3 b) { return glm::length(a - b) < 0.03f; };
+  const glm::vec3 red(1, 0, 0), green(0, 1, 0);
+  const auto plain = sample(textured_floor(json::object()));
+  EXPECT_TRUE(near(plain.first, red)) << plain.first.r << " " << plain.first.g << " " << plain.first.b;
+  EXPECT_TRUE(near(plain.second, green)) << plain.second.r << " " << plain.second.g << " " << plain.second.b;
+  // KHR_texture_transform: an offset of half the texture swaps the columns (repeat wraps).
+  const auto shifted = sample(textured_floor({{"extensions", {{"KHR_texture_transform", {{"offset", {0.5, 0.0}}}}}}}));
+  EXPECT_TRUE(near(shifted.first, green));
+  EXPECT_TRUE(near(shifted.second, red));
+  // TEXCOORD_1 mirrored in u, read where the texture asks for set 1.
+  {
+    TexturedFloor tf = textured_floor({{"texCoord", 1}});
+    const int uv1 = tf.b.add_floats({1, 1, 0, 1, 0, 0, 1, 0}, "VEC2", 2);
+    tf.b.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = uv1;
+    const auto second = sample(std::move(tf));
+    EXPECT_TRUE(near(second.first, green));
+    EXPECT_TRUE(near(second.second, red));
+  }
+  // COLOR_0 multiplies the base colour.
+  {
+    TexturedFloor tf = textured_floor(json::object());
+    const int col = tf.b.add_floats({0.5f, 0.5f, 0.5f, 1, 0.5f, 0.5f, 0.5f, 1, 0.5f, 0.5f, 0.5f, 1, 0.5f, 0.5f, 0.5f, 1}, "VEC4", 4);
+    tf.b.doc["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"] = col;
+    const auto tinted = sample(std::move(tf));
+    EXPECT_TRUE(near(tinted.first, 0.5f * red));
+    EXPECT_TRUE(near(tinted.second, 0.5f * green));
+  }
+  // Scale 2 in u: the right half reads u in [1, 2): repeat starts over, mirrored repeat runs back.
+  const json twice = {{"extensions", {{"KHR_texture_transform", {{"scale", {2.0, 1.0}}}}}}};
+  // World x = 0.5 and 1.5 (u = 0.625, 0.875 -> u' = 1.25, 1.75).
+  auto right_half = [&](TexturedFloor tf) {
+    const Scene s = import(tf.b);
+    const Frame f = final_view(s, cam, n);
+    const glm::ivec2 a = project(s, cam, {0.5f, 0.0f, -1.0f}, n), c = project(s, cam, {1.5f, 0.0f, -1.0f}, n);
+    return std::make_pair(pixel(f.radiance, a.x, a.y), pixel(f.radiance, c.x, c.y));
+  };
+  const auto repeat = right_half(textured_floor(twice));
+  EXPECT_TRUE(near(repeat.first, red));
+  EXPECT_TRUE(near(repeat.second, green));
+  const auto mirror = right_half(textured_floor(twice, {{"wrapS", 33648}}));
+  EXPECT_TRUE(near(mirror.first, green));
+  EXPECT_TRUE(near(mirror.second, red));
+}
+
+TEST_F(GltfRenderTest, NormalTextureTurnsTheShadingNormalAndOcclusionDarkensTheGatheredLight) {
+  const int n = 48;
+  const Camera cam = look_at({0.0f, 6.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 30.0f, {0.0f, 0.0f, -1.0f});
+  // Tangent-space normal tilted 30 degrees towards +u (+x here), and a light coming from 30
+  // degrees towards +x: with the map the surface faces the light (cos 0), without it cos 30.
+  auto render = [&](bool normal_map, bool occlusion) {
+    GltfBuilder b;
+    const float tilt = 0.5235988f;
+    Image nt = Image::make_u8(1, 1);
+    nt.rgba8 = {std::uint8_t(std::lround((std::sin(tilt) * 0.5f + 0.5f) * 255.0f)), 128,
+                std::uint8_t(std::lround((std::cos(tilt) * 0.5f + 0.5f) * 255.0f)), 255};
+    Image ao = Image::make_u8(1, 1);
+    ao.rgba8 = {128, 128, 128, 255};
+    std::vector<std::uint8_t> png_n, png_ao;
+    std::string err;
+    EXPECT_TRUE(encode_image(nt, ImageFormat::png, png_n, err)) << err;
+    EXPECT_TRUE(encode_image(ao, ImageFormat::png, png_ao, err)) << err;
+    b.push("images", {{"bufferView", b.add_view(png_n.data(), png_n.size())}, {"mimeType", "image/png"}});
+    b.push("images", {{"bufferView", b.add_view(png_ao.data(), png_ao.size())}, {"mimeType", "image/png"}});
+    b.push("textures", {{"source", 0}});
+    b.push("textures", {{"source", 1}});
+    json mat = {{"pbrMetallicRoughness", {{"metallicFactor", 0.0}}},
+                {"extensions", {{"KHR_materials_specular", {{"specularFactor", 0.0}}}}}};
+    if (normal_map) mat["normalTexture"] = {{"index", 0}};
+    if (occlusion) mat["occlusionTexture"] = {{"index", 1}};
+    const int m = b.push("materials", mat);
+    add_quad(b, {-2, 0, 2}, {2, 0, 2}, {2, 0, -2}, {-2, 0, -2}, m);
+    // The node's -z is (-sin 30, -cos 30, 0): columns x = (0,0,1), y = (cos, -sin, 0), z = (sin, cos, 0).
+    const float sn = std::sin(tilt), c = std::cos(tilt);
+    add_light(b, {{"type", "directional"}, {"intensity", 1.0}},
+              {{"matrix", {0, 0, 1, 0, c, -sn, 0, 0, sn, c, 0, 0, 0, 0, 0, 1}}});
+    const Scene s = import(b);
+    RenderSettings rs = testing::small_settings(n, 16);
+    rs.mode = RenderMode::full;
+    rs.visibility = Visibility::none;
+    rs.view = View::irradiance;
+    const Frame irr = pipeline().render(s, cam, rs);
+    rs.view = View::final;
+    const Frame fin = pipeline().render(s, cam, rs);
+    return std::make_pair(pixel(irr.radiance, n / 2, n / 2).r, pixel(fin.radiance, n / 2, n / 2).r);
+  };
+  const auto flat = render(false, false);
+  const auto mapped = render(true, false);
+  const auto occluded = render(false, true);
+  EXPECT_NEAR(flat.first, std::cos(0.5235988f), 0.01f);
+  EXPECT_NEAR(mapped.first, 1.0f, 0.01f);
+  // Occlusion 128/255 scales the reflected light, not the irradiance.
+  EXPECT_NEAR(occluded.first, flat.first, 1e-4f);
+  EXPECT_NEAR(occluded.second / flat.second, 128.0f / 255.0f, 0.01f);
+}
+
+}  // namespace
+}  // namespace arealight

@@ -1,0 +1,325 @@
+// glTF as exporters ship it: punctual lights, alpha modes, texture transforms, second uv sets,
+// vertex colours, samplers, normal and occlusion textures, tangents, and the warnings for what is
+// skipped. Documents are built in code.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "renderer/image/image.h"
+#include "renderer/scene/gltf.h"
+#include "unit/compressed_builder.h"
+#include "unit/gltf_builder.h"
+
+namespace arealight {
+namespace {
+
+using gltftest::GltfBuilder;
+using nlohmann::json;
+
+GltfResult load(const std::vector<std::uint8_t>& bytes, Scene& s) {
+  return load_gltf(bytes.data(), bytes.size(), {}, "generated", s);
+}
+
+bool has_warning(const GltfResult& r, const std::string& a, const std::string& b = "") {
+  for (const std::string& w : r.warnings) {
+    if (w.find(a) != std::string::npos && w.find(b) != std::string::npos) return true;
+  }
+  return false;
+}
+
+int add_png(GltfBuilder& b, int w, int h, const std::vector<std::uint8_t>& rgba) {
+  Image im = Image::make_u8(w, h);
+  im.rgba8 = rgba;
+  std::vector<std::uint8_t> png;
+  std::string err;
+  EXPECT_TRUE(encode_image(im, ImageFormat::png, png, err)) << err;
+  const int view = b.add_view(png.data(), png.size());
+  return b.push("images", {{"bufferView", view}, {"mimeType", "image/png"}});
+}
+
+TEST(GltfExtensions, PunctualLightsArePlacedByTheirNodes) {
+  GltfBuilder b;
+  b.doc["extensionsUsed"] = {"KHR_lights_punctual"};
+  b.doc["extensions"]["KHR_lights_punctual"]["lights"] = {
+      {{"type", "point"}, {"name", "bulb"}, {"color", {1.0, 0.5, 0.25}}, {"intensity", 20.0}, {"range", 4.0}},
+      {{"type", "spot"}, {"intensity", 5.0}, {"spot", {{"innerConeAngle", 0.2}, {"outerConeAngle", 0.5}}}},
+      {{"type", "directional"}, {"intensity", 3.0}}};
+  const float h = std::sqrt(0.5f);
+  b.add_node({{"mesh", b.add_quad_mesh()}});
+  b.add_node({{"translation", {1, 2, 3}}, {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}});
+  // -90 degrees about x: the node's -z (where lights shine) turns to -y.
+  b.add_node({{"translation", {0, 4, 0}}, {"rotation", {-h, 0, 0, h}},
+              {"extensions", {{"KHR_lights_punctual", {{"light", 1}}}}}});
+  b.add_node({{"extensions", {{"KHR_lights_punctual", {{"light", 2}}}}}});
+  b.set_scene({0, 1, 2, 3});
+  Scene s;
+  const GltfResult r = load(b.glb(), s);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_TRUE(r.ignored_extensions.empty());
+  ASSERT_EQ(s.punctual_lights.size(), 3u);
+  const PunctualLight& p = s.punctual_lights[0];
+  EXPECT_EQ(p.type, PunctualLight::Type::point);
+  EXPECT_EQ(p.name, "bulb");
+  EXPECT_FLOAT_EQ(p.intensity, 20.0f);
+  EXPECT_FLOAT_EQ(p.range, 4.0f);
+  EXPECT_FLOAT_EQ(p.color.g, 0.5f);
+  EXPECT_NEAR(glm::length(p.position - glm::vec3(1, 2, 3)), 0.0f, 1e-6f);
+  const PunctualLight& spot = s.punctual_lights[1];
+  EXPECT_EQ(spot.type, PunctualLight::Type::spot);
+  EXPECT_FLOAT_EQ(spot.inner_cone, 0.2f);
+  EXPECT_FLOAT_EQ(spot.outer_cone, 0.5f);
+  EXPECT_NEAR(glm::length(spot.direction - glm::vec3(0, -1, 0)), 0.0f, 1e-5f);
+  EXPECT_NEAR(glm::length(spot.position - glm::vec3(0, 4, 0)), 0.0f, 1e-5f);
+  EXPECT_EQ(s.punctual_lights[2].type, PunctualLight::Type::directional);
+  EXPECT_NEAR(glm::length(s.punctual_lights[2].direction - glm::vec3(0, 0, -1)), 0.0f, 1e-6f);
+
+  // A node naming a light that does not exist, and a cone wider than a hemisphere, are refused.
+  GltfBuilder bad = b;
+  bad.doc["nodes"][1]["extensions"]["KHR_lights_punctual"]["light"] = 7;
+  GltfResult refused = load(bad.glb(), s);
+  EXPECT_FALSE(refused.ok);
+  EXPECT_NE(refused.error.find("node 1"), std::string::npos) << refused.error;
+  bad = b;
+  bad.doc["extensions"]["KHR_lights_punctual"]["lights"][1]["spot"]["outerConeAngle"] = 2.0;
+  refused = load(bad.glb(), s);
+  EXPECT_FALSE(refused.ok);
+  EXPECT_NE(refused.error.find("light 1"), std::string::npos) << refused.error;
+}
+
+TEST(GltfExtensions, AlphaMaskKeepsItsCutoffAndBlendIsMaskAtHalfWithAWarning) {
+  GltfBuilder b;
+  b.push("materials", {{"name", "fence"}, {"alphaMode", "MASK"}, {"alphaCutoff", 0.3}});
+  b.push("materials", {{"name", "glass"}, {"alphaMode", "BLEND"}});
+  b.push("materials", {{"name", "solid"}});
+  b.add_node({{"mesh", b.add_quad_mesh(0)}});
+  b.set_scene({0});
+  Scene s;
+  const GltfResult r = load(b.glb(), s);
+  ASSERT_TRUE(r.ok) << r.error;
+  ASSERT_EQ(s.materials.size(), 3u);
+  EXPECT_TRUE(s.materials[0].alpha_mask);
+  EXPECT_FLOAT_EQ(s.materials[0].alpha_cutoff, 0.3f);
+  EXPECT_TRUE(s.materials[1].alpha_mask);
+  EXPECT_FLOAT_EQ(s.materials[1].alpha_cutoff, 0.5f);
+  EXPECT_FALSE(s.materials[2].alpha_mask);
+  EXPECT_TRUE(has_warning(r, "glass", "BLEND"));
+  EXPECT_FALSE(has_warning(r, "fence"));
+  b.doc["materials"][0]["alphaMode"] = "CUTOUT";
+  const GltfResult refused = load(b.glb(), s);
+  EXPECT_FALSE(refused.ok);
+  EXPECT_NE(refused.error.find("CUTOUT"), std::string::npos) << refused.error;
+}
+
+TEST(GltfExtensions, TextureTransformAndSecondUvSetAreRead) {
+  GltfBuilder b;
+  b.doc["extensionsUsed"] = {"KHR_texture_transform"};
+  b.doc["extensionsRequired"] = {"KHR_texture_transform"};
+  const int img = add_png(b, 1, 1, {255, 255, 255, 255});
+  b.push("textures", {{"source", img}});
+  b.push("materials",
+         {{"pbrMetallicRoughness",
+           {{"baseColorTexture",
+             {{"index", 0},
+              {"extensions",
+               {{"KHR_texture_transform", {{"offset", {0.25, 0.5}}, {"rotation", 0.3}, {"scale", {2.0, 3.0}}}}}}}},
+            {"metallicRoughnessTexture", {{"index", 0}, {"texCoord", 1}}}}},
+          {"emissiveTexture",
+           {{"index", 0}, {"extensions", {{"KHR_texture_transform", {{"texCoord", 1}}}}}}}});
+  const int pos = b.add_floats({0, 0, 0, 1, 0, 0, 1, 1, 0}, "VEC3", 3);
+  const int uv0 = b.add_floats({0, 0, 1, 0, 1, 1}, "VEC2", 2);
+  const int uv1 = b.add_floats({0.5f, 0.5f, 0.75f, 0.5f, 0.75f, 0.25f}, "VEC2", 2);
+  b.add_node({{"mesh", b.add_mesh({{"POSITION", pos}, {"TEXCOORD_0", uv0}, {"TEXCOORD_1", uv1}}, -1, 0)}});
+  b.set_scene({0});
+  Scene s;
+  const GltfResult r = load(b.glb(), s);
+  ASSERT_TRUE(r.ok) << r.error;
+  const Material& m = s.materials[0];
+  EXPECT_EQ(m.base_color_uv.tex_coord, 0);
+  EXPECT_EQ(m.metallic_roughness_uv.tex_coord, 1);
+  EXPECT_EQ(m.emissive_uv.tex_coord, 1);  // the extension's texCoord overrides the textureInfo's
+  // The extension's matrix: translation * rotation * scale on (u, v, 1).
+  const float c = std::cos(0.3f), sn = std::sin(0.3f);
+  const glm::vec2 uv(0.4f, 0.7f);
+  const glm::vec2 scaled(2.0f * uv.x, 3.0f * uv.y);
+  const glm::vec2 expected(c * scaled.x - sn * scaled.y + 0.25f, sn * scaled.x + c * scaled.y + 0.5f);
+  const glm::vec2 got = glm::vec2(m.base_color_uv.matrix() * glm::vec3(uv, 1.0f));
+  EXPECT_NEAR(got.x, expected.x, 1e-5f);
+  EXPECT_NEAR(got.y, expected.y, 1e-5f);
+  ASSERT_EQ(s.vertices.size(), 3u);
+  EXPECT_FLOAT_EQ(s.vertices[2].uv1.x, 0.75f);
+  EXPECT_FLOAT_EQ(s.vertices[2].uv1.y, 0.25f);
+  EXPECT_FLOAT_EQ(s.vertices[2].uv.x, 1.0f);
+  EXPECT_FALSE(has_warning(r, "TEXCOORD"));
+  // A third uv set is refused by name.
+  b.doc["materials"][0]["pbrMetallicRoughness"]["metallicRoughnessTexture"]["texCoord"] = 2;
+  const GltfResult refused = load(b.glb(), s);
+  EXPECT_FALSE(refused.ok);
+  EXPECT_NE(refused.error.find("TEXCOORD_2"), std::string::npos) << refused.error;
+}
+
+TEST(GltfExtensions, VertexColoursAreReadAsLinearRgba) {
+  GltfBuilder b;
+  const int pos = b.add_floats({0, 0, 0, 1, 0, 0, 1, 1, 0}, "VEC3", 3);
+  const std::vector<std::uint8_t> rgb = {255, 0, 0, 0, 0, 255, 0, 0, 51, 102, 255, 0};
+  const int view = b.add_view(rgb.data(), rgb.size(), 4);
+  const int col = b.add_accessor(view, gltftest::kUByte, 3, "VEC3", 0, true);
+  b.add_node({{"mesh", b.add_mesh({{"POSITION", pos}, {"COLOR_0", col}, {"COLOR_1", col}})}});
+  b.set_scene({0});
+  Scene s;
+  const GltfResult r = load(b.glb(), s);
+  ASSERT_TRUE(r.ok) << r.error;
+  ASSERT_EQ(s.vertices.size(), 3u);
+  EXPECT_FLOAT_EQ(s.vertices[0].color.r, 1.0f);
+  EXPECT_FLOAT_EQ(s.vertices[0].color.g, 0.0f);
+  EXPECT_FLOAT_EQ(s.vertices[2].color.r, 0.2f);
+  EXPECT_FLOAT_EQ(s.vertices[2].color.g, 0.4f);
+  EXPECT_FLOAT_EQ(s.vertices[2].color.a, 1.0f);  // VEC3: opaque
+  EXPECT_TRUE(has_warning(r, "COLOR_1"));
+}
+
+TEST(GltfExtensions, SamplersSetWrapPerAxisAndFilters) {
+  GltfBuilder b;
+  const int img = add_png(b, 1, 1, {255, 255, 255, 255});
+  b.push("samplers", {{"wrapS", 33648}, {"wrapT", 33071}, {"magFilter", 9728}, {"minFilter", 9984}});
+  b.push("samplers", {{"magFilter", 9729}, {"minFilter", 9729}});
+  b.push("textures", {{"source", img}, {"sampler", 0}});
+  b.push("textures", {{"source", img}, {"sampler", 1}});
+  b.push("materials", {{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}},
+                       {"emissiveTexture", {{"index", 1}}}});
+  b.add_node({{"mesh", b.add_quad_mesh(0)}});
+  b.set_scene({0});
+  Scene s;
+  const GltfResult r = load(b.glb(), s);
+  ASSERT_TRUE(r.ok) << r.error;
+  // One image, two samplers: two textures.
+  ASSERT_EQ(s.textures.size(), 2u);
+  const Texture& t = s.textures[std::size_t(s.materials[0].base_color_texture)];
+  EXPECT_EQ(t.wrap_s, Wrap::mirror);
+  EXPECT_EQ(t.wrap_t, Wrap::clamp);
+  EXPECT_TRUE(t.mag_nearest);
+  EXPECT_TRUE(t.min_nearest);
+  EXPECT_TRUE(t.min_mipmaps);
+  EXPECT_TRUE(t.min_mip_nearest);
+  const Texture& u = s.textures[std::size_t(s.materials[0].emissive_texture)];
+  EXPECT_EQ(u.wrap_s, Wrap::repeat);
+  EXPECT_FALSE(u.mag_nearest);
+  EXPECT_FALSE(u.min_mipmaps);
+}
+
+TEST(GltfExtensions, NormalAndOcclusionTexturesWithTangentsFromTheFileOrComputed) {
+  GltfBuilder b;
+  const int img = add_png(b, 1, 1, {128, 128, 255, 255});
+  b.push("textures", {{"source", img}});
+  b.push("materials", {{"normalTexture", {{"index", 0}, {"scale", 0.5}}},
+                       {"occlusionTexture", {{"index", 0}, {"strength", 0.75}}}});
+  // The builder's quad: u along +x, v down +y's opposite. Computed tangents run along +u.
+  b.add_node({{"mesh", b.add_quad_mesh(0)}});
+  const int pos = b.add_floats({0, 0, 0, 1, 0, 0, 1, 1, 0}, "VEC3", 3);
+  const int nrm = b.add_floats({0, 0, 1, 0, 0, 1, 0, 0, 1}, "VEC3", 3);
+  const int tan = b.add_floats({0, 1, 0, -1, 0, 1, 0, -1, 0, 1, 0, -1}, "VEC4", 4);
+  b.add_node({{"mesh", b.add_mesh({{"POSITION", pos}, {"NORMAL", nrm}, {"TANGENT", tan}}, -1, 0)}});
+  b.set_scene({0, 1});
+  Scene s;
+  const GltfResult r = load(b.glb(), s);
+  ASSERT_TRUE(r.ok) << r.error;
+  const Material& m = s.materials[0];
+  EXPECT_GE(m.normal_texture, 0);
+  EXPECT_FLOAT_EQ(m.normal_scale, 0.5f);
+  EXPECT_GE(m.occlusion_texture, 0);
+  EXPECT_FLOAT_EQ(m.occlusion_strength, 0.75f);
+  EXPECT_FALSE(s.textures[std::size_t(m.normal_texture)].srgb);
+  ASSERT_EQ(s.vertices.size(), 7u);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(glm::length(glm::vec3(s.vertices[std::size_t(i)].tangent) - glm::vec3(1, 0, 0)), 0.0f, 1e-5f);
+    // v grows down the quad (-y), so the bitangent that follows decreasing v is +y = n x t.
+    EXPECT_FLOAT_EQ(s.vertices[std::size_t(i)].tangent.w, 1.0f);
+  }
+  for (int i = 4; i < 7; ++i) {
+    EXPECT_NEAR(glm::length(glm::vec3(s.vertices[std::size_t(i)].tangent) - glm::vec3(0, 1, 0)), 0.0f, 1e-5f);
+    EXPECT_FLOAT_EQ(s.vertices[std::size_t(i)].tangent.w, -1.0f);
+  }
+}
+
+TEST(GltfExtensions, SkippedFeaturesAreWarnedAbout) {
+  GltfBuilder b;
+  b.doc["extensionsUsed"] = {"KHR_texture_basisu", "KHR_materials_clearcoat"};
+  b.push("textures", {{"extensions", {{"KHR_texture_basisu", {{"source", 0}}}}}});
+  b.push("materials", {{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}});
+  const int mesh = b.add_quad_mesh(0);
+  const int pos = b.add_floats({0, 0, 0, 1, 0, 0, 1, 1, 0}, "VEC3", 3);
+  b.doc["meshes"][std::size_t(mesh)]["primitives"][0]["targets"] = {{{"POSITION", pos}}};
+  b.add_node({{"mesh", mesh}});
+  b.set_scene({0});
+  Scene s;
+  const GltfResult r = load(b.gltf(), s);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_TRUE(has_warning(r, "KTX2"));
+  EXPECT_TRUE(has_warning(r, "morph targets"));
+  EXPECT_TRUE(has_warning(r, "KHR_materials_clearcoat"));
+  EXPECT_EQ(r.ignored_extensions, (std::vector<std::string>{"KHR_texture_basisu", "KHR_materials_clearcoat"}));
+}
+
+// Each triangle as its three corners (position, normal, uv) rotated to start at the smallest, and
+// the triangles sorted: a mesh's content whatever order an encoder put it in.
+std::vector<std::array<float, 24>> canonical_triangles(const Scene& s) {
+  std::vector<std::array<float, 24>> out;
+  for (std::size_t t = 0; t < s.triangle_count(); ++t) {
+    std::array<std::array<float, 8>, 3> c;
+    for (int k = 0; k < 3; ++k) {
+      const Vertex& v = s.vertices[s.indices[t * 3 + std::size_t(k)]];
+      c[std::size_t(k)] = {v.position.x, v.position.y, v.position.z, v.normal.x, v.normal.y, v.normal.z, v.uv.x, v.uv.y};
+    }
+    const std::size_t first = std::size_t(std::min_element(c.begin(), c.end()) - c.begin());
+    std::array<float, 24> tri;
+    for (std::size_t k = 0; k < 3; ++k) std::copy(c[(first + k) % 3].begin(), c[(first + k) % 3].end(), tri.begin() + long(k * 8));
+    out.push_back(tri);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+TEST(GltfCompressed, DracoPrimitiveDecodesToTheTrianglesOfItsUncompressedTwin) {
+  const gltftest::Soup soup = gltftest::bumpy_grid(4, -1.0f, 1.0f, -1.0f, 1.0f);
+  GltfBuilder plain, packed;
+  plain.add_node({{"mesh", gltftest::add_plain(plain, soup)}});
+  plain.set_scene({0});
+  const int mesh = gltftest::add_draco(packed, soup);
+  ASSERT_GE(mesh, 0);
+  packed.add_node({{"mesh", mesh}});
+  packed.set_scene({0});
+  Scene a, b;
+  const GltfResult ra = load(plain.glb(), a);
+  const GltfResult rb = load(packed.glb(), b);
+  ASSERT_TRUE(ra.ok) << ra.error;
+  ASSERT_TRUE(rb.ok) << rb.error;  // the extension is required: it is read, not refused
+  EXPECT_TRUE(rb.ignored_extensions.empty());
+  ASSERT_EQ(b.triangle_count(), 32u);
+  EXPECT_LT(b.vertices.size(), a.vertices.size());  // shared corners are welded
+  const auto ta = canonical_triangles(a), tb = canonical_triangles(b);
+  ASSERT_EQ(ta.size(), tb.size());
+  float worst = 0.0f;
+  for (std::size_t t = 0; t < ta.size(); ++t)
+    for (std::size_t k = 0; k < 24; ++k) worst = std::max(worst, std::abs(ta[t][k] - tb[t][k]));
+  EXPECT_LT(worst, 1e-6f);
+
+  // A truncated payload is refused by name, not read.
+  GltfBuilder cut = packed;
+  const int view = cut.doc["meshes"][0]["primitives"][0]["extensions"]["KHR_draco_mesh_compression"]["bufferView"];
+  cut.doc["bufferViews"][std::size_t(view)]["byteLength"] = 12;
+  const GltfResult rc = load(cut.glb(), b);
+  EXPECT_FALSE(rc.ok);
+  EXPECT_NE(rc.error.find("KHR_draco_mesh_compression"), std::string::npos) << rc.error;
+  // More points than the accessors declare is refused too.
+  GltfBuilder lying = packed;
+  for (const auto& [name, accessor] : lying.doc["meshes"][0]["primitives"][0]["attributes"].items()) {
+    lying.doc["accessors"][accessor.get<std::size_t>()]["count"] = 3;
+  }
+  const GltfResult rl = load(lying.glb(), b);
+  EXPECT_FALSE(rl.ok);
+  EXPECT_NE(rl.error.find("KHR_draco_mesh_compression"), std::string::npos) << rl.error;
+}
+
+}  // namespace
+}  // namespace arealight
