@@ -10,6 +10,7 @@
 #include "renderer/passes/gbuffer.h"
 #include "renderer/reference/reference.h"
 #include "renderer/scene/gltf.h"
+#include "unit/compressed_builder.h"
 #include "unit/gltf_builder.h"
 
 namespace arealight {
@@ -372,6 +373,35 @@ TEST_F(GltfRenderTest, NormalTextureTurnsTheShadingNormalAndOcclusionDarkensTheG
   // Occlusion 128/255 scales the reflected light, not the irradiance.
   EXPECT_NEAR(occluded.first, flat.first, 1e-4f);
   EXPECT_NEAR(occluded.second / flat.second, 128.0f / 255.0f, 0.01f);
+}
+
+TEST_F(GltfRenderTest, DracoCompressedMeshRendersLikeItsUncompressedTwin) {
+  const gltftest::Soup soup = gltftest::bumpy_grid(8, -2.0f, 2.0f, -2.0f, 2.0f);
+  auto render = [&](bool compressed) {
+    GltfBuilder b;
+    const int mat = b.push("materials", {{"pbrMetallicRoughness", {{"baseColorFactor", {0.8, 0.6, 0.4, 1.0}},
+                                                                    {"roughnessFactor", 0.4}}}});
+    const int mesh = compressed ? gltftest::add_draco(b, soup, mat) : gltftest::add_plain(b, soup, mat);
+    EXPECT_GE(mesh, 0);
+    b.add_node({{"mesh", mesh}});
+    add_light(b, {{"type", "point"}, {"intensity", 6.0}}, {{"translation", {0.5, 1.5, 0.3}}});
+    const Scene s = import(b);
+    EXPECT_EQ(s.triangle_count(), 128u);
+    RenderSettings rs = testing::small_settings(64, 16);
+    rs.mode = RenderMode::full;
+    const Camera cam = look_at({0.0f, 3.0f, 3.0f}, {0.0f, 0.0f, 0.0f}, 50.0f);
+    return pipeline().render(s, cam, rs);
+  };
+  const Frame plain = render(false), packed = render(true);
+  float worst = 0.0f, brightest = 0.0f;
+  for (int y = 0; y < 64; ++y) {
+    for (int x = 0; x < 64; ++x) {
+      worst = std::max(worst, glm::length(pixel(plain.radiance, x, y) - pixel(packed.radiance, x, y)));
+      brightest = std::max(brightest, pixel(plain.radiance, x, y).r);
+    }
+  }
+  EXPECT_GT(brightest, 0.05f);  // something was lit
+  EXPECT_LT(worst, 1e-3f * brightest);
 }
 
 }  // namespace
