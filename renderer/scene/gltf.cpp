@@ -41,6 +41,7 @@ constexpr std::uint64_t kKeyBytesPerInputByte = 64;
 // The extensions this importer reads: a file may require these; any other it uses is ignored with
 // a warning, and any other it requires is refused.
 const std::set<std::string> kSupportedRequired = {
+    "EXT_meshopt_compression",
     "KHR_draco_mesh_compression",
     "KHR_lights_punctual",
     "KHR_materials_emissive_strength",
@@ -51,7 +52,7 @@ const std::set<std::string> kSupportedRequired = {
     "KHR_texture_transform",
 };
 
-// Where a Draco primitive's indices accessor waits for the importer (see rewrite_draco_indices).
+// Where a Draco primitive's indices accessor waits for the importer (see rewrite_for_tinygltf).
 constexpr const char* kDracoIndices = "arealight_indices";
 
 std::string percent_decode(const std::string& s) {
@@ -254,6 +255,12 @@ class Importer {
   std::vector<glm::mat4> world_;
   std::vector<bool> in_scene_;
   std::map<std::tuple<int, int, bool>, int> texture_map_;  // (image, sampler, srgb) -> texture
+  std::map<int, std::vector<std::uint8_t>> decoded_views_;  // EXT_meshopt_compression bufferViews
+  std::size_t input_size_ = 0;
+ public:
+  void set_input_size(std::size_t n) { input_size_ = n; }
+ private:
+  bool decode_meshopt_views();
 };
 
 std::string accessor_name(int index) { return "accessor " + std::to_string(index); }
@@ -270,14 +277,21 @@ bool Importer::view_range(int bv_index, std::size_t offset, std::size_t stride, 
     return fail(bv_name + ": buffer " + std::to_string(bv.buffer) + " does not exist (" +
                 std::to_string(m_.buffers.size()) + " buffers)");
   }
-  const std::size_t buf_size = m_.buffers[std::size_t(bv.buffer)].data.size();
-  if (bv.byteLength > buf_size || bv.byteOffset > buf_size - bv.byteLength) {
-    return fail(bv_name + ": byteOffset " + std::to_string(bv.byteOffset) + " + byteLength " +
-                std::to_string(bv.byteLength) + " exceeds buffer " + std::to_string(bv.buffer) +
-                " (" + std::to_string(buf_size) + " bytes)");
+  // A view EXT_meshopt_compression decoded holds its own bytes; any other lies in its buffer.
+  const std::uint8_t* view_base = nullptr;
+  if (auto dv = decoded_views_.find(bv_index); dv != decoded_views_.end()) {
+    view_base = dv->second.data();
+  } else {
+    const std::size_t buf_size = m_.buffers[std::size_t(bv.buffer)].data.size();
+    if (bv.byteLength > buf_size || bv.byteOffset > buf_size - bv.byteLength) {
+      return fail(bv_name + ": byteOffset " + std::to_string(bv.byteOffset) + " + byteLength " +
+                  std::to_string(bv.byteLength) + " exceeds buffer " + std::to_string(bv.buffer) +
+                  " (" + std::to_string(buf_size) + " bytes)");
+    }
+    view_base = m_.buffers[std::size_t(bv.buffer)].data.data() + bv.byteOffset;
   }
   if (count == 0) {
-    base = m_.buffers[std::size_t(bv.buffer)].data.data() + bv.byteOffset;
+    base = view_base;
     return true;
   }
   // count and stride are bounded by the callers, so this product cannot overflow 64 bits.
@@ -287,7 +301,7 @@ bool Importer::view_range(int bv_index, std::size_t offset, std::size_t stride, 
                 std::to_string(count) + " x stride " + std::to_string(stride) + " exceeds " +
                 bv_name + " (" + std::to_string(bv.byteLength) + " bytes)");
   }
-  base = m_.buffers[std::size_t(bv.buffer)].data.data() + bv.byteOffset + offset;
+  base = view_base + offset;
   return true;
 }
 
@@ -1289,8 +1303,59 @@ bool Importer::build_animations() {
   return true;
 }
 
+bool Importer::decode_meshopt_views() {
+  // Decoded bytes: at most 256 per input byte (and 64 MiB for small files), so a small file
+  // cannot claim gigabytes.
+  const std::size_t cap = std::max<std::size_t>(std::size_t(64) << 20, input_size_ * 256);
+  std::size_t total = 0;
+  for (std::size_t i = 0; i < m_.bufferViews.size(); ++i) {
+    const tinygltf::Value* e = find_ext(m_.bufferViews[i].extensions, "EXT_meshopt_compression");
+    if (e == nullptr) continue;
+    const std::string where = "bufferView " + std::to_string(i) + " EXT_meshopt_compression";
+    double buffer = -1, offset = 0, length = -1, stride = -1, count = -1;
+    value_number(*e, "byteOffset", offset);
+    if (!value_number(*e, "buffer", buffer) || !value_number(*e, "byteLength", length) ||
+        !value_number(*e, "byteStride", stride) || !value_number(*e, "count", count) || buffer < 0 ||
+        buffer >= double(m_.buffers.size()) || offset < 0 || length < 0 || stride < 1 || stride > 256 ||
+        count < 0 || count > double(kMaxAccessorCount)) {
+      return fail(where + ": needs buffer, byteLength, byteStride (1 to 256) and count (at most " +
+                  std::to_string(kMaxAccessorCount) + ")");
+    }
+    std::string mode = "ATTRIBUTES", filter = "NONE";
+    if (e->Has("mode") && e->Get("mode").IsString()) mode = e->Get("mode").Get<std::string>();
+    if (e->Has("filter") && e->Get("filter").IsString()) filter = e->Get("filter").Get<std::string>();
+    const std::vector<unsigned char>& src = m_.buffers[std::size_t(buffer)].data;
+    if (length > double(src.size()) || offset > double(src.size()) - length) {
+      return fail(where + ": byteOffset " + std::to_string(std::size_t(offset)) + " + byteLength " +
+                  std::to_string(std::size_t(length)) + " exceeds buffer " + std::to_string(std::size_t(buffer)) +
+                  " (" + std::to_string(src.size()) + " bytes)");
+    }
+    const std::size_t n = std::size_t(count), st = std::size_t(stride);
+    if (n * st != m_.bufferViews[i].byteLength) {
+      return fail(where + ": count x byteStride " + std::to_string(n * st) + " differs from the bufferView's byteLength " +
+                  std::to_string(m_.bufferViews[i].byteLength));
+    }
+    total += n * st;
+    if (total > cap) {
+      return fail(where + ": decoded views need " + std::to_string(total) + " bytes, more than the limit of " +
+                  std::to_string(cap) + " for a file of " + std::to_string(input_size_) + " bytes");
+    }
+    std::vector<std::uint8_t> out;
+    std::string error;
+    if (!gltf_detail::decode_meshopt(src.data() + std::size_t(offset), std::size_t(length), n, st, mode, filter, out,
+                                     error)) {
+      return fail(where + ": " + error);
+    }
+    decoded_views_[int(i)] = std::move(out);
+  }
+  return true;
+}
+
 bool Importer::run() {
-  if (!(check_extensions() && check_image_uris() && build_materials() && build_nodes())) return false;
+  if (!(check_extensions() && check_image_uris() && decode_meshopt_views() && build_materials() &&
+        build_nodes())) {
+    return false;
+  }
   std::string error;
   if (!gltf_detail::read_punctual_lights(m_, world_, in_scene_, scene_, result_.warnings, error)) {
     return fail(error);
@@ -1363,6 +1428,16 @@ bool check_glb(const std::uint8_t* data, std::size_t size, std::size_t& length, 
   return true;
 }
 
+// A buffer EXT_meshopt_compression marks as a fallback: it has no data of its own (the compressed
+// bufferViews that name it are decoded into their own bytes).
+bool is_meshopt_fallback(const nlohmann::json& b) {
+  if (!b.is_object() || b.contains("uri")) return false;
+  auto e = b.find("extensions");
+  if (e == b.end() || !e->is_object()) return false;
+  auto m = e->find("EXT_meshopt_compression");
+  return m != e->end() && m->is_object() && m->value("fallback", false) == true;
+}
+
 // tinygltf takes a pointer into the buffer for an image's bufferView before any range check,
 // so image views are checked here, on the JSON, before tinygltf parses it.
 // Element count x components of accessor `index` as the importer expands it (floats), or 0 when
@@ -1399,7 +1474,7 @@ bool preflight_allocations(const nlohmann::json& doc, bool glb, std::size_t inpu
     if (const nlohmann::json* buffers = array("buffers")) {
       for (std::size_t i = 1; i < buffers->size(); ++i) {
         const nlohmann::json& b = (*buffers)[i];
-        if (b.is_object() && !b.contains("uri")) {
+        if (b.is_object() && !b.contains("uri") && !is_meshopt_fallback(b)) {
           err = "buffer " + std::to_string(i) +
                 ": has no uri; only buffer 0 of a GLB may use its BIN chunk";
           return false;
@@ -1508,17 +1583,32 @@ bool preflight(const char* text, std::size_t size, bool glb, std::size_t input_s
   return true;
 }
 
-// tinygltf 2.7 refuses a primitive whose indices accessor has no bufferView, which is how Draco
-// primitives come: their indices are in the payload. Such a primitive's "indices" moves into its
-// KHR_draco_mesh_compression object (as kDracoIndices) before tinygltf parses the document; a
-// GLB is rebuilt around the new JSON with its BIN chunk unchanged. False when nothing moved.
-bool rewrite_draco_indices(const std::uint8_t* data, std::size_t size, bool glb, std::vector<std::uint8_t>& out) {
+// What tinygltf 2.7 would refuse in compressed files, rewritten before it parses them:
+// - a primitive whose indices accessor has no bufferView, which is how Draco primitives come
+//   (their indices are in the payload): its "indices" moves into its KHR_draco_mesh_compression
+//   object (as kDracoIndices);
+// - EXT_meshopt_compression fallback buffers (no uri): a placeholder uri.
+// A GLB is rebuilt around the new JSON with its BIN chunk unchanged. False when nothing changed.
+// Runs after preflight (which bounds the JSON's nesting before anything parses it).
+bool rewrite_for_tinygltf(const std::uint8_t* data, std::size_t size, bool glb, std::vector<std::uint8_t>& out) {
   const char* text = reinterpret_cast<const char*>(glb ? data + 20 : data);
   const std::size_t text_len = glb ? read_u32(data + 12) : size;
   nlohmann::json doc = nlohmann::json::parse(text, text + text_len, nullptr, false);
-  if (!doc.is_object() || !doc.contains("meshes") || !doc["meshes"].is_array()) return false;
+  if (!doc.is_object()) return false;
   bool moved = false;
-  for (nlohmann::json& mesh : doc["meshes"]) {
+  // EXT_meshopt_compression fallback buffers have no uri, which tinygltf refuses (or, in a GLB,
+  // fills with the BIN chunk): give each a placeholder of three zero bytes.
+  if (doc.contains("buffers") && doc["buffers"].is_array()) {
+    for (nlohmann::json& b : doc["buffers"]) {
+      if (!is_meshopt_fallback(b)) continue;
+      b["uri"] = "data:application/octet-stream;base64,AAAA";
+      b["byteLength"] = 3;
+      moved = true;
+    }
+  }
+  nlohmann::json no_meshes = nlohmann::json::array();
+  nlohmann::json& meshes = doc.contains("meshes") && doc["meshes"].is_array() ? doc["meshes"] : no_meshes;
+  for (nlohmann::json& mesh : meshes) {
     if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
     for (nlohmann::json& p : mesh["primitives"]) {
       if (!p.is_object() || !p.contains("indices") || !p.contains("extensions") || !p["extensions"].is_object())
@@ -1591,7 +1681,7 @@ GltfResult load_gltf(const std::uint8_t* data, std::size_t size, const FileMap& 
         return failed(glb_err);
       }
       std::vector<std::uint8_t> rewritten;
-      if (rewrite_draco_indices(data, length, true, rewritten)) {
+      if (rewrite_for_tinygltf(data, length, true, rewritten)) {
         ok = loader.LoadBinaryFromMemory(&model, &err, &warn, rewritten.data(), unsigned(rewritten.size()), "");
       } else {
         ok = loader.LoadBinaryFromMemory(&model, &err, &warn, data, unsigned(length), "");
@@ -1602,7 +1692,7 @@ GltfResult load_gltf(const std::uint8_t* data, std::size_t size, const FileMap& 
         return failed(pre_err);
       }
       std::vector<std::uint8_t> rewritten;
-      if (rewrite_draco_indices(data, size, false, rewritten)) {
+      if (rewrite_for_tinygltf(data, size, false, rewritten)) {
         ok = loader.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(rewritten.data()),
                                         unsigned(rewritten.size()), "");
       } else {
@@ -1625,6 +1715,7 @@ GltfResult load_gltf(const std::uint8_t* data, std::size_t size, const FileMap& 
 
   try {
     Importer importer(model, ctx, out, result);
+    importer.set_input_size(size);
     if (!importer.run()) return failed(importer.error());
   } catch (const std::exception& e) {
     return failed(std::string("import failed (") + e.what() + ")");

@@ -63,4 +63,11 @@ struct DracoPrimitive {
 bool decode_draco(const std::uint8_t* data, std::size_t size, const std::map<std::string, int>& ids,
                   std::size_t max_points, std::size_t max_indices, DracoPrimitive& out, std::string& error);
 
+// An EXT_meshopt_compression bufferView: `count` elements of `stride` bytes decoded from `size`
+// bytes (mode ATTRIBUTES, TRIANGLES or INDICES; filter NONE, OCTAHEDRAL, QUATERNION or
+// EXPONENTIAL) by Debian's libmeshoptimizer. The caller bounds count x stride.
+bool decode_meshopt(const std::uint8_t* data, std::size_t size, std::size_t count, std::size_t stride,
+                    const std::string& mode, const std::string& filter, std::vector<std::uint8_t>& out,
+                    std::string& error);
+
 }  // namespace arealight::gltf_detail

@@ -53,13 +53,14 @@ int add_light(GltfBuilder& b, json light, json node) {
   return b.add_node(node);
 }
 
-Scene import(GltfBuilder& b) {
+Scene import(GltfBuilder& b, bool meshopt = false) {
   std::vector<int> roots;
   for (std::size_t i = 0; i < b.doc["nodes"].size(); ++i) roots.push_back(int(i));
   b.set_scene(roots);
   b.doc["extensionsUsed"] = {"KHR_lights_punctual", "KHR_materials_specular", "KHR_texture_transform"};
   Scene s;
-  const std::vector<std::uint8_t> glb = b.glb();
+  if (meshopt) b.doc["extensionsUsed"].push_back("EXT_meshopt_compression");
+  const std::vector<std::uint8_t> glb = meshopt ? gltftest::meshopt_glb(b) : b.glb();
   const GltfResult r = load_gltf(glb.data(), glb.size(), {}, "generated", s);
   EXPECT_TRUE(r.ok) << r.error;
   return s;
@@ -375,33 +376,39 @@ TEST_F(GltfRenderTest, NormalTextureTurnsTheShadingNormalAndOcclusionDarkensTheG
   EXPECT_NEAR(occluded.second / flat.second, 128.0f / 255.0f, 0.01f);
 }
 
-TEST_F(GltfRenderTest, DracoCompressedMeshRendersLikeItsUncompressedTwin) {
+TEST_F(GltfRenderTest, DracoAndMeshoptCompressedMeshesRenderLikeTheirUncompressedTwin) {
   const gltftest::Soup soup = gltftest::bumpy_grid(8, -2.0f, 2.0f, -2.0f, 2.0f);
-  auto render = [&](bool compressed) {
+  enum Kind { plain_mesh, draco, meshopt };
+  auto render = [&](Kind kind) {
     GltfBuilder b;
     const int mat = b.push("materials", {{"pbrMetallicRoughness", {{"baseColorFactor", {0.8, 0.6, 0.4, 1.0}},
                                                                     {"roughnessFactor", 0.4}}}});
-    const int mesh = compressed ? gltftest::add_draco(b, soup, mat) : gltftest::add_plain(b, soup, mat);
+    const int mesh = kind == draco     ? gltftest::add_draco(b, soup, mat)
+                     : kind == meshopt ? gltftest::add_meshopt(b, soup, mat)
+                                       : gltftest::add_plain(b, soup, mat);
     EXPECT_GE(mesh, 0);
     b.add_node({{"mesh", mesh}});
     add_light(b, {{"type", "point"}, {"intensity", 6.0}}, {{"translation", {0.5, 1.5, 0.3}}});
-    const Scene s = import(b);
+    const Scene s = import(b, kind == meshopt);
     EXPECT_EQ(s.triangle_count(), 128u);
     RenderSettings rs = testing::small_settings(64, 16);
     rs.mode = RenderMode::full;
     const Camera cam = look_at({0.0f, 3.0f, 3.0f}, {0.0f, 0.0f, 0.0f}, 50.0f);
     return pipeline().render(s, cam, rs);
   };
-  const Frame plain = render(false), packed = render(true);
-  float worst = 0.0f, brightest = 0.0f;
-  for (int y = 0; y < 64; ++y) {
-    for (int x = 0; x < 64; ++x) {
-      worst = std::max(worst, glm::length(pixel(plain.radiance, x, y) - pixel(packed.radiance, x, y)));
-      brightest = std::max(brightest, pixel(plain.radiance, x, y).r);
+  const Frame plain = render(plain_mesh);
+  for (const Kind kind : {draco, meshopt}) {
+    const Frame packed = render(kind);
+    float worst = 0.0f, brightest = 0.0f;
+    for (int y = 0; y < 64; ++y) {
+      for (int x = 0; x < 64; ++x) {
+        worst = std::max(worst, glm::length(pixel(plain.radiance, x, y) - pixel(packed.radiance, x, y)));
+        brightest = std::max(brightest, pixel(plain.radiance, x, y).r);
+      }
     }
+    EXPECT_GT(brightest, 0.05f);  // something was lit
+    EXPECT_LT(worst, 1e-3f * brightest) << (kind == draco ? "draco" : "meshopt");
   }
-  EXPECT_GT(brightest, 0.05f);  // something was lit
-  EXPECT_LT(worst, 1e-3f * brightest);
 }
 
 }  // namespace

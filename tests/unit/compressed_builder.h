@@ -4,6 +4,7 @@
 
 #include <draco/compression/encode.h>
 #include <draco/mesh/triangle_soup_mesh_builder.h>
+#include <meshoptimizer.h>
 
 #include <cmath>
 #include <vector>
@@ -92,6 +93,57 @@ inline int add_draco(GltfBuilder& b, const Soup& s, int material = -1) {
     b.doc[k].push_back("KHR_draco_mesh_compression");
   }
   return b.push("meshes", {{"primitives", {p}}});
+}
+
+// The soup as an EXT_meshopt_compression primitive: its attributes (mode ATTRIBUTES) and an index
+// buffer (TRIANGLES, 32-bit) encoded by Debian's libmeshoptimizer into buffer 0, their decoded
+// bufferViews on buffer 1, the fallback buffer (meshopt_glb adds it). Returns the mesh index.
+inline int add_meshopt(GltfBuilder& b, const Soup& s, int material = -1) {
+  const std::size_t n = s.corners();
+  std::size_t fallback = 0;
+  for (const auto& v : b.doc.value("bufferViews", nlohmann::json::array()))
+    if (v["buffer"] == 1) fallback = std::max<std::size_t>(fallback, v["byteOffset"].get<std::size_t>() + v["byteLength"].get<std::size_t>());
+  auto view = [&](const void* raw, std::size_t stride, std::size_t count, const char* mode) {
+    std::vector<std::uint8_t> enc;
+    if (std::string(mode) == "ATTRIBUTES") {
+      enc.resize(meshopt_encodeVertexBufferBound(count, stride));
+      enc.resize(meshopt_encodeVertexBuffer(enc.data(), enc.size(), raw, count, stride));
+    } else {
+      enc.resize(meshopt_encodeIndexBufferBound(count, n));
+      enc.resize(meshopt_encodeIndexBuffer(enc.data(), enc.size(), static_cast<const unsigned*>(raw), count));
+    }
+    const int compressed = b.add_view(enc.data(), enc.size());
+    const nlohmann::json c = b.doc["bufferViews"][std::size_t(compressed)];
+    // The compressed view stays (as buffer 0's bytes); the decoded view names it in its extension.
+    nlohmann::json v = {{"buffer", 1}, {"byteOffset", fallback}, {"byteLength", count * stride},
+                        {"extensions", {{"EXT_meshopt_compression",
+                                         {{"buffer", 0}, {"byteOffset", c["byteOffset"]}, {"byteLength", c["byteLength"]},
+                                          {"byteStride", stride}, {"count", count}, {"mode", mode}}}}}};
+    if (std::string(mode) == "ATTRIBUTES") v["byteStride"] = stride;
+    fallback += (count * stride + 3) / 4 * 4;
+    return b.push("bufferViews", v);
+  };
+  std::vector<unsigned> idx(n);
+  for (std::size_t i = 0; i < n; ++i) idx[i] = unsigned(i);
+  const int pos = b.add_accessor(view(s.positions.data(), 12, n, "ATTRIBUTES"), kFloat, n, "VEC3");
+  const int nrm = b.add_accessor(view(s.normals.data(), 12, n, "ATTRIBUTES"), kFloat, n, "VEC3");
+  const int uv = b.add_accessor(view(s.uvs.data(), 8, n, "ATTRIBUTES"), kFloat, n, "VEC2");
+  const int ix = b.add_accessor(view(idx.data(), 4, n, "TRIANGLES"), kUInt, n, "SCALAR");
+  for (const char* k : {"extensionsUsed", "extensionsRequired"}) {
+    if (!b.doc.contains(k)) b.doc[k] = nlohmann::json::array();
+    b.doc[k].push_back("EXT_meshopt_compression");
+  }
+  return b.add_mesh({{"POSITION", pos}, {"NORMAL", nrm}, {"TEXCOORD_0", uv}}, ix, material);
+}
+
+// A .glb of a builder that add_meshopt used: buffer 0 in the BIN chunk, buffer 1 the fallback.
+inline std::vector<std::uint8_t> meshopt_glb(const GltfBuilder& b) {
+  nlohmann::json d = b.finished_doc(false);
+  std::size_t fallback = 0;
+  for (const auto& v : d["bufferViews"])
+    if (v["buffer"] == 1) fallback = std::max<std::size_t>(fallback, v["byteOffset"].get<std::size_t>() + v["byteLength"].get<std::size_t>());
+  d["buffers"].push_back({{"byteLength", fallback}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
+  return GltfBuilder::make_glb(d.dump(), b.bin);
 }
 
 }  // namespace arealight::gltftest

@@ -321,5 +321,39 @@ TEST(GltfCompressed, DracoPrimitiveDecodesToTheTrianglesOfItsUncompressedTwin) {
   EXPECT_NE(rl.error.find("KHR_draco_mesh_compression"), std::string::npos) << rl.error;
 }
 
+TEST(GltfCompressed, MeshoptBufferViewsDecodeToTheTrianglesOfTheirUncompressedTwin) {
+  const gltftest::Soup soup = gltftest::bumpy_grid(4, -1.0f, 1.0f, -1.0f, 1.0f);
+  GltfBuilder plain, packed;
+  plain.add_node({{"mesh", gltftest::add_plain(plain, soup)}});
+  plain.set_scene({0});
+  packed.add_node({{"mesh", gltftest::add_meshopt(packed, soup)}});
+  packed.set_scene({0});
+  Scene a, b;
+  ASSERT_TRUE(load(plain.glb(), a).ok);
+  const GltfResult rb = load(gltftest::meshopt_glb(packed), b);
+  ASSERT_TRUE(rb.ok) << rb.error;  // required, and read
+  EXPECT_TRUE(rb.ignored_extensions.empty());
+  EXPECT_EQ(canonical_triangles(a), canonical_triangles(b));  // lossless: bit for bit
+
+  // Corrupt compressed bytes are refused by name.
+  GltfBuilder bad = packed;
+  const std::size_t at = bad.doc["bufferViews"][0]["byteOffset"];
+  for (std::size_t k = 0; k < 8; ++k) bad.bin[at + k] = 0xFF;
+  const GltfResult rc = load(gltftest::meshopt_glb(bad), b);
+  EXPECT_FALSE(rc.ok);
+  EXPECT_NE(rc.error.find("EXT_meshopt_compression"), std::string::npos) << rc.error;
+  // A view claiming more decoded bytes than the limit for the file is refused before decoding.
+  GltfBuilder huge = packed;
+  for (auto& v : huge.doc["bufferViews"]) {
+    if (!v.contains("extensions")) continue;
+    v["extensions"]["EXT_meshopt_compression"]["count"] = 40'000'000;
+    v["byteLength"] = 40'000'000ull * v["extensions"]["EXT_meshopt_compression"]["byteStride"].get<std::size_t>();
+    break;
+  }
+  const GltfResult rh = load(gltftest::meshopt_glb(huge), b);
+  EXPECT_FALSE(rh.ok);
+  EXPECT_NE(rh.error.find("limit"), std::string::npos) << rh.error;
+}
+
 }  // namespace
 }  // namespace arealight
