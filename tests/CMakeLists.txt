@@ -19,7 +19,7 @@ function(arealight_test_binary name label)
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()
 
-arealight_test_binary(test_unit unit arealight_core draco::draco meshoptimizer::meshoptimizer)
+arealight_test_binary(test_unit unit arealight_core draco::draco meshoptimizer::meshoptimizer PkgConfig::OIIO)
 arealight_test_binary(test_gl gl arealight_renderer draco::draco meshoptimizer::meshoptimizer)
 if(TARGET arealight_daemon)
   arealight_test_binary(test_http http arealight_daemon)

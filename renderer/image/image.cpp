@@ -38,6 +38,8 @@ const char* sniff_extension(const std::uint8_t* d, std::size_t n) {
   if (n >= 3 && d[0] == 0xFF && d[1] == 0xD8 && d[2] == 0xFF) return "jpg";
   if (n >= 4 && d[0] == 0x76 && d[1] == 0x2F && d[2] == 0x31 && d[3] == 0x01) return "exr";
   if (n >= 2 && d[0] == '#' && d[1] == '?') return "hdr";
+  // glTF's EXT_texture_webp. OpenImageIO 2.4's WebP reader returns colour premultiplied by alpha.
+  if (n >= 12 && std::memcmp(d, "RIFF", 4) == 0 && std::memcmp(d + 8, "WEBP", 4) == 0) return "webp";
   return nullptr;
 }
 
@@ -112,7 +114,7 @@ bool decode_image(const std::uint8_t* data, std::size_t size, Image& out, std::s
   }
   const char* ext = sniff_extension(data, size);
   if (ext == nullptr) {
-    error = "image: unrecognised format (expected PNG, JPEG or EXR)";
+    error = "image: unrecognised format (expected PNG, JPEG, WebP or EXR)";
     return false;
   }
   const bool is_float = std::strcmp(ext, "exr") == 0 || std::strcmp(ext, "hdr") == 0;

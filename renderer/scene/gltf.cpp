@@ -42,6 +42,7 @@ constexpr std::uint64_t kKeyBytesPerInputByte = 64;
 // a warning, and any other it requires is refused.
 const std::set<std::string> kSupportedRequired = {
     "EXT_meshopt_compression",
+    "EXT_texture_webp",
     "KHR_draco_mesh_compression",
     "KHR_lights_punctual",
     "KHR_materials_emissive_strength",
@@ -576,7 +577,15 @@ bool Importer::texture(int gltf_texture, bool srgb, const std::string& where, in
                 std::to_string(m_.textures.size()) + " textures)");
   }
   const tinygltf::Texture& gt = m_.textures[std::size_t(gltf_texture)];
-  const int source = gt.source;
+  int source = gt.source;
+  // EXT_texture_webp names the WebP image to prefer (its source may be the only one).
+  if (const tinygltf::Value* webp = find_ext(gt.extensions, "EXT_texture_webp")) {
+    double ws = -1;
+    if (!value_number(*webp, "source", ws) || ws < 0 || ws >= double(m_.images.size())) {
+      return fail(where + ": texture " + std::to_string(gltf_texture) + ": EXT_texture_webp has no valid source");
+    }
+    source = int(ws);
+  }
   if (source < 0) {
     if (gt.extensions.count("KHR_texture_basisu")) {
       warn(where + ": texture " + std::to_string(gltf_texture) +

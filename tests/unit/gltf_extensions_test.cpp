@@ -7,6 +7,9 @@
 #include <array>
 #include <cmath>
 
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
+
 #include "renderer/image/image.h"
 #include "renderer/scene/gltf.h"
 #include "unit/compressed_builder.h"
@@ -353,6 +356,57 @@ TEST(GltfCompressed, MeshoptBufferViewsDecodeToTheTrianglesOfTheirUncompressedTw
   const GltfResult rh = load(gltftest::meshopt_glb(huge), b);
   EXPECT_FALSE(rh.ok);
   EXPECT_NE(rh.error.find("limit"), std::string::npos) << rh.error;
+}
+
+// A WebP of RGBA8 pixels, encoded in memory by OpenImageIO's WebP writer (lossy colour: 2.4 has
+// no lossless switch; its alpha plane is lossless).
+std::vector<std::uint8_t> webp(int w, int h, const std::vector<std::uint8_t>& rgba) {
+  std::vector<unsigned char> out;
+  OIIO::Filesystem::IOVecOutput proxy(out);
+  OIIO::ImageSpec spec(w, h, 4, OIIO::TypeDesc::UINT8);
+  void* p = &proxy;
+  spec.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &p);
+  spec.attribute("CompressionQuality", 100);
+  auto writer = OIIO::ImageOutput::create("t.webp");
+  EXPECT_TRUE(writer && writer->open("t.webp", spec) && writer->write_image(OIIO::TypeDesc::UINT8, rgba.data()) &&
+              writer->close());
+  return {out.begin(), out.end()};
+}
+
+TEST(GltfExtensions, WebpTexturesAreReadThroughTheirExtension) {
+  GltfBuilder b;
+  b.doc["extensionsUsed"] = {"EXT_texture_webp"};
+  b.doc["extensionsRequired"] = {"EXT_texture_webp"};
+  // One colour (lossy coding keeps a flat colour) over 8x8 texels, the left half cut out (alpha
+  // exact: what an alpha mask reads).
+  std::vector<std::uint8_t> px;
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 8; ++x) px.insert(px.end(), {200, 100, 50, std::uint8_t(x < 4 ? 0 : 255)});
+  const std::vector<std::uint8_t> bytes = webp(8, 8, px);
+  ASSERT_GT(bytes.size(), 12u);
+  const int img = b.push("images", {{"bufferView", b.add_view(bytes.data(), bytes.size())}, {"mimeType", "image/webp"}});
+  b.push("textures", {{"extensions", {{"EXT_texture_webp", {{"source", img}}}}}});
+  b.push("materials", {{"alphaMode", "MASK"}, {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}});
+  b.add_node({{"mesh", b.add_quad_mesh(0)}});
+  b.set_scene({0});
+  Scene s;
+  const GltfResult r = load(b.glb(), s);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_TRUE(r.ignored_extensions.empty());
+  ASSERT_EQ(s.materials[0].base_color_texture, 0);
+  const Image& im = s.textures[0].image;
+  ASSERT_EQ(im.width, 8);
+  ASSERT_EQ(im.height, 8);
+  for (std::size_t i = 0; i < 64; ++i) {
+    EXPECT_EQ(im.rgba8[i * 4 + 3], px[i * 4 + 3]) << "alpha of texel " << i;
+    if (px[i * 4 + 3] == 0) continue;
+    for (std::size_t k = 0; k < 3; ++k) EXPECT_NEAR(im.rgba8[i * 4 + k], px[i * 4 + k], 3) << "texel " << i;
+  }
+  // A source that is not an image is refused by name.
+  b.doc["textures"][0]["extensions"]["EXT_texture_webp"]["source"] = 5;
+  const GltfResult refused = load(b.glb(), s);
+  EXPECT_FALSE(refused.ok);
+  EXPECT_NE(refused.error.find("EXT_texture_webp"), std::string::npos) << refused.error;
 }
 
 }  // namespace
