@@ -66,7 +66,8 @@ struct Quad {
 };
 
 // Two triangles with four distinct corners forming a parallelogram.
-bool as_quad(const Scene& scene, const Primitive& prim, Quad& q) {
+// `uvt`: the emissive texture's uv set and KHR_texture_transform, so VPLs read what is drawn.
+bool as_quad(const Scene& scene, const Primitive& prim, const UvTransform& uvt, Quad& q) {
   if (prim.index_count != 6) return false;
   std::vector<const Vertex*> corners;
   for (std::uint32_t i = 0; i < 6; ++i) {
@@ -86,8 +87,8 @@ bool as_quad(const Scene& scene, const Primitive& prim, Quad& q) {
         const glm::vec3 e2 = corners[std::size_t(c)]->position - p0;
         const float scale = std::max(glm::length(e1), glm::length(e2));
         if (glm::length(p0 + e1 + e2 - corners[std::size_t(d)]->position) > 1e-4f * scale) continue;
-        q = {p0, e1, e2, corners[std::size_t(a)]->uv, corners[std::size_t(b)]->uv,
-             corners[std::size_t(c)]->uv, corners[std::size_t(d)]->uv, glm::vec3(0.0f)};
+        q = {p0, e1, e2, uvt.apply(*corners[std::size_t(a)]), uvt.apply(*corners[std::size_t(b)]),
+             uvt.apply(*corners[std::size_t(c)]), uvt.apply(*corners[std::size_t(d)]), glm::vec3(0.0f)};
         glm::vec3 n = glm::cross(e1, e2);
         if (glm::length(n) <= 0.0f) return false;
         n = glm::normalize(n);
@@ -169,8 +170,8 @@ void place_on_quad(const Quad& q, const Texture* tex, int light, int n, int visi
   out.ranges.push_back(std::move(r));
 }
 
-void place_on_mesh(const Scene& scene, const Primitive& prim, const Texture* tex, int light, int n,
-                   LightSampling& out) {
+void place_on_mesh(const Scene& scene, const Primitive& prim, const Texture* tex, const UvTransform& uvt,
+                   int light, int n, LightSampling& out) {
   const std::uint32_t tris = prim.index_count / 3;
   std::vector<double> cdf(tris);
   double total = 0.0, uv_total = 0.0;
@@ -179,7 +180,7 @@ void place_on_mesh(const Scene& scene, const Primitive& prim, const Texture* tex
     const Vertex& b = scene.vertices[scene.indices[prim.first_index + 3 * t + 1]];
     const Vertex& c = scene.vertices[scene.indices[prim.first_index + 3 * t + 2]];
     total += 0.5 * double(glm::length(glm::cross(b.position - a.position, c.position - a.position)));
-    const glm::vec2 du = b.uv - a.uv, dv = c.uv - a.uv;
+    const glm::vec2 du = uvt.apply(b) - uvt.apply(a), dv = uvt.apply(c) - uvt.apply(a);
     uv_total += 0.5 * std::abs(double(du.x * dv.y - du.y * dv.x));
     cdf[t] = total;
   }
@@ -207,7 +208,7 @@ void place_on_mesh(const Scene& scene, const Primitive& prim, const Texture* tex
     const glm::vec3 shading = b0 * a.normal + b1 * b.normal + b2 * c.normal;
     if (glm::dot(nrm, shading) < 0.0f) nrm = -nrm;
     const glm::vec3 p = b0 * a.position + b1 * b.position + b2 * c.position;
-    const glm::vec2 uv = b0 * a.uv + b1 * b.uv + b2 * c.uv;
+    const glm::vec2 uv = b0 * uvt.apply(a) + b1 * uvt.apply(b) + b2 * uvt.apply(c);
     out.vpls.push_back({glm::vec4(p, float(total / n)), glm::vec4(nrm, lod), glm::vec4(0.0f),
                         glm::vec4(uv, float(light), 1.0f)});  // a cluster of one
   }
@@ -317,12 +318,13 @@ LightSampling place_vpls(const Scene& scene, int total, int visibility_samples) 
   for (std::size_t i = 0; i < nl; ++i) {
     if (count[i] <= 0) continue;
     const Primitive& prim = scene.primitives[std::size_t(scene.lights[i].primitive)];
-    const Texture* tex = light_texture(scene, light_material(scene, int(i)));
+    const Material& m = light_material(scene, int(i));
+    const Texture* tex = light_texture(scene, m);
     Quad q;
-    if (as_quad(scene, prim, q)) {
+    if (as_quad(scene, prim, m.emissive_uv, q)) {
       place_on_quad(q, tex, int(i), count[i], visibility_samples, out);
     } else {
-      place_on_mesh(scene, prim, tex, int(i), count[i], out);
+      place_on_mesh(scene, prim, tex, m.emissive_uv, int(i), count[i], out);
     }
   }
   for (VplRecord& v : out.vpls) {

@@ -7,7 +7,10 @@
 #include <cmath>
 
 #include "gl/gl_fixture.h"
+#include "renderer/gl/gpu_scene.h"
+#include "renderer/gl/program.h"
 #include "renderer/passes/gbuffer.h"
+#include "renderer/passes/light_samples.h"
 #include "renderer/reference/reference.h"
 #include "renderer/scene/gltf.h"
 #include "unit/compressed_builder.h"
@@ -408,6 +411,47 @@ TEST_F(GltfRenderTest, DracoAndMeshoptCompressedMeshesRenderLikeTheirUncompresse
     }
     EXPECT_GT(brightest, 0.05f);  // something was lit
     EXPECT_LT(worst, 1e-3f * brightest) << (kind == draco ? "draco" : "meshopt");
+  }
+}
+
+TEST_F(GltfRenderTest, AreaLightVplsReadTheEmissiveTextureThroughItsTransform) {
+  GltfBuilder b;
+  add_floor(b);
+  Image tex = Image::make_u8(16, 1);
+  for (int x = 0; x < 16; ++x) {
+    const std::uint8_t px[4] = {std::uint8_t(x < 8 ? 255 : 0), 0, std::uint8_t(x < 8 ? 0 : 255), 255};
+    std::copy(px, px + 4, tex.rgba8.begin() + x * 4);  // red | blue
+  }
+  std::vector<std::uint8_t> png;
+  std::string err;
+  ASSERT_TRUE(encode_image(tex, ImageFormat::png, png, err)) << err;
+  const int img = b.push("images", {{"bufferView", b.add_view(png.data(), png.size())}, {"mimeType", "image/png"}});
+  b.push("textures", {{"source", img}});
+  // The transform maps the light's uvs onto the blue half only.
+  const int mat = b.push("materials",
+                         {{"emissiveFactor", {1.0, 1.0, 1.0}},
+                          {"emissiveTexture",
+                           {{"index", 0},
+                            {"extensions", {{"KHR_texture_transform", {{"offset", {0.5, 0.0}}, {"scale", {0.5, 1.0}}}}}}}}});
+  add_quad(b, {-0.5f, 2, -0.5f}, {0.5f, 2, -0.5f}, {0.5f, 2, 0.5f}, {-0.5f, 2, 0.5f}, mat);
+  const Scene s = import(b);
+  ASSERT_EQ(s.lights.size(), 1u);
+  LightSampling sampling = place_vpls(s, 16);
+  ASSERT_EQ(sampling.vpls.size(), 16u);
+  LightSampling cpu = sampling;
+  fill_vpl_radiance_cpu(s, cpu);
+  GpuScene gpu(s);
+  gl::ProgramCache programs;
+  LightSamplesPass pass;
+  pass.run(programs, s, gpu, sampling);
+  const std::vector<VplRecord> vpls = read_vpls(pass, sampling.vpls.size());
+  for (std::size_t i = 0; i < vpls.size(); ++i) {
+    // The GPU reads a coarser mip (its filter reaches across the half-way edge at the corners);
+    // untransformed, half the VPLs would be pure red.
+    EXPECT_LT(vpls[i].radiance.r, 0.3f) << "GPU VPL " << i;
+    EXPECT_GT(vpls[i].radiance.b, 0.7f) << "GPU VPL " << i;
+    EXPECT_LT(cpu.vpls[i].radiance.r, 0.02f) << "CPU VPL " << i;
+    EXPECT_GT(cpu.vpls[i].radiance.b, 0.9f) << "CPU VPL " << i;
   }
 }
 
