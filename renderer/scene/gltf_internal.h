@@ -35,6 +35,9 @@ void apply_sampler(const tinygltf::Sampler& sampler, Texture& out);
 bool read_alpha(const tinygltf::Material& material, const std::string& where, Material& out,
                 std::vector<std::string>& warnings, std::string& error);
 
+// KHR_lights_punctual: at most this many lights in a scene (each is one more VPL per frame).
+inline constexpr std::size_t kMaxPunctualLights = 1024;
+
 // KHR_lights_punctual: the lights of every node in the scene (world matrices per node, and which
 // nodes the shown scene holds).
 bool read_punctual_lights(const tinygltf::Model& model, const std::vector<glm::mat4>& world,

@@ -79,6 +79,11 @@ bool read_punctual_lights(const tinygltf::Model& model, const std::vector<glm::m
     }
     l.direction = glm::normalize(dir);
     if (l.intensity <= 0.0f || (l.color.r <= 0.0f && l.color.g <= 0.0f && l.color.b <= 0.0f)) continue;
+    // Each is a VPL of its own, on top of the frame's VPL count: bounded like a frame's VPLs.
+    if (out.punctual_lights.size() >= kMaxPunctualLights) {
+      error = where + ": more than " + std::to_string(kMaxPunctualLights) + " KHR_lights_punctual lights in the scene";
+      return false;
+    }
     out.punctual_lights.push_back(l);
   }
   return true;
