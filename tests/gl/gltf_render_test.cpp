@@ -236,6 +236,16 @@ TEST_F(GltfRenderTest, AlphaMaskedWallLetsLightThroughItsHolesAndShadowsWhereOpa
   EXPECT_LT(at(g.radiance, solid.scene, solid.cam, opaque), 0.05 * lit);
   EXPECT_NEAR(at(g.radiance, solid.scene, solid.cam, open), lit, 0.05 * lit);
 
+  // The multiresolution pipeline (the default mode, its visibility refinement included) agrees.
+  {
+    RenderSettings rs = testing::small_settings(n, 16);
+    rs.view = View::irradiance;
+    rs.voxels = VoxelSpace::world;
+    const Frame m = pipeline().render(masked.scene, masked.cam, rs);
+    EXPECT_NEAR(at(m.radiance, masked.scene, masked.cam, hole), lit, 0.1 * lit);
+    EXPECT_LT(at(m.radiance, masked.scene, masked.cam, opaque), 0.1 * lit);
+  }
+
   // The CPU reference's rays pass the holes too.
   RenderSettings rs = testing::small_settings(n, 16);
   const ReferenceImage ref = render_reference(masked.scene, masked.cam, rs);
