@@ -424,6 +424,39 @@ TEST_F(GltfRenderTest, DracoAndMeshoptCompressedMeshesRenderLikeTheirUncompresse
   }
 }
 
+TEST_F(GltfRenderTest, PointAndSpotLightsCastVoxelShadowsLikeTheReferenceRays) {
+  GltfBuilder b;
+  add_floor(b);
+  // An opaque square at y = 1 under a lamp at y = 2: its shadow on the floor spans |x|, |z| < 1.
+  const int mat = b.push("materials", {{"name", "board"}, {"doubleSided", true}});
+  add_quad(b, {-0.5f, 1, 0.5f}, {0.5f, 1, 0.5f}, {0.5f, 1, -0.5f}, {-0.5f, 1, -0.5f}, mat);
+  add_light(b, {{"type", "point"}, {"intensity", 4.0}}, {{"translation", {0.0, 2.0, 0.0}}});
+  const Scene point_scene = import(b);
+  GltfBuilder c = b;
+  c.doc["extensions"]["KHR_lights_punctual"]["lights"][0] = {
+      {"type", "spot"}, {"intensity", 4.0}, {"spot", {{"innerConeAngle", 1.2}, {"outerConeAngle", 1.5}}}};
+  c.doc["nodes"].back()["rotation"] = {-kH, 0, 0, kH};  // facing down; both test points within the inner cone
+  const Scene spot_scene = import(c);
+  ASSERT_EQ(spot_scene.punctual_lights[0].type, PunctualLight::Type::spot);
+  const int n = 64;
+  const Camera cam = look_at({0.0f, 0.6f, 4.0f}, {0.0f, 0.0f, 0.0f}, 60.0f);
+  for (const Scene* s : {&point_scene, &spot_scene}) {
+    const Frame f = irradiance(*s, cam, n, Visibility::voxel);
+    RenderSettings rs = testing::small_settings(n, 16);
+    const ReferenceImage ref = render_reference(*s, cam, rs);
+    auto at = [&](const Image& im, glm::vec3 p) {
+      const glm::ivec2 q = project(*s, cam, p, n);
+      return double(pixel(im, q.x, q.y).r);
+    };
+    const glm::vec3 under(0.0f, 0.0f, 0.3f), beside(1.8f, 0.0f, 0.3f);
+    const double lit = 4.0 * 2.0 / std::pow(glm::length(glm::vec3(0, 2, 0) - beside), 3.0);  // I cos / d^2
+    EXPECT_LT(at(f.radiance, under), 0.05 * lit) << (s == &spot_scene ? "spot" : "point");
+    EXPECT_NEAR(at(f.radiance, beside), lit, 0.05 * lit) << (s == &spot_scene ? "spot" : "point");
+    EXPECT_LT(at(ref.visibility, under), 0.01);
+    EXPECT_GT(at(ref.visibility, beside), 0.99);
+  }
+}
+
 TEST_F(GltfRenderTest, AreaLightVplsReadTheEmissiveTextureThroughItsTransform) {
   GltfBuilder b;
   add_floor(b);
