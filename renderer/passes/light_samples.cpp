@@ -66,7 +66,8 @@ struct Quad {
 };
 
 // Two triangles with four distinct corners forming a parallelogram.
-bool as_quad(const Scene& scene, const Primitive& prim, Quad& q) {
+// `uvt`: the emissive texture's uv set and KHR_texture_transform, so VPLs read what is drawn.
+bool as_quad(const Scene& scene, const Primitive& prim, const UvTransform& uvt, Quad& q) {
   if (prim.index_count != 6) return false;
   std::vector<const Vertex*> corners;
   for (std::uint32_t i = 0; i < 6; ++i) {
@@ -86,8 +87,8 @@ bool as_quad(const Scene& scene, const Primitive& prim, Quad& q) {
         const glm::vec3 e2 = corners[std::size_t(c)]->position - p0;
         const float scale = std::max(glm::length(e1), glm::length(e2));
         if (glm::length(p0 + e1 + e2 - corners[std::size_t(d)]->position) > 1e-4f * scale) continue;
-        q = {p0, e1, e2, corners[std::size_t(a)]->uv, corners[std::size_t(b)]->uv,
-             corners[std::size_t(c)]->uv, corners[std::size_t(d)]->uv, glm::vec3(0.0f)};
+        q = {p0, e1, e2, uvt.apply(*corners[std::size_t(a)]), uvt.apply(*corners[std::size_t(b)]),
+             uvt.apply(*corners[std::size_t(c)]), uvt.apply(*corners[std::size_t(d)]), glm::vec3(0.0f)};
         glm::vec3 n = glm::cross(e1, e2);
         if (glm::length(n) <= 0.0f) return false;
         n = glm::normalize(n);
@@ -169,8 +170,8 @@ void place_on_quad(const Quad& q, const Texture* tex, int light, int n, int visi
   out.ranges.push_back(std::move(r));
 }
 
-void place_on_mesh(const Scene& scene, const Primitive& prim, const Texture* tex, int light, int n,
-                   LightSampling& out) {
+void place_on_mesh(const Scene& scene, const Primitive& prim, const Texture* tex, const UvTransform& uvt,
+                   int light, int n, LightSampling& out) {
   const std::uint32_t tris = prim.index_count / 3;
   std::vector<double> cdf(tris);
   double total = 0.0, uv_total = 0.0;
@@ -179,7 +180,7 @@ void place_on_mesh(const Scene& scene, const Primitive& prim, const Texture* tex
     const Vertex& b = scene.vertices[scene.indices[prim.first_index + 3 * t + 1]];
     const Vertex& c = scene.vertices[scene.indices[prim.first_index + 3 * t + 2]];
     total += 0.5 * double(glm::length(glm::cross(b.position - a.position, c.position - a.position)));
-    const glm::vec2 du = b.uv - a.uv, dv = c.uv - a.uv;
+    const glm::vec2 du = uvt.apply(b) - uvt.apply(a), dv = uvt.apply(c) - uvt.apply(a);
     uv_total += 0.5 * std::abs(double(du.x * dv.y - du.y * dv.x));
     cdf[t] = total;
   }
@@ -207,14 +208,75 @@ void place_on_mesh(const Scene& scene, const Primitive& prim, const Texture* tex
     const glm::vec3 shading = b0 * a.normal + b1 * b.normal + b2 * c.normal;
     if (glm::dot(nrm, shading) < 0.0f) nrm = -nrm;
     const glm::vec3 p = b0 * a.position + b1 * b.position + b2 * c.position;
-    const glm::vec2 uv = b0 * a.uv + b1 * b.uv + b2 * c.uv;
+    const glm::vec2 uv = b0 * uvt.apply(a) + b1 * uvt.apply(b) + b2 * uvt.apply(c);
     out.vpls.push_back({glm::vec4(p, float(total / n)), glm::vec4(nrm, lod), glm::vec4(0.0f),
                         glm::vec4(uv, float(light), 1.0f)});  // a cluster of one
   }
   out.ranges.push_back(r);
 }
 
+// Point, spot and directional lights, one VPL each (see kVplPoint).
+void place_punctual(const Scene& scene, LightSampling& out) {
+  const float reach = 2.0f * std::max(glm::length(scene.bounds.extent()), 1e-3f);
+  for (const PunctualLight& p : scene.punctual_lights) {
+    const glm::vec3 power = p.color * p.intensity;
+    VplRecord v{};
+    v.uv_light = glm::vec4(0.0f, 0.0f, -1.0f, 1.0f);
+    if (p.type == PunctualLight::Type::directional) {
+      v.position_area = glm::vec4(p.direction, reach);
+      v.radiance = glm::vec4(power, kVplDirectional);
+    } else {
+      v.position_area = glm::vec4(p.position, p.range);
+      v.radiance = glm::vec4(power, kVplPoint);
+      if (p.type == PunctualLight::Type::spot) {
+        // The extension's smooth cone: t = clamp(cos(angle) * scale + offset), attenuation t^2.
+        const float cos_outer = std::cos(p.outer_cone), cos_inner = std::cos(p.inner_cone);
+        const float scale = 1.0f / std::max(1e-3f, cos_inner - cos_outer);
+        v.normal_lod = glm::vec4(p.direction, 0.0f);
+        v.uv_light.x = scale;
+        v.uv_light.y = -cos_outer * scale;
+      }
+    }
+    out.vpls.push_back(v);
+  }
+}
+
 }  // namespace
+
+glm::vec3 vpl_irradiance(const VplRecord& v, glm::vec3 x, glm::vec3 n, glm::vec3& l) {
+  if (v.radiance.w > 2.5f) {
+    l = -glm::vec3(v.position_area);
+    return glm::vec3(v.radiance) * std::max(glm::dot(n, l), 0.0f);
+  }
+  const glm::vec3 d = glm::vec3(v.position_area) - x;
+  const float d2 = glm::dot(d, d);
+  l = d / std::sqrt(std::max(d2, 1e-12f));
+  const float cos_s = glm::dot(n, l);
+  if (cos_s <= 0.0f) return glm::vec3(0.0f);
+  if (v.radiance.w > 1.5f) {
+    float att = 1.0f / std::max(d2, 1e-12f);
+    const float range = v.position_area.w;
+    if (range > 0.0f) {
+      const float r = d2 / (range * range);
+      const float w = std::clamp(1.0f - r * r, 0.0f, 1.0f);
+      att *= w * w;
+    }
+    const glm::vec3 axis(v.normal_lod);
+    if (glm::dot(axis, axis) > 0.0f) {
+      const float t = std::clamp(glm::dot(axis, -l) * v.uv_light.x + v.uv_light.y, 0.0f, 1.0f);
+      att *= t * t;
+    }
+    return glm::vec3(v.radiance) * (cos_s * att);
+  }
+  const float cos_l = -glm::dot(glm::vec3(v.normal_lod), l);
+  if (cos_l <= 0.0f) return glm::vec3(0.0f);
+  const float area = v.position_area.w;
+  return glm::vec3(v.radiance) * (area * cos_s * cos_l / std::max(d2, 0.5f * area));
+}
+
+glm::vec3 vpl_target(const VplRecord& v, glm::vec3 x) {
+  return v.radiance.w > 2.5f ? x - glm::vec3(v.position_area) * v.position_area.w : glm::vec3(v.position_area);
+}
 
 glm::vec3 light_mean_radiance(const Scene& scene, int light) {
   const Material& m = light_material(scene, light);
@@ -226,7 +288,10 @@ glm::vec3 light_mean_radiance(const Scene& scene, int light) {
 LightSampling place_vpls(const Scene& scene, int total, int visibility_samples) {
   LightSampling out;
   const std::size_t nl = scene.lights.size();
-  if (nl == 0 || total <= 0) return out;
+  if (nl == 0 || total <= 0) {
+    place_punctual(scene, out);
+    return out;
+  }
   std::vector<double> power(nl);
   std::vector<glm::vec3> mean(nl);
   double sum = 0.0;
@@ -253,17 +318,19 @@ LightSampling place_vpls(const Scene& scene, int total, int visibility_samples) 
   for (std::size_t i = 0; i < nl; ++i) {
     if (count[i] <= 0) continue;
     const Primitive& prim = scene.primitives[std::size_t(scene.lights[i].primitive)];
-    const Texture* tex = light_texture(scene, light_material(scene, int(i)));
+    const Material& m = light_material(scene, int(i));
+    const Texture* tex = light_texture(scene, m);
     Quad q;
-    if (as_quad(scene, prim, q)) {
+    if (as_quad(scene, prim, m.emissive_uv, q)) {
       place_on_quad(q, tex, int(i), count[i], visibility_samples, out);
     } else {
-      place_on_mesh(scene, prim, tex, int(i), count[i], out);
+      place_on_mesh(scene, prim, tex, m.emissive_uv, int(i), count[i], out);
     }
   }
   for (VplRecord& v : out.vpls) {
-    v.radiance = glm::vec4(mean[std::size_t(v.uv_light.z)], 1.0f);
+    v.radiance = glm::vec4(mean[std::size_t(v.uv_light.z)], kVplArea);
   }
+  place_punctual(scene, out);
   return out;
 }
 
