@@ -8,6 +8,9 @@
 //                [--reference-size N] (error against the CPU references at N x N; 0 skips)
 //                [--voxel-scaling 10000,100000,1000000] (voxelization time against triangles;
 //                                      an empty list skips)
+//                [--backend auto|gl|cpu] (the rows' backend; default auto)
+//                [--compare-backends] (gl against cpu on the same frames, back to back: time and
+//                                      error against the exact reference, then exit)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -134,6 +137,7 @@ int main(int argc, char** argv) {
   int reference_size = 128;
   std::vector<int> voxel_scaling = {10000, 100000, 1000000};
   bool no_full = false;  // --no-full: time multires only (no speedup or PSNR against full)
+  bool compare_backends = false;
   RenderSettings base;  // --march, --voxels and --samples change the defaults every row starts from
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -158,6 +162,8 @@ int main(int argc, char** argv) {
     else if (a == "--march" && parse(value(), base.march)) continue;
     else if (a == "--voxels" && parse(value(), base.voxels)) continue;
     else if (a == "--no-full") no_full = true;
+    else if (a == "--compare-backends") compare_backends = true;
+    else if (a == "--backend" && parse(value(), base.backend)) continue;
     else if (a == "--voxel-res") base.voxel_res = std::atoi(value().c_str());
     else if (a == "--visibility-level") base.visibility_level = std::atoi(value().c_str());
     else if (a == "--visibility-samples") base.visibility_samples = std::atoi(value().c_str());
@@ -206,6 +212,78 @@ int main(int argc, char** argv) {
   std::printf("device: %s (%s)\nscene: %s, %zu triangles; median of %d frames after %d warm-up\n\n",
               info.renderer.c_str(), info.version.c_str(), scene_name.c_str(), scene.triangle_count(),
               frames, warmup);
+  if (compare_backends) {
+    // The same frames on both backends, their frames alternated so that load from other work on
+    // the machine falls on both; error against the exact reference on the lit surfaces.
+    std::printf("backends on the same frames (multires), frames alternated; error against the exact reference\n");
+    std::printf("%-6s %-5s %-10s %-8s %9s %8s %8s %7s %12s %9s  %s\n", "size", "vpls", "visibility", "backend",
+                "frame_ms", "fps", "gl/cpu", "marked", "lit_exact_db", "exact_db", "stages (ms)");
+    out["backends"] = nlohmann::json::array();
+    const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
+    for (Visibility vis : visibilities) {
+      for (int size : sizes) {
+        for (int vpls : vpl_counts) {
+          RenderSettings rs = base;
+          rs.width = rs.height = size;
+          rs.vpls = vpls;
+          rs.visibility = vis;
+          rs.mode = RenderMode::multires;
+          ReferenceOptions ro;
+          ro.visibility = vis == Visibility::voxel;
+          const ReferenceImage exact = render_reference(scene, cam, rs, ro);
+          RenderSettings ev = rs;
+          ev.view = View::emission;
+          ev.backend = Backend::gl;
+          const std::vector<bool> keep = away_from_emitters(pipeline.render(*gpu, scene, cam, ev).image);
+          const double peak = std::max(max_rgb(exact.radiance), 1e-6);
+          const Backend backends[2] = {Backend::gl, Backend::cpu};
+          Run runs[2];
+          std::map<std::string, std::vector<double>> samples[2];
+          std::vector<double> totals[2];
+          for (int i = 0; i < warmup + frames; ++i) {
+            for (int b = 0; b < 2; ++b) {
+              rs.backend = backends[b];
+              Frame f = pipeline.render(*gpu, scene, cam, rs);
+              if (i < warmup) continue;
+              for (const StageTiming& t : f.timings) {
+                if (!samples[b].count(t.name)) runs[b].stage_order.push_back(t.name);
+                samples[b][t.name].push_back(t.ms);
+              }
+              totals[b].push_back(f.total_ms());
+              runs[b].marked = f.stats.marked_fraction;
+              runs[b].last = std::move(f);
+            }
+          }
+          for (int b = 0; b < 2; ++b) {
+            for (auto& [name, v] : samples[b]) runs[b].stage_ms[name] = median(v);
+            runs[b].frame_ms = median(totals[b]);
+          }
+          for (int b = 0; b < 2; ++b) {
+            const Run& r = runs[b];
+            const double lit = psnr_kept(r.last.radiance, exact.radiance, keep);
+            const double all = psnr_rgb(r.last.radiance, exact.radiance, peak);
+            const double ratio = b == 1 ? runs[0].frame_ms / std::max(r.frame_ms, 1e-6) : 1.0;
+            char marked[16];
+            std::snprintf(marked, sizeof marked, "%.1f%%", 100.0 * r.marked);
+            std::printf("%-6d %-5d %-10s %-8s %9.2f %8.2f %8.2f %7s %12.2f %9.2f  %s\n", size, vpls, to_string(vis),
+                        to_string(backends[b]), r.frame_ms, 1000.0 / std::max(r.frame_ms, 1e-6), ratio, marked, lit,
+                        all, stage_list(r).c_str());
+            std::fflush(stdout);
+            nlohmann::json st = nlohmann::json::object();
+            for (const std::string& n : r.stage_order) st[n] = r.stage_ms.at(n);
+            out["backends"].push_back({{"size", size}, {"vpls", vpls}, {"visibility", to_string(vis)},
+                                       {"backend", to_string(backends[b])}, {"frame_ms", r.frame_ms},
+                                       {"speedup_vs_gl", ratio}, {"marked_fraction", r.marked},
+                                       {"psnr_lit_exact_db", lit}, {"psnr_exact_db", all},
+                                       {"exact_ms", exact.ms}, {"stages_ms", st}});
+          }
+        }
+      }
+    }
+    std::ofstream(json_path) << out.dump(2) << "\n";
+    std::printf("\nwrote %s\n", json_path.c_str());
+    return 0;
+  }
   std::printf("%-6s %-5s %-10s %-8s %9s %8s %8s %7s %9s %9s  %s\n", "size", "vpls", "visibility", "mode",
               "frame_ms", "fps", "speedup", "marked", "psnr_lin", "psnr_img", "stages (ms)");
   std::fflush(stdout);
@@ -285,6 +363,7 @@ int main(int argc, char** argv) {
     rs.width = rs.height = sizes.empty() ? 256 : sizes.back();
     rs.vpls = 256;
     rs.visibility = Visibility::none;
+    rs.backend = Backend::gl;  // the stencil is the GL pipeline's
     const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
     std::printf("\ngather time against marked texels (%dx%d, 256 VPLs, no visibility)\n", rs.width, rs.height);
     std::printf("%-7s %10s %10s %14s\n", "levels", "marked", "gather_ms", "ms_per_marked%");
@@ -305,6 +384,7 @@ int main(int argc, char** argv) {
     RenderSettings rs;
     rs.width = rs.height = reference_size;
     rs.vpls = 256;
+    rs.backend = Backend::gl;  // the march variants are the GL pipeline's
     const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
     ReferenceOptions exact_opts, converged_opts;
     converged_opts.mode = ReferenceMode::converged;
@@ -361,6 +441,7 @@ int main(int argc, char** argv) {
         rs.width = rs.height = 256;
         rs.vpls = 256;
         rs.voxels = space;
+        rs.backend = Backend::gl;  // voxelization is the GL pipeline's
         const Run r = measure(pipeline, *field_gpu, field, field.cameras[0], rs, warmup, std::max(3, frames / 2));
         const double vox = r.stage_ms.count("voxelize") ? r.stage_ms.at("voxelize") : 0.0;
         std::printf("%-10zu %-8s %9d %12.2f %10.2f %8.1f%%\n", field.triangle_count(), to_string(space), rs.voxel_res,

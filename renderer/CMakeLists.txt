@@ -10,11 +10,12 @@ target_compile_options(arealight_core PRIVATE ${AREALIGHT_WARNINGS})
 target_compile_definitions(arealight_core PUBLIC GLM_FORCE_CXX17 GLM_ENABLE_EXPERIMENTAL)
 target_link_libraries(arealight_core PUBLIC glm::glm PRIVATE PkgConfig::OIIO nlohmann_json::nlohmann_json)
 
-# arealight_renderer: the GL context, the passes, the pipeline and the CPU reference.
+# arealight_renderer: the GL context, the passes, the pipeline, the CPU pipeline and the CPU reference.
 file(GLOB AREALIGHT_RENDERER_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/gl/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/passes/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/reference/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/cpu/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/pipeline.cpp)
 add_library(arealight_renderer STATIC ${AREALIGHT_RENDERER_SOURCES})
 target_compile_options(arealight_renderer PRIVATE ${AREALIGHT_WARNINGS})

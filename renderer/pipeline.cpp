@@ -6,6 +6,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "renderer/cpu/cpu_pipeline.h"
 #include "renderer/gl/context.h"
 #include "renderer/gl/gpu_scene.h"
 #include "renderer/gl/program.h"
@@ -138,6 +139,9 @@ std::vector<StageTiming> merge_by_name(const std::vector<StageTiming>& in) {
 
 Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
                        const RenderSettings& settings) {
+  if (resolve_backend(settings, context_.info().software) == Backend::cpu) {
+    return render_cpu(scene, camera, settings, &gpu.ray_scene());
+  }
   Impl& s = *impl_;
   Frame frame;
   const int w = settings.width, h = settings.height;
@@ -292,6 +296,10 @@ void Pipeline::warm_up() {
   RenderSettings rs;
   rs.width = rs.height = 16;
   rs.vpls = 16;
+  // Both backends, so a broken one fails here whichever auto picks.
+  rs.backend = Backend::gl;
+  render(demo, demo.cameras[0], rs);
+  rs.backend = Backend::cpu;
   render(demo, demo.cameras[0], rs);
 }
 

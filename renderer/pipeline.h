@@ -33,6 +33,7 @@ struct Frame {
   Image radiance;  // RGBA32F linear radiance before tone mapping (final view only)
   std::vector<StageTiming> timings;
   FrameStats stats;
+  Backend backend = Backend::gl;  // where it was rendered (settings.backend resolved)
   double total_ms() const;
 };
 

@@ -50,6 +50,8 @@ constexpr Named<Visibility> kVisibilities[] = {{Visibility::none, "none"},
 constexpr Named<VoxelSpace> kVoxelSpaces[] = {{VoxelSpace::frustum, "frustum"},
                                               {VoxelSpace::world, "world"}};
 constexpr Named<March> kMarches[] = {{March::jitter, "jitter"}, {March::dda, "dda"}};
+constexpr Named<Backend> kBackends[] = {
+    {Backend::automatic, "auto"}, {Backend::gl, "gl"}, {Backend::cpu, "cpu"}};
 
 template <typename E, std::size_t N>
 const char* name_of(const Named<E> (&table)[N], E v) {
@@ -67,6 +69,13 @@ bool value_of(const Named<E> (&table)[N], const std::string& s, E& out) {
       return true;
     }
   }
+  return false;
+}
+
+bool cpu_supports(const RenderSettings& s, std::string& field, std::string& message) {
+  if (s.backend != Backend::cpu || s.samples == 1) return true;
+  field = "samples";
+  message = "backend cpu renders 1 sample per pixel; samples > 1 needs backend gl or auto";
   return false;
 }
 
@@ -88,7 +97,8 @@ bool validate(const RenderSettings& s, std::string& field, std::string& message)
          float_in(s.visibility_threshold, 0.0f, 1.0f, "visibility_threshold", field, message) &&
          int_in(s.visibility_level, 1, limits::kMaxLevels, "visibility_level", field, message) &&
          positive_finite(s.exposure, "exposure", field, message) &&
-         int_in(s.samples, 1, limits::kMaxSamples, "samples", field, message);
+         int_in(s.samples, 1, limits::kMaxSamples, "samples", field, message) &&
+         cpu_supports(s, field, message);
 }
 
 const char* to_string(RenderMode m) { return name_of(kModes, m); }
@@ -96,10 +106,17 @@ const char* to_string(View v) { return name_of(kViews, v); }
 const char* to_string(Visibility v) { return name_of(kVisibilities, v); }
 const char* to_string(VoxelSpace v) { return name_of(kVoxelSpaces, v); }
 const char* to_string(March m) { return name_of(kMarches, m); }
+const char* to_string(Backend b) { return name_of(kBackends, b); }
 bool parse(const std::string& s, RenderMode& out) { return value_of(kModes, s, out); }
 bool parse(const std::string& s, View& out) { return value_of(kViews, s, out); }
 bool parse(const std::string& s, Visibility& out) { return value_of(kVisibilities, s, out); }
 bool parse(const std::string& s, VoxelSpace& out) { return value_of(kVoxelSpaces, s, out); }
 bool parse(const std::string& s, March& out) { return value_of(kMarches, s, out); }
+bool parse(const std::string& s, Backend& out) { return value_of(kBackends, s, out); }
+
+Backend resolve_backend(const RenderSettings& s, bool software_gl) {
+  if (s.backend != Backend::automatic) return s.backend;
+  return software_gl && s.samples == 1 ? Backend::cpu : Backend::gl;
+}
 
 }  // namespace arealight

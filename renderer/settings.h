@@ -22,6 +22,10 @@ enum class View {
 enum class Visibility { none, voxel };
 enum class VoxelSpace { frustum, world };
 enum class March { jitter, dda };
+// Where the frame is rendered: gl, the GL pipeline (GPU, or llvmpipe without one); cpu, the same
+// hierarchy on the CPU (G-buffer by primary rays, gather with Embree shadow rays at the marked
+// texels: renderer/cpu/); automatic ("auto"), cpu where the GL context is software, else gl.
+enum class Backend { automatic, gl, cpu };
 
 struct RenderSettings {
   int width = 512;
@@ -60,7 +64,15 @@ struct RenderSettings {
   // costs about a frame without voxelization; docs/validation.md measured the default.
   int samples = 1;
   View view = View::final;
+  // auto: the CPU pipeline on software GL (docs/benchmarks.md measured it faster and closer to
+  // Cycles than llvmpipe there), the GL pipeline on a GPU.
+  Backend backend = Backend::automatic;
 };
+
+// The backend a frame with settings `s` runs on: s.backend itself, or for auto the one that wins on
+// this context (`software_gl`: llvmpipe or another software rasteriser). The CPU pipeline renders
+// one sample per pixel: auto with anti-aliasing samples stays on GL.
+Backend resolve_backend(const RenderSettings& s, bool software_gl);
 
 namespace limits {
 inline constexpr int kMaxVpls = 4096;
@@ -82,10 +94,12 @@ const char* to_string(View v);
 const char* to_string(Visibility v);
 const char* to_string(VoxelSpace v);
 const char* to_string(March m);
+const char* to_string(Backend b);
 bool parse(const std::string& s, RenderMode& out);
 bool parse(const std::string& s, View& out);
 bool parse(const std::string& s, Visibility& out);
 bool parse(const std::string& s, VoxelSpace& out);
 bool parse(const std::string& s, March& out);
+bool parse(const std::string& s, Backend& out);
 
 }  // namespace arealight

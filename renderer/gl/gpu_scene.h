@@ -4,12 +4,15 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "renderer/gl/objects.h"
 #include "renderer/scene/scene.h"
 
 namespace arealight {
+
+class RayScene;
 
 class GpuScene {
  public:
@@ -25,6 +28,8 @@ class GpuScene {
     return index >= 0 && std::size_t(index) < textures_.size() ? textures_[std::size_t(index)].id() : 0;
   }
   std::size_t bytes() const { return bytes_; }
+  // The scene's Embree copy for the CPU backend (renderer/cpu/), built by its first CPU frame.
+  std::shared_ptr<RayScene>& ray_scene() { return ray_scene_; }
 
  private:
   void upload_geometry(const Scene& scene);
@@ -42,6 +47,7 @@ class GpuScene {
   std::uint64_t geometry_version_ = 0;
   std::size_t geometry_bytes_ = 0;
   std::size_t bytes_ = 0;
+  std::shared_ptr<RayScene> ray_scene_;
 };
 
 }  // namespace arealight

@@ -24,7 +24,9 @@ inline float smith_visibility(float n_dot_v, float n_dot_l, float alpha) {
 }
 
 inline glm::vec3 fresnel_schlick(glm::vec3 f0, float v_dot_h) {
-  return f0 + (glm::vec3(1.0f) - f0) * std::pow(1.0f - std::clamp(v_dot_h, 0.0f, 1.0f), 5.0f);
+  // x^5 by multiplication: std::pow is a libm call per VPL in the CPU gather's inner loop.
+  const float x = 1.0f - std::clamp(v_dot_h, 0.0f, 1.0f), x2 = x * x;
+  return f0 + (glm::vec3(1.0f) - f0) * (x2 * x2 * x);
 }
 
 inline glm::vec3 specular_brdf(glm::vec3 n, glm::vec3 v, glm::vec3 l, float roughness, glm::vec3 f0) {
@@ -39,6 +41,25 @@ inline glm::vec3 specular_brdf(glm::vec3 n, glm::vec3 v, glm::vec3 l, float roug
 
 inline glm::vec3 specular_f0(glm::vec3 base_color, float metallic, float dielectric_f0) {
   return glm::mix(glm::vec3(dielectric_f0), base_color, metallic);
+}
+
+inline float luminance(glm::vec3 c) { return 0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b; }
+
+// One VPL's irradiance `e` at surface point p (unit normal n), and the unit direction `l` to it, as
+// shaders/gather.frag sums them: radiance x cos(surface) x cos(light) x area / d^2, with d^2 clamped
+// to half the patch's area (closer than that the point-light model blows up). False where the
+// VPL or the surface faces away.
+template <typename Vpl>
+inline bool vpl_irradiance(const Vpl& vpl, glm::vec3 p, glm::vec3 n, glm::vec3& e, glm::vec3& l) {
+  const glm::vec3 d = glm::vec3(vpl.position_area) - p;
+  const float d2 = glm::dot(d, d);
+  l = d / std::sqrt(std::max(d2, 1e-24f));
+  const float cos_s = glm::dot(n, l);
+  const float cos_l = -glm::dot(glm::vec3(vpl.normal_lod), l);
+  if (cos_s <= 0.0f || cos_l <= 0.0f) return false;
+  const float area = vpl.position_area.w;
+  e = glm::vec3(vpl.radiance) * (area * cos_s * cos_l / std::max(d2, 0.5f * area));
+  return true;
 }
 
 // Tone mapping of shaders/tonemap.glsl.

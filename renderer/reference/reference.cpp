@@ -1,7 +1,5 @@
 #include "renderer/reference/reference.h"
 
-#include <embree3/rtcore.h>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -16,6 +14,7 @@
 #include "renderer/passes/gbuffer.h"
 #include "renderer/passes/light_samples.h"
 #include "renderer/reference/brdf.h"
+#include "renderer/reference/raycast.h"
 
 namespace arealight {
 
@@ -27,108 +26,6 @@ bool parse(const std::string& s, ReferenceMode& out) {
   else return false;
   return true;
 }
-
-namespace {
-
-// Embree objects released in reverse order.
-struct EmbreeScene {
-  RTCDevice device = nullptr;
-  RTCScene scene = nullptr;
-  ~EmbreeScene() {
-    if (scene) rtcReleaseScene(scene);
-    if (device) rtcReleaseDevice(device);
-  }
-};
-
-// A texture as linear RGBA mips (2x2 box filter, as glGenerateMipmap), sampled trilinearly at a
-// level chosen from the pixel's footprint: the GPU's filtering, so the comparison measures
-// lighting rather than texture filtering.
-struct MipChain {
-  struct Level {
-    int w = 0, h = 0;
-    std::vector<glm::vec4> texels;
-  };
-  std::vector<Level> levels;
-  bool repeat = true;
-
-  explicit MipChain(const Texture& t) : repeat(t.repeat) {
-    const Image& im = t.image;
-    const std::vector<float> lin = linear_rgba(im, t.srgb);
-    Level base{im.width, im.height, std::vector<glm::vec4>(im.pixel_count())};
-    for (std::size_t i = 0; i < im.pixel_count(); ++i) {
-      base.texels[i] = {lin[i * 4], lin[i * 4 + 1], lin[i * 4 + 2], lin[i * 4 + 3]};
-    }
-    levels.push_back(std::move(base));
-    while (levels.back().w > 1 || levels.back().h > 1) {
-      const Level& up = levels.back();
-      Level next{std::max(1, up.w / 2), std::max(1, up.h / 2), {}};
-      next.texels.resize(std::size_t(next.w) * std::size_t(next.h));
-      for (int y = 0; y < next.h; ++y) {
-        for (int x = 0; x < next.w; ++x) {
-          glm::vec4 sum(0.0f);
-          for (int dy = 0; dy < 2; ++dy)
-            for (int dx = 0; dx < 2; ++dx)
-              sum += up.texels[std::size_t(std::min(2 * y + dy, up.h - 1)) * std::size_t(up.w) +
-                               std::size_t(std::min(2 * x + dx, up.w - 1))];
-          next.texels[std::size_t(y) * std::size_t(next.w) + std::size_t(x)] = 0.25f * sum;
-        }
-      }
-      levels.push_back(std::move(next));
-    }
-  }
-
-  glm::vec4 bilinear(int level, glm::vec2 uv) const {
-    const Level& l = levels[std::size_t(level)];
-    const float x = uv.x * float(l.w) - 0.5f, y = uv.y * float(l.h) - 0.5f;
-    const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
-    const float fx = x - float(x0), fy = y - float(y0);
-    auto texel = [&](int tx, int ty) {
-      if (repeat) {
-        tx = ((tx % l.w) + l.w) % l.w;
-        ty = ((ty % l.h) + l.h) % l.h;
-      } else {
-        tx = std::clamp(tx, 0, l.w - 1);
-        ty = std::clamp(ty, 0, l.h - 1);
-      }
-      return l.texels[std::size_t(ty) * std::size_t(l.w) + std::size_t(tx)];
-    };
-    return (1 - fx) * (1 - fy) * texel(x0, y0) + fx * (1 - fy) * texel(x0 + 1, y0) +
-           (1 - fx) * fy * texel(x0, y0 + 1) + fx * fy * texel(x0 + 1, y0 + 1);
-  }
-
-  // duv: the larger change of uv across one pixel.
-  glm::vec4 sample(glm::vec2 uv, glm::vec2 duv_dx, glm::vec2 duv_dy) const {
-    const Level& l0 = levels[0];
-    const glm::vec2 size(float(l0.w), float(l0.h));
-    const float rho = std::max(glm::length(duv_dx * size), glm::length(duv_dy * size));
-    const float lod = std::clamp(std::log2(std::max(rho, 1e-8f)), 0.0f, float(levels.size() - 1));
-    const int lo = int(std::floor(lod));
-    const int hi = std::min(lo + 1, int(levels.size()) - 1);
-    const float f = lod - float(lo);
-    return (1.0f - f) * bilinear(lo, uv) + f * bilinear(hi, uv);
-  }
-};
-
-// Barycentrics (b1, b2) where a ray meets the plane of triangle (p0, p1, p2), for ray
-// differentials; false when the ray runs parallel to it.
-bool plane_barycentrics(glm::vec3 org, glm::vec3 dir, glm::vec3 p0, glm::vec3 p1, glm::vec3 p2, float& b1,
-                        float& b2) {
-  const glm::vec3 e1 = p1 - p0, e2 = p2 - p0;
-  const glm::vec3 pv = glm::cross(dir, e2);
-  const float det = glm::dot(e1, pv);
-  if (std::abs(det) < 1e-20f) return false;
-  const glm::vec3 tv = org - p0;
-  b1 = glm::dot(tv, pv) / det;
-  b2 = glm::dot(dir, glm::cross(tv, e1)) / det;
-  return true;
-}
-
-const Texture* texture_at(const Scene& s, int index) {
-  if (index < 0 || std::size_t(index) >= s.textures.size()) return nullptr;
-  return s.textures[std::size_t(index)].image.empty() ? nullptr : &s.textures[std::size_t(index)];
-}
-
-}  // namespace
 
 ReferenceImage render_reference(const Scene& scene, const Camera& camera, const RenderSettings& settings,
                                 const ReferenceOptions& options) {
@@ -146,170 +43,48 @@ ReferenceImage render_reference(const Scene& scene, const Camera& camera, const 
   fill_vpl_radiance_cpu(scene, sampling);
   out.vpl_count = int(sampling.vpls.size());
 
-  EmbreeScene es;
-  es.device = rtcNewDevice(nullptr);
-  if (es.device == nullptr) throw std::runtime_error("Embree: rtcNewDevice failed");
-  es.scene = rtcNewScene(es.device);
-  const std::size_t tris = scene.triangle_count();
-  if (tris > 0) {
-    RTCGeometry g = rtcNewGeometry(es.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, scene.vertices.data(), 0,
-                               sizeof(Vertex), scene.vertices.size());
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, scene.indices.data(), 0,
-                               3 * sizeof(std::uint32_t), tris);
-    rtcCommitGeometry(g);
-    rtcAttachGeometry(es.scene, g);
-    rtcReleaseGeometry(g);
-  }
-  rtcCommitScene(es.scene);
-
-  // Triangle -> primitive, for materials.
-  std::vector<int> prim_of(tris, -1);
-  for (std::size_t p = 0; p < scene.primitives.size(); ++p) {
-    const Primitive& pr = scene.primitives[p];
-    for (std::uint32_t t = pr.first_index / 3; t < (pr.first_index + pr.index_count) / 3 && t < tris; ++t) {
-      prim_of[t] = int(p);
-    }
-  }
+  const RayScene rs(scene);
   const CameraMatrices cam = camera_matrices(camera, scene.bounds, float(w) / float(h));
-  const glm::mat4 inv = glm::inverse(cam.view_proj);
-  const float scene_size = std::max(glm::length(scene.bounds.extent()), 1e-3f);
-  const float eps = 1e-4f * scene_size;
-  const Material kDefault{};
-  std::vector<std::unique_ptr<MipChain>> mips(scene.textures.size());
-  for (const Material& m : scene.materials) {
-    for (int t : {m.base_color_texture, m.metallic_roughness_texture, m.emissive_texture}) {
-      if (t >= 0 && std::size_t(t) < mips.size() && !mips[std::size_t(t)] && !scene.textures[std::size_t(t)].image.empty()) {
-        mips[std::size_t(t)] = std::make_unique<MipChain>(scene.textures[std::size_t(t)]);
-      }
-    }
-  }
-  auto pixel_ray = [&](float px, float py, glm::vec3& org, glm::vec3& dir) {
-    const glm::vec2 ndc(px / float(w) * 2.0f - 1.0f, 1.0f - py / float(h) * 2.0f);
-    const glm::vec4 a = inv * glm::vec4(ndc, -1.0f, 1.0f), b = inv * glm::vec4(ndc, 1.0f, 1.0f);
-    org = glm::vec3(a) / a.w;
-    dir = glm::normalize(glm::vec3(b) / b.w - org);
-  };
+  const PixelRays rays(cam, w, h);
+  const float eps = rs.epsilon();
 
   auto shade_row = [&](int y) {
-    RTCIntersectContext ctx;
     for (int x = 0; x < w; ++x) {
-      glm::vec3 org, dir;
-      pixel_ray(float(x) + 0.5f, float(y) + 0.5f, org, dir);
-      float tnear = 0.0f;
-      // Single-sided back faces are culled on the GPU: step through them here.
-      for (int tries = 0; tries < 8; ++tries) {
-        RTCRayHit rh{};
-        rh.ray.org_x = org.x;
-        rh.ray.org_y = org.y;
-        rh.ray.org_z = org.z;
-        rh.ray.dir_x = dir.x;
-        rh.ray.dir_y = dir.y;
-        rh.ray.dir_z = dir.z;
-        rh.ray.tnear = tnear;
-        rh.ray.tfar = std::numeric_limits<float>::infinity();
-        rh.ray.mask = 0xFFFFFFFFu;
-        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-        rtcInitIntersectContext(&ctx);
-        rtcIntersect1(es.scene, &ctx, &rh);
-        if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) break;
-        const std::uint32_t tri = rh.hit.primID;
-        const int prim = prim_of[tri];
-        const Material& m = (prim >= 0 && scene.primitives[std::size_t(prim)].material >= 0 &&
-                             std::size_t(scene.primitives[std::size_t(prim)].material) < scene.materials.size())
-                                ? scene.materials[std::size_t(scene.primitives[std::size_t(prim)].material)]
-                                : kDefault;
-        const Vertex& v0 = scene.vertices[scene.indices[3 * tri]];
-        const Vertex& v1 = scene.vertices[scene.indices[3 * tri + 1]];
-        const Vertex& v2 = scene.vertices[scene.indices[3 * tri + 2]];
-        const glm::vec3 geo = glm::cross(v1.position - v0.position, v2.position - v0.position);
-        const bool front = glm::dot(geo, dir) < 0.0f;
-        if (!front && !m.double_sided) {
-          tnear = rh.ray.tfar + eps;
-          continue;
-        }
-        const float u = rh.hit.u, v = rh.hit.v;
-        const glm::vec3 p = org + rh.ray.tfar * dir;
-        glm::vec3 n = glm::normalize((1 - u - v) * v0.normal + u * v1.normal + v * v2.normal);
-        if (!front) n = -n;
-        const glm::vec2 uv = (1 - u - v) * v0.uv + u * v1.uv + v * v2.uv;
-        // Ray differentials: the uv of the neighbouring pixels' rays on this triangle's plane.
-        glm::vec2 duv_dx(0.0f), duv_dy(0.0f);
-        for (int axis = 0; axis < 2; ++axis) {
-          glm::vec3 o2, d2;
-          pixel_ray(float(x) + 0.5f + (axis == 0 ? 1.0f : 0.0f), float(y) + 0.5f + (axis == 1 ? 1.0f : 0.0f), o2, d2);
-          float b1 = 0.0f, b2 = 0.0f;
-          if (plane_barycentrics(o2, d2, v0.position, v1.position, v2.position, b1, b2)) {
-            const glm::vec2 uv2 = (1 - b1 - b2) * v0.uv + b1 * v1.uv + b2 * v2.uv;
-            (axis == 0 ? duv_dx : duv_dy) = uv2 - uv;
-          }
-        }
-        auto sample = [&](int index) {
-          return mips[std::size_t(index)]->sample(uv, duv_dx, duv_dy);
-        };
-        glm::vec4 base = m.base_color_factor;
-        if (texture_at(scene, m.base_color_texture)) base *= sample(m.base_color_texture);
-        float metallic = m.metallic, roughness = m.roughness;
-        if (texture_at(scene, m.metallic_roughness_texture)) {
-          const glm::vec4 mr = sample(m.metallic_roughness_texture);
-          roughness *= mr.g;
-          metallic *= mr.b;
-        }
-        metallic = std::clamp(metallic, 0.0f, 1.0f);
-        roughness = std::clamp(roughness, 0.0f, 1.0f);
-        glm::vec3 emission = front ? m.emissive_factor * m.emissive_strength : glm::vec3(0.0f);
-        if (texture_at(scene, m.emissive_texture)) emission *= glm::vec3(sample(m.emissive_texture));
+      SurfacePoint sp;
+      if (rs.primary(scene, rays, float(x) + 0.5f, float(y) + 0.5f, sp)) {
+        const glm::vec3 p = sp.position, n = sp.normal;
+        glm::vec3 org, dir;
+        rays.ray(float(x) + 0.5f, float(y) + 0.5f, org, dir);
         const glm::vec3 view = -dir;
-        const glm::vec3 f0 = reference::specular_f0(glm::vec3(base), metallic, m.dielectric_f0);
+        const glm::vec3 f0 = reference::specular_f0(sp.base_color, sp.metallic, sp.dielectric_f0);
         glm::vec3 irradiance(0.0f), specular(0.0f);
         // Visibility: the share of the unshadowed irradiance's luminance that reaches p (as the
         // GPU's visibility view reports it).
         float unshadowed = 0.0f, shadowed = 0.0f;
         for (const VplRecord& vpl : sampling.vpls) {
-          const glm::vec3 d = glm::vec3(vpl.position_area) - p;
-          const float d2 = glm::dot(d, d);
-          const float dist = std::sqrt(std::max(d2, 1e-24f));
-          const glm::vec3 l = d / dist;
-          const float cos_s = glm::dot(n, l);
-          const float cos_l = -glm::dot(glm::vec3(vpl.normal_lod), l);
-          if (cos_s <= 0.0f || cos_l <= 0.0f) continue;
-          const float area = vpl.position_area.w;
-          const glm::vec3 e = glm::vec3(vpl.radiance) * (area * cos_s * cos_l / std::max(d2, 0.5f * area));
-          const float lum = 0.2126f * e.r + 0.7152f * e.g + 0.0722f * e.b;
+          glm::vec3 e, l;
+          if (!reference::vpl_irradiance(vpl, p, n, e, l)) continue;
+          const float lum = reference::luminance(e);
           unshadowed += lum;
           if (options.visibility) {
-            RTCRay r{};
             // Leave the surface along its normal and stop short of the light's own surface.
             const glm::vec3 o = p + n * eps;
             const glm::vec3 to_light = glm::vec3(vpl.position_area) - o;
             const float reach = glm::length(to_light);
-            const glm::vec3 dir_l = to_light / std::max(reach, 1e-12f);
-            r.org_x = o.x;
-            r.org_y = o.y;
-            r.org_z = o.z;
-            r.dir_x = dir_l.x;
-            r.dir_y = dir_l.y;
-            r.dir_z = dir_l.z;
-            r.tnear = 0.0f;
-            r.tfar = reach * (1.0f - 1e-4f) - 2.0f * eps;
-            r.mask = 0xFFFFFFFFu;
-            rtcInitIntersectContext(&ctx);
-            rtcOccluded1(es.scene, &ctx, &r);
-            if (r.tfar < 0.0f) continue;
+            if (rs.occluded(o, to_light / std::max(reach, 1e-12f), reach * (1.0f - 1e-4f) - 2.0f * eps)) continue;
           }
           shadowed += lum;
           irradiance += e;
-          specular += e * reference::specular_brdf(n, view, l, roughness, f0);
+          specular += e * reference::specular_brdf(n, view, l, sp.roughness, f0);
         }
         const glm::vec3 radiance =
-            glm::vec3(base) * (1.0f - metallic) / reference::kPi * irradiance + specular + emission;
+            sp.base_color * (1.0f - sp.metallic) / reference::kPi * irradiance + specular + sp.emission;
         const std::size_t i = (std::size_t(y) * std::size_t(w) + std::size_t(x)) * 4;
         for (int k = 0; k < 3; ++k) out.radiance.rgba32f[i + std::size_t(k)] = radiance[k];
         out.radiance.rgba32f[i + 3] = 1.0f;
         const float vis = unshadowed > 0.0f ? std::clamp(shadowed / unshadowed, 0.0f, 1.0f) : 1.0f;
         for (int k = 0; k < 3; ++k) out.visibility.rgba32f[i + std::size_t(k)] = vis;
         out.visibility.rgba32f[i + 3] = 1.0f;
-        break;
       }
       const std::size_t i = (std::size_t(y) * std::size_t(w) + std::size_t(x)) * 4;
       const glm::vec3 mapped = reference::tonemap_aces(

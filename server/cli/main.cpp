@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "renderer/cpu/cpu_pipeline.h"
 #include "renderer/gl/context.h"
 #include "renderer/log.h"
 #include "renderer/pipeline.h"
@@ -55,6 +56,8 @@ render options:
   --visibility-samples N visibility directions per light (default 32): blocks of its VPLs share
                          one test towards the block's centre; 0 tests every VPL
   --samples N            anti-aliasing: samples per pixel at sub-pixel offsets (default 1)
+  --backend auto|gl|cpu  gl: the GL pipeline; cpu: the same hierarchy on the CPU with Embree shadow
+                         rays (one sample per pixel); auto (default): cpu on software GL, else gl
   --view final|albedo|normal|depth|emission|irradiance|visibility|levels|refinement|discontinuities
   --reference exact|converged
                          the CPU reference instead of the GPU: the same VPLs with exact
@@ -151,6 +154,7 @@ RenderArgs parse_render_args(const std::vector<std::string>& args) {
     else if (a == "--samples") s.samples = parse_int(a, value());
     else if (a == "--visibility-samples") s.visibility_samples = parse_int(a, value());
     else if (a == "--view") s.view = parse_enum<View>(a, value());
+    else if (a == "--backend") s.backend = parse_enum<Backend>(a, value());
     else if (a == "-o" || a == "--output") r.output = value();
     else if (a == "--timings") r.timings_path = value();
     else if (a == "--gpu") r.gpu = parse_int(a, value());
@@ -245,11 +249,16 @@ int cmd_render(const std::vector<std::string>& args) {
               << ref.vpl_count << " VPLs) reference=" << ref.ms << "ms\n";
     return 0;
   }
-  gl::ContextOptions opts;
-  opts.gpu_index = r.gpu;
-  std::unique_ptr<gl::Context> ctx = gl::Context::create(opts);
-  Pipeline pipeline(*ctx);
-  const Frame frame = pipeline.render(scene, cam, r.settings);
+  Frame frame;
+  if (r.settings.backend == Backend::cpu) {
+    frame = render_cpu(scene, cam, r.settings);  // no GL context needed
+  } else {
+    gl::ContextOptions opts;
+    opts.gpu_index = r.gpu;
+    std::unique_ptr<gl::Context> ctx = gl::Context::create(opts);
+    Pipeline pipeline(*ctx);
+    frame = pipeline.render(scene, cam, r.settings);
+  }
 
   ImageFormat fmt;
   image_format_from_path(r.output, fmt);
@@ -261,7 +270,8 @@ int cmd_render(const std::vector<std::string>& args) {
   }
   std::ostringstream line;
   line << "wrote " << r.output << " (" << r.settings.width << "x" << r.settings.height << ", "
-       << frame.stats.vpl_count << " VPLs, " << to_string(r.settings.mode) << ")";
+       << frame.stats.vpl_count << " VPLs, " << to_string(r.settings.mode) << ", backend "
+       << to_string(frame.backend) << ")";
   for (const StageTiming& t : frame.timings) line << " " << t.name << "=" << t.ms << "ms";
   std::cout << line.str() << "\n";
   if (!r.timings_path.empty()) {

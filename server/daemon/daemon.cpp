@@ -465,6 +465,8 @@ void Daemon::health(const httplib::Request&, httplib::Response& res, const PathP
                {"version", "0.1.0"},
                {"uptime_s", uptime_s()},
                {"gl", g},
+               // What a frame with the default backend (auto) runs on here.
+               {"backend", to_string(resolve_backend(RenderSettings{}, gl.ok && gl.software))},
                {"queue", {{"depth", queue_.depth()}, {"capacity", queue_.capacity()}}},
                {"scenes", store_.count()}};
   send_json(res, body, gl.ok ? 200 : 503);

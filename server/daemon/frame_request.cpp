@@ -35,7 +35,8 @@ void parse_settings(const json& s, RenderSettings& out) {
   reject_unknown(s,
                  {"mode", "vpls", "levels", "coarsest_texels", "depth_threshold", "normal_threshold", "normal_spread",
                   "visibility", "voxels", "voxel_res", "march_samples", "march",
-                  "visibility_threshold", "visibility_level", "exposure", "samples", "visibility_samples"},
+                  "visibility_threshold", "visibility_level", "exposure", "samples", "visibility_samples",
+                  "backend"},
                  "settings");
   parse_enum(s, "mode", "settings.mode", out.mode, "multires, full");
   out.vpls = int_field(s, "vpls", "settings.vpls", out.vpls);
@@ -60,6 +61,7 @@ void parse_settings(const json& s, RenderSettings& out) {
   out.samples = int_field(s, "samples", "settings.samples", out.samples);
   out.visibility_samples =
       int_field(s, "visibility_samples", "settings.visibility_samples", out.visibility_samples);
+  parse_enum(s, "backend", "settings.backend", out.backend, "auto, gl, cpu");
 }
 
 void parse_camera_fields(const json& obj, CameraSpec& spec, const std::string& prefix) {
@@ -186,7 +188,7 @@ FrameRequest parse_frame_query(const httplib::Request& req, const FrameRequest& 
   static const char* kNumeric[] = {
       "vpls",      "levels",        "coarsest_texels",      "depth_threshold",      "normal_threshold", "normal_spread",
       "voxel_res", "march_samples", "visibility_threshold", "visibility_level", "exposure", "samples", "visibility_samples"};
-  static const char* kNames[] = {"mode", "visibility", "voxels", "march"};
+  static const char* kNames[] = {"mode", "visibility", "voxels", "march", "backend"};
   // Numbers stay strings when they do not parse, so the JSON reader names the field.
   auto value = [](const std::string& s) -> json {
     double d = 0;
@@ -276,7 +278,8 @@ json settings_json(const RenderSettings& s) {
           {"visibility_level", s.visibility_level},
           {"exposure", s.exposure},
           {"samples", s.samples},
-          {"visibility_samples", s.visibility_samples}};
+          {"visibility_samples", s.visibility_samples},
+          {"backend", to_string(s.backend)}};
 }
 
 json timings_json(const Frame& f) {
@@ -296,6 +299,8 @@ std::string server_timing(const Frame& f, double queue_ms, double encode_ms) {
   for (const StageTiming& s : f.timings) add(s.name, s.ms);
   add("queue", queue_ms);
   add("encode", encode_ms);
+  // Where the frame ran: a zero-duration entry whose description names the backend.
+  out += std::string(", backend;dur=0;desc=\"") + to_string(f.backend) + "\"";
   return out;
 }
 

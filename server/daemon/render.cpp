@@ -61,6 +61,7 @@ void Daemon::render(const httplib::Request& req, httplib::Response& res, const P
                  {"mime_type", mime_type(format)},
                  {"image", base64_encode(bytes.data(), bytes.size())},
                  {"timings", timings_json(job->frame)},
+                 {"backend", to_string(job->frame.backend)},
                  {"total_ms", job->frame.total_ms()},
                  {"queue_ms", job->queue_ms},
                  {"render_ms", job->render_ms},

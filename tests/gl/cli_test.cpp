@@ -70,7 +70,7 @@ TEST_F(CliTest, RenderWithNoArgumentsWritesTheDemoAt512) {
 }
 
 TEST_F(CliTest, WritesExrRadianceAndTimings) {
-  const Result r = run_cli("render --size 64x48 --vpls 16 --mode full -o out.exr --timings t.json", dir_);
+  const Result r = run_cli("render --size 64x48 --vpls 16 --mode full --backend gl -o out.exr --timings t.json", dir_);
   ASSERT_EQ(r.status, 0) << r.output;
   const Image im = read("out.exr");
   EXPECT_EQ(im.width, 64);
@@ -83,6 +83,17 @@ TEST_F(CliTest, WritesExrRadianceAndTimings) {
     ASSERT_TRUE(j.contains(stage)) << stage << " in " << j.dump();
     EXPECT_GE(j[stage].get<double>(), 0.0);
   }
+  // The CPU backend: the same image file, its own stages (no voxels, nothing to read back).
+  const Result c = run_cli("render --size 64x48 --vpls 16 --backend cpu -o cpu.exr --timings c.json", dir_);
+  ASSERT_EQ(c.status, 0) << c.output;
+  EXPECT_NE(c.output.find("backend cpu"), std::string::npos) << c.output;
+  EXPECT_GT(max_rgb(read("cpu.exr")), 1.0);
+  std::ifstream fc(dir_ / "c.json");
+  const nlohmann::json jc = nlohmann::json::parse(fc);
+  for (const char* stage : {"light_samples", "gbuffer", "discontinuity", "refine", "gather", "upsample", "compose"}) {
+    EXPECT_TRUE(jc.contains(stage)) << stage << " in " << jc.dump();
+  }
+  EXPECT_FALSE(jc.contains("voxelize")) << jc.dump();
 }
 
 TEST_F(CliTest, ViewsAndExplicitCameraAndJpeg) {

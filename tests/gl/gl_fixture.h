@@ -79,6 +79,9 @@ inline RenderSettings small_settings(int size = 128, int vpls = 64) {
   s.width = size;
   s.height = size;
   s.vpls = vpls;
+  // These tests check the GL pipeline (auto would pick the CPU one on llvmpipe); the CPU
+  // backend's own tests are in cpu_backend_test.cpp.
+  s.backend = Backend::gl;
   return s;
 }
 

@@ -71,6 +71,52 @@ TEST(HttpRender, DemoImageHasTheSizeAskedAndEveryStageInServerTiming) {
   EXPECT_EQ(from_json.width, 96);
 }
 
+TEST(HttpRender, HealthAndEveryFrameNameTheBackend) {
+  DaemonProcess& d = shared_daemon();
+  ASSERT_TRUE(d.ok()) << d.log_path();
+  auto c = d.client();
+  auto h = c->Get("/v1/health");
+  ASSERT_TRUE(h);
+  ASSERT_EQ(h->status, 200) << h->body;
+  const json health = json::parse(h->body);
+  std::vector<std::string> errors;
+  EXPECT_TRUE(matches_contract("GET", "/v1/health", 200, health, errors)) << testing::PrintToString(errors);
+  // auto's choice: the CPU pipeline where GL is software (llvmpipe here), else GL.
+  const std::string expected = health["gl"]["software"].get<bool>() ? "cpu" : "gl";
+  EXPECT_EQ(health["backend"], expected);
+  auto backend_in_header = [](const httplib::Result& r) {
+    const std::string t = r->get_header_value("Server-Timing");
+    const auto at = t.find("backend;");
+    if (at == std::string::npos) return std::string();
+    const auto q = t.find("desc=\"", at);
+    return q == std::string::npos ? std::string() : t.substr(q + 6, t.find('"', q + 6) - q - 6);
+  };
+  for (const std::string backend : {"auto", "gl", "cpu"}) {
+    SCOPED_TRACE(backend);
+    auto r = c->Post("/v1/scenes/demo/render?timings=json",
+                     R"({"width":64,"height":64,"settings":{"vpls":16,"backend":")" + backend + R"("}})",
+                     "application/json");
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 200) << r->body;
+    const json body = json::parse(r->body);
+    EXPECT_TRUE(matches_contract("POST", "/v1/scenes/{id}/render", 200, body, errors))
+        << testing::PrintToString(errors);
+    const std::string ran = backend == "auto" ? expected : backend;
+    EXPECT_EQ(body["backend"], ran);
+    EXPECT_EQ(body["settings"]["backend"], backend);
+    EXPECT_EQ(backend_in_header(r), ran);
+  }
+  auto bad = c->Post("/v1/scenes/demo/render", R"({"settings":{"backend":"vulkan"}})", "application/json");
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 400);
+  EXPECT_EQ(json::parse(bad->body)["error"]["field"], "settings.backend");
+  auto aa = c->Post("/v1/scenes/demo/render", R"({"width":32,"height":32,"settings":{"backend":"cpu","samples":4}})",
+                    "application/json");
+  ASSERT_TRUE(aa);
+  EXPECT_EQ(aa->status, 400);
+  EXPECT_EQ(json::parse(aa->body)["error"]["field"], "settings.samples");
+}
+
 TEST(HttpRender, FormatsViewsAndCameras) {
   DaemonProcess& d = shared_daemon();
   ASSERT_TRUE(d.ok());

@@ -89,5 +89,40 @@ TEST(Settings, EnumNamesRoundTrip) {
   EXPECT_FALSE(parse("FINAL", v));  // names are exact, lowercase
 }
 
+TEST(Settings, BackendNamesAndTheAutoRule) {
+  for (Backend b : {Backend::automatic, Backend::gl, Backend::cpu}) {
+    Backend back = Backend::gl;
+    EXPECT_TRUE(parse(to_string(b), back)) << to_string(b);
+    EXPECT_EQ(back, b);
+  }
+  Backend b = Backend::gl;
+  EXPECT_FALSE(parse("vulkan", b));
+  EXPECT_STREQ(to_string(Backend::automatic), "auto");
+  RenderSettings s;
+  EXPECT_EQ(s.backend, Backend::automatic);
+  EXPECT_EQ(resolve_backend(s, true), Backend::cpu) << "software GL: the CPU pipeline";
+  EXPECT_EQ(resolve_backend(s, false), Backend::gl) << "a GPU: the GL pipeline";
+  s.samples = 4;
+  EXPECT_EQ(resolve_backend(s, true), Backend::gl) << "anti-aliasing is the GL pipeline's";
+  s.samples = 1;
+  s.backend = Backend::gl;
+  EXPECT_EQ(resolve_backend(s, true), Backend::gl);
+  s.backend = Backend::cpu;
+  EXPECT_EQ(resolve_backend(s, false), Backend::cpu);
+}
+
+TEST(Settings, CpuBackendRefusesAntiAliasingSamples) {
+  RenderSettings s;
+  s.backend = Backend::cpu;
+  std::string field, message;
+  EXPECT_TRUE(validate(s, field, message)) << message;
+  s.samples = 2;
+  EXPECT_FALSE(validate(s, field, message));
+  EXPECT_EQ(field, "samples");
+  EXPECT_NE(message.find("cpu"), std::string::npos) << message;
+  s.backend = Backend::automatic;
+  EXPECT_TRUE(validate(s, field, message)) << message;
+}
+
 }  // namespace
 }  // namespace arealight

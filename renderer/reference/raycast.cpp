@@ -1,0 +1,302 @@
+#include "renderer/reference/raycast.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "renderer/image/image.h"
+
+namespace arealight {
+
+namespace {
+
+// A texture as linear RGBA mips (2x2 box filter, as glGenerateMipmap), sampled trilinearly at a
+// level chosen from the pixel's footprint: the GPU's filtering, so the comparison measures
+// lighting rather than texture filtering.
+struct MipChain {
+  struct Level {
+    int w = 0, h = 0;
+    std::vector<glm::vec4> texels;
+  };
+  std::vector<Level> levels;
+  bool repeat = true;
+
+  explicit MipChain(const Texture& t) : repeat(t.repeat) {
+    const Image& im = t.image;
+    const std::vector<float> lin = linear_rgba(im, t.srgb);
+    Level base{im.width, im.height, std::vector<glm::vec4>(im.pixel_count())};
+    for (std::size_t i = 0; i < im.pixel_count(); ++i) {
+      base.texels[i] = {lin[i * 4], lin[i * 4 + 1], lin[i * 4 + 2], lin[i * 4 + 3]};
+    }
+    levels.push_back(std::move(base));
+    while (levels.back().w > 1 || levels.back().h > 1) {
+      const Level& up = levels.back();
+      Level next{std::max(1, up.w / 2), std::max(1, up.h / 2), {}};
+      next.texels.resize(std::size_t(next.w) * std::size_t(next.h));
+      for (int y = 0; y < next.h; ++y) {
+        for (int x = 0; x < next.w; ++x) {
+          glm::vec4 sum(0.0f);
+          for (int dy = 0; dy < 2; ++dy)
+            for (int dx = 0; dx < 2; ++dx)
+              sum += up.texels[std::size_t(std::min(2 * y + dy, up.h - 1)) * std::size_t(up.w) +
+                               std::size_t(std::min(2 * x + dx, up.w - 1))];
+          next.texels[std::size_t(y) * std::size_t(next.w) + std::size_t(x)] = 0.25f * sum;
+        }
+      }
+      levels.push_back(std::move(next));
+    }
+  }
+
+  glm::vec4 bilinear(int level, glm::vec2 uv) const {
+    const Level& l = levels[std::size_t(level)];
+    const float x = uv.x * float(l.w) - 0.5f, y = uv.y * float(l.h) - 0.5f;
+    const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+    const float fx = x - float(x0), fy = y - float(y0);
+    auto texel = [&](int tx, int ty) {
+      if (repeat) {
+        tx = ((tx % l.w) + l.w) % l.w;
+        ty = ((ty % l.h) + l.h) % l.h;
+      } else {
+        tx = std::clamp(tx, 0, l.w - 1);
+        ty = std::clamp(ty, 0, l.h - 1);
+      }
+      return l.texels[std::size_t(ty) * std::size_t(l.w) + std::size_t(tx)];
+    };
+    return (1 - fx) * (1 - fy) * texel(x0, y0) + fx * (1 - fy) * texel(x0 + 1, y0) +
+           (1 - fx) * fy * texel(x0, y0 + 1) + fx * fy * texel(x0 + 1, y0 + 1);
+  }
+
+  // duv: the larger change of uv across one pixel.
+  glm::vec4 sample(glm::vec2 uv, glm::vec2 duv_dx, glm::vec2 duv_dy) const {
+    const Level& l0 = levels[0];
+    const glm::vec2 size(float(l0.w), float(l0.h));
+    const float rho = std::max(glm::length(duv_dx * size), glm::length(duv_dy * size));
+    const float lod = std::clamp(std::log2(std::max(rho, 1e-8f)), 0.0f, float(levels.size() - 1));
+    const int lo = int(std::floor(lod));
+    const int hi = std::min(lo + 1, int(levels.size()) - 1);
+    const float f = lod - float(lo);
+    return (1.0f - f) * bilinear(lo, uv) + f * bilinear(hi, uv);
+  }
+};
+
+// Barycentrics (b1, b2) where a ray meets the plane of triangle (p0, p1, p2), for ray
+// differentials; false when the ray runs parallel to it.
+bool plane_barycentrics(glm::vec3 org, glm::vec3 dir, glm::vec3 p0, glm::vec3 p1, glm::vec3 p2,
+                        float& b1, float& b2) {
+  const glm::vec3 e1 = p1 - p0, e2 = p2 - p0;
+  const glm::vec3 pv = glm::cross(dir, e2);
+  const float det = glm::dot(e1, pv);
+  if (std::abs(det) < 1e-20f) return false;
+  const glm::vec3 tv = org - p0;
+  b1 = glm::dot(tv, pv) / det;
+  b2 = glm::dot(dir, glm::cross(tv, e1)) / det;
+  return true;
+}
+
+const Texture* texture_at(const Scene& s, int index) {
+  if (index < 0 || std::size_t(index) >= s.textures.size()) return nullptr;
+  return s.textures[std::size_t(index)].image.empty() ? nullptr : &s.textures[std::size_t(index)];
+}
+
+}  // namespace
+
+PixelRays::PixelRays(const CameraMatrices& cam, int w, int h)
+    : inverse_view_proj(glm::inverse(cam.view_proj)), width(w), height(h) {}
+
+void PixelRays::ray(float px, float py, glm::vec3& org, glm::vec3& dir) const {
+  const glm::vec2 ndc(px / float(width) * 2.0f - 1.0f, 1.0f - py / float(height) * 2.0f);
+  const glm::vec4 a = inverse_view_proj * glm::vec4(ndc, -1.0f, 1.0f);
+  const glm::vec4 b = inverse_view_proj * glm::vec4(ndc, 1.0f, 1.0f);
+  org = glm::vec3(a) / a.w;
+  dir = glm::normalize(glm::vec3(b) / b.w - org);
+}
+
+struct RayScene::Mips {
+  explicit Mips(const Texture& t) : chain(t) {}
+  MipChain chain;
+};
+
+RayScene::RayScene(const Scene& scene) {
+  device_ = rtcNewDevice(nullptr);
+  if (device_ == nullptr) throw std::runtime_error("Embree: rtcNewDevice failed");
+  sync(scene);
+}
+
+RayScene::~RayScene() {
+  if (scene_) rtcReleaseScene(scene_);
+  if (device_) rtcReleaseDevice(device_);
+}
+
+void RayScene::build_geometry(const Scene& scene) {
+  if (scene_) rtcReleaseScene(scene_);
+  scene_ = rtcNewScene(device_);
+  if (scene_ == nullptr) throw std::runtime_error("Embree: rtcNewScene failed");
+  const std::size_t tris = scene.triangle_count();
+  if (tris > 0) {
+    RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                               scene.vertices.data(), 0, sizeof(Vertex), scene.vertices.size());
+    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, scene.indices.data(),
+                               0, 3 * sizeof(std::uint32_t), tris);
+    rtcCommitGeometry(g);
+    rtcAttachGeometry(scene_, g);
+    rtcReleaseGeometry(g);
+  }
+  rtcCommitScene(scene_);
+  if (rtcGetDeviceError(device_) != RTC_ERROR_NONE)
+    throw std::runtime_error("Embree: building the scene failed");
+  // Triangle -> primitive, for materials.
+  prim_of_.assign(tris, -1);
+  for (std::size_t p = 0; p < scene.primitives.size(); ++p) {
+    const Primitive& pr = scene.primitives[p];
+    for (std::uint32_t t = pr.first_index / 3;
+         t < (pr.first_index + pr.index_count) / 3 && t < tris; ++t) {
+      prim_of_[t] = int(p);
+    }
+  }
+  const float scene_size = std::max(glm::length(scene.bounds.extent()), 1e-3f);
+  eps_ = 1e-4f * scene_size;
+  geometry_version_ = scene.geometry_version;
+  vertices_ = scene.vertices.data();
+  indices_ = scene.indices.data();
+  vertex_count_ = scene.vertices.size();
+  index_count_ = scene.indices.size();
+}
+
+void RayScene::sync(const Scene& scene) {
+  // The vertex and index buffers are shared with Embree, not copied: rebuilt when the geometry
+  // version changes or the arrays moved.
+  if (!scene_ || geometry_version_ != scene.geometry_version || vertices_ != scene.vertices.data() ||
+      indices_ != scene.indices.data() || vertex_count_ != scene.vertices.size() ||
+      index_count_ != scene.indices.size()) {
+    build_geometry(scene);
+  }
+  std::vector<bool> used(scene.textures.size(), false);
+  for (const Material& m : scene.materials) {
+    for (int t : {m.base_color_texture, m.metallic_roughness_texture, m.emissive_texture}) {
+      if (t >= 0 && std::size_t(t) < used.size()) used[std::size_t(t)] = true;
+    }
+  }
+  mips_.resize(scene.textures.size());
+  texture_versions_.resize(scene.textures.size(), 0);
+  for (std::size_t t = 0; t < scene.textures.size(); ++t) {
+    if (!used[t] || scene.textures[t].image.empty()) {
+      mips_[t].reset();
+      texture_versions_[t] = 0;
+    } else if (!mips_[t] || texture_versions_[t] != scene.textures[t].version) {
+      mips_[t] = std::make_unique<Mips>(scene.textures[t]);
+      texture_versions_[t] = scene.textures[t].version;
+    }
+  }
+}
+
+std::size_t RayScene::bytes() const {
+  std::size_t b = prim_of_.size() * sizeof(int);
+  for (const auto& m : mips_) {
+    if (!m) continue;
+    for (const auto& l : m->chain.levels) b += l.texels.size() * sizeof(glm::vec4);
+  }
+  return b;
+}
+
+bool RayScene::primary(const Scene& scene, const PixelRays& rays, float px, float py,
+                       SurfacePoint& out) const {
+  static const Material kDefault{};
+  glm::vec3 org, dir;
+  rays.ray(px, py, org, dir);
+  RTCIntersectContext ctx;
+  float tnear = 0.0f;
+  // Single-sided back faces are culled on the GPU: step through them here.
+  for (int tries = 0; tries < 8; ++tries) {
+    RTCRayHit rh{};
+    rh.ray.org_x = org.x;
+    rh.ray.org_y = org.y;
+    rh.ray.org_z = org.z;
+    rh.ray.dir_x = dir.x;
+    rh.ray.dir_y = dir.y;
+    rh.ray.dir_z = dir.z;
+    rh.ray.tnear = tnear;
+    rh.ray.tfar = std::numeric_limits<float>::infinity();
+    rh.ray.mask = 0xFFFFFFFFu;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rtcInitIntersectContext(&ctx);
+    rtcIntersect1(scene_, &ctx, &rh);
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+    const std::uint32_t tri = rh.hit.primID;
+    const int prim = prim_of_[tri];
+    const Material& m =
+        (prim >= 0 && scene.primitives[std::size_t(prim)].material >= 0 &&
+         std::size_t(scene.primitives[std::size_t(prim)].material) < scene.materials.size())
+            ? scene.materials[std::size_t(scene.primitives[std::size_t(prim)].material)]
+            : kDefault;
+    const Vertex& v0 = scene.vertices[scene.indices[3 * tri]];
+    const Vertex& v1 = scene.vertices[scene.indices[3 * tri + 1]];
+    const Vertex& v2 = scene.vertices[scene.indices[3 * tri + 2]];
+    const glm::vec3 geo = glm::cross(v1.position - v0.position, v2.position - v0.position);
+    const bool front = glm::dot(geo, dir) < 0.0f;
+    if (!front && !m.double_sided) {
+      tnear = rh.ray.tfar + eps_;
+      continue;
+    }
+    const float u = rh.hit.u, v = rh.hit.v;
+    out.position = org + rh.ray.tfar * dir;
+    glm::vec3 n = glm::normalize((1 - u - v) * v0.normal + u * v1.normal + v * v2.normal);
+    if (!front) n = -n;
+    out.normal = n;
+    const glm::vec2 uv = (1 - u - v) * v0.uv + u * v1.uv + v * v2.uv;
+    // Ray differentials: the uv of the neighbouring pixels' rays on this triangle's plane.
+    glm::vec2 duv_dx(0.0f), duv_dy(0.0f);
+    for (int axis = 0; axis < 2; ++axis) {
+      glm::vec3 o2, d2;
+      rays.ray(px + (axis == 0 ? 1.0f : 0.0f), py + (axis == 1 ? 1.0f : 0.0f), o2, d2);
+      float b1 = 0.0f, b2 = 0.0f;
+      if (plane_barycentrics(o2, d2, v0.position, v1.position, v2.position, b1, b2)) {
+        const glm::vec2 uv2 = (1 - b1 - b2) * v0.uv + b1 * v1.uv + b2 * v2.uv;
+        (axis == 0 ? duv_dx : duv_dy) = uv2 - uv;
+      }
+    }
+    auto sample = [&](int index) -> const MipChain* {
+      if (!texture_at(scene, index) || std::size_t(index) >= mips_.size() ||
+          !mips_[std::size_t(index)])
+        return nullptr;
+      return &mips_[std::size_t(index)]->chain;
+    };
+    glm::vec4 base = m.base_color_factor;
+    if (const MipChain* c = sample(m.base_color_texture)) base *= c->sample(uv, duv_dx, duv_dy);
+    float metallic = m.metallic, roughness = m.roughness;
+    if (const MipChain* c = sample(m.metallic_roughness_texture)) {
+      const glm::vec4 mr = c->sample(uv, duv_dx, duv_dy);
+      roughness *= mr.g;
+      metallic *= mr.b;
+    }
+    out.metallic = std::clamp(metallic, 0.0f, 1.0f);
+    out.roughness = std::clamp(roughness, 0.0f, 1.0f);
+    out.base_color = glm::vec3(base);
+    glm::vec3 emission = front ? m.emissive_factor * m.emissive_strength : glm::vec3(0.0f);
+    if (const MipChain* c = sample(m.emissive_texture))
+      emission *= glm::vec3(c->sample(uv, duv_dx, duv_dy));
+    out.emission = emission;
+    out.dielectric_f0 = m.dielectric_f0;
+    return true;
+  }
+  return false;
+}
+
+bool RayScene::occluded(glm::vec3 org, glm::vec3 dir, float tfar) const {
+  RTCRay r = shadow_ray(org, dir, tfar);
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  rtcOccluded1(scene_, &ctx, &r);
+  return r.tfar < 0.0f;
+}
+
+void RayScene::occluded(RTCRay* rays, unsigned count) const {
+  if (count == 0) return;
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+  rtcOccluded1M(scene_, &ctx, rays, count, sizeof(RTCRay));
+}
+
+}  // namespace arealight

@@ -1,0 +1,95 @@
+// Ray casting shared by the CPU reference and the CPU pipeline: the scene's triangles in Embree,
+// its textures as mip chains, the surface a primary ray meets (what the G-buffer holds for that
+// pixel) and shadow rays, one at a time or as a stream.
+#pragma once
+
+#include <embree3/rtcore.h>
+
+#include <cstdint>
+#include <glm/glm.hpp>
+#include <memory>
+#include <vector>
+
+#include "renderer/passes/gbuffer.h"
+#include "renderer/scene/scene.h"
+
+namespace arealight {
+
+// Rays through the pixels of a w x h image from `cam` (pixel (0, 0) is the top left corner).
+struct PixelRays {
+  PixelRays(const CameraMatrices& cam, int w, int h);
+  // The ray through image point (px, py), in pixels from the top left corner.
+  void ray(float px, float py, glm::vec3& org, glm::vec3& dir) const;
+  glm::mat4 inverse_view_proj;
+  int width, height;
+};
+
+// The G-buffer's values at one surface point.
+struct SurfacePoint {
+  glm::vec3 position{0.0f};
+  glm::vec3 normal{0.0f};  // unit, turned towards the viewer on double-sided back faces
+  glm::vec3 base_color{0.0f};
+  float metallic = 0.0f;
+  float roughness = 1.0f;
+  glm::vec3 emission{0.0f};  // one-sided, like the VPLs that stand for it
+  float dielectric_f0 = 0.04f;
+};
+
+class RayScene {
+ public:
+  // Builds the BVH and the textures' mips. Throws std::runtime_error if Embree fails.
+  explicit RayScene(const Scene& scene);
+  ~RayScene();
+  RayScene(const RayScene&) = delete;
+  RayScene& operator=(const RayScene&) = delete;
+
+  // Rebuilds what changed since the last build (geometry version, texture versions).
+  void sync(const Scene& scene);
+
+  // The first surface along pixel (px, py)'s ray that the GPU's rasteriser would draw (single-sided
+  // back faces are stepped through); texture filtering follows the footprint of one pixel. False:
+  // the ray leaves the scene.
+  bool primary(const Scene& scene, const PixelRays& rays, float px, float py,
+               SurfacePoint& out) const;
+
+  // True when something lies on the segment org + t dir, 0 < t < tfar (dir unit).
+  bool occluded(glm::vec3 org, glm::vec3 dir, float tfar) const;
+  // A stream of shadow rays (rtcOccluded1M): a ray whose tfar comes back negative is blocked.
+  void occluded(RTCRay* rays, unsigned count) const;
+
+  // A length small against the scene (offsets that stop a surface shadowing itself).
+  float epsilon() const { return eps_; }
+  std::size_t bytes() const;
+
+ private:
+  struct Mips;
+  void build_geometry(const Scene& scene);
+  RTCDevice device_ = nullptr;
+  RTCScene scene_ = nullptr;
+  std::vector<int> prim_of_;  // triangle -> primitive
+  std::vector<std::unique_ptr<Mips>> mips_;
+  std::vector<std::uint64_t> texture_versions_;
+  std::uint64_t geometry_version_ = 0;
+  // Embree reads the scene's own arrays: a scene whose arrays moved is rebuilt too.
+  const void* vertices_ = nullptr;
+  const void* indices_ = nullptr;
+  std::size_t vertex_count_ = 0, index_count_ = 0;
+  float eps_ = 1e-4f;
+};
+
+// A ray for rtcOccluded1M from org towards dir (unit), over (0, tfar).
+inline RTCRay shadow_ray(glm::vec3 org, glm::vec3 dir, float tfar) {
+  RTCRay r{};
+  r.org_x = org.x;
+  r.org_y = org.y;
+  r.org_z = org.z;
+  r.dir_x = dir.x;
+  r.dir_y = dir.y;
+  r.dir_z = dir.z;
+  r.tnear = 0.0f;
+  r.tfar = tfar;
+  r.mask = 0xFFFFFFFFu;
+  return r;
+}
+
+}  // namespace arealight

@@ -1,0 +1,231 @@
+// The CPU backend (renderer/cpu/): the hierarchy with primary rays and Embree shadow rays, against
+// the exact reference and the GL pipeline on the same frames; where it gathers; which backend
+// auto picks; that its cached scene copy follows edits.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "gl/gl_fixture.h"
+#include "renderer/cpu/cpu_pipeline.h"
+#include "renderer/image/image.h"
+#include "renderer/reference/raycast.h"
+#include "renderer/reference/reference.h"
+#include "renderer/scene/demo.h"
+#include "renderer/scene/gltf.h"
+
+namespace arealight {
+namespace {
+
+using testing::GlTest;
+
+class CpuBackendTest : public GlTest {};
+
+Scene cornell_box() {
+  Scene s;
+  const GltfResult r = load_gltf_file(
+      std::string(AREALIGHT_SHARED_SCENES) + "/cornell-box-original/CornellBox-Original.glb", s);
+  EXPECT_TRUE(r.ok) << r.error;
+  return s;
+}
+
+Camera first_camera(const Scene& s) {
+  return s.cameras.empty() ? frame_bounds(s.bounds) : s.cameras[0];
+}
+
+// PSNR of linear radiance over the lit surfaces: pixels whose emission view is black in `emission`
+// and in its 8-neighbourhood (at emitters' edges rasterisation and ray casting differ by a pixel of
+// bright emission, which would drown the lighting's error); peak: the reference's largest kept
+// value.
+double psnr_lit(const Image& test, const Image& ref, const Image& emission) {
+  const int w = ref.width, h = ref.height;
+  double se = 0.0, peak = 0.0;
+  std::size_t n = 0;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      bool near_emitter = false;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const glm::vec3 e =
+              testing::pixel(emission, std::clamp(x + dx, 0, w - 1), std::clamp(y + dy, 0, h - 1));
+          near_emitter = near_emitter || e.r + e.g + e.b > 0.0f;
+        }
+      if (near_emitter) continue;
+      const glm::vec3 a = testing::pixel(test, x, y), b = testing::pixel(ref, x, y);
+      for (int k = 0; k < 3; ++k) {
+        se += double(a[k] - b[k]) * double(a[k] - b[k]);
+        peak = std::max(peak, double(b[k]));
+      }
+      n += 3;
+    }
+  }
+  if (se <= 0.0) return std::numeric_limits<double>::infinity();
+  return 10.0 * std::log10(peak * peak / (se / double(n)));
+}
+
+// Texels drawn (not black) in a refinement view.
+std::vector<bool> marked_texels(const Image& view) {
+  std::vector<bool> m(view.pixel_count());
+  for (std::size_t i = 0; i < m.size(); ++i)
+    m[i] = view.rgba8[i * 4] + view.rgba8[i * 4 + 1] + view.rgba8[i * 4 + 2] > 0;
+  return m;
+}
+
+TEST_F(CpuBackendTest, AgreesWithTheExactReferenceAndTheGlPipeline) {
+  // Both scenes at 128^2, 256 VPLs, shadows on: the CPU hierarchy against the same VPLs with a
+  // shadow ray per pixel and VPL (its error is the hierarchy's and the clustered visibility's),
+  // and against the GL pipeline (voxel visibility) on the same frame.
+  for (const bool cornell : {true, false}) {
+    SCOPED_TRACE(cornell ? "cornell box" : "demo");
+    const Scene s = cornell ? cornell_box() : make_demo_scene();
+    const Camera cam = first_camera(s);
+    RenderSettings rs = testing::small_settings(128, 256);
+    rs.backend = Backend::cpu;
+    const Frame cpu = pipeline().render(s, cam, rs);
+    EXPECT_EQ(cpu.backend, Backend::cpu);
+    rs.view = View::emission;
+    const Image emission = render_cpu(s, cam, rs).image;
+    rs.view = View::final;
+    rs.backend = Backend::gl;
+    const Frame gl = pipeline().render(s, cam, rs);
+    EXPECT_EQ(gl.backend, Backend::gl);
+    const ReferenceImage exact = render_reference(s, cam, rs);
+    const double cpu_exact = psnr_lit(cpu.radiance, exact.radiance, emission);
+    const double gl_exact = psnr_lit(gl.radiance, exact.radiance, emission);
+    const double cpu_gl = psnr_lit(cpu.radiance, gl.radiance, emission);
+    // Measured: cornell 40.4 (gl 40.6), demo 36.6 (gl 36.5); cpu against gl 46.1, 44.1.
+    EXPECT_GE(cpu_exact, 34.0);
+    EXPECT_GE(cpu_exact, gl_exact - 1.0) << "the CPU backend loses no more than 1 dB to GL";
+    EXPECT_GE(cpu_gl, 40.0);
+    // Without shadows both backends compute the same sums on nearly the same G-buffer.
+    rs.visibility = Visibility::none;
+    const Frame gl_open = pipeline().render(s, cam, rs);
+    rs.backend = Backend::cpu;
+    const Frame cpu_open = pipeline().render(s, cam, rs);
+    EXPECT_GE(psnr_lit(cpu_open.radiance, gl_open.radiance, emission),
+              44.0);  // measured 48.5, 47.0
+  }
+}
+
+TEST_F(CpuBackendTest, GathersOnlyAtTheTexelsTheRefinementMarks) {
+  const Scene s = cornell_box();
+  const Camera cam = first_camera(s);
+  RenderSettings rs = testing::small_settings(128, 64);
+  rs.backend = Backend::cpu;
+  CpuFrameInfo info;
+  const Frame f = render_cpu(s, cam, rs, nullptr, 0, &info);
+  std::uint64_t marked = 0;
+  for (std::uint64_t m : info.marked) marked += m;
+  EXPECT_GT(marked, 0u);
+  // Covered texels among the marked ones get the gather; no other texel does.
+  EXPECT_LE(info.gathered, marked);
+  EXPECT_GE(info.gathered, marked * 95 / 100);
+  EXPECT_NEAR(f.stats.marked_fraction, double(marked) / (128.0 * 128.0), 1e-9);
+  EXPECT_LT(f.stats.marked_fraction, 0.3) << "the hierarchy gathers at a small share of the texels";
+  // The refinement view draws exactly the gathered texels.
+  rs.view = View::refinement;
+  CpuFrameInfo view_info;
+  const Image view = render_cpu(s, cam, rs, nullptr, 0, &view_info).image;
+  std::uint64_t drawn = 0;
+  for (bool m : marked_texels(view)) drawn += m;
+  EXPECT_EQ(drawn, view_info.gathered);
+  // Visibility: a cluster's ray per facing cluster and gathered texel, plus the refinement's rays.
+  EXPECT_GT(info.shadow_rays, 0u);
+  EXPECT_LE(info.shadow_rays, info.gathered * std::uint64_t(f.stats.vpl_count) + 128u * 128u * 32u);
+  // Full resolution gathers at every pixel.
+  rs.view = View::final;
+  rs.mode = RenderMode::full;
+  CpuFrameInfo full;
+  render_cpu(s, cam, rs, nullptr, 0, &full);
+  ASSERT_EQ(full.marked.size(), 1u);
+  EXPECT_EQ(full.marked[0], 128u * 128u);
+  EXPECT_GT(full.gathered, info.gathered * 3);
+}
+
+TEST_F(CpuBackendTest, MarksTheTexelsTheGlRefinementMarks) {
+  // The same discontinuities and refinement on both backends: the marked texels of the flattened
+  // buffer agree but for a G-buffer pixel here and there (rasterised against ray cast edges, and
+  // visibility marks from voxels against rays).
+  const Scene s = make_demo_scene();
+  const Camera cam = first_camera(s);
+  RenderSettings rs = testing::small_settings(128, 64);
+  rs.view = View::refinement;
+  const Image gl = pipeline().render(s, cam, rs).image;
+  rs.backend = Backend::cpu;
+  const Image cpu = pipeline().render(s, cam, rs).image;
+  ASSERT_EQ(gl.width, cpu.width);
+  ASSERT_EQ(gl.height, cpu.height);
+  const std::vector<bool> a = marked_texels(gl), b = marked_texels(cpu);
+  std::size_t both = 0, either = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    both += a[i] && b[i];
+    either += a[i] || b[i];
+  }
+  ASSERT_GT(either, 0u);
+  EXPECT_GE(double(both) / double(either), 0.93);  // measured 0.97
+}
+
+TEST_F(CpuBackendTest, AutoPicksTheCpuOnSoftwareGl) {
+  // docs/benchmarks.md measured the CPU backend faster and as close to the exact reference as
+  // llvmpipe on the same frames: auto picks it on a software context, and GL on a GPU.
+  ASSERT_TRUE(context().info().software) << "these tests run on llvmpipe";
+  const Scene s = make_demo_scene();
+  RenderSettings rs;
+  rs.width = rs.height = 64;
+  rs.vpls = 16;
+  ASSERT_EQ(rs.backend, Backend::automatic) << "auto is the default";
+  const Frame f = pipeline().render(s, first_camera(s), rs);
+  EXPECT_EQ(f.backend, Backend::cpu);
+  bool voxelized = false, gathered = false;
+  for (const StageTiming& t : f.timings) {
+    voxelized = voxelized || t.name == "voxelize";
+    gathered = gathered || t.name == "gather";
+  }
+  EXPECT_FALSE(voxelized) << "the CPU backend sees occluders through rays, not voxels";
+  EXPECT_TRUE(gathered);
+  rs.backend = Backend::gl;
+  EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::gl);
+  // Anti-aliasing samples are the GL pipeline's: auto keeps them there.
+  rs.backend = Backend::automatic;
+  rs.samples = 2;
+  EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::gl);
+}
+
+TEST_F(CpuBackendTest, CachedSceneFollowsTextureAndGeometryEdits) {
+  Scene s = make_demo_scene();
+  const Camera cam = first_camera(s);
+  RenderSettings rs = testing::small_settings(64, 64);
+  rs.backend = Backend::cpu;
+  std::shared_ptr<RayScene> cache;
+  const Frame before = render_cpu(s, cam, rs, &cache);
+  ASSERT_TRUE(cache);
+  auto same = [](const Image& a, const Image& b) { return a.rgba32f == b.rgba32f; };
+  EXPECT_TRUE(same(render_cpu(s, cam, rs, &cache).radiance, before.radiance))
+      << "a frame is deterministic";
+  // Every texture (the screen's light texture among them) turned red: its mips and VPLs follow.
+  for (Texture& t : s.textures) {
+    for (std::size_t i = 0; i < t.image.pixel_count(); ++i) {
+      if (t.image.is_float()) {
+        t.image.rgba32f[i * 4 + 1] = t.image.rgba32f[i * 4 + 2] = 0.0f;
+      } else {
+        t.image.rgba8[i * 4 + 1] = t.image.rgba8[i * 4 + 2] = 0;
+      }
+    }
+    ++t.version;
+  }
+  const Frame red = render_cpu(s, cam, rs, &cache);
+  EXPECT_FALSE(same(red.radiance, before.radiance));
+  EXPECT_TRUE(same(red.radiance, render_cpu(s, cam, rs).radiance))
+      << "the cache matches a fresh copy";
+  // Geometry: every vertex lifted; the rebuilt BVH sees it.
+  for (Vertex& v : s.vertices) v.position.y += 0.2f;
+  s.finalize();
+  ++s.geometry_version;
+  const Frame lifted = render_cpu(s, cam, rs, &cache);
+  EXPECT_FALSE(same(lifted.radiance, red.radiance));
+  EXPECT_TRUE(same(lifted.radiance, render_cpu(s, cam, rs).radiance))
+      << "the cache matches a fresh copy";
+}
+
+}  // namespace
+}  // namespace arealight
