@@ -116,7 +116,9 @@ bool parse(const std::string& s, Backend& out) { return value_of(kBackends, s, o
 
 Backend resolve_backend(const RenderSettings& s, bool software_gl) {
   if (s.backend != Backend::automatic) return s.backend;
-  return software_gl && s.samples == 1 ? Backend::cpu : Backend::gl;
+  // docs/benchmarks.md: on llvmpipe the CPU backend is 2.7-5x faster with shadows and as fast or
+  // up to 12% slower without (where its G-buffer of primary rays is what is left to pay).
+  return software_gl && s.samples == 1 && s.visibility == Visibility::voxel ? Backend::cpu : Backend::gl;
 }
 
 }  // namespace arealight

@@ -24,7 +24,7 @@ enum class VoxelSpace { frustum, world };
 enum class March { jitter, dda };
 // Where the frame is rendered: gl, the GL pipeline (GPU, or llvmpipe without one); cpu, the same
 // hierarchy on the CPU (G-buffer by primary rays, gather with Embree shadow rays at the marked
-// texels: renderer/cpu/); automatic ("auto"), cpu where the GL context is software, else gl.
+// texels: renderer/cpu/); automatic ("auto"): see resolve_backend.
 enum class Backend { automatic, gl, cpu };
 
 struct RenderSettings {
@@ -64,14 +64,14 @@ struct RenderSettings {
   // costs about a frame without voxelization; docs/validation.md measured the default.
   int samples = 1;
   View view = View::final;
-  // auto: the CPU pipeline on software GL (docs/benchmarks.md measured it faster and closer to
-  // Cycles than llvmpipe there), the GL pipeline on a GPU.
+  // auto: the CPU pipeline on software GL for frames with shadows (docs/benchmarks.md measured it
+  // faster and closer to Cycles than llvmpipe there), the GL pipeline otherwise and on a GPU.
   Backend backend = Backend::automatic;
 };
 
 // The backend a frame with settings `s` runs on: s.backend itself, or for auto the one that wins on
-// this context (`software_gl`: llvmpipe or another software rasteriser). The CPU pipeline renders
-// one sample per pixel: auto with anti-aliasing samples stays on GL.
+// this context (`software_gl`: llvmpipe or another software rasteriser): cpu for frames with
+// shadows and one sample per pixel (the CPU pipeline renders one), else gl.
 Backend resolve_backend(const RenderSettings& s, bool software_gl);
 
 namespace limits {

@@ -188,7 +188,7 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
   // leaves the receiver along its normal by a pixel, plus an eighth of a coarse texel's footprint
   // (its position is the mean of its pixels', off a curved surface by about the footprint x the
   // normal spread / 8), and stops short of the light. The whole footprint, tried first, lifted
-  // rays over nearby occluders: 1.7 dB lost on tv_room, 0.5 on the Cornell box against Cycles.
+  // rays over nearby occluders: 1.5 dB lost on tv_room, 0.5 on the Cornell box against Cycles.
   auto shadow_ray_to = [&](glm::vec3 x, glm::vec3 n, float depth, int level, glm::vec3 target) {
     const float off = eps + pixel_per_depth * depth * (1.0f + 0.125f * float(1 << level));
     const glm::vec3 o = x + n * off;

@@ -245,9 +245,13 @@ bool RayScene::primary(const Scene& scene, const PixelRays& rays, float px, floa
     if (!front) n = -n;
     out.normal = n;
     const glm::vec2 uv = (1 - u - v) * v0.uv + u * v1.uv + v * v2.uv;
-    // Ray differentials: the uv of the neighbouring pixels' rays on this triangle's plane.
+    // Ray differentials: the uv of the neighbouring pixels' rays on this triangle's plane (only
+    // where a texture is read: two more rays' worth of work per pixel).
+    const bool textured = texture_at(scene, m.base_color_texture) ||
+                          texture_at(scene, m.metallic_roughness_texture) ||
+                          texture_at(scene, m.emissive_texture);
     glm::vec2 duv_dx(0.0f), duv_dy(0.0f);
-    for (int axis = 0; axis < 2; ++axis) {
+    for (int axis = 0; axis < (textured ? 2 : 0); ++axis) {
       glm::vec3 o2, d2;
       rays.ray(px + (axis == 0 ? 1.0f : 0.0f), py + (axis == 1 ? 1.0f : 0.0f), o2, d2);
       float b1 = 0.0f, b2 = 0.0f;

@@ -57,7 +57,8 @@ render options:
                          one test towards the block's centre; 0 tests every VPL
   --samples N            anti-aliasing: samples per pixel at sub-pixel offsets (default 1)
   --backend auto|gl|cpu  gl: the GL pipeline; cpu: the same hierarchy on the CPU with Embree shadow
-                         rays (one sample per pixel); auto (default): cpu on software GL, else gl
+                         rays (one sample per pixel); auto (default): cpu on software GL with
+                         voxel visibility and one sample, else gl
   --view final|albedo|normal|depth|emission|irradiance|visibility|levels|refinement|discontinuities
   --reference exact|converged
                          the CPU reference instead of the GPU: the same VPLs with exact

@@ -166,7 +166,7 @@ TEST_F(CpuBackendTest, MarksTheTexelsTheGlRefinementMarks) {
 }
 
 TEST_F(CpuBackendTest, AutoPicksTheCpuOnSoftwareGl) {
-  // docs/benchmarks.md measured the CPU backend faster and as close to the exact reference as
+  // docs/benchmarks.md measured the CPU backend faster with shadows and closer to Cycles than
   // llvmpipe on the same frames: auto picks it on a software context, and GL on a GPU.
   ASSERT_TRUE(context().info().software) << "these tests run on llvmpipe";
   const Scene s = make_demo_scene();
@@ -185,9 +185,13 @@ TEST_F(CpuBackendTest, AutoPicksTheCpuOnSoftwareGl) {
   EXPECT_TRUE(gathered);
   rs.backend = Backend::gl;
   EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::gl);
-  // Anti-aliasing samples are the GL pipeline's: auto keeps them there.
+  // Anti-aliasing samples are the GL pipeline's, and without shadows llvmpipe is as fast: auto
+  // keeps those frames on GL.
   rs.backend = Backend::automatic;
   rs.samples = 2;
+  EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::gl);
+  rs.samples = 1;
+  rs.visibility = Visibility::none;
   EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::gl);
 }
 

@@ -105,6 +105,9 @@ TEST(Settings, BackendNamesAndTheAutoRule) {
   s.samples = 4;
   EXPECT_EQ(resolve_backend(s, true), Backend::gl) << "anti-aliasing is the GL pipeline's";
   s.samples = 1;
+  s.visibility = Visibility::none;
+  EXPECT_EQ(resolve_backend(s, true), Backend::gl) << "without shadows llvmpipe is as fast";
+  s.visibility = Visibility::voxel;
   s.backend = Backend::gl;
   EXPECT_EQ(resolve_backend(s, true), Backend::gl);
   s.backend = Backend::cpu;
