@@ -111,6 +111,15 @@ struct Texel {
   int level, x, y;
 };
 
+// The frame's planes, kept from frame to frame on the thread that renders: fresh allocations of
+// this size (tens of MB at 512^2) are page-faulted in every frame, which cost as much as the gather.
+struct Workspace {
+  std::vector<GLevel> gb;
+  std::vector<DLevel> pyr;
+  std::vector<Plane> irr, spec, up_irr, up_spec;
+  std::vector<Texel> texels;
+};
+
 glm::vec3 rgb(const glm::vec4& v) { return glm::vec3(v); }
 
 }  // namespace
@@ -151,7 +160,9 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
   // offset that stops a texel shadowing itself.
   const float pixel_per_depth = 2.0f * std::tan(glm::radians(camera.yfov_deg) * 0.5f) / float(h);
 
-  std::vector<GLevel> gb(static_cast<std::size_t>(levels));
+  thread_local Workspace ws;
+  std::vector<GLevel>& gb = ws.gb;
+  gb.resize(static_cast<std::size_t>(levels));
   {
     Timer t{timings, "gbuffer"};
     const PixelRays rays(cam, w, h);
@@ -197,8 +208,10 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
     return shadow_ray(o, d / std::max(reach, 1e-12f), reach * (1.0f - 1e-4f) - 2.0f * eps);
   };
 
-  std::vector<DLevel> pyr(static_cast<std::size_t>(levels));
-  std::vector<Texel> texels;  // the marked texels, every level in one list
+  std::vector<DLevel>& pyr = ws.pyr;
+  pyr.resize(static_cast<std::size_t>(levels));
+  std::vector<Texel>& texels = ws.texels;  // the marked texels, every level in one list
+  texels.clear();
   std::vector<std::uint64_t> marked(std::size_t(levels), 0);
   if (multires) {
     {
@@ -355,7 +368,10 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
 
   // Gathered lighting per level: irradiance (alpha 1 where gathered) and specular (alpha: the
   // unshadowed irradiance's luminance, for the visibility view).
-  std::vector<Plane> irr(static_cast<std::size_t>(levels)), spec(static_cast<std::size_t>(levels));
+  std::vector<Plane>& irr = ws.irr;
+  std::vector<Plane>& spec = ws.spec;
+  irr.resize(static_cast<std::size_t>(levels));
+  spec.resize(static_cast<std::size_t>(levels));
   for (int L = 0; L < levels; ++L) {
     const int lw = std::max(1, w >> L), lh = std::max(1, h >> L);
     irr[std::size_t(L)].resize(lw, lh);
@@ -441,8 +457,10 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
   }
 
   // Upsampling (shaders/upsample.frag), coarsest to finest.
-  std::vector<Plane> up_irr(static_cast<std::size_t>(levels)),
-      up_spec(static_cast<std::size_t>(levels));
+  std::vector<Plane>& up_irr = ws.up_irr;
+  std::vector<Plane>& up_spec = ws.up_spec;
+  up_irr.resize(static_cast<std::size_t>(levels));
+  up_spec.resize(static_cast<std::size_t>(levels));
   if (multires) {
     Timer t{timings, "upsample"};
     for (int L = levels - 1; L >= 0; --L) {

@@ -17,6 +17,9 @@ void DiscontinuityPyramid::resize(int w, int h, int n) {
   height = h;
   levels = n;
   marks = gl::make_texture_2d(GL_RGBA8, w, h, n);
+  // The visibility bits follow the size too (kept only while the size and level stay).
+  visibility_bits = gl::Texture();
+  visibility_level = -1;
   normal_min = gl::make_texture_2d(GL_RGBA16F, w, h, n);
   normal_max = gl::make_texture_2d(GL_RGBA16F, w, h, n);
   for (GLuint t : {marks.id(), normal_min.id(), normal_max.id()}) {

@@ -118,6 +118,24 @@ TEST_F(MultiresTest, PixelsAlongADepthEdgeUseLevelZero) {
   EXPECT_GE(levels[64 * 128 + 100], 2);
 }
 
+TEST_F(MultiresTest, AFrameOfAnotherSizeDoesNotChangeTheNextRefinement) {
+  // The pipeline keeps its targets between frames: a smaller frame before must leave the next
+  // frame's refinement (its visibility marks included) as a fresh pipeline makes it.
+  const Scene s = make_demo_scene();
+  RenderSettings rs = testing::small_settings(256, 64);
+  rs.view = View::refinement;
+  Pipeline fresh(context());
+  const Image expected = fresh.render(s, s.cameras[0], rs).image;
+  RenderSettings small = rs;
+  small.width = small.height = 128;  // the smallest size with a visibility level (3 of 0..3)
+  pipeline().render(s, s.cameras[0], small);
+  const Image after = pipeline().render(s, s.cameras[0], rs).image;
+  ASSERT_EQ(after.rgba8.size(), expected.rgba8.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < after.rgba8.size(); ++i) differ += after.rgba8[i] != expected.rgba8[i];
+  EXPECT_EQ(differ, 0u);
+}
+
 TEST_F(MultiresTest, DebugViewsAreProducedAndDifferFromTheFinalImage) {
   const Scene s = make_demo_scene();
   RenderSettings rs = testing::small_settings(128, 64);
