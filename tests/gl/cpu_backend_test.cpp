@@ -185,8 +185,8 @@ TEST_F(CpuBackendTest, AutoPicksTheCpuOnSoftwareGl) {
   EXPECT_TRUE(gathered);
   rs.backend = Backend::gl;
   EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::gl);
-  // Anti-aliasing samples are the GL pipeline's, and without shadows llvmpipe is as fast: auto
-  // keeps those frames on GL.
+  // Anti-aliasing samples are the GL pipeline's, and without shadows neither backend wins clearly:
+  // auto keeps those frames on GL.
   rs.backend = Backend::automatic;
   rs.samples = 2;
   EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::gl);

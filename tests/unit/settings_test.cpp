@@ -106,7 +106,7 @@ TEST(Settings, BackendNamesAndTheAutoRule) {
   EXPECT_EQ(resolve_backend(s, true), Backend::gl) << "anti-aliasing is the GL pipeline's";
   s.samples = 1;
   s.visibility = Visibility::none;
-  EXPECT_EQ(resolve_backend(s, true), Backend::gl) << "without shadows llvmpipe is as fast";
+  EXPECT_EQ(resolve_backend(s, true), Backend::gl) << "without shadows neither wins clearly";
   s.visibility = Visibility::voxel;
   s.backend = Backend::gl;
   EXPECT_EQ(resolve_backend(s, true), Backend::gl);
