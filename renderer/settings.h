@@ -22,6 +22,10 @@ enum class View {
 enum class Visibility { none, voxel };
 enum class VoxelSpace { frustum, world };
 enum class March { jitter, dda };
+// Where the frame is rendered: gl, the GL pipeline (GPU, or llvmpipe without one); cpu, the same
+// hierarchy on the CPU (G-buffer by primary rays, gather with Embree shadow rays at the marked
+// texels: renderer/cpu/); automatic ("auto"): see resolve_backend.
+enum class Backend { automatic, gl, cpu };
 
 struct RenderSettings {
   int width = 512;
@@ -61,7 +65,15 @@ struct RenderSettings {
   // costs about a frame without voxelization; docs/validation.md measured the default.
   int samples = 1;
   View view = View::final;
+  // auto: the CPU pipeline on software GL for frames with shadows (docs/benchmarks.md measured it
+  // faster and closer to Cycles than llvmpipe there), the GL pipeline otherwise and on a GPU.
+  Backend backend = Backend::automatic;
 };
+
+// The backend a frame with settings `s` runs on: s.backend itself, or for auto the one that wins on
+// this context (`software_gl`: llvmpipe or another software rasteriser): cpu for frames with
+// shadows and one sample per pixel (the CPU pipeline renders one), else gl.
+Backend resolve_backend(const RenderSettings& s, bool software_gl);
 
 namespace limits {
 inline constexpr int kMaxVpls = 4096;
@@ -83,10 +95,12 @@ const char* to_string(View v);
 const char* to_string(Visibility v);
 const char* to_string(VoxelSpace v);
 const char* to_string(March m);
+const char* to_string(Backend b);
 bool parse(const std::string& s, RenderMode& out);
 bool parse(const std::string& s, View& out);
 bool parse(const std::string& s, Visibility& out);
 bool parse(const std::string& s, VoxelSpace& out);
 bool parse(const std::string& s, March& out);
+bool parse(const std::string& s, Backend& out);
 
 }  // namespace arealight

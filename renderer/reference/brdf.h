@@ -24,7 +24,9 @@ inline float smith_visibility(float n_dot_v, float n_dot_l, float alpha) {
 }
 
 inline glm::vec3 fresnel_schlick(glm::vec3 f0, float v_dot_h) {
-  return f0 + (glm::vec3(1.0f) - f0) * std::pow(1.0f - std::clamp(v_dot_h, 0.0f, 1.0f), 5.0f);
+  // x^5 by multiplication: std::pow is a libm call per VPL in the CPU gather's inner loop.
+  const float x = 1.0f - std::clamp(v_dot_h, 0.0f, 1.0f), x2 = x * x;
+  return f0 + (glm::vec3(1.0f) - f0) * (x2 * x2 * x);
 }
 
 inline glm::vec3 specular_brdf(glm::vec3 n, glm::vec3 v, glm::vec3 l, float roughness, glm::vec3 f0) {
@@ -40,6 +42,8 @@ inline glm::vec3 specular_brdf(glm::vec3 n, glm::vec3 v, glm::vec3 l, float roug
 inline glm::vec3 specular_f0(glm::vec3 base_color, float metallic, float dielectric_f0) {
   return glm::mix(glm::vec3(dielectric_f0), base_color, metallic);
 }
+
+inline float luminance(glm::vec3 c) { return 0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b; }
 
 // Tone mapping of shaders/tonemap.glsl.
 inline glm::vec3 tonemap_aces(glm::vec3 x) {
