@@ -15,6 +15,9 @@ if(AREALIGHT_DAEMON_SOURCES)
   # Light videos are decoded by libavformat/libavcodec from memory (renderer/image has no video).
   pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil libswscale)
   target_link_libraries(arealight_daemon PRIVATE PkgConfig::OIIO PkgConfig::LIBAV)
+  # Scene owners are the SHA-256 of their --tokens token (libcrypto, from libssl-dev).
+  pkg_check_modules(CRYPTO REQUIRED IMPORTED_TARGET libcrypto)
+  target_link_libraries(arealight_daemon PRIVATE PkgConfig::CRYPTO)
   target_compile_definitions(arealight_daemon PUBLIC AREALIGHT_PROTO_DIR="${PROJECT_SOURCE_DIR}/proto"
                              AREALIGHT_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/daemon/main.cpp)

@@ -2,6 +2,9 @@
 
 #include <httplib.h>
 
+#include <openssl/evp.h>
+#include <unistd.h>
+
 #include <cstdio>
 #include <ctime>
 #include <iostream>
@@ -47,6 +50,20 @@ bool equal_constant_time(const std::string& a, const std::string& b) {
   for (std::size_t i = 0; i < a.size(); ++i)
     diff |= std::uint8_t(a[i] ^ b[i % (b.size() ? b.size() : 1)]);
   return diff == 0;
+}
+
+// SHA-256 of a --tokens token, in hex: who owns a scene, in memory and on disk.
+std::string token_id(const std::string& token) {
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int n = 0;
+  EVP_Digest(token.data(), token.size(), digest, &n, EVP_sha256(), nullptr);
+  static const char* kHex = "0123456789abcdef";
+  std::string out;
+  for (unsigned int i = 0; i < n; ++i) {
+    out += kHex[digest[i] >> 4];
+    out += kHex[digest[i] & 15];
+  }
+  return out;
 }
 
 std::string utc_now() {
@@ -146,6 +163,7 @@ Daemon::Daemon(Options options)
       store_(options_.max_scenes_mb << 20),
       started_(Clock::now()) {
   queue_.on_upload = [this](SceneEntry& e) { store_.enforce_budget(e.id); };
+  for (const std::string& t : options_.tokens) token_ids_.push_back(token_id(t));
 }
 
 Daemon::~Daemon() {
@@ -158,6 +176,15 @@ double Daemon::uptime_s() const {
 }
 
 int Daemon::start(std::string& error) {
+  if (!options_.store.empty()) {
+    disk_ = std::make_unique<DiskStore>(options_.store);
+    if (!disk_->open(error)) return -1;
+    store_.attach(disk_.get(), [this](const StoredMeta& m) { return load_stored(m); });
+  }
+  if (options_.replica.empty()) {
+    char name[256] = {};
+    if (gethostname(name, sizeof name - 1) == 0) options_.replica = name;
+  }
   queue_.start();
   bool replaced = false;
   store_.put("demo", make_demo_scene(), replaced);
@@ -212,9 +239,11 @@ bool Daemon::authorized(const httplib::Request& req) const {
     return false;
   }
   if (!options_.token.empty() && equal_constant_time(given, options_.token)) return true;
-  for (const std::string& t : options_.tokens) {
-    if (equal_constant_time(given, t)) {
-      SceneStore::set_principal(t);  // this worker serves that client until the next request
+  for (std::size_t i = 0; i < options_.tokens.size(); ++i) {
+    if (equal_constant_time(given, options_.tokens[i])) {
+      // This worker serves that client until the next request. Its scenes are owned by the
+      // token's digest, so the store on disk names no token.
+      SceneStore::set_principal(token_ids_[i]);
       return true;
     }
   }
@@ -250,6 +279,8 @@ void Daemon::install_routes() {
     tl_route = nullptr;
     SceneStore::set_principal("");
     add_cors_headers(req, res);
+    // Which replica answered, behind a balancer (the store makes any of them able to).
+    if (!options_.replica.empty()) res.set_header("X-Arealight-Replica", options_.replica);
     if (req.method == "OPTIONS" && !options_.cors.empty()) {
       res.status = 204;
       res.set_header("Access-Control-Allow-Methods", "GET, POST, PUT, DELETE, OPTIONS");

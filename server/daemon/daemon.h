@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "server/daemon/api.h"
+#include "server/daemon/disk_store.h"
 #include "server/daemon/metrics.h"
 #include "server/daemon/options.h"
 #include "server/daemon/render_queue.h"
@@ -91,6 +93,31 @@ class Daemon {
   void add_cors_headers(const httplib::Request& req, httplib::Response& res) const;
   std::shared_ptr<SceneEntry> store_scene(const std::string& id, const httplib::Request& req,
                                           bool& replaced);
+  // A scene from an upload (a request's, or one kept in --store); not yet in the store.
+  std::shared_ptr<SceneEntry> import_upload(const std::string& id, const Upload& upload);
+  // --store: the upload and its edits replayed in order.
+  std::shared_ptr<SceneEntry> load_stored(const StoredMeta& meta);
+  // Records an edit made to `e` (its `mu` held): a new ETag, and with --store the edit on disk.
+  void persist_op(const std::shared_ptr<SceneEntry>& e, StoredOp op, const std::string& content,
+                  const std::optional<std::string>& if_match);
+  // A POST .../lights body, checked and decoded; then added to a scene (its `mu` held).
+  struct LightSpec {
+    std::optional<std::string> name;
+    glm::vec3 position{0.0f}, normal{0.0f, -1.0f, 0.0f}, up{0.0f, 0.0f, -1.0f}, color{1.0f};
+    glm::vec2 size{1.0f};
+    double strength = 1.0;
+    std::optional<Image> texture;
+  };
+  LightSpec parse_light(const json& body) const;
+  std::size_t add_parsed_light(SceneEntry& e, LightSpec light);
+  // A light texture body decoded (an image, or a video's frames); then set on light `index`.
+  struct LightTexture {
+    std::optional<Image> image;
+    VideoTexture video;
+  };
+  LightTexture decode_light_texture(const SceneEntry& e, const std::string& type,
+                                    const std::string& body) const;
+  void install_light_texture(SceneEntry& e, std::size_t index, LightTexture texture);
   // Queues one frame. Throws ApiError 429 (queue full, unless `blocking`: then waits for room),
   // 503 (stopping, no GL). Null when `fd`'s client went away while waiting for room.
   std::shared_ptr<RenderJob> submit_frame(const std::shared_ptr<SceneEntry>& entry,
@@ -106,6 +133,8 @@ class Daemon {
   std::unique_ptr<GuardedServer> server_;
   RenderQueue queue_;
   SceneStore store_;
+  std::unique_ptr<DiskStore> disk_;  // --store DIR
+  std::vector<std::string> token_ids_;  // SHA-256 of each --tokens token: the scene owners
   Metrics metrics_;
   std::atomic<bool> stopping_{false};
   std::atomic<int> open_streams_{0};

@@ -53,26 +53,120 @@ std::string usage() {
          "  --cors ORIGIN...      allow these browser origins (\"*\" for any)\n"
          "  --quiet               no per-request log lines\n"
          "  --web DIR             the viewer's static files, served at / (default: web/ of the "
-         "source tree)\n";
+         "source tree)\n"
+         "  --store DIR           keep every scene, light texture and video on disk (atomic\n"
+         "                        writes), loaded on first use; replicas may share DIR\n"
+         "  --replica NAME        named in the X-Arealight-Replica header (default: host name)\n"
+         "Every option may come from the environment instead: AREALIGHT_ and its name in capitals\n"
+         "with _ for - (AREALIGHT_PORT=8080, AREALIGHT_STORE=/var/lib/arealight, AREALIGHT_QUIET=1;\n"
+         "lists split on blanks or commas). A flag wins over its variable.\n";
+}
+
+namespace {
+
+// Options that take a value, a list, or nothing: the environment variables read for them.
+const char* const kValueOptions[] = {
+    "--host",          "--port",         "--gpu",          "--max-upload-mb", "--max-pixels",
+    "--max-vpls",      "--max-scenes-mb", "--queue",       "--threads",       "--max-frame-cost",
+    "--max-paths",     "--max-sessions", "--max-streams",  "--max-client-streams",
+    "--request-timeout", "--max-header-kb", "--token",     "--token-file",    "--tokens",
+    "--web",           "--store",        "--replica"};
+const char* const kListOptions[] = {"--allow-host", "--cors"};
+const char* const kSwitches[] = {"--insecure", "--quiet"};
+
+bool parse_args(const std::vector<std::string>& args, const std::vector<std::string>& names,
+                Options& out, std::string& error, bool& help);
+
+}  // namespace
+
+std::string env_name(const std::string& option) {
+  std::string name = "AREALIGHT_";
+  for (char c : option.substr(2)) name += c == '-' ? '_' : char(std::toupper((unsigned char)c));
+  return name;
 }
 
 bool parse_options(int argc, char** argv, Options& out, std::string& error, bool& help) {
-  help = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto value = [&](std::string& v) {
-      if (i + 1 >= argc) {
-        error = arg + " needs a value";
+  // The environment first, as if its options came before argv's; each named by its variable.
+  std::vector<std::string> args, names;
+  auto env = [](const char* option) -> const char* {
+    const char* v = std::getenv(env_name(option).c_str());
+    return v && *v ? v : nullptr;
+  };
+  for (const char* o : kValueOptions) {
+    if (const char* v = env(o)) {
+      args.insert(args.end(), {o, v});
+      names.insert(names.end(), {env_name(o), env_name(o)});
+    }
+  }
+  for (const char* o : kListOptions) {
+    if (const char* v = env(o)) {
+      args.emplace_back(o);
+      names.push_back(env_name(o));
+      std::string item;
+      for (const char* c = v;; ++c) {
+        if (*c == '\0' || *c == ',' || *c == ' ' || *c == '\t') {
+          if (!item.empty()) {
+            args.push_back(item);
+            names.push_back(env_name(o));
+          }
+          item.clear();
+          if (*c == '\0') break;
+        } else {
+          item += *c;
+        }
+      }
+    }
+  }
+  for (const char* o : kSwitches) {
+    if (const char* v = env(o)) {
+      const std::string s = v;
+      if (s == "1" || s == "true" || s == "yes") {
+        args.emplace_back(o);
+        names.push_back(env_name(o));
+      } else if (!(s == "0" || s == "false" || s == "no")) {
+        error = env_name(o) + ": '" + s + "' is not 1/true/yes or 0/false/no";
         return false;
       }
-      v = argv[++i];
+    }
+  }
+  for (int i = 1; i < argc; ++i) {
+    args.emplace_back(argv[i]);
+    names.emplace_back(argv[i]);
+  }
+  return parse_args(args, names, out, error, help);
+}
+
+namespace {
+
+bool parse_args(const std::vector<std::string>& args, const std::vector<std::string>& names,
+                Options& out, std::string& error, bool& help) {
+  help = false;
+  const int argc = int(args.size());
+  // A list given on the command line replaces the environment's.
+  std::vector<std::string> lists_seen;
+  for (int i = 0; i < argc; ++i) {
+    const std::string& arg = args[std::size_t(i)];
+    const std::string& shown = names[std::size_t(i)];
+
+    auto value = [&](std::string& v) {
+      if (i + 1 >= argc) {
+        error = shown + " needs a value";
+        return false;
+      }
+      v = args[std::size_t(++i)];
       return true;
     };
     std::string v;
     // Every following argument that is not an option goes into `list`, which must get one.
     auto rest = [&](std::vector<std::string>& list, const char* what) {
-      while (i + 1 < argc && std::strncmp(argv[i + 1], "--", 2) != 0) list.emplace_back(argv[++i]);
-      if (list.empty()) error = arg + " needs at least one " + what;
+      const std::string source = shown.rfind("--", 0) == 0 ? "argv" : "env";
+      if (std::find(lists_seen.begin(), lists_seen.end(), source + arg) == lists_seen.end()) {
+        list.clear();
+        lists_seen.push_back(source + arg);
+      }
+      while (i + 1 < argc && args[std::size_t(i + 1)].rfind("--", 0) != 0)
+        list.push_back(args[std::size_t(++i)]);
+      if (list.empty()) error = shown + " needs at least one " + what;
       return !list.empty();
     };
     // A token file's line, without the line end or trailing blanks.
@@ -83,7 +177,7 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
       using T = std::remove_reference_t<decltype(field)>;
       if (!value(v)) return false;
       if (!parse_number<T>(v, field, T(lo), T(hi))) {
-        error = arg + ": '" + v + "' is not a number in [" + std::to_string(lo) + ", " +
+        error = shown + ": '" + v + "' is not a number in [" + std::to_string(lo) + ", " +
                 std::to_string(hi) + "]";
         return false;
       }
@@ -132,7 +226,7 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
       if (!value(v)) return false;
       std::ifstream in(v);
       if (!in || !std::getline(in, out.token) || out.token.empty()) {
-        error = "--token-file: cannot read a token from '" + v + "'";
+        error = shown + ": cannot read a token from '" + v + "'";
         return false;
       }
       trim_end(out.token);
@@ -145,13 +239,13 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
         if (!line.empty() && line[0] != '#') out.tokens.push_back(line);
       }
       if (out.tokens.empty()) {
-        error = "--tokens: no token in '" + v + "'";
+        error = shown + ": no token in '" + v + "'";
         return false;
       }
     } else if (arg == "--token") {
       if (!value(out.token)) return false;
       if (out.token.empty()) {
-        error = "--token must not be empty";
+        error = shown + " must not be empty";
         return false;
       }
     } else if (arg == "--cors") {
@@ -160,13 +254,18 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
       out.quiet = true;
     } else if (arg == "--web") {
       if (!value(out.web_dir)) return false;
+    } else if (arg == "--store") {
+      if (!value(out.store)) return false;
+      if (out.store.empty()) {
+        error = shown + " needs a directory";
+        return false;
+      }
+    } else if (arg == "--replica") {
+      if (!value(out.replica)) return false;
     } else {
       error = "unknown option " + arg;
       return false;
     }
-  }
-  if (out.token.empty()) {
-    if (const char* env = std::getenv("AREALIGHT_TOKEN"); env && *env) out.token = env;
   }
   if (out.max_streams == 0) out.max_streams = std::max(1, out.threads / 2);
   if (out.max_streams >= out.threads) {
@@ -181,6 +280,8 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
   }
   return true;
 }
+
+}  // namespace
 
 bool is_loopback(const std::string& host) {
   return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;

@@ -34,10 +34,16 @@ struct Options {
   std::vector<std::string> cors;  // allowed origins ("*" for any); empty: CORS off
   bool quiet = false;             // no per-request log lines
   std::string web_dir;            // the viewer's static files; empty: the source tree's web/
+  std::string store;              // --store DIR: scenes kept on disk; empty: in memory only
+  std::string replica;            // named in X-Arealight-Replica; empty: the host name
 };
 
-// Parses argv. Returns false with `error` set on a bad option; sets `help` for --help.
+// Parses the environment (AREALIGHT_PORT=8080 for --port 8080, AREALIGHT_MAX_UPLOAD_MB for
+// --max-upload-mb, lists split on blanks or commas, a switch set by 1/true/yes), then argv, whose
+// options win. Returns false with `error` set on a bad option; sets `help` for --help.
 bool parse_options(int argc, char** argv, Options& out, std::string& error, bool& help);
+// The environment variable of an option: "--max-upload-mb" -> "AREALIGHT_MAX_UPLOAD_MB".
+std::string env_name(const std::string& option);
 std::string usage();
 bool is_loopback(const std::string& host);
 

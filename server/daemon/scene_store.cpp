@@ -62,10 +62,11 @@ bool visible(const SceneEntry& e) { return e.owner.empty() || e.owner == tl_prin
 void SceneStore::set_principal(const std::string& owner) { tl_principal = owner; }
 const std::string& SceneStore::principal() { return tl_principal; }
 
-std::shared_ptr<SceneEntry> SceneStore::put(const std::string& id, Scene scene, bool& replaced) {
+std::shared_ptr<SceneEntry> SceneStore::make_entry(const std::string& id, Scene scene) const {
   auto entry = std::make_shared<SceneEntry>();
   entry->id = id;
   entry->owner = tl_principal;
+  entry->etag = random_id();
   entry->scene = std::move(scene);
   entry->recount_locked();
   if (entry->cpu_bytes > budget_) {
@@ -74,15 +75,30 @@ std::shared_ptr<SceneEntry> SceneStore::put(const std::string& id, Scene scene, 
                        " MB, more than the daemon's --max-scenes-mb budget",
                    "");
   }
+  return entry;
+}
+
+void SceneStore::insert(const std::shared_ptr<SceneEntry>& entry, bool& replaced,
+                        const std::optional<std::string>& if_match) {
+  const std::string& id = entry->id;
   std::lock_guard lock(mu_);
-  entry->uid = next_uid_++;
-  entry->last_used = ++clock_;
   auto it = scenes_.find(id);
-  replaced = it != scenes_.end();
-  if (replaced && !visible(*it->second)) {
+  const bool present = it != scenes_.end();
+  if (present && !visible(*it->second)) {
     throw ApiError(409, "conflict", "the scene id '" + id + "' is taken", "id");
   }
-  if (replaced) {
+  if (if_match && !entry->persisted &&
+      !if_match_holds(*if_match, present ? std::optional(it->second->etag) : std::nullopt)) {
+    throw ApiError(412, "precondition_failed",
+                   present ? "the scene changed since that version (its ETag is now \"" +
+                                 it->second->etag + "\")"
+                           : "there is no such scene to match",
+                   "If-Match");
+  }
+  if (!entry->persisted || !disk_) replaced = present;
+  entry->uid = next_uid_++;
+  entry->last_used = ++clock_;
+  if (present) {
     it->second->dropped = true;
     it->second = entry;
   } else {
@@ -90,40 +106,168 @@ std::shared_ptr<SceneEntry> SceneStore::put(const std::string& id, Scene scene, 
   }
   evicted_.erase(id);
   evict_locked(id);
+}
+
+std::shared_ptr<SceneEntry> SceneStore::put(const std::string& id, Scene scene, bool& replaced) {
+  auto entry = make_entry(id, std::move(scene));
+  insert(entry, replaced);
   return entry;
+}
+
+void SceneStore::attach(DiskStore* disk, Loader loader) {
+  std::lock_guard lock(mu_);
+  disk_ = disk;
+  loader_ = std::move(loader);
 }
 
 std::string SceneStore::new_id() {
   std::lock_guard lock(mu_);
   for (;;) {
     std::string id = random_id();
-    if (!scenes_.count(id) && !evicted_.count(id)) return id;
+    if (!scenes_.count(id) && !evicted_.count(id) && !(disk_ && disk_->meta(id))) return id;
   }
 }
 
 std::shared_ptr<SceneEntry> SceneStore::get(const std::string& id) {
-  std::lock_guard lock(mu_);
-  auto it = scenes_.find(id);
-  if (it == scenes_.end() || !visible(*it->second)) {
-    if (it == scenes_.end() && evicted_.count(id)) {
-      throw ApiError(404, "evicted",
-                     "scene '" + id +
-                         "' was evicted to keep within the daemon's memory budget; upload it again",
-                     "id");
+  std::optional<StoredMeta> stored;
+  {
+    std::lock_guard lock(mu_);
+    auto it = scenes_.find(id);
+    const bool memory_only = it != scenes_.end() && !it->second->persisted;
+    if (!disk_ || memory_only) {
+      if (it == scenes_.end() || !visible(*it->second)) {
+        if (it == scenes_.end() && evicted_.count(id)) {
+          throw ApiError(404, "evicted",
+                         "scene '" + id +
+                             "' was evicted to keep within the daemon's memory budget; upload it "
+                             "again",
+                         "id");
+        }
+        throw ApiError(404, "not_found", "no scene '" + id + "'", "id");
+      }
+      it->second->last_used = ++clock_;
+      return it->second;
+    }
+  }
+  // --store: the disk says which version is current (another replica may have written it).
+  try {
+    stored = disk_->meta(id);
+  } catch (const ApiError&) {
+    stored.reset();  // not a name the store can hold: no such scene
+  }
+  if (!stored || (!stored->owner.empty() && stored->owner != tl_principal)) {
+    std::lock_guard lock(mu_);
+    auto it = scenes_.find(id);
+    if (!stored && it != scenes_.end()) {  // deleted through another replica
+      it->second->dropped = true;
+      scenes_.erase(it);
     }
     throw ApiError(404, "not_found", "no scene '" + id + "'", "id");
   }
-  it->second->last_used = ++clock_;
-  return it->second;
-}
-
-bool SceneStore::remove(const std::string& id) {
+  {
+    std::lock_guard lock(mu_);
+    auto it = scenes_.find(id);
+    if (it != scenes_.end() && it->second->etag == stored->etag) {
+      it->second->last_used = ++clock_;
+      return it->second;
+    }
+  }
+  // Not in memory (a restart, an eviction, another replica's upload) or an older version.
+  std::shared_ptr<SceneEntry> e = loader_(*stored);
+  e->persisted = true;
+  e->etag = stored->etag;
+  e->owner = stored->owner;
   std::lock_guard lock(mu_);
   auto it = scenes_.find(id);
-  if (it == scenes_.end() || !visible(*it->second)) return false;
-  it->second->dropped = true;
-  scenes_.erase(it);
-  return true;
+  if (it != scenes_.end() && it->second->etag == stored->etag) {  // another thread loaded it
+    it->second->last_used = ++clock_;
+    return it->second;
+  }
+  e->uid = next_uid_++;
+  e->last_used = ++clock_;
+  if (it != scenes_.end()) {
+    it->second->dropped = true;
+    it->second = e;
+  } else {
+    scenes_.emplace(id, e);
+  }
+  evict_locked(id);
+  return e;
+}
+
+bool SceneStore::remove(const std::string& id, const std::optional<std::string>& if_match) {
+  std::unique_lock lock(mu_);
+  auto it = scenes_.find(id);
+  if (it != scenes_.end() && !visible(*it->second)) return false;
+  const bool memory_only = it != scenes_.end() && !it->second->persisted;
+  if (!disk_ || memory_only) {
+    if (it == scenes_.end()) return false;
+    if (if_match && !if_match_holds(*if_match, it->second->etag)) {
+      throw ApiError(412, "precondition_failed",
+                     "the scene changed since that version (its ETag is now \"" +
+                         it->second->etag + "\")",
+                     "If-Match");
+    }
+    it->second->dropped = true;
+    scenes_.erase(it);
+    return true;
+  }
+  lock.unlock();
+  std::optional<StoredMeta> stored;
+  try {
+    stored = disk_->meta(id);
+  } catch (const ApiError&) {
+    return false;
+  }
+  if (!stored || (!stored->owner.empty() && stored->owner != tl_principal)) return false;
+  const bool removed = disk_->remove(id, if_match);
+  lock.lock();
+  it = scenes_.find(id);
+  if (it != scenes_.end()) {
+    it->second->dropped = true;
+    scenes_.erase(it);
+  }
+  return removed;
+}
+
+void SceneStore::forget(const std::shared_ptr<SceneEntry>& e) {
+  std::lock_guard lock(mu_);
+  auto it = scenes_.find(e->id);
+  if (it != scenes_.end() && it->second == e) {
+    e->dropped = true;
+    scenes_.erase(it);
+  }
+}
+
+std::string SceneStore::etag(const SceneEntry& e) const {
+  std::lock_guard lock(mu_);
+  return e.etag;
+}
+
+void SceneStore::set_etag(SceneEntry& e, const std::string& etag) {
+  std::lock_guard lock(mu_);
+  e.etag = etag;
+}
+
+std::vector<SceneStore::Listed> SceneStore::list_all() const {
+  std::vector<Listed> out;
+  std::vector<StoredMeta> stored;
+  if (disk_) stored = disk_->list();
+  std::lock_guard lock(mu_);
+  std::set<std::string> listed;
+  for (StoredMeta& m : stored) {
+    if (!m.owner.empty() && m.owner != tl_principal) continue;
+    std::shared_ptr<SceneEntry> e;
+    auto it = scenes_.find(m.id);
+    if (it != scenes_.end() && it->second->persisted && it->second->etag == m.etag) e = it->second;
+    listed.insert(m.id);
+    out.push_back({std::move(m), e});
+  }
+  for (const auto& [id, e] : scenes_) {
+    if (!visible(*e) || listed.count(id) || (disk_ && e->persisted)) continue;
+    out.push_back({std::nullopt, e});
+  }
+  return out;
 }
 
 std::vector<std::shared_ptr<SceneEntry>> SceneStore::list() const {
@@ -153,7 +297,8 @@ void SceneStore::evict_locked(const std::string& keep) {
     }
     if (victim == scenes_.end()) return;  // only `keep` is left: it fits alone (checked on put)
     victim->second->dropped = true;
-    evicted_.insert(victim->first);
+    // A stored scene leaves memory only: its next use loads it again.
+    if (!(disk_ && victim->second->persisted)) evicted_.insert(victim->first);
     scenes_.erase(victim);
     ++evictions_;
   }

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -19,6 +20,7 @@
 #include "renderer/scene/camera_path.h"
 #include "renderer/scene/scene.h"
 #include "renderer/settings.h"
+#include "server/daemon/disk_store.h"
 
 namespace arealight::daemon {
 
@@ -84,6 +86,8 @@ struct SceneEntry {
   std::atomic<std::size_t> gpu_bytes{0};
   std::atomic<bool> dropped{false};  // evicted, deleted or replaced
   std::uint64_t last_used = 0;       // store's clock, under the store's lock
+  bool persisted = false;            // kept in --store (set before the entry is shared)
+  std::string etag;                  // this version's tag; under the store's lock (SceneStore::etag)
   // What the importer said about the upload (under `mu`): warnings and the extensions it ignored.
   std::vector<std::string> warnings;
   std::vector<std::string> ignored_extensions;
@@ -104,14 +108,39 @@ class SceneStore {
 
   explicit SceneStore(std::size_t budget_bytes) : budget_(budget_bytes) {}
 
-  // Adds or replaces `id`. Throws ApiError 413 when the scene alone exceeds the budget.
+  // Builds a scene to store: the calling client owns it, a fresh ETag. Throws ApiError 413 when
+  // the scene alone exceeds the budget.
+  std::shared_ptr<SceneEntry> make_entry(const std::string& id, Scene scene) const;
+  // Adds or replaces `e->id`. Without --store, `if_match` (an If-Match header) is checked here
+  // (412); with it, DiskStore checked it. Throws 409 when the id is another client's.
+  void insert(const std::shared_ptr<SceneEntry>& e, bool& replaced,
+              const std::optional<std::string>& if_match = std::nullopt);
+  // make_entry + insert.
   std::shared_ptr<SceneEntry> put(const std::string& id, Scene scene, bool& replaced);
+  // --store: scenes not in memory are loaded from `disk` by `loader` on first use, and a scene
+  // another replica changed (its ETag on disk moved) is loaded again.
+  using Loader = std::function<std::shared_ptr<SceneEntry>(const StoredMeta&)>;
+  void attach(DiskStore* disk, Loader loader);
+  DiskStore* disk() const { return disk_; }
   // A fresh id the server picks.
   std::string new_id();
   // Throws ApiError 404 (saying so when it was evicted). Marks it used.
   std::shared_ptr<SceneEntry> get(const std::string& id);
-  bool remove(const std::string& id);
+  // Throws 412 when `if_match` fails.
+  bool remove(const std::string& id, const std::optional<std::string>& if_match = std::nullopt);
+  // Drops `e` from memory only (a write to the store failed: the next use reloads it).
+  void forget(const std::shared_ptr<SceneEntry>& e);
+  // In memory, visible to the calling client.
   std::vector<std::shared_ptr<SceneEntry>> list() const;
+  // With --store: every stored scene the calling client sees, with its entry when loaded at that
+  // version (else null: answer from the summary), then the scenes only in memory (demo).
+  struct Listed {
+    std::optional<StoredMeta> meta;
+    std::shared_ptr<SceneEntry> entry;
+  };
+  std::vector<Listed> list_all() const;
+  std::string etag(const SceneEntry& e) const;
+  void set_etag(SceneEntry& e, const std::string& etag);
   // Evicts least recently used scenes (never `keep`) until the budget holds.
   void enforce_budget(const std::string& keep);
 
@@ -124,6 +153,8 @@ class SceneStore {
 
  private:
   void evict_locked(const std::string& keep);
+  DiskStore* disk_ = nullptr;
+  Loader loader_;
   mutable std::mutex mu_;
   std::size_t budget_;
   std::map<std::string, std::shared_ptr<SceneEntry>> scenes_;

@@ -24,7 +24,8 @@ std::string media_type(const httplib::Request& req) {
 }
 
 bool valid_id(const std::string& id) {
-  if (id.empty() || id.size() > 64) return false;
+  // No leading '.': with --store an id names a folder ("." and ".." must not).
+  if (id.empty() || id.size() > 64 || id[0] == '.') return false;
   return std::all_of(id.begin(), id.end(), [](unsigned char c) {
     return std::isalnum(c) || c == '-' || c == '_' || c == '.';
   });
@@ -64,8 +65,8 @@ json light_json(const Scene& scene, const std::map<int, VideoTexture>& videos, s
   return j;
 }
 
-json scene_json(SceneEntry& e) {
-  std::shared_lock lock(e.mu);
+// The scene's JSON; call with `e.mu` held (shared or exclusive).
+json scene_json_locked(const SceneEntry& e) {
   const Scene& s = e.scene;
   json lights = json::array();
   for (std::size_t i = 0; i < s.lights.size(); ++i) lights.push_back(light_json(s, e.videos, i));
@@ -91,6 +92,30 @@ json scene_json(SceneEntry& e) {
           {"ignored_extensions", e.ignored_extensions},
           {"bytes", e.cpu_bytes.load()},
           {"gpu_bytes", e.gpu_bytes.load()}};
+}
+
+json scene_json(SceneEntry& e) {
+  std::shared_lock lock(e.mu);
+  return scene_json_locked(e);
+}
+
+// The If-Match header, if the request has one.
+std::optional<std::string> if_match(const httplib::Request& req) {
+  if (!req.has_header("If-Match")) return std::nullopt;
+  return req.get_header_value("If-Match");
+}
+
+void set_etag(httplib::Response& res, const std::string& etag) {
+  res.set_header("ETag", "\"" + etag + "\"");
+}
+
+// 412 before any work when the version the client names is not the one held.
+void precheck_if_match(const std::optional<std::string>& header, const std::string& current) {
+  if (header && !if_match_holds(*header, current)) {
+    throw ApiError(412, "precondition_failed",
+                   "the scene changed since that version (its ETag is now \"" + current + "\")",
+                   "If-Match");
+  }
 }
 
 // An index ("0") or a light's name.
@@ -171,20 +196,31 @@ int set_light_texture(SceneEntry& e, std::size_t index, Image image) {
 
 }  // namespace
 
-std::shared_ptr<SceneEntry> Daemon::store_scene(const std::string& id, const httplib::Request& req,
-                                                bool& replaced) {
-  const std::string type = media_type(req);
+Upload read_upload(const httplib::Request& req) {
+  Upload up;
+  up.type = media_type(req);
+  if (up.type == "multipart/form-data") {
+    for (const auto& [name, part] : req.files) up.parts.push_back({name, part.filename, part.content});
+  } else {
+    up.parts.push_back({"body", "", req.body});
+  }
+  return up;
+}
+
+std::shared_ptr<SceneEntry> Daemon::import_upload(const std::string& id, const Upload& up) {
+  const std::string& type = up.type;
   Scene scene;
   GltfResult result;
   try {
     if (type == "model/gltf-binary" || type == "model/gltf+json") {
-      if (req.body.empty()) bad_request("body", "the body is empty");
-      result = load_gltf(reinterpret_cast<const std::uint8_t*>(req.body.data()), req.body.size(),
-                         {}, id, scene);
+      const std::string& body = up.parts.at(0).content;
+      if (body.empty()) bad_request("body", "the body is empty");
+      result = load_gltf(reinterpret_cast<const std::uint8_t*>(body.data()), body.size(), {}, id,
+                         scene);
     } else if (type == "multipart/form-data") {
-      const httplib::MultipartFormData* main = nullptr;
-      for (const auto& [name, part] : req.files) {
-        const bool is_scene = name == "scene" || name == "gltf" ||
+      const UploadPart* main = nullptr;
+      for (const UploadPart& part : up.parts) {
+        const bool is_scene = part.name == "scene" || part.name == "gltf" ||
                               ends_with(part.filename, ".gltf") || ends_with(part.filename, ".glb");
         if (is_scene && !main) main = &part;
       }
@@ -193,13 +229,13 @@ std::shared_ptr<SceneEntry> Daemon::store_scene(const std::string& id, const htt
                     "the multipart upload needs a part named 'scene' (or a file *.gltf/*.glb)");
       }
       FileMap files;
-      for (const auto& [name, part] : req.files) {
+      for (const UploadPart& part : up.parts) {
         if (&part == main) continue;
         // A .gltf names its files by URI: key each part by its file name and its field name.
         if (!part.filename.empty())
           files[part.filename].assign(part.content.begin(), part.content.end());
-        if (!name.empty() && !files.count(name))
-          files[name].assign(part.content.begin(), part.content.end());
+        if (!part.name.empty() && !files.count(part.name))
+          files[part.name].assign(part.content.begin(), part.content.end());
       }
       result = load_gltf(reinterpret_cast<const std::uint8_t*>(main->content.data()),
                          main->content.size(), files, id, scene);
@@ -216,16 +252,98 @@ std::shared_ptr<SceneEntry> Daemon::store_scene(const std::string& id, const htt
   }
   if (!result.ok) bad_request("body", "the glTF could not be read: " + result.error);
   if (scene.triangle_count() == 0) bad_request("body", "the glTF has no triangles");
-  auto entry = store_.put(id, std::move(scene), replaced);
-  std::lock_guard lock(entry->mu);
+  auto entry = store_.make_entry(id, std::move(scene));
   entry->warnings = std::move(result.warnings);
   entry->ignored_extensions = std::move(result.ignored_extensions);
   return entry;
 }
 
+std::shared_ptr<SceneEntry> Daemon::store_scene(const std::string& id, const httplib::Request& req,
+                                                bool& replaced) {
+  const std::optional<std::string> match = if_match(req);
+  if (match) {
+    // Refuse a stale upload before importing it (the write checks again, atomically).
+    std::optional<std::string> current;
+    if (disk_) {
+      if (auto m = disk_->meta(id)) current = m->etag;
+    } else {
+      try {
+        current = store_.etag(*store_.get(id));
+      } catch (const ApiError& e) {
+        if (e.status != 404) throw;
+      }
+    }
+    if (!if_match_holds(*match, current)) {
+      throw ApiError(412, "precondition_failed",
+                     current ? "the scene changed since that version (its ETag is now \"" +
+                                   *current + "\")"
+                             : "there is no such scene to match",
+                     "If-Match");
+    }
+  }
+  const Upload up = read_upload(req);
+  auto entry = import_upload(id, up);
+  if (disk_) {
+    // On disk first: the scene exists once its files are, and then everywhere at once.
+    const StoredMeta m =
+        disk_->write_scene(id, SceneStore::principal(), up, match, scene_json_locked(*entry), replaced);
+    entry->persisted = true;
+    entry->etag = m.etag;
+  }
+  store_.insert(entry, replaced, match);
+  return entry;
+}
+
+std::shared_ptr<SceneEntry> Daemon::load_stored(const StoredMeta& m) {
+  Upload up;
+  up.type = m.type;
+  for (const StoredPart& p : m.parts) up.parts.push_back({p.name, p.filename, disk_->read(m.id, p.file)});
+  auto e = import_upload(m.id, up);
+  up = {};
+  std::lock_guard lock(e->mu);
+  for (const StoredOp& op : m.ops) {
+    const std::string content = disk_->read(m.id, op.file);
+    if (op.kind == "light") {
+      add_parsed_light(*e, parse_light(parse_json_object(content)));
+    } else if (op.kind == "texture") {
+      if (op.light < 0 || std::size_t(op.light) >= e->scene.lights.size())
+        throw ApiError(500, "store_failed", "the stored scene '" + m.id + "' names a missing light");
+      install_light_texture(*e, std::size_t(op.light),
+                            decode_light_texture(*e, op.type, content));
+    }
+  }
+  e->recount_locked();
+  return e;
+}
+
+void Daemon::persist_op(const std::shared_ptr<SceneEntry>& e, StoredOp op,
+                        const std::string& content, const std::optional<std::string>& match) {
+  if (!disk_ || !e->persisted) {
+    store_.set_etag(*e, random_id());
+    return;
+  }
+  try {
+    const StoredMeta m = disk_->append_op(e->id, std::move(op), content, match, scene_json_locked(*e));
+    store_.set_etag(*e, m.etag);
+  } catch (...) {
+    // Memory is ahead of the disk now: drop it, so the next use loads what the disk holds.
+    store_.forget(e);
+    throw;
+  }
+}
+
 void Daemon::list_scenes(const httplib::Request&, httplib::Response& res, const PathParams&) {
   json list = json::array();
-  for (auto& e : store_.list()) list.push_back(scene_json(*e));
+  for (auto& l : store_.list_all()) {
+    if (l.entry) {
+      list.push_back(scene_json(*l.entry));
+    } else if (l.meta) {
+      json j = l.meta->summary;  // not loaded here yet: as it was written
+      j["id"] = l.meta->id;
+      j["gpu_bytes"] = 0;
+      list.push_back(j);
+    }
+  }
   send_json(res, {{"scenes", list}});
 }
 
@@ -233,24 +351,29 @@ void Daemon::create_scene(const httplib::Request& req, httplib::Response& res, c
   bool replaced = false;
   auto e = store_scene(store_.new_id(), req, replaced);
   res.set_header("Location", "/v1/scenes/" + e->id);
+  set_etag(res, store_.etag(*e));
   send_json(res, scene_json(*e), 201);
 }
 
 void Daemon::put_scene(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
   const std::string& id = p.at("id");
-  if (!valid_id(id)) bad_request("id", "a scene id is 1-64 of A-Z a-z 0-9 . _ -");
+  if (!valid_id(id)) bad_request("id", "a scene id is 1-64 of A-Z a-z 0-9 . _ -, not starting with .");
   bool replaced = false;
   auto e = store_scene(id, req, replaced);
   if (!replaced) res.set_header("Location", "/v1/scenes/" + e->id);
+  set_etag(res, store_.etag(*e));
   send_json(res, scene_json(*e), replaced ? 200 : 201);
 }
 
 void Daemon::get_scene(const httplib::Request&, httplib::Response& res, const PathParams& p) {
-  send_json(res, scene_json(*store_.get(p.at("id"))));
+  auto e = store_.get(p.at("id"));
+  set_etag(res, store_.etag(*e));
+  send_json(res, scene_json(*e));
 }
 
-void Daemon::delete_scene(const httplib::Request&, httplib::Response& res, const PathParams& p) {
-  if (!store_.remove(p.at("id"))) store_.get(p.at("id"));  // throws the right 404
+void Daemon::delete_scene(const httplib::Request& req, httplib::Response& res,
+                          const PathParams& p) {
+  if (!store_.remove(p.at("id"), if_match(req))) store_.get(p.at("id"));  // throws the right 404
   res.status = 204;
 }
 
@@ -263,16 +386,17 @@ void Daemon::list_lights(const httplib::Request&, httplib::Response& res, const 
   send_json(res, {{"lights", lights}});
 }
 
-void Daemon::add_light(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
-  auto e = store_.get(p.at("id"));
-  const json body = parse_json_body(req);
+Daemon::LightSpec Daemon::parse_light(const json& body) const {
   reject_unknown(body, {"name", "position", "normal", "up", "orientation", "size", "color",
                         "strength", "texture"});
+  LightSpec l;
   auto position = opt_vec3(body, "position", "position");
   if (!position) bad_request("position", "position is required");
+  l.position = *position;
   auto size = opt_vec2(body, "size", "size");
   if (!size) bad_request("size", "size is required");
   if (!(size->x > 0 && size->y > 0)) bad_request("size", "size must be positive");
+  l.size = *size;
   glm::vec3 normal{0.0f, -1.0f, 0.0f}, up{0.0f, 0.0f, -1.0f};
   if (auto q = opt_quat(body, "orientation", "orientation")) {
     if (body.contains("normal") || body.contains("up")) {
@@ -290,75 +414,85 @@ void Daemon::add_light(const httplib::Request& req, httplib::Response& res, cons
   if (auto u = opt_vec3(body, "up", "up")) up = *u;
   up -= glm::dot(up, normal) * normal;  // keep up within the light's plane
   if (glm::length(up) < 1e-4f) bad_request("up", "up must not be parallel to the normal");
-  up = glm::normalize(up);
-  const glm::vec3 color = opt_vec3(body, "color", "color").value_or(glm::vec3(1.0f));
-  if (color.r < 0 || color.g < 0 || color.b < 0) bad_request("color", "color must not be negative");
-  const double strength = opt_number(body, "strength", "strength").value_or(1.0);
-  if (strength < 0) bad_request("strength", "strength must not be negative");
-  std::optional<Image> texture;
+  l.normal = normal;
+  l.up = glm::normalize(up);
+  l.color = opt_vec3(body, "color", "color").value_or(glm::vec3(1.0f));
+  if (l.color.r < 0 || l.color.g < 0 || l.color.b < 0)
+    bad_request("color", "color must not be negative");
+  l.strength = opt_number(body, "strength", "strength").value_or(1.0);
+  if (l.strength < 0) bad_request("strength", "strength must not be negative");
+  l.name = opt_string(body, "name", "name");
   if (auto t = opt_string(body, "texture", "texture")) {
     std::string bytes;
     if (!base64_decode(*t, bytes))
       bad_request("texture", "texture must be a base64 PNG, JPEG or EXR");
-    texture = decode_texture(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(),
-                             "texture");
+    l.texture = decode_texture(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(),
+                               "texture");
   }
+  return l;
+}
+
+std::size_t Daemon::add_parsed_light(SceneEntry& e, LightSpec l) {
+  Scene& s = e.scene;
+  // Every light takes at least one VPL of a frame: more lights than --max-vpls never render.
+  if (int(s.lights.size()) >= options_.max_vpls) {
+    throw ApiError(429, "too_many_lights",
+                   "the scene has " + std::to_string(s.lights.size()) +
+                       " lights; each needs a VPL and this daemon's --max-vpls is " +
+                       std::to_string(options_.max_vpls),
+                   "");
+  }
+  store_.check_fits(e, l.texture ? image_bytes(*l.texture) + sizeof(AreaLight) : sizeof(AreaLight));
+  const std::string name = l.name.value_or("light" + std::to_string(s.lights.size()));
+  int tex = -1;
+  if (l.texture) {
+    Texture t;
+    t.name = name + "/texture";
+    t.image = std::move(*l.texture);
+    s.textures.push_back(std::move(t));
+    tex = int(s.textures.size()) - 1;
+  }
+  const int index =
+      s.add_rect_light(name, l.position, l.normal, l.up, l.size, l.color, float(l.strength), tex);
+  ++e.geometry_version;
+  ++e.content_version;
+  e.recount_locked();
+  return std::size_t(index);
+}
+
+void Daemon::add_light(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
+  auto e = store_.get(p.at("id"));
+  const std::optional<std::string> match = if_match(req);
+  precheck_if_match(match, store_.etag(*e));
+  const json body = parse_json_body(req);
+  LightSpec spec = parse_light(body);
   json out;
   {
     std::lock_guard lock(e->mu);
-    Scene& s = e->scene;
-    // Every light takes at least one VPL of a frame: more lights than --max-vpls never render.
-    if (int(s.lights.size()) >= options_.max_vpls) {
-      throw ApiError(429, "too_many_lights",
-                     "the scene has " + std::to_string(s.lights.size()) +
-                         " lights; each needs a VPL and this daemon's --max-vpls is " +
-                         std::to_string(options_.max_vpls),
-                     "");
-    }
-    store_.check_fits(*e, texture ? image_bytes(*texture) + sizeof(AreaLight) : sizeof(AreaLight));
-    const std::string name =
-        opt_string(body, "name", "name").value_or("light" + std::to_string(s.lights.size()));
-    int tex = -1;
-    if (texture) {
-      Texture t;
-      t.name = name + "/texture";
-      t.image = std::move(*texture);
-      s.textures.push_back(std::move(t));
-      tex = int(s.textures.size()) - 1;
-    }
-    const int index =
-        s.add_rect_light(name, *position, normal, up, *size, color, float(strength), tex);
-    ++e->geometry_version;
-    ++e->content_version;
-    e->recount_locked();
-    out = light_json(s, e->videos, std::size_t(index));
+    const std::size_t index = add_parsed_light(*e, std::move(spec));
+    persist_op(e, {"light", -1, "", ""}, body.dump(), match);
+    out = light_json(e->scene, e->videos, index);
   }
   store_.enforce_budget(e->id);
+  set_etag(res, store_.etag(*e));
   send_json(res, out, 201);
 }
 
-void Daemon::put_light_texture(const httplib::Request& req, httplib::Response& res,
-                               const PathParams& p) {
-  auto e = store_.get(p.at("id"));
-  {
-    std::lock_guard lock(e->mu);
-    find_light(e->scene, p.at("light"));  // 404 before decoding anything
-  }
-  const std::string type = media_type(req);
-  const auto* data = reinterpret_cast<const std::uint8_t*>(req.body.data());
-  if (req.body.empty()) bad_request("body", "the body is empty");
-  std::optional<Image> image;
-  VideoTexture video;
+Daemon::LightTexture Daemon::decode_light_texture(const SceneEntry& e, const std::string& type,
+                                                  const std::string& body) const {
+  const auto* data = reinterpret_cast<const std::uint8_t*>(body.data());
+  if (body.empty()) bad_request("body", "the body is empty");
+  LightTexture t;
   if (type == "image/png" || type == "image/jpeg" || type == "image/x-exr" || type == "image/exr" ||
       type == "image/aces") {
-    image = decode_texture(data, req.body.size(), "body");
+    t.image = decode_texture(data, body.size(), "body");
   } else if (type == "video/mp4" || type == "video/quicktime" || type == "video/webm") {
     // The room this scene has left in the budget bounds the decoded frames.
     VideoLimits limits;
-    const std::size_t held = e->cpu_bytes + e->gpu_bytes;
+    const std::size_t held = e.cpu_bytes + e.gpu_bytes;
     limits.max_bytes = store_.budget() > held ? store_.budget() - held : 0;
     std::string error;
-    switch (decode_video(req.body, video.frames, video.fps, error, limits)) {
+    switch (decode_video(body, t.video.frames, t.video.fps, error, limits)) {
       case VideoResult::ok:
         break;
       case VideoResult::too_large:
@@ -373,26 +507,46 @@ void Daemon::put_light_texture(const httplib::Request& req, httplib::Response& r
                        type + "'",
                    "Content-Type");
   }
+  return t;
+}
+
+void Daemon::install_light_texture(SceneEntry& e, std::size_t index, LightTexture t) {
+  // The edited scene alone may not outgrow the budget: what this texture replaces is freed.
+  const std::size_t incoming = t.image ? image_bytes(*t.image) : t.video.bytes();
+  const std::size_t replaced = light_texture_bytes(e, index);
+  if (incoming > replaced) store_.check_fits(e, incoming - replaced);
+  const int tex = set_light_texture(e, index, t.image ? std::move(*t.image) : t.video.frames.front());
+  if (t.image) {
+    e.videos.erase(tex);
+  } else {
+    t.video.shown = 0;
+    e.videos[tex] = std::move(t.video);
+  }
+  ++e.content_version;
+  e.recount_locked();
+}
+
+void Daemon::put_light_texture(const httplib::Request& req, httplib::Response& res,
+                               const PathParams& p) {
+  auto e = store_.get(p.at("id"));
+  const std::optional<std::string> match = if_match(req);
+  precheck_if_match(match, store_.etag(*e));
+  {
+    std::lock_guard lock(e->mu);
+    find_light(e->scene, p.at("light"));  // 404 before decoding anything
+  }
+  const std::string type = media_type(req);
+  LightTexture texture = decode_light_texture(*e, type, req.body);
   json out;
   {
     std::lock_guard lock(e->mu);
     const std::size_t index = find_light(e->scene, p.at("light"));
-    // The edited scene alone may not outgrow the budget: what this texture replaces is freed.
-    const std::size_t incoming = image ? image_bytes(*image) : video.bytes();
-    const std::size_t replaced = light_texture_bytes(*e, index);
-    if (incoming > replaced) store_.check_fits(*e, incoming - replaced);
-    const int tex = set_light_texture(*e, index, image ? std::move(*image) : video.frames.front());
-    if (image) {
-      e->videos.erase(tex);
-    } else {
-      video.shown = 0;
-      e->videos[tex] = std::move(video);
-    }
-    ++e->content_version;
-    e->recount_locked();
+    install_light_texture(*e, index, std::move(texture));
+    persist_op(e, {"texture", int(index), type, ""}, req.body, match);
     out = light_json(e->scene, e->videos, index);
   }
   store_.enforce_budget(e->id);
+  set_etag(res, store_.etag(*e));
   send_json(res, out);
 }
 
