@@ -20,6 +20,9 @@ if(AREALIGHT_DAEMON_SOURCES)
   target_link_libraries(arealight_daemon PRIVATE PkgConfig::CRYPTO)
   target_compile_definitions(arealight_daemon PUBLIC AREALIGHT_PROTO_DIR="${PROJECT_SOURCE_DIR}/proto"
                              AREALIGHT_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
+  # build_info in /metrics and the version in /v1/health.
+  target_compile_definitions(arealight_daemon PRIVATE AREALIGHT_VERSION="${PROJECT_VERSION}"
+                             AREALIGHT_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/daemon/main.cpp)
     add_executable(arealightd ${CMAKE_CURRENT_SOURCE_DIR}/daemon/main.cpp)
     target_compile_options(arealightd PRIVATE ${AREALIGHT_WARNINGS})

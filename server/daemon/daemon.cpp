@@ -493,7 +493,8 @@ void Daemon::health(const httplib::Request&, httplib::Response& res, const PathP
                       {"renderer", gl.renderer}, {"version", gl.version}, {"software", gl.software}}
                : json{{"error", gl.error}};
   json body = {{"status", gl.ok ? (stopping_ ? "stopping" : "ok") : "unavailable"},
-               {"version", "0.1.0"},
+               {"version", AREALIGHT_VERSION},
+               {"replica", options_.replica},
                {"uptime_s", uptime_s()},
                {"gl", g},
                {"queue", {{"depth", queue_.depth()}, {"capacity", queue_.capacity()}}},
@@ -510,6 +511,17 @@ void Daemon::metrics(const httplib::Request&, httplib::Response& res, const Path
   g.bytes_held = store_.bytes_held();
   g.evictions = store_.evictions();
   g.open_streams = open_streams_;
+  const GlInfo& gl = queue_.gl();
+  g.gl_ok = gl.ok;
+  g.gl_software = gl.software;
+  g.gl_platform = gl.platform;
+  g.gl_device = gl.device;
+  g.gl_vendor = gl.vendor;
+  g.gl_renderer = gl.renderer;
+  if (disk_) {
+    g.store_scenes = (long long)disk_->count();
+    g.store_bytes = (long long)disk_->bytes();
+  }
   res.set_content(metrics_.render(g), "text/plain; version=0.0.4");
 }
 

@@ -83,6 +83,12 @@ void Metrics::queue_rejected() {
 void Metrics::job_cancelled() {
   std::lock_guard lock(mu_);
   ++cancelled_;
+  ++dropped_;
+}
+
+void Metrics::frame_dropped() {
+  std::lock_guard lock(mu_);
+  ++dropped_;
 }
 
 std::string Metrics::render(const Gauges& g) const {
@@ -131,6 +137,25 @@ std::string Metrics::render(const Gauges& g) const {
   o += "# TYPE arealight_open_streams gauge\narealight_open_streams " +
        std::to_string(g.open_streams) + "\n";
   o += "# TYPE arealight_uptime_seconds gauge\narealight_uptime_seconds " + num(g.uptime_s) + "\n";
+  o += "# HELP arealight_frames_dropped_total Frames queued or rendered for a client that never "
+       "got them.\n";
+  o += "# TYPE arealight_frames_dropped_total counter\narealight_frames_dropped_total " +
+       std::to_string(dropped_) + "\n";
+  o += "# HELP arealight_device_info The GL device frames render on; gpu=\"0\" is llvmpipe.\n";
+  o += "# TYPE arealight_device_info gauge\narealight_device_info{platform=\"" +
+       esc(g.gl_platform) + "\",device=\"" + esc(g.gl_device) + "\",vendor=\"" + esc(g.gl_vendor) +
+       "\",renderer=\"" + esc(g.gl_renderer) + "\",gpu=\"" + (g.gl_ok && !g.gl_software ? "1" : "0") +
+       "\"} " + (g.gl_ok ? "1" : "0") + "\n";
+  if (g.store_bytes >= 0) {
+    o += "# HELP arealight_store_bytes Bytes in the --store directory (every replica's).\n";
+    o += "# TYPE arealight_store_bytes gauge\narealight_store_bytes " +
+         std::to_string(g.store_bytes) + "\n";
+    o += "# TYPE arealight_store_scenes gauge\narealight_store_scenes " +
+         std::to_string(g.store_scenes) + "\n";
+  }
+  o += "# HELP arealight_build_info The build that serves: its version, compiler and type.\n";
+  o += "# TYPE arealight_build_info gauge\narealight_build_info{version=\"" AREALIGHT_VERSION
+       "\",compiler=\"" + esc(__VERSION__) + "\",build_type=\"" AREALIGHT_BUILD_TYPE "\"} 1\n";
   return o;
 }
 

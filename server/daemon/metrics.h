@@ -34,6 +34,11 @@ struct Gauges {
   std::size_t bytes_held = 0;
   std::size_t evictions = 0;
   int open_streams = 0;
+  // The GL device frames render on (GlInfo): a GPU's, or llvmpipe (software).
+  std::string gl_platform, gl_device, gl_vendor, gl_renderer;
+  bool gl_ok = false, gl_software = false;
+  // --store: scenes and bytes in the shared directory (-1: no store).
+  long long store_scenes = -1, store_bytes = -1;
 };
 
 class Metrics {
@@ -44,6 +49,9 @@ class Metrics {
   void observe_frame(double queue_ms, double encode_ms);
   void queue_rejected();
   void job_cancelled();
+  // A frame rendered or queued for a client that never got it (it went away, or its stream
+  // ended with the next frame already queued).
+  void frame_dropped();
   std::string render(const Gauges& g) const;
 
  private:
@@ -56,6 +64,7 @@ class Metrics {
   std::uint64_t frames_ = 0;
   std::uint64_t rejected_ = 0;
   std::uint64_t cancelled_ = 0;
+  std::uint64_t dropped_ = 0;
 };
 
 }  // namespace arealight::daemon

@@ -347,7 +347,10 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
         }
       },
       [this, st, client = req.remote_addr](bool) {
-        if (st->pending) st->pending->cancel = true;
+        if (st->pending) {
+          st->pending->cancel = true;
+          metrics_.frame_dropped();
+        }
         close_stream(client);
       });
 }

@@ -32,6 +32,8 @@ class DaemonProcess {
   // SIGTERM, then waits up to `timeout_s`; the exit status, or -1 if it had to be killed.
   int terminate(int timeout_s = 30);
   bool running();
+  // SIGKILL, as a crash: no drain, nothing flushed.
+  void kill_hard();
   const std::string& log_path() const { return log_; }
 
  private:
@@ -39,6 +41,9 @@ class DaemonProcess {
   int port_ = -1;
   std::string log_;
 };
+
+// A loopback port free now (bound and released): for a process that must be told its port.
+int free_port();
 
 // The one daemon most tests share (started on first use; ctest runs each test in its own process).
 DaemonProcess& shared_daemon();
