@@ -4,6 +4,8 @@
 # then configures and builds the project (Release, warnings as errors).
 #   scripts/setup.sh            install + build
 #   scripts/setup.sh --deps     install only
+#   scripts/setup.sh --runtime  only what a built arealightd needs to run (docker/Dockerfile's
+#                               runtime stage): no compiler, no headers, no test tools
 set -euo pipefail
 
 PACKAGES=(
@@ -22,13 +24,28 @@ PACKAGES=(
   glslang-tools googletest libgtest-dev libgmock-dev libbenchmark-dev
   # CPU reference
   libembree-dev
-  # test tooling: HTTP client, video encoder, browser (driven by playwright-core), node
-  curl ffmpeg python3 chromium fonts-liberation nodejs
+  # test tooling: HTTP client, video encoder, browser (driven by playwright-core), node, the
+  # balancer of the loopback cluster test, YAML for the Kubernetes manifest check
+  curl ffmpeg python3 chromium fonts-liberation nodejs nginx python3-yaml
   # benchmark charts
   gnuplot-nox
 )
 
+# The shared libraries arealightd links (readelf -d) and loads (EGL through GLVND: Mesa's vendor
+# and llvmpipe; NVIDIA's comes from the container runtime), and curl for the image's HEALTHCHECK.
+RUNTIME_PACKAGES=(
+  libegl1 libgl1 libopengl0 libegl-mesa0 libgl1-mesa-dri libgbm1 libepoxy0
+  libopenimageio2.4 libcpp-httplib0.11 libssl3 zlib1g libbrotli1
+  libavformat59 libavcodec59 libavutil57 libswscale6
+  curl ca-certificates
+)
+
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+
+if [ "${1:-}" = "--runtime" ]; then
+  "$root/scripts/apt_install.sh" setup "${RUNTIME_PACKAGES[@]}"
+  exit 0
+fi
 
 "$root/scripts/apt_install.sh" setup "${PACKAGES[@]}"
 # Debian 12 packages npm apart from nodejs; elsewhere (NodeSource's nodejs) it comes with node.
