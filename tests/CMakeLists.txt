@@ -37,6 +37,14 @@ if(AREALIGHT_NODE AND TARGET arealightd)
   # No usage report and no update check: the lint needs nothing from the network.
   set_tests_properties(openapi_lint PROPERTIES LABELS http
     ENVIRONMENT "REDOCLY_TELEMETRY=off;REDOCLY_SUPPRESS_UPDATE_NOTICE=true")
+  # The Dockerfile, compose file and Kubernetes manifests: schema-valid (ajv on deploy/k8s/schemas)
+  # and naming the same set-up script, health route, user, store and nginx hashing.
+  find_program(AREALIGHT_PYTHON python3)
+  if(AREALIGHT_PYTHON)
+    add_test(NAME deploy_manifests COMMAND ${AREALIGHT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_deploy.py
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(deploy_manifests PROPERTIES LABELS unit)
+  endif()
   file(GLOB AREALIGHT_BROWSER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/browser/*.test.mjs)
   foreach(test ${AREALIGHT_BROWSER_TESTS})
     get_filename_component(name ${test} NAME_WE)
