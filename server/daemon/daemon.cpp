@@ -1,7 +1,6 @@
 #include "server/daemon/daemon.h"
 
 #include <httplib.h>
-
 #include <openssl/evp.h>
 #include <unistd.h>
 
@@ -177,7 +176,7 @@ double Daemon::uptime_s() const {
 
 int Daemon::start(std::string& error) {
   if (!options_.store.empty()) {
-    disk_ = std::make_unique<DiskStore>(options_.store);
+    disk_ = std::make_unique<DiskStore>(options_.store, options_.max_store_mb << 20);
     if (!disk_->open(error)) return -1;
     store_.attach(disk_.get(), [this](const StoredMeta& m) { return load_stored(m); });
   }
@@ -260,7 +259,7 @@ void Daemon::add_cors_headers(const httplib::Request& req, httplib::Response& re
   res.set_header("Vary", "Origin");
   res.set_header("Access-Control-Expose-Headers",
                  "Server-Timing, Location, Retry-After, X-Frame-Index, X-Frame-Count, "
-                 "X-Scene-Time, X-Quality-Step");
+                 "X-Scene-Time, X-Quality-Step, ETag, X-Arealight-Replica");
   res.set_header("Timing-Allow-Origin", origin);
 }
 
@@ -284,7 +283,8 @@ void Daemon::install_routes() {
     if (req.method == "OPTIONS" && !options_.cors.empty()) {
       res.status = 204;
       res.set_header("Access-Control-Allow-Methods", "GET, POST, PUT, DELETE, OPTIONS");
-      res.set_header("Access-Control-Allow-Headers", "Authorization, Content-Type, Accept");
+      res.set_header("Access-Control-Allow-Headers",
+                     "Authorization, Content-Type, Accept, If-Match");
       res.set_header("Access-Control-Max-Age", "600");
       return httplib::Server::HandlerResponse::Handled;
     }

@@ -133,7 +133,7 @@ class Daemon {
   std::unique_ptr<GuardedServer> server_;
   RenderQueue queue_;
   SceneStore store_;
-  std::unique_ptr<DiskStore> disk_;  // --store DIR
+  std::unique_ptr<DiskStore> disk_;     // --store DIR
   std::vector<std::string> token_ids_;  // SHA-256 of each --tokens token: the scene owners
   Metrics metrics_;
   std::atomic<bool> stopping_{false};

@@ -22,7 +22,12 @@ namespace {
 constexpr std::size_t kMaxMetaBytes = 64 << 20;
 
 [[noreturn]] void io_error(const std::string& what) {
-  throw ApiError(500, "store_failed", "the scene store failed: " + what + ": " + std::strerror(errno));
+  if (errno == ENOSPC || errno == EDQUOT) {
+    throw ApiError(507, "insufficient_storage",
+                   "the scene store is full: " + what + ": " + std::strerror(errno));
+  }
+  throw ApiError(500, "store_failed",
+                 "the scene store failed: " + what + ": " + std::strerror(errno));
 }
 
 bool safe_name(const std::string& s) {
@@ -71,7 +76,7 @@ void write_atomic(const std::string& dir, const std::string& name, const std::st
 bool read_whole(const std::string& path, std::string& out, std::size_t limit) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) return false;
-  struct stat st{};
+  struct stat st {};
   if (::fstat(fd, &st) != 0 || std::size_t(st.st_size) > limit) {
     ::close(fd);
     return false;
@@ -163,11 +168,11 @@ void check_if_match(const std::optional<std::string>& if_match,
                     const std::optional<StoredMeta>& current) {
   if (if_match &&
       !if_match_holds(*if_match, current ? std::optional(current->etag) : std::nullopt)) {
-    throw ApiError(412, "precondition_failed",
-                   current ? "the scene changed since that version (its ETag is now \"" +
-                                 current->etag + "\")"
-                           : "there is no such scene to match",
-                   "If-Match");
+    throw ApiError(
+        412, "precondition_failed",
+        current ? "the scene changed since that version (its ETag is now \"" + current->etag + "\")"
+                : "there is no such scene to match",
+        "If-Match");
   }
 }
 
@@ -197,7 +202,8 @@ DiskStore::~DiskStore() {
 }
 
 std::string DiskStore::scene_dir(const std::string& id) const {
-  if (!safe_name(id)) bad_request("id", "a stored scene id is 1-64 of A-Z a-z 0-9 . _ - (no leading .)");
+  if (!safe_name(id))
+    bad_request("id", "a stored scene id is 1-64 of A-Z a-z 0-9 . _ - (no leading .)");
   return dir_ + "/scenes/" + id;
 }
 
@@ -275,6 +281,18 @@ void DiskStore::sweep(const StoredMeta& m) const {
     if (!keep.count(name)) ::unlink((sd + "/" + name).c_str());
 }
 
+void DiskStore::check_room(std::size_t incoming) const {
+  if (max_bytes_ == 0) return;
+  const std::size_t held = bytes();
+  if (held + incoming > max_bytes_) {
+    throw ApiError(507, "insufficient_storage",
+                   "the scene store holds " + std::to_string(held >> 20) + " MB; " +
+                       std::to_string((incoming + (1 << 20) - 1) >> 20) +
+                       " MB more would pass its --max-store-mb " +
+                       std::to_string(max_bytes_ >> 20));
+  }
+}
+
 StoredMeta DiskStore::write_scene(const std::string& id, const std::string& owner,
                                   const Upload& upload, const std::optional<std::string>& if_match,
                                   const json& summary, bool& replaced) {
@@ -286,6 +304,9 @@ StoredMeta DiskStore::write_scene(const std::string& id, const std::string& owne
     throw ApiError(409, "conflict", "the scene id '" + id + "' is taken", "id");
   }
   check_if_match(if_match, current);
+  std::size_t incoming = 0;
+  for (const UploadPart& p : upload.parts) incoming += p.content.size();
+  check_room(incoming);
   if (::mkdir(sd.c_str(), 0755) != 0 && errno != EEXIST) io_error("mkdir " + sd);
   StoredMeta m;
   m.id = id;
@@ -293,24 +314,37 @@ StoredMeta DiskStore::write_scene(const std::string& id, const std::string& owne
   m.etag = random_id();
   m.type = upload.type;
   m.summary = summary;
-  for (std::size_t i = 0; i < upload.parts.size(); ++i) {
-    const UploadPart& p = upload.parts[i];
-    StoredPart sp{p.name, p.filename, "u-" + m.etag + "-" + std::to_string(i)};
-    write_atomic(sd, sp.file, p.content);
-    m.parts.push_back(std::move(sp));
+  try {
+    for (std::size_t i = 0; i < upload.parts.size(); ++i) {
+      const UploadPart& p = upload.parts[i];
+      StoredPart sp{p.name, p.filename, "u-" + m.etag + "-" + std::to_string(i)};
+      write_atomic(sd, sp.file, p.content);
+      m.parts.push_back(std::move(sp));
+    }
+    write_meta(m);  // the moment the new scene exists
+  } catch (...) {
+    // The scene as it was stays; of a new one nothing stays (open() would clear it anyway).
+    if (current) {
+      sweep(*current);
+    } else {
+      remove_tree(sd);
+    }
+    throw;
   }
-  write_meta(m);  // the moment the new scene exists
   sweep(m);
   return m;
 }
 
 StoredMeta DiskStore::append_op(const std::string& id, StoredOp op, const std::string& content,
-                                const std::optional<std::string>& if_match, const json& summary) {
+                                const std::optional<std::string>& if_match, const json& summary,
+                                const std::string& base, bool& behind) {
   const std::string sd = scene_dir(id);
   WriteLock lock(mu_, lock_fd_);
   std::optional<StoredMeta> current = meta(id);
   if (!current) throw ApiError(404, "not_found", "no scene '" + id + "'", "id");
   check_if_match(if_match, current);
+  check_room(content.size());
+  behind = current->etag != base;
   StoredMeta m = std::move(*current);
   m.etag = random_id();
   m.summary = summary;
@@ -318,7 +352,8 @@ StoredMeta DiskStore::append_op(const std::string& id, StoredOp op, const std::s
   write_atomic(sd, op.file, content);
   if (op.kind == "texture") {
     // Only the last texture of a light shows: the earlier ones need not be kept or replayed.
-    std::erase_if(m.ops, [&](const StoredOp& o) { return o.kind == "texture" && o.light == op.light; });
+    std::erase_if(m.ops,
+                  [&](const StoredOp& o) { return o.kind == "texture" && o.light == op.light; });
   }
   m.ops.push_back(std::move(op));
   write_meta(m);
@@ -346,7 +381,7 @@ std::size_t DiskStore::bytes() const {
   for (const std::string& id : entries(dir_ + "/scenes")) {
     const std::string sd = dir_ + "/scenes/" + id;
     for (const std::string& name : entries(sd)) {
-      struct stat st{};
+      struct stat st {};
       if (::stat((sd + "/" + name).c_str(), &st) == 0) n += std::size_t(st.st_size);
     }
   }

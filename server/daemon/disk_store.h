@@ -57,7 +57,10 @@ bool if_match_holds(const std::string& header, const std::optional<std::string>&
 
 class DiskStore {
  public:
-  explicit DiskStore(std::string dir) : dir_(std::move(dir)) {}
+  // `max_bytes`: the most the directory may hold (0: what the file system has room for); a write
+  // past it, or one the file system has no room for, is 507.
+  explicit DiskStore(std::string dir, std::size_t max_bytes = 0)
+      : dir_(std::move(dir)), max_bytes_(max_bytes) {}
   ~DiskStore();
   DiskStore(const DiskStore&) = delete;
   DiskStore& operator=(const DiskStore&) = delete;
@@ -79,9 +82,11 @@ class DiskStore {
                          const std::optional<std::string>& if_match, const nlohmann::json& summary,
                          bool& replaced);
   // Appends an edit; a texture edit replaces an earlier one of the same light. Throws 404 when
-  // the scene is gone, 412 when `if_match` fails.
+  // the scene is gone, 412 when `if_match` fails. `base`: the version the edit was made on;
+  // `behind` tells whether the disk had moved past it (another replica's edit came first).
   StoredMeta append_op(const std::string& id, StoredOp op, const std::string& content,
-                       const std::optional<std::string>& if_match, const nlohmann::json& summary);
+                       const std::optional<std::string>& if_match, const nlohmann::json& summary,
+                       const std::string& base, bool& behind);
   // False when there is no such scene; throws 412 when `if_match` fails.
   bool remove(const std::string& id, const std::optional<std::string>& if_match);
 
@@ -94,7 +99,10 @@ class DiskStore {
   void write_meta(const StoredMeta& m) const;
   // Removes files of the scene that `m` does not name.
   void sweep(const StoredMeta& m) const;
+  // Throws 507 when `incoming` more bytes would pass max_bytes_.
+  void check_room(std::size_t incoming) const;
   std::string dir_;
+  std::size_t max_bytes_;
   int lock_fd_ = -1;
   mutable std::mutex mu_;  // flock is per open file: threads of this process take this too
 };

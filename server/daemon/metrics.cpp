@@ -144,8 +144,8 @@ std::string Metrics::render(const Gauges& g) const {
   o += "# HELP arealight_device_info The GL device frames render on; gpu=\"0\" is llvmpipe.\n";
   o += "# TYPE arealight_device_info gauge\narealight_device_info{platform=\"" +
        esc(g.gl_platform) + "\",device=\"" + esc(g.gl_device) + "\",vendor=\"" + esc(g.gl_vendor) +
-       "\",renderer=\"" + esc(g.gl_renderer) + "\",gpu=\"" + (g.gl_ok && !g.gl_software ? "1" : "0") +
-       "\"} " + (g.gl_ok ? "1" : "0") + "\n";
+       "\",renderer=\"" + esc(g.gl_renderer) + "\",gpu=\"" +
+       (g.gl_ok && !g.gl_software ? "1" : "0") + "\"} " + (g.gl_ok ? "1" : "0") + "\n";
   if (g.store_bytes >= 0) {
     o += "# HELP arealight_store_bytes Bytes in the --store directory (every replica's).\n";
     o += "# TYPE arealight_store_bytes gauge\narealight_store_bytes " +
@@ -155,7 +155,8 @@ std::string Metrics::render(const Gauges& g) const {
   }
   o += "# HELP arealight_build_info The build that serves: its version, compiler and type.\n";
   o += "# TYPE arealight_build_info gauge\narealight_build_info{version=\"" AREALIGHT_VERSION
-       "\",compiler=\"" + esc(__VERSION__) + "\",build_type=\"" AREALIGHT_BUILD_TYPE "\"} 1\n";
+       "\",compiler=\"" +
+       esc(__VERSION__) + "\",build_type=\"" AREALIGHT_BUILD_TYPE "\"} 1\n";
   return o;
 }
 

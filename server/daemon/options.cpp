@@ -56,21 +56,40 @@ std::string usage() {
          "source tree)\n"
          "  --store DIR           keep every scene, light texture and video on disk (atomic\n"
          "                        writes), loaded on first use; replicas may share DIR\n"
+         "  --max-store-mb N      the most the store may hold; more answers 507 (default 0: the\n"
+         "                        file system's room)\n"
          "  --replica NAME        named in the X-Arealight-Replica header (default: host name)\n"
          "Every option may come from the environment instead: AREALIGHT_ and its name in capitals\n"
-         "with _ for - (AREALIGHT_PORT=8080, AREALIGHT_STORE=/var/lib/arealight, AREALIGHT_QUIET=1;\n"
-         "lists split on blanks or commas). A flag wins over its variable.\n";
+         "with _ for - (AREALIGHT_PORT=8080, AREALIGHT_STORE=/var/lib/arealight/store,\n"
+         "AREALIGHT_QUIET=1; lists split on blanks or commas). A flag wins over its variable.\n";
 }
 
 namespace {
 
 // Options that take a value, a list, or nothing: the environment variables read for them.
-const char* const kValueOptions[] = {
-    "--host",          "--port",         "--gpu",          "--max-upload-mb", "--max-pixels",
-    "--max-vpls",      "--max-scenes-mb", "--queue",       "--threads",       "--max-frame-cost",
-    "--max-paths",     "--max-sessions", "--max-streams",  "--max-client-streams",
-    "--request-timeout", "--max-header-kb", "--token",     "--token-file",    "--tokens",
-    "--web",           "--store",        "--replica"};
+const char* const kValueOptions[] = {"--host",
+                                     "--port",
+                                     "--gpu",
+                                     "--max-upload-mb",
+                                     "--max-pixels",
+                                     "--max-vpls",
+                                     "--max-scenes-mb",
+                                     "--queue",
+                                     "--threads",
+                                     "--max-frame-cost",
+                                     "--max-paths",
+                                     "--max-sessions",
+                                     "--max-streams",
+                                     "--max-client-streams",
+                                     "--request-timeout",
+                                     "--max-header-kb",
+                                     "--token",
+                                     "--token-file",
+                                     "--tokens",
+                                     "--web",
+                                     "--store",
+                                     "--max-store-mb",
+                                     "--replica"};
 const char* const kListOptions[] = {"--allow-host", "--cors"};
 const char* const kSwitches[] = {"--insecure", "--quiet"};
 
@@ -260,6 +279,8 @@ bool parse_args(const std::vector<std::string>& args, const std::vector<std::str
         error = shown + " needs a directory";
         return false;
       }
+    } else if (arg == "--max-store-mb") {
+      if (!number(out.max_store_mb, 0, 1 << 30)) return false;
     } else if (arg == "--replica") {
       if (!value(out.replica)) return false;
     } else {

@@ -35,6 +35,7 @@ struct Options {
   bool quiet = false;             // no per-request log lines
   std::string web_dir;            // the viewer's static files; empty: the source tree's web/
   std::string store;              // --store DIR: scenes kept on disk; empty: in memory only
+  std::size_t max_store_mb = 0;   // the most --store may hold; 0: the file system's room
   std::string replica;            // named in X-Arealight-Replica; empty: the host name
 };
 

@@ -95,7 +95,7 @@ void SceneStore::insert(const std::shared_ptr<SceneEntry>& entry, bool& replaced
                            : "there is no such scene to match",
                    "If-Match");
   }
-  if (!entry->persisted || !disk_) replaced = present;
+  replaced = replaced || present;  // with --store, the disk may have said so already
   entry->uid = next_uid_++;
   entry->last_used = ++clock_;
   if (present) {
@@ -130,10 +130,19 @@ std::string SceneStore::new_id() {
 
 std::shared_ptr<SceneEntry> SceneStore::get(const std::string& id) {
   std::optional<StoredMeta> stored;
+  if (disk_) {
+    // --store: the disk says which version is current (another replica may have written it).
+    try {
+      stored = disk_->meta(id);
+    } catch (const ApiError&) {
+      stored.reset();  // not a name the store can hold: no such scene there
+    }
+  }
   {
     std::lock_guard lock(mu_);
     auto it = scenes_.find(id);
-    const bool memory_only = it != scenes_.end() && !it->second->persisted;
+    // Only in memory (the built-in demo, unless a stored scene took its id): as without a store.
+    const bool memory_only = it != scenes_.end() && !it->second->persisted && !stored;
     if (!disk_ || memory_only) {
       if (it == scenes_.end() || !visible(*it->second)) {
         if (it == scenes_.end() && evicted_.count(id)) {
@@ -149,12 +158,6 @@ std::shared_ptr<SceneEntry> SceneStore::get(const std::string& id) {
       return it->second;
     }
   }
-  // --store: the disk says which version is current (another replica may have written it).
-  try {
-    stored = disk_->meta(id);
-  } catch (const ApiError&) {
-    stored.reset();  // not a name the store can hold: no such scene
-  }
   if (!stored || (!stored->owner.empty() && stored->owner != tl_principal)) {
     std::lock_guard lock(mu_);
     auto it = scenes_.find(id);
@@ -167,7 +170,7 @@ std::shared_ptr<SceneEntry> SceneStore::get(const std::string& id) {
   {
     std::lock_guard lock(mu_);
     auto it = scenes_.find(id);
-    if (it != scenes_.end() && it->second->etag == stored->etag) {
+    if (it != scenes_.end() && (it->second->etag == stored->etag || it->second->writes > 0)) {
       it->second->last_used = ++clock_;
       return it->second;
     }
@@ -203,10 +206,10 @@ bool SceneStore::remove(const std::string& id, const std::optional<std::string>&
   if (!disk_ || memory_only) {
     if (it == scenes_.end()) return false;
     if (if_match && !if_match_holds(*if_match, it->second->etag)) {
-      throw ApiError(412, "precondition_failed",
-                     "the scene changed since that version (its ETag is now \"" +
-                         it->second->etag + "\")",
-                     "If-Match");
+      throw ApiError(
+          412, "precondition_failed",
+          "the scene changed since that version (its ETag is now \"" + it->second->etag + "\")",
+          "If-Match");
     }
     it->second->dropped = true;
     scenes_.erase(it);

@@ -87,7 +87,10 @@ struct SceneEntry {
   std::atomic<bool> dropped{false};  // evicted, deleted or replaced
   std::uint64_t last_used = 0;       // store's clock, under the store's lock
   bool persisted = false;            // kept in --store (set before the entry is shared)
-  std::string etag;                  // this version's tag; under the store's lock (SceneStore::etag)
+  std::string etag;  // this version's tag; under the store's lock (SceneStore::etag)
+  // Edits of this entry being written to the store: its ETag on disk may be ahead meanwhile, and
+  // the entry is no older than the disk (SceneStore::get keeps it).
+  std::atomic<int> writes{0};
   // What the importer said about the upload (under `mu`): warnings and the extensions it ignored.
   std::vector<std::string> warnings;
   std::vector<std::string> ignored_extensions;
@@ -111,8 +114,9 @@ class SceneStore {
   // Builds a scene to store: the calling client owns it, a fresh ETag. Throws ApiError 413 when
   // the scene alone exceeds the budget.
   std::shared_ptr<SceneEntry> make_entry(const std::string& id, Scene scene) const;
-  // Adds or replaces `e->id`. Without --store, `if_match` (an If-Match header) is checked here
-  // (412); with it, DiskStore checked it. Throws 409 when the id is another client's.
+  // Adds or replaces `e->id`; sets `replaced` when it was in memory (leaves it set otherwise).
+  // Without --store, `if_match` (an If-Match header) is checked here (412); with it, DiskStore
+  // checked it. Throws 409 when the id is another client's.
   void insert(const std::shared_ptr<SceneEntry>& e, bool& replaced,
               const std::optional<std::string>& if_match = std::nullopt);
   // make_entry + insert.

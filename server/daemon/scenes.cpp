@@ -200,7 +200,8 @@ Upload read_upload(const httplib::Request& req) {
   Upload up;
   up.type = media_type(req);
   if (up.type == "multipart/form-data") {
-    for (const auto& [name, part] : req.files) up.parts.push_back({name, part.filename, part.content});
+    for (const auto& [name, part] : req.files)
+      up.parts.push_back({name, part.filename, part.content});
   } else {
     up.parts.push_back({"body", "", req.body});
   }
@@ -215,8 +216,8 @@ std::shared_ptr<SceneEntry> Daemon::import_upload(const std::string& id, const U
     if (type == "model/gltf-binary" || type == "model/gltf+json") {
       const std::string& body = up.parts.at(0).content;
       if (body.empty()) bad_request("body", "the body is empty");
-      result = load_gltf(reinterpret_cast<const std::uint8_t*>(body.data()), body.size(), {}, id,
-                         scene);
+      result =
+          load_gltf(reinterpret_cast<const std::uint8_t*>(body.data()), body.size(), {}, id, scene);
     } else if (type == "multipart/form-data") {
       const UploadPart* main = nullptr;
       for (const UploadPart& part : up.parts) {
@@ -274,19 +275,19 @@ std::shared_ptr<SceneEntry> Daemon::store_scene(const std::string& id, const htt
       }
     }
     if (!if_match_holds(*match, current)) {
-      throw ApiError(412, "precondition_failed",
-                     current ? "the scene changed since that version (its ETag is now \"" +
-                                   *current + "\")"
-                             : "there is no such scene to match",
-                     "If-Match");
+      throw ApiError(
+          412, "precondition_failed",
+          current ? "the scene changed since that version (its ETag is now \"" + *current + "\")"
+                  : "there is no such scene to match",
+          "If-Match");
     }
   }
   const Upload up = read_upload(req);
   auto entry = import_upload(id, up);
   if (disk_) {
     // On disk first: the scene exists once its files are, and then everywhere at once.
-    const StoredMeta m =
-        disk_->write_scene(id, SceneStore::principal(), up, match, scene_json_locked(*entry), replaced);
+    const StoredMeta m = disk_->write_scene(id, SceneStore::principal(), up, match,
+                                            scene_json_locked(*entry), replaced);
     entry->persisted = true;
     entry->etag = m.etag;
   }
@@ -297,7 +298,8 @@ std::shared_ptr<SceneEntry> Daemon::store_scene(const std::string& id, const htt
 std::shared_ptr<SceneEntry> Daemon::load_stored(const StoredMeta& m) {
   Upload up;
   up.type = m.type;
-  for (const StoredPart& p : m.parts) up.parts.push_back({p.name, p.filename, disk_->read(m.id, p.file)});
+  for (const StoredPart& p : m.parts)
+    up.parts.push_back({p.name, p.filename, disk_->read(m.id, p.file)});
   auto e = import_upload(m.id, up);
   up = {};
   std::lock_guard lock(e->mu);
@@ -307,9 +309,9 @@ std::shared_ptr<SceneEntry> Daemon::load_stored(const StoredMeta& m) {
       add_parsed_light(*e, parse_light(parse_json_object(content)));
     } else if (op.kind == "texture") {
       if (op.light < 0 || std::size_t(op.light) >= e->scene.lights.size())
-        throw ApiError(500, "store_failed", "the stored scene '" + m.id + "' names a missing light");
-      install_light_texture(*e, std::size_t(op.light),
-                            decode_light_texture(*e, op.type, content));
+        throw ApiError(500, "store_failed",
+                       "the stored scene '" + m.id + "' names a missing light");
+      install_light_texture(*e, std::size_t(op.light), decode_light_texture(*e, op.type, content));
     }
   }
   e->recount_locked();
@@ -322,10 +324,18 @@ void Daemon::persist_op(const std::shared_ptr<SceneEntry>& e, StoredOp op,
     store_.set_etag(*e, random_id());
     return;
   }
+  // Until its new ETag is set, the entry must not be taken for older than the disk.
+  ++e->writes;
   try {
-    const StoredMeta m = disk_->append_op(e->id, std::move(op), content, match, scene_json_locked(*e));
+    bool behind = false;
+    const StoredMeta m = disk_->append_op(e->id, std::move(op), content, match,
+                                          scene_json_locked(*e), store_.etag(*e), behind);
     store_.set_etag(*e, m.etag);
+    --e->writes;
+    // Another replica's edit landed first: this copy lacks it, the next use loads both.
+    if (behind) store_.forget(e);
   } catch (...) {
+    --e->writes;
     // Memory is ahead of the disk now: drop it, so the next use loads what the disk holds.
     store_.forget(e);
     throw;
@@ -357,7 +367,8 @@ void Daemon::create_scene(const httplib::Request& req, httplib::Response& res, c
 
 void Daemon::put_scene(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
   const std::string& id = p.at("id");
-  if (!valid_id(id)) bad_request("id", "a scene id is 1-64 of A-Z a-z 0-9 . _ -, not starting with .");
+  if (!valid_id(id))
+    bad_request("id", "a scene id is 1-64 of A-Z a-z 0-9 . _ -, not starting with .");
   bool replaced = false;
   auto e = store_scene(id, req, replaced);
   if (!replaced) res.set_header("Location", "/v1/scenes/" + e->id);
@@ -515,7 +526,8 @@ void Daemon::install_light_texture(SceneEntry& e, std::size_t index, LightTextur
   const std::size_t incoming = t.image ? image_bytes(*t.image) : t.video.bytes();
   const std::size_t replaced = light_texture_bytes(e, index);
   if (incoming > replaced) store_.check_fits(e, incoming - replaced);
-  const int tex = set_light_texture(e, index, t.image ? std::move(*t.image) : t.video.frames.front());
+  const int tex =
+      set_light_texture(e, index, t.image ? std::move(*t.image) : t.video.frames.front());
   if (t.image) {
     e.videos.erase(tex);
   } else {

@@ -56,7 +56,8 @@ std::string routing_for(const std::vector<int>& daemons, int listen, std::string
     error = "no '# arealight-listen' line in docker/nginx/arealight.conf";
     return "";
   }
-  return std::regex_replace(out, listen_line, "\n  listen 127.0.0.1:" + std::to_string(listen) + ";\n");
+  return std::regex_replace(out, listen_line,
+                            "\n  listen 127.0.0.1:" + std::to_string(listen) + ";\n");
 }
 
 // Debian's nginx in the foreground, unprivileged where the test is, every path under `dir`.
@@ -106,7 +107,8 @@ class Nginx {
 };
 
 // Sends a request's headers and the first half of its body, then leaves the connection open: the
-// caller decides what happens to the other half (nothing: the socket is closed, or the server dies).
+// caller decides what happens to the other half (nothing: the socket is closed, or the server
+// dies).
 int send_half(int port, const std::string& path, const std::string& body) {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in a{};
@@ -117,10 +119,10 @@ int send_half(int port, const std::string& path, const std::string& body) {
     close(fd);
     return -1;
   }
-  const std::string head = "POST " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\n" +
-                           "Content-Type: model/gltf-binary\r\nContent-Length: " +
-                           std::to_string(body.size()) + "\r\n\r\n" +
-                           body.substr(0, body.size() / 2);
+  const std::string head =
+      "POST " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\n" +
+      "Content-Type: model/gltf-binary\r\nContent-Length: " + std::to_string(body.size()) +
+      "\r\n\r\n" + body.substr(0, body.size() / 2);
   if (send(fd, head.data(), head.size(), MSG_NOSIGNAL) != ssize_t(head.size())) {
     close(fd);
     return -1;

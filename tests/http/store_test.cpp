@@ -137,6 +137,12 @@ TEST(HttpStore, TwoDaemonsShareOneStore) {
   EXPECT_EQ(json::parse(r->body)["lights"].size(), 2u);
   EXPECT_EQ(r->get_header_value("ETag"), etag);
   EXPECT_NE(render(*ca, id), on_a) << "a renders the green light b added";
+  // The built-in demo gives way to a stored scene of that id, on every replica.
+  const std::size_t demo_triangles = json::parse(ca->Get("/v1/scenes/demo")->body)["triangles"];
+  ASSERT_EQ(cb->Put("/v1/scenes/demo", cornell(), "model/gltf-binary")->status, 200);
+  const std::size_t stored_triangles = json::parse(ca->Get("/v1/scenes/demo")->body)["triangles"];
+  EXPECT_NE(stored_triangles, demo_triangles);
+  EXPECT_EQ(stored_triangles, json::parse(cb->Get("/v1/scenes/demo")->body)["triangles"]);
   r = cb->Delete(("/v1/scenes/" + id).c_str());
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 204);
@@ -178,8 +184,7 @@ TEST(HttpStore, IfMatchRefusesALostUpdate) {
                 "application/json");
     ASSERT_TRUE(r);
     EXPECT_EQ(r->status, 412);
-    r = c->Put("/v1/scenes/shared/lights/0/texture", at_v1, solid_png(4, 4, 9, 9, 9),
-               "image/png");
+    r = c->Put("/v1/scenes/shared/lights/0/texture", at_v1, solid_png(4, 4, 9, 9, 9), "image/png");
     ASSERT_TRUE(r);
     EXPECT_EQ(r->status, 412);
     r = c->Delete("/v1/scenes/shared", at_v1);
@@ -200,6 +205,25 @@ TEST(HttpStore, IfMatchRefusesALostUpdate) {
     ASSERT_TRUE(r);
     EXPECT_EQ(r->status, 204);
   }
+}
+
+// A page of an allowed origin can read the version and the replica and send If-Match.
+TEST(HttpStore, CorsLetsABrowserReadTheVersionAndSendIfMatch) {
+  DaemonProcess d({"--quiet", "--cors", "http://viewer.test"});
+  ASSERT_TRUE(d.ok());
+  auto c = d.client();
+  auto r = c->Get("/v1/scenes/demo", {{"Origin", "http://viewer.test"}});
+  ASSERT_TRUE(r);
+  const std::string exposed = r->get_header_value("Access-Control-Expose-Headers");
+  EXPECT_NE(exposed.find("ETag"), std::string::npos) << exposed;
+  EXPECT_NE(exposed.find("X-Arealight-Replica"), std::string::npos) << exposed;
+  r = c->Options("/v1/scenes/demo", {{"Origin", "http://viewer.test"},
+                                     {"Access-Control-Request-Method", "PUT"},
+                                     {"Access-Control-Request-Headers", "if-match"}});
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 204);
+  EXPECT_NE(r->get_header_value("Access-Control-Allow-Headers").find("If-Match"),
+            std::string::npos);
 }
 
 TEST(HttpStore, AnInterruptedWriteLeavesNoScene) {
@@ -228,6 +252,29 @@ TEST(HttpStore, AnInterruptedWriteLeavesNoScene) {
   EXPECT_EQ(c->Get("/v1/scenes/kept")->status, 200);
 }
 
+TEST(HttpStore, AFullStoreAnswers507AndKeepsNothingOfTheUpload) {
+  TempDir dir;
+  DaemonProcess d({"--store", dir.path.string(), "--max-store-mb", "1"});
+  ASSERT_TRUE(d.ok()) << "see " << d.log_path();
+  auto c = d.client();
+  auto r = c->Put("/v1/scenes/small", cornell(), "model/gltf-binary");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 201) << r->body;
+  // The whole upload is kept: a part no URI names counts too.
+  httplib::MultipartFormDataItems parts = {
+      {"scene", cornell(), "room.glb", "model/gltf-binary"},
+      {"padding", std::string(3 << 19, 'x'), "padding.bin", "application/octet-stream"}};
+  r = c->Put("/v1/scenes/large", parts);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 507) << r->body;
+  const json e = json::parse(r->body);
+  EXPECT_EQ(e["error"]["code"], "insufficient_storage");
+  EXPECT_NE(e["error"]["message"].get<std::string>().find("--max-store-mb"), std::string::npos);
+  EXPECT_EQ(c->Get("/v1/scenes/large")->status, 404);
+  EXPECT_FALSE(fs::exists(dir.path / "scenes" / "large"));
+  EXPECT_EQ(c->Get("/v1/scenes/small")->status, 200);
+}
+
 TEST(HttpStore, OwnersOnDiskAreTokenDigestsNotTokens) {
   TempDir dir;
   const fs::path tokens = dir.path / "tokens";
@@ -254,10 +301,9 @@ TEST(HttpStore, OwnersOnDiskAreTokenDigestsNotTokens) {
                 ->status,
             404)
       << "after a restart the stored owner still holds";
-  EXPECT_EQ(
-      c->Get("/v1/scenes/alices", {{"Authorization", "Bearer alice-secret-token-0123456789"}})
-          ->status,
-      200);
+  EXPECT_EQ(c->Get("/v1/scenes/alices", {{"Authorization", "Bearer alice-secret-token-0123456789"}})
+                ->status,
+            200);
 }
 
 TEST(HttpStore, MetricsNameTheDeviceTheBuildTheStoreAndDroppedFrames) {
@@ -272,7 +318,8 @@ TEST(HttpStore, MetricsNameTheDeviceTheBuildTheStoreAndDroppedFrames) {
   const std::string m = c->Get("/metrics")->body;
   EXPECT_TRUE(std::regex_search(m, std::regex(R"(arealight_build_info\{version="[0-9.]+",)")));
   // llvmpipe here: a software device, gpu="0".
-  EXPECT_TRUE(std::regex_search(m, std::regex(R"(arealight_device_info\{[^}]*renderer="[^"]*llvmpipe[^"]*",gpu="0"\} 1)")))
+  EXPECT_TRUE(std::regex_search(
+      m, std::regex(R"(arealight_device_info\{[^}]*renderer="[^"]*llvmpipe[^"]*",gpu="0"\} 1)")))
       << m.substr(m.find("arealight_device_info"), 300);
   std::smatch bytes;
   ASSERT_TRUE(std::regex_search(m, bytes, std::regex(R"(arealight_store_bytes (\d+))")));
