@@ -114,6 +114,35 @@ TEST(HttpStore, ScenesLightsAndTexturesSurviveARestartAndLoadLazily) {
   EXPECT_FALSE(fs::exists(dir.path / "scenes" / posted_id));
 }
 
+// The memory budget evicts from memory only: an evicted stored scene is loaded again when used.
+TEST(HttpStore, EvictionLeavesTheStoreAlone) {
+  TempDir dir;
+  DaemonProcess d({"--store", dir.path.string(), "--max-scenes-mb", "1"});
+  ASSERT_TRUE(d.ok()) << "see " << d.log_path();
+  auto c = d.client();
+  // Each scene holds a 400x512 RGBA8 light texture (800 KB): two do not fit in 1 MB.
+  for (const char* id : {"first", "second"}) {
+    ASSERT_EQ(
+        c->Put((std::string("/v1/scenes/") + id).c_str(), cornell(), "model/gltf-binary")->status,
+        201);
+    auto r = c->Put((std::string("/v1/scenes/") + id + "/lights/0/texture").c_str(),
+                    solid_png(400, 512, 200, 100, 50), "image/png");
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 200) << r->body;
+  }
+  const std::string m = c->Get("/metrics")->body;
+  std::smatch ev;
+  ASSERT_TRUE(std::regex_search(m, ev, std::regex(R"(arealight_scene_evictions_total (\d+))")));
+  EXPECT_GE(std::stoi(ev[1]), 1) << "the first scene left memory";
+  auto r = c->Get("/v1/scenes/first/lights");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << "loaded again from the store, not 404 evicted: " << r->body;
+  EXPECT_EQ(json::parse(r->body)["lights"][0]["texture"]["width"], 400);
+  EXPECT_EQ(c->Get("/v1/scenes/second")->status, 200);
+  EXPECT_TRUE(fs::exists(dir.path / "scenes" / "first" / "meta.json"));
+  EXPECT_TRUE(fs::exists(dir.path / "scenes" / "second" / "meta.json"));
+}
+
 TEST(HttpStore, TwoDaemonsShareOneStore) {
   TempDir dir;
   DaemonProcess a(store_args(dir)), b(store_args(dir));
