@@ -125,7 +125,7 @@ std::optional<StoredMeta> parse_meta(const std::string& text) {
                          p.at("file").get<std::string>()});
     for (const json& o : j.at("ops"))
       m.ops.push_back({o.at("kind").get<std::string>(), o.value("light", -1), o.value("type", ""),
-                       o.at("file").get<std::string>()});
+                       o.at("file").get<std::string>(), o.value("path", "")});
     m.summary = j.value("summary", json::object());
     return m;
   } catch (const json::exception&) {
@@ -143,6 +143,7 @@ json meta_json(const StoredMeta& m) {
       oj["light"] = o.light;
       oj["type"] = o.type;
     }
+    if (o.kind == "path") oj["path"] = o.path;
     ops.push_back(oj);
   }
   return {{"id", m.id},     {"owner", m.owner}, {"etag", m.etag},      {"type", m.type},

@@ -312,6 +312,10 @@ std::shared_ptr<SceneEntry> Daemon::load_stored(const StoredMeta& m) {
         throw ApiError(500, "store_failed",
                        "the stored scene '" + m.id + "' names a missing light");
       install_light_texture(*e, std::size_t(op.light), decode_light_texture(*e, op.type, content));
+    } else if (op.kind == "path" && int(e->paths.size()) < options_.max_paths) {
+      PathEntry path = parse_path(parse_json_object(content), e->scene);
+      path.id = op.path;
+      e->paths[path.id] = std::move(path);
     }
   }
   e->recount_locked();
@@ -481,7 +485,7 @@ void Daemon::add_light(const httplib::Request& req, httplib::Response& res, cons
   {
     std::lock_guard lock(e->mu);
     const std::size_t index = add_parsed_light(*e, std::move(spec));
-    persist_op(e, {"light", -1, "", ""}, body.dump(), match);
+    persist_op(e, {"light", -1, "", "", ""}, body.dump(), match);
     out = light_json(e->scene, e->videos, index);
   }
   store_.enforce_budget(e->id);
@@ -554,7 +558,7 @@ void Daemon::put_light_texture(const httplib::Request& req, httplib::Response& r
     std::lock_guard lock(e->mu);
     const std::size_t index = find_light(e->scene, p.at("light"));
     install_light_texture(*e, index, std::move(texture));
-    persist_op(e, {"texture", int(index), type, ""}, req.body, match);
+    persist_op(e, {"texture", int(index), type, "", ""}, req.body, match);
     out = light_json(e->scene, e->videos, index);
   }
   store_.enforce_budget(e->id);

@@ -223,8 +223,10 @@ void Daemon::create_path(const httplib::Request& req, httplib::Response& res, co
     PathEntry path = parse_path(body, e->scene);
     path.id = random_id();
     out = path_json(*e, path);
-    e->paths[path.id] = std::move(path);
+    const std::string id = path.id;
+    e->paths[id] = std::move(path);
     e->recount_locked();
+    persist_op(e, {"path", -1, "", "", id}, body.dump(), std::nullopt);  // --store keeps it
   }
   store_.enforce_budget(e->id);
   res.set_header("Location", out["stream"].get<std::string>());

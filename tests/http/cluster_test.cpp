@@ -213,13 +213,28 @@ TEST(HttpCluster, TwoReplicasOnOneStoreBehindNginx) {
   }
   EXPECT_EQ(serving, (std::set<std::string>{"a", "b"}));
 
-  // a dies without a word: every scene still renders through nginx, identically, now from b.
+  // A camera path on every scene, made by the replica that serves it.
+  std::map<std::string, std::string> paths;
+  for (const std::string& id : ids) {
+    auto r =
+        c.Post(("/v1/scenes/" + id + "/paths").c_str(),
+               R"({"keyframes":[{"time":0,"eye":[0,1,3],"target":[0,1,0]}]})", "application/json");
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 201) << r->body;
+    paths[id] = json::parse(r->body)["id"];
+  }
+
+  // a dies without a word: every scene still renders through nginx, identically, now from b,
+  // and its camera path is there.
   a->kill_hard();
   for (const std::string& id : ids) {
     const Rendered r = render(c, id);
     ASSERT_EQ(r.status, 200) << id;
     EXPECT_EQ(r.replica, "b");
     EXPECT_EQ(r.image, first[id].image) << id << " (was on " << first[id].replica << ")";
+    auto p = c.Get(("/v1/scenes/" + id + "/paths/" + paths[id]).c_str());
+    ASSERT_TRUE(p);
+    EXPECT_EQ(p->status, 200) << id << " (was on " << first[id].replica << ")";
   }
 
   // a restarts on the same port and store: it lists every scene and renders each identically.

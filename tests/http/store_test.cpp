@@ -58,6 +58,7 @@ TEST(HttpStore, ScenesLightsAndTexturesSurviveARestartAndLoadLazily) {
   TempDir dir;
   std::string before, posted_id;
   std::size_t lights = 0;
+  json path;
   {
     DaemonProcess d(store_args(dir));
     ASSERT_TRUE(d.ok()) << "see " << d.log_path();
@@ -79,6 +80,13 @@ TEST(HttpStore, ScenesLightsAndTexturesSurviveARestartAndLoadLazily) {
     ASSERT_EQ(r->status, 201);
     posted_id = json::parse(r->body)["id"];
     lights = json::parse(c->Get("/v1/scenes/room/lights")->body)["lights"].size();
+    r = c->Post("/v1/scenes/room/paths",
+                R"({"keyframes":[{"time":0,"eye":[0,1,3],"target":[0,1,0]},)"
+                R"({"time":2,"eye":[1,1,3],"target":[0,1,0]}]})",
+                "application/json");
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 201) << r->body;
+    path = json::parse(r->body);
     before = render(*c, "room");
     EXPECT_EQ(d.terminate(), 0);
   }
@@ -107,6 +115,11 @@ TEST(HttpStore, ScenesLightsAndTexturesSurviveARestartAndLoadLazily) {
   ASSERT_TRUE(panel["texture"].is_object()) << "the light texture was kept";
   EXPECT_EQ(panel["texture"]["width"], 8);
   EXPECT_EQ(render(*c, "room"), before) << "the reloaded scene renders the same image";
+  // The camera path is kept too, under its id.
+  r = c->Get(("/v1/scenes/room/paths/" + path["id"].get<std::string>()).c_str());
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(json::parse(r->body), path);
   // Deleting removes it from the store too.
   r = c->Delete(("/v1/scenes/" + posted_id).c_str());
   ASSERT_TRUE(r);
