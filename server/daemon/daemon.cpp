@@ -1,6 +1,8 @@
 #include "server/daemon/daemon.h"
 
 #include <httplib.h>
+#include <openssl/evp.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <ctime>
@@ -47,6 +49,20 @@ bool equal_constant_time(const std::string& a, const std::string& b) {
   for (std::size_t i = 0; i < a.size(); ++i)
     diff |= std::uint8_t(a[i] ^ b[i % (b.size() ? b.size() : 1)]);
   return diff == 0;
+}
+
+// SHA-256 of a --tokens token, in hex: who owns a scene, in memory and on disk.
+std::string token_id(const std::string& token) {
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int n = 0;
+  EVP_Digest(token.data(), token.size(), digest, &n, EVP_sha256(), nullptr);
+  static const char* kHex = "0123456789abcdef";
+  std::string out;
+  for (unsigned int i = 0; i < n; ++i) {
+    out += kHex[digest[i] >> 4];
+    out += kHex[digest[i] & 15];
+  }
+  return out;
 }
 
 std::string utc_now() {
@@ -146,6 +162,7 @@ Daemon::Daemon(Options options)
       store_(options_.max_scenes_mb << 20),
       started_(Clock::now()) {
   queue_.on_upload = [this](SceneEntry& e) { store_.enforce_budget(e.id); };
+  for (const std::string& t : options_.tokens) token_ids_.push_back(token_id(t));
 }
 
 Daemon::~Daemon() {
@@ -158,6 +175,15 @@ double Daemon::uptime_s() const {
 }
 
 int Daemon::start(std::string& error) {
+  if (!options_.store.empty()) {
+    disk_ = std::make_unique<DiskStore>(options_.store, options_.max_store_mb << 20);
+    if (!disk_->open(error)) return -1;
+    store_.attach(disk_.get(), [this](const StoredMeta& m) { return load_stored(m); });
+  }
+  if (options_.replica.empty()) {
+    char name[256] = {};
+    if (gethostname(name, sizeof name - 1) == 0) options_.replica = name;
+  }
   queue_.start();
   bool replaced = false;
   store_.put("demo", make_demo_scene(), replaced);
@@ -213,9 +239,11 @@ bool Daemon::authorized(const httplib::Request& req) const {
     return false;
   }
   if (!options_.token.empty() && equal_constant_time(given, options_.token)) return true;
-  for (const std::string& t : options_.tokens) {
-    if (equal_constant_time(given, t)) {
-      SceneStore::set_principal(t);  // this worker serves that client until the next request
+  for (std::size_t i = 0; i < options_.tokens.size(); ++i) {
+    if (equal_constant_time(given, options_.tokens[i])) {
+      // This worker serves that client until the next request. Its scenes are owned by the
+      // token's digest, so the store on disk names no token.
+      SceneStore::set_principal(token_ids_[i]);
       return true;
     }
   }
@@ -232,7 +260,7 @@ void Daemon::add_cors_headers(const httplib::Request& req, httplib::Response& re
   res.set_header("Vary", "Origin");
   res.set_header("Access-Control-Expose-Headers",
                  "Server-Timing, Location, Retry-After, X-Frame-Index, X-Frame-Count, "
-                 "X-Scene-Time, X-Quality-Step");
+                 "X-Scene-Time, X-Quality-Step, ETag, X-Arealight-Replica");
   res.set_header("Timing-Allow-Origin", origin);
 }
 
@@ -250,10 +278,13 @@ void Daemon::install_routes() {
     tl_route = nullptr;
     SceneStore::set_principal("");
     add_cors_headers(req, res);
+    // Which replica answered, behind a balancer (the store makes any of them able to).
+    if (!options_.replica.empty()) res.set_header("X-Arealight-Replica", options_.replica);
     if (req.method == "OPTIONS" && !options_.cors.empty()) {
       res.status = 204;
       res.set_header("Access-Control-Allow-Methods", "GET, POST, PUT, DELETE, OPTIONS");
-      res.set_header("Access-Control-Allow-Headers", "Authorization, Content-Type, Accept");
+      res.set_header("Access-Control-Allow-Headers",
+                     "Authorization, Content-Type, Accept, If-Match");
       res.set_header("Access-Control-Max-Age", "600");
       return httplib::Server::HandlerResponse::Handled;
     }
@@ -466,7 +497,8 @@ void Daemon::health(const httplib::Request&, httplib::Response& res, const PathP
                       {"renderer", gl.renderer}, {"version", gl.version}, {"software", gl.software}}
                : json{{"error", gl.error}};
   json body = {{"status", gl.ok ? (stopping_ ? "stopping" : "ok") : "unavailable"},
-               {"version", "0.1.0"},
+               {"version", AREALIGHT_VERSION},
+               {"replica", options_.replica},
                {"uptime_s", uptime_s()},
                {"gl", g},
                // What a frame with the default backend (auto) runs on here.
@@ -485,6 +517,17 @@ void Daemon::metrics(const httplib::Request&, httplib::Response& res, const Path
   g.bytes_held = store_.bytes_held();
   g.evictions = store_.evictions();
   g.open_streams = open_streams_;
+  const GlInfo& gl = queue_.gl();
+  g.gl_ok = gl.ok;
+  g.gl_software = gl.software;
+  g.gl_platform = gl.platform;
+  g.gl_device = gl.device;
+  g.gl_vendor = gl.vendor;
+  g.gl_renderer = gl.renderer;
+  if (disk_) {
+    g.store_scenes = (long long)disk_->count();
+    g.store_bytes = (long long)disk_->bytes();
+  }
   res.set_content(metrics_.render(g), "text/plain; version=0.0.4");
 }
 

@@ -10,6 +10,9 @@
 #include <string>
 #include <vector>
 
+#include "server/daemon/api.h"
+#include "server/daemon/disk_store.h"
+#include "server/daemon/frame_request.h"
 #include "server/daemon/metrics.h"
 #include "server/daemon/options.h"
 #include "server/daemon/render_queue.h"
@@ -96,6 +99,26 @@ class Daemon {
   void add_cors_headers(const httplib::Request& req, httplib::Response& res) const;
   std::shared_ptr<SceneEntry> store_scene(const std::string& id, const httplib::Request& req,
                                           bool& replaced);
+  // A scene from an upload (a request's, or one kept in --store); not yet in the store.
+  std::shared_ptr<SceneEntry> import_upload(const std::string& id, const Upload& upload);
+  // --store: the upload and its edits replayed in order.
+  std::shared_ptr<SceneEntry> load_stored(const StoredMeta& meta);
+  // Records an edit made to `e` (its `mu` held): a new ETag, and with --store the edit on disk.
+  void persist_op(const std::shared_ptr<SceneEntry>& e, StoredOp op, const std::string& content,
+                  const std::optional<std::string>& if_match);
+  // A POST .../lights body (parse_light) added to a scene: `s` is `e`'s scene as edited under its
+  // `mu`, held exclusively.
+  std::size_t add_parsed_light(SceneEntry& e, Scene& s, LightRequest light);
+  // A light texture body decoded (an image, or a video opened with its first frame); then set on
+  // light `index` of `e`'s edited scene `s` (its `mu` held exclusively).
+  struct LightTexture {
+    std::optional<Image> image;
+    VideoTexture video;
+    Image first;  // a video's first frame, on the texture until a frame asks for another
+  };
+  LightTexture read_light_texture(const SceneEntry& e, const std::string& type,
+                                  const std::string& body) const;
+  void install_light_texture(SceneEntry& e, Scene& s, std::size_t index, LightTexture texture);
   // Queues one frame. Throws ApiError 429 (queue full, unless `blocking`: then waits for room),
   // 503 (stopping, no GL). Null when `fd`'s client went away while waiting for room.
   std::shared_ptr<RenderJob> submit_frame(const std::shared_ptr<SceneEntry>& entry,
@@ -111,6 +134,8 @@ class Daemon {
   std::unique_ptr<GuardedServer> server_;
   RenderQueue queue_;
   SceneStore store_;
+  std::unique_ptr<DiskStore> disk_;     // --store DIR
+  std::vector<std::string> token_ids_;  // SHA-256 of each --tokens token: the scene owners
   Metrics metrics_;
   std::atomic<bool> stopping_{false};
   std::atomic<int> open_streams_{0};

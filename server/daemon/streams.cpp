@@ -225,8 +225,10 @@ void Daemon::create_path(const httplib::Request& req, httplib::Response& res, co
     PathEntry path = parse_path(body, *e->scene);
     path.id = random_id();
     out = path_json(*e, path);
-    e->paths[path.id] = std::move(path);
+    const std::string id = path.id;
+    e->paths[id] = std::move(path);
     e->recount_locked();
+    persist_op(e, {"path", -1, "", "", id}, body.dump(), std::nullopt);  // --store keeps it
   }
   store_.enforce_budget(e->id);
   res.set_header("Location", out["stream"].get<std::string>());
@@ -349,7 +351,10 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
         }
       },
       [this, st, client = req.remote_addr](bool) {
-        if (st->pending) st->pending->cancel = true;
+        if (st->pending) {
+          st->pending->cancel = true;
+          metrics_.frame_dropped();
+        }
         close_stream(client);
       });
 }
