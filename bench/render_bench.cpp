@@ -66,6 +66,16 @@ std::vector<Size> parse_sizes(const std::string& s) {
   return out;
 }
 
+// The settings of one table row: the base settings at this size, VPL count and visibility.
+RenderSettings row_settings(const RenderSettings& base, const Size& size, int vpls, Visibility vis) {
+  RenderSettings rs = base;
+  rs.width = size.w;
+  rs.height = size.h;
+  rs.vpls = vpls;
+  rs.visibility = vis;
+  return rs;
+}
+
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
@@ -252,11 +262,7 @@ int main(int argc, char** argv) {
     for (Visibility vis : visibilities) {
       for (const Size& size : sizes) {
         for (int vpls : vpl_counts) {
-          RenderSettings rs = base;
-          rs.width = size.w;
-          rs.height = size.h;
-          rs.vpls = vpls;
-          rs.visibility = vis;
+          RenderSettings rs = row_settings(base, size, vpls, vis);
           rs.mode = RenderMode::multires;
           ReferenceOptions ro;
           ro.visibility = vis == Visibility::voxel;
@@ -321,11 +327,7 @@ int main(int argc, char** argv) {
     for (const Size& size : sizes) {
       const std::string label = size.label();
       for (int vpls : vpl_counts) {
-        RenderSettings rs = base;
-        rs.width = size.w;
-        rs.height = size.h;
-        rs.vpls = vpls;
-        rs.visibility = vis;
+        RenderSettings rs = row_settings(base, size, vpls, vis);
         const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
         if (no_full) {
           rs.mode = RenderMode::multires;
