@@ -332,9 +332,9 @@ int main(int argc, char** argv) {
         if (no_full) {
           rs.mode = RenderMode::multires;
           const Run multi = measure(pipeline, *gpu, scene, cam, rs, warmup, frames);
-          std::printf("%-6s %-5d %-10s %-8s %9.2f %8.2f %7.1f%%  %s\n", label.c_str(), vpls, to_string(vis), "multires",
-                      multi.frame_ms, 1000.0 / std::max(multi.frame_ms, 1e-6), 100.0 * multi.marked,
-                      stage_list(multi).c_str());
+          std::printf("%-6s %-5d %-10s %-8s %9.2f %8.2f %8s %6.1f%% %9s %9s  %s\n", label.c_str(), vpls,
+                      to_string(vis), "multires", multi.frame_ms, 1000.0 / std::max(multi.frame_ms, 1e-6), "-",
+                      100.0 * multi.marked, "-", "-", stage_list(multi).c_str());
           out["rows"].push_back({{"size", size.w}, {"height", size.h}, {"vpls", vpls}, {"visibility", to_string(vis)},
                                  {"mode", "multires"}, {"frame_ms", multi.frame_ms}, {"wall_ms", multi.wall_ms},
                                  {"marked_fraction", multi.marked}});
