@@ -76,8 +76,7 @@ void build_occupancy(gl::ProgramCache& programs, const VoxelGrid& grid) {
 // each with its material's mask (shaders/alpha_mask.glsl).
 void draw_scene(unsigned program, const Scene& scene, const GpuScene& gpu) {
   glBindVertexArray(gpu.vertex_array());
-  const bool masked = std::any_of(scene.materials.begin(), scene.materials.end(),
-                                  [](const Material& m) { return m.alpha_mask; });
+  const bool masked = scene.has_alpha_mask();
   const Material kOpaque{};
   set_uv_uniforms(program, kOpaque);
   if (!masked) {

@@ -178,8 +178,6 @@ void RayScene::build_geometry(const Scene& scene) {
                                scene.vertices.data(), 0, sizeof(Vertex), scene.vertices.size());
     rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, scene.indices.data(),
                                0, 3 * sizeof(std::uint32_t), tris);
-    masks_ = std::any_of(scene.materials.begin(), scene.materials.end(),
-                         [](const Material& m) { return m.alpha_mask; });
     if (masks_) {
       rtcSetGeometryUserData(g, this);
       rtcSetGeometryIntersectFilterFunction(g, &RayScene::mask_filter);
@@ -213,11 +211,12 @@ void RayScene::build_geometry(const Scene& scene) {
 void RayScene::sync(const Scene& scene) {
   // The vertex and index buffers are shared with Embree, not copied: rebuilt when the geometry
   // version changes or the arrays moved.
-  const bool masks = std::any_of(scene.materials.begin(), scene.materials.end(),
-                                 [](const Material& m) { return m.alpha_mask; });
+  // A scene that gains or loses its alpha masks is rebuilt too (the filter is set per geometry).
+  const bool masks = scene.has_alpha_mask();
   if (!scene_ || masks != masks_ || geometry_version_ != scene.geometry_version || vertices_ != scene.vertices.data() ||
       indices_ != scene.indices.data() || vertex_count_ != scene.vertices.size() ||
       index_count_ != scene.indices.size()) {
+    masks_ = masks;
     build_geometry(scene);
   }
   mask_scene_ = &scene;

@@ -77,8 +77,8 @@ class RayScene {
   const void* indices_ = nullptr;
   std::size_t vertex_count_ = 0, index_count_ = 0;
   float eps_ = 1e-4f;
-  // Alpha-masked materials: an Embree filter drops hits where the alpha is under the cutoff; it
-  // reads the scene last given to the constructor or sync().
+  // Alpha-masked materials (the scene's has_alpha_mask() at the last build): an Embree filter
+  // drops hits where the alpha is under the cutoff; it reads the scene last given to sync().
   bool masks_ = false;
   const Scene* mask_scene_ = nullptr;
 };

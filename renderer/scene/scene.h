@@ -187,6 +187,12 @@ struct Scene {
   std::uint64_t geometry_version = 1;
 
   std::size_t triangle_count() const { return indices.size() / 3; }
+  // Whether any material is alpha-masked (its holes then leave the G-buffer, voxels and rays).
+  bool has_alpha_mask() const {
+    for (const Material& m : materials)
+      if (m.alpha_mask) return true;
+    return false;
+  }
   // Recomputes bounds from the vertices and the light list (with areas) from the emissive
   // primitives. Loaders and builders call it last.
   void finalize();

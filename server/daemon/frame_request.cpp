@@ -119,8 +119,10 @@ double frame_cost(const RenderSettings& s, int vpls) {
   return double(s.width) * double(s.height) * double(std::max(1, vpls)) * march * double(std::max(1, s.samples));
 }
 
-void check_scene_vpls(const RenderSettings& s, std::size_t lights, const Options& limits) {
-  // Every light with power gets a VPL whatever `vpls` asks: the light count is a floor.
+void check_scene_vpls(const RenderSettings& s, const Scene& scene, const Options& limits) {
+  // Every light with power gets a VPL whatever `vpls` asks (area and punctual alike): the light
+  // count is a floor.
+  const std::size_t lights = scene.lights.size() + scene.punctual_lights.size();
   const long long vpls = std::max<long long>(s.vpls, (long long)lights);
   if (vpls > limits.max_vpls) {
     bad_request("settings.vpls", "the scene's " + std::to_string(lights) +

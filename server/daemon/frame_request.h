@@ -29,7 +29,7 @@ void check_frame_limits(const RenderSettings& s, const Options& limits);
 // width x height x VPLs x march samples (1 without visibility): what --max-frame-cost bounds.
 double frame_cost(const RenderSettings& s, int vpls);
 // The limits again with the scene's light count (each light takes at least one VPL).
-void check_scene_vpls(const RenderSettings& s, std::size_t lights, const Options& limits);
+void check_scene_vpls(const RenderSettings& s, const Scene& scene, const Options& limits);
 
 // The camera a spec names: a scene camera by name, else the first one, else a view of the
 // bounds; then eye/target/up/fov override. Throws 400 naming "camera" for an unknown name.

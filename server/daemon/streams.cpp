@@ -297,7 +297,7 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
   };
   {
     std::shared_lock lock(e->mu);
-    check_scene_vpls(request.settings, e->scene->lights.size() + e->scene->punctual_lights.size(), options_);
+    check_scene_vpls(request.settings, *e->scene, options_);
   }
   open_stream(req.remote_addr);
   auto st = std::make_shared<State>(State{e, path, request.settings, fps, count, quality, 0,
@@ -523,8 +523,7 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
           Camera cam;
           {
             std::shared_lock lock(st->entry->mu);
-            check_scene_vpls(request.settings,
-                             st->entry->scene->lights.size() + st->entry->scene->punctual_lights.size(), options_);
+            check_scene_vpls(request.settings, *st->entry->scene, options_);
             cam = resolve_camera(*st->entry->scene, request.camera,
                                  float(request.settings.width) / float(request.settings.height));
           }
