@@ -337,7 +337,8 @@ int main(int argc, char** argv) {
                       100.0 * multi.marked, "-", "-", stage_list(multi).c_str());
           out["rows"].push_back({{"size", size.w}, {"height", size.h}, {"vpls", vpls}, {"visibility", to_string(vis)},
                                  {"mode", "multires"}, {"frame_ms", multi.frame_ms}, {"wall_ms", multi.wall_ms},
-                                 {"marked_fraction", multi.marked}});
+                                 {"fps", 1000.0 / std::max(multi.frame_ms, 1e-6)}, {"marked_fraction", multi.marked},
+                                 {"stages_ms", multi.stage_ms}});
           continue;
         }
         rs.mode = RenderMode::full;
@@ -471,24 +472,32 @@ int main(int argc, char** argv) {
   // Voxelization against triangle count: the demo room with fields of tessellated spheres.
   if (!voxel_scaling.empty()) {
     std::printf("\nvoxelization against triangle count (256x256, 256 VPLs, multires, jittered march)\n");
-    std::printf("%-10s %-8s %9s %12s %10s %9s\n", "triangles", "grid", "voxel_res", "voxelize_ms", "frame_ms", "share");
+    std::printf("%-10s %-14s %9s %12s %10s %9s\n", "triangles", "grid", "voxel_res", "voxelize_ms", "frame_ms", "share");
     out["voxel_scaling"] = nlohmann::json::array();
     for (int target : voxel_scaling) {
       const Scene field = make_sphere_field(target);
       std::shared_ptr<GpuScene> field_gpu = pipeline.upload(field);
-      for (VoxelSpace space : {VoxelSpace::frustum, VoxelSpace::world}) {
+      // The world grid twice: rebuilt every frame (geometry that moves) and kept while the
+      // geometry is unchanged (the default for static scenes).
+      const std::pair<VoxelSpace, bool> grids[] = {
+          {VoxelSpace::frustum, false}, {VoxelSpace::world, false}, {VoxelSpace::world, true}};
+      for (const auto& [space, kept] : grids) {
         RenderSettings rs;
         rs.width = rs.height = 256;
         rs.vpls = 256;
         rs.voxels = space;
         rs.backend = Backend::gl;  // voxelization is the GL pipeline's
+        pipeline.reuse_world_voxels(kept);
         const Run r = measure(pipeline, *field_gpu, field, field.cameras[0], rs, warmup, std::max(3, frames / 2));
+        pipeline.reuse_world_voxels(true);
         const double vox = r.stage_ms.count("voxelize") ? r.stage_ms.at("voxelize") : 0.0;
-        std::printf("%-10zu %-8s %9d %12.2f %10.2f %8.1f%%\n", field.triangle_count(), to_string(space), rs.voxel_res,
+        const std::string grid =
+            std::string(to_string(space)) + (space == VoxelSpace::world ? (kept ? "-kept" : "-rebuilt") : "");
+        std::printf("%-10zu %-14s %9d %12.2f %10.2f %8.1f%%\n", field.triangle_count(), grid.c_str(), rs.voxel_res,
                     vox, r.frame_ms, 100.0 * vox / std::max(r.frame_ms, 1e-9));
         std::fflush(stdout);
         out["voxel_scaling"].push_back({{"triangles", field.triangle_count()}, {"grid", to_string(space)},
-                                        {"voxel_res", rs.voxel_res}, {"voxelize_ms", vox},
+                                        {"kept", kept}, {"voxel_res", rs.voxel_res}, {"voxelize_ms", vox},
                                         {"frame_ms", r.frame_ms}});
       }
     }

@@ -46,6 +46,7 @@ struct Pipeline::Impl {
   ComposeTargets refinement;  // the refinement view (flattened size)
   ComposeTargets accumulated;  // anti-aliasing: the sum of the samples' radiance
   VoxelGrid voxels;
+  bool reuse_world_voxels = true;
   LightSamplesPass light_samples;
   gl::VertexArray empty_vao = gl::make_vertex_array();  // core profile draws need a bound VAO
 };
@@ -54,6 +55,10 @@ Pipeline::Pipeline(gl::Context& context)
     : context_(context), impl_(std::make_unique<Impl>(context.info().software)) {}
 
 Pipeline::~Pipeline() = default;
+
+void Pipeline::reuse_world_voxels(bool on) { impl_->reuse_world_voxels = on; }
+
+int Pipeline::voxel_builds() const { return impl_->voxels.builds; }
 
 std::shared_ptr<GpuScene> Pipeline::upload(const Scene& scene) {
   return std::make_shared<GpuScene>(scene);
@@ -214,7 +219,8 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
       if (k == 0) {
         gl::StageTimers::Scope t(s.timers, "voxelize");
         run_voxelize(s.programs, scene, gpu, base_cam, float(w) / float(h), s.gbuffer.position.id(),
-                     vpl_depths(sampling, base_cam.view), settings.voxels, settings.voxel_res, s.voxels);
+                     vpl_depths(sampling, base_cam.view), settings.voxels, settings.voxel_res, s.voxels,
+                     s.reuse_world_voxels);
         glBindVertexArray(s.empty_vao.id());
       }
       gather_in.voxels = &s.voxels;

@@ -59,6 +59,11 @@ class Pipeline {
   // shaders are compiled before the first real frame (and a broken one fails here). Throws as
   // render() does.
   void warm_up();
+  // Whether a world voxel grid built from unchanged geometry is kept between frames (the default).
+  // Off, every frame rebuilds it, as a scene whose geometry moves every frame does (benchmarks).
+  void reuse_world_voxels(bool on);
+  // Voxelizations run so far, either grid (tests).
+  int voxel_builds() const;
 
   gl::Context& context() { return context_; }
 

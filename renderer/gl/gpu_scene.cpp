@@ -1,6 +1,7 @@
 #include "renderer/gl/gpu_scene.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstddef>
 
@@ -16,6 +17,11 @@ int mip_count(int w, int h) {
 }
 
 }  // namespace
+
+std::uint64_t GpuScene::next_uid() {
+  static std::atomic<std::uint64_t> counter{0};
+  return ++counter;
+}
 
 void GpuScene::upload_geometry(const Scene& scene) {
   vertices_ = gl::make_buffer(GLsizeiptr(scene.vertices.size() * sizeof(Vertex)),

@@ -28,6 +28,10 @@ class GpuScene {
     return index >= 0 && std::size_t(index) < textures_.size() ? textures_[std::size_t(index)].id() : 0;
   }
   std::size_t bytes() const { return bytes_; }
+  // Unique per GpuScene in this process (caches keyed by scene use it with the versions below).
+  std::uint64_t uid() const { return uid_; }
+  // The Scene::geometry_version uploaded last.
+  std::uint64_t geometry_version() const { return geometry_version_; }
   // The scene's Embree copy for the CPU backend (renderer/cpu/), built by its first CPU frame.
   std::shared_ptr<RayScene>& ray_scene() { return ray_scene_; }
 
@@ -48,6 +52,9 @@ class GpuScene {
   std::size_t geometry_bytes_ = 0;
   std::size_t bytes_ = 0;
   std::shared_ptr<RayScene> ray_scene_;
+  std::uint64_t uid_ = next_uid();
+
+  static std::uint64_t next_uid();
 };
 
 }  // namespace arealight

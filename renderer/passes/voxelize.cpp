@@ -18,6 +18,7 @@ const float kNoDepth = 3.0e38f;  // the reduction's starting minimum when no VPL
 
 void allocate(VoxelGrid& grid, VoxelSpace space, int res) {
   if (grid.texture && grid.space == space && grid.res == res) return;
+  grid.built_scene = grid.built_geometry = grid.built_masks = 0;
   grid.space = space;
   grid.res = res;
   GLuint id = 0;
@@ -99,6 +100,18 @@ void draw_scene(unsigned program, const Scene& scene, const GpuScene& gpu) {
   glBindTextureUnit(0, 0);
 }
 
+// Folds the versions of the textures that cut alpha-masked materials (their holes leave the grid).
+std::uint64_t mask_versions(const Scene& scene) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (const Material& m : scene.materials) {
+    if (!m.alpha_mask || m.base_color_texture < 0 || std::size_t(m.base_color_texture) >= scene.textures.size())
+      continue;
+    h = (h ^ std::uint64_t(m.base_color_texture)) * 1099511628211ull;
+    h = (h ^ scene.textures[std::size_t(m.base_color_texture)].version) * 1099511628211ull;
+  }
+  return h;
+}
+
 }  // namespace
 
 std::vector<std::string> voxel_defines(const VoxelGrid& grid, March march) {
@@ -110,8 +123,19 @@ std::vector<std::string> voxel_defines(const VoxelGrid& grid, March march) {
 
 void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
                   const CameraMatrices& cam, float aspect, unsigned position, DepthRange lights,
-                  VoxelSpace space, int res, VoxelGrid& grid) {
+                  VoxelSpace space, int res, VoxelGrid& grid, bool reuse_world) {
   allocate(grid, space, res);
+  if (space == VoxelSpace::world) {
+    const std::uint64_t masks = mask_versions(scene);
+    if (reuse_world && grid.built_scene == gpu.uid() && grid.built_geometry == gpu.geometry_version() &&
+        grid.built_masks == masks) {
+      return;
+    }
+    grid.built_scene = gpu.uid();
+    grid.built_geometry = gpu.geometry_version();
+    grid.built_masks = masks;
+  }
+  ++grid.builds;
   glBindFramebuffer(GL_FRAMEBUFFER, grid.fbo.id());
   glViewport(0, 0, res, res);
   glDisable(GL_DEPTH_TEST);

@@ -1,7 +1,9 @@
-// Voxelization: a coarse binary grid of the scene, rebuilt every frame (geometry may move).
+// Voxelization: a coarse binary grid of the scene.
 // Frustum grid (the paper's): depth slices as bits of RGBA32UI layers, filled by rasterising from
-// the camera with a bitwise-OR logic op. World grid: the scene's bounds, filled by rasterising
-// each triangle along its dominant axis with atomic ORs, so it holds occluders outside the view.
+// the camera with a bitwise-OR logic op, every frame (it follows the camera). World grid: the
+// scene's bounds, filled by rasterising each triangle along its dominant axis with atomic ORs, so
+// it holds occluders outside the view; it depends on the geometry alone, so it is rebuilt only when
+// the geometry (or an alpha-masked material's texture) changed since it was built.
 #pragma once
 
 #include <glm/glm.hpp>
@@ -33,6 +35,10 @@ struct VoxelGrid {
   glm::vec3 grid_min{0.0f}, grid_size{1.0f};
   gl::Texture occupancy;  // R8UI 3D
   int occupancy_levels = 0;
+  // What the world grid was built from: the GpuScene's uid, its geometry version, and the versions
+  // of the alpha-masked materials' textures. Zero: nothing (rebuild).
+  std::uint64_t built_scene = 0, built_geometry = 0, built_masks = 0;
+  int builds = 0;  // voxelizations run into this grid, either space (tests and benchmarks)
 
   int layers() const { return (res + 127) / 128; }
 };
@@ -48,10 +54,11 @@ struct DepthRange {
 };
 
 // `position` is the G-buffer's position texture (linear depth in alpha), for the frustum grid's
-// depth range.
+// depth range. A world grid already built from this scene's current geometry is kept unless
+// `reuse_world` is false.
 void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
                   const CameraMatrices& cam, float aspect, unsigned position, DepthRange lights,
-                  VoxelSpace space, int res, VoxelGrid& grid);
+                  VoxelSpace space, int res, VoxelGrid& grid, bool reuse_world = true);
 
 // Sets the uniforms of shaders/voxel.glsl on `program` and binds the grid at unit 8 (and the
 // frustum grid's depth range at storage binding 7).

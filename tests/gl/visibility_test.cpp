@@ -1,6 +1,7 @@
 // Voxel visibility against exact ray-triangle visibility, soft shadows, acne, the world grid.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "gl/gl_fixture.h"
@@ -165,6 +166,75 @@ TEST_F(VisibilityTest, OccluderOutsideTheViewShadowsWithTheWorldGrid) {
   rs.view = View::visibility;
   const ReferenceImage ref = render_reference(s, cam, rs);
   EXPECT_LT(mean_rgb(ref.visibility, 40, 40, 56, 56).r, 0.2f);
+}
+
+// The world grid depends on the geometry alone: it is kept while the geometry and the alpha-masked
+// materials' textures are unchanged, and rebuilt (with the shadow where the geometry now is) after
+// either changes. The frustum grid follows the camera and is rebuilt every frame.
+TEST_F(VisibilityTest, TheWorldGridIsKeptUntilTheGeometryChanges) {
+  Scene s;
+  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
+  add_quad(s, "floor", white, {-3, 0, 3}, {3, 0, 3}, {3, 0, -3}, {-3, 0, -3});
+  // The slab's own material is alpha-masked through a texture that starts opaque.
+  Texture mask;
+  mask.name = "mask";
+  mask.image = Image::make_u8(2, 2);
+  std::fill(mask.image.rgba8.begin(), mask.image.rgba8.end(), std::uint8_t(255));
+  s.textures.push_back(mask);
+  const int cut = add_material(s, "cut", {0.8f, 0.8f, 0.8f}, 1.0f);
+  s.materials[std::size_t(cut)].alpha_mask = true;
+  s.materials[std::size_t(cut)].base_color_texture = 0;
+  // A strip 0.6 wide at height 1 and a lamp at x = -2, height 4: the umbra on the floor spans
+  // x in [0.47, 0.87] (similar triangles), right of where the strip hides the floor from above.
+  add_slab(s, cut, {0.3f, 0.6f}, 0.2f, 0.8f);
+  const std::size_t slab_first = s.vertices.size() - 24;
+  s.add_rect_light("lamp", {-2.0f, 4.0f, 0.0f}, {0, -1, 0}, {0, 0, -1}, {0.6f, 0.6f}, glm::vec3(1.0f), 20.0f);
+  const Camera cam = look_at({0.0f, 6.0f, 0.01f}, {0.0f, 0.0f, 0.0f}, 60.0f, {0.0f, 0.0f, -1.0f});
+  RenderSettings rs = testing::small_settings(96, 64);
+  rs.view = View::visibility;
+  rs.voxels = VoxelSpace::world;
+  rs.march = March::dda;
+  std::shared_ptr<GpuScene> gpu = pipeline().upload(s);
+  // Visibility on the floor at the umbra's centre (x = 0.67), and at x = 2, where it falls when
+  // the strip moves 1 to +x (umbra [1.8, 2.2]; x = 0.67 is then fully lit).
+  auto column = [](float x) { return 48 + int(std::lround(x / (6.0f * std::tan(glm::radians(30.0f))) * 48.0f)); };
+  const int old_col = column(0.67f), moved_col = column(2.0f);
+  auto under = [](const Frame& f, int cx) { return mean_rgb(f.radiance, cx - 1, 46, cx + 2, 51).r; };
+
+  const int b0 = pipeline().voxel_builds();
+  const Frame first = pipeline().render(*gpu, s, cam, rs);
+  EXPECT_EQ(pipeline().voxel_builds(), b0 + 1);
+  const Frame again = pipeline().render(*gpu, s, cam, rs);
+  EXPECT_EQ(pipeline().voxel_builds(), b0 + 1) << "unchanged geometry reuses the grid";
+  EXPECT_LT(under(first, old_col), 0.3f) << "the strip's umbra";
+  EXPECT_GT(under(first, moved_col), 0.7f);
+  EXPECT_EQ(again.radiance.rgba32f, first.radiance.rgba32f);
+
+  // Move the strip 1 to +x: the shadow follows.
+  for (std::size_t v = slab_first; v < slab_first + 24; ++v) s.vertices[v].position.x += 1.0f;
+  s.finalize();
+  ++s.geometry_version;
+  const Frame moved = pipeline().render(*gpu, s, cam, rs);
+  EXPECT_EQ(pipeline().voxel_builds(), b0 + 2);
+  EXPECT_GT(under(moved, old_col), 0.7f) << "a kept grid would still shadow the old place";
+  EXPECT_LT(under(moved, moved_col), 0.3f);
+
+  // Cut the whole strip away through its mask texture: no shadow at all.
+  std::fill(s.textures[0].image.rgba8.begin(), s.textures[0].image.rgba8.end(), std::uint8_t(0));
+  ++s.textures[0].version;
+  const Frame cut_away = pipeline().render(*gpu, s, cam, rs);
+  EXPECT_EQ(pipeline().voxel_builds(), b0 + 3);
+  EXPECT_GT(under(cut_away, moved_col), 0.7f);
+
+  // Off, or with the frustum grid, every frame voxelizes.
+  pipeline().reuse_world_voxels(false);
+  pipeline().render(*gpu, s, cam, rs);
+  pipeline().reuse_world_voxels(true);
+  EXPECT_EQ(pipeline().voxel_builds(), b0 + 4);
+  rs.voxels = VoxelSpace::frustum;
+  pipeline().render(*gpu, s, cam, rs);
+  pipeline().render(*gpu, s, cam, rs);
+  EXPECT_EQ(pipeline().voxel_builds(), b0 + 6);
 }
 
 // Refinement splits texels where visibility changes: with it on, more of a shadow's edge is lit
