@@ -1,33 +1,19 @@
 #include "renderer/settings.h"
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <iterator>
+#include <utility>
 
 namespace arealight {
 
 namespace {
 
-bool int_in(int v, int lo, int hi, const char* name, std::string& field, std::string& message) {
-  if (v >= lo && v <= hi) return true;
-  field = name;
-  message = std::string(name) + " must be an integer in [" + std::to_string(lo) + ", " +
-            std::to_string(hi) + "], got " + std::to_string(v);
-  return false;
-}
-
-bool positive_finite(float v, const char* name, std::string& field, std::string& message) {
-  if (std::isfinite(v) && v > 0.0f) return true;
-  field = name;
-  message = std::string(name) + " must be a finite number > 0";
-  return false;
-}
-
-bool float_in(float v, float lo, float hi, const char* name, std::string& field, std::string& message) {
-  if (std::isfinite(v) && v >= lo && v <= hi) return true;
-  field = name;
-  message = std::string(name) + " must be a number in [" + std::to_string(lo) + ", " +
-            std::to_string(hi) + "]";
-  return false;
+std::string format_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
 }
 
 // One table per enum keeps to_string and parse from drifting apart.
@@ -79,26 +65,189 @@ bool cpu_supports(const RenderSettings& s, std::string& field, std::string& mess
   return false;
 }
 
+SettingInfo int_row(const char* name, const char* flag, int RenderSettings::*m, int lo, int hi, const char* help) {
+  SettingInfo r;
+  r.name = name;
+  r.flag = flag;
+  r.type = SettingInfo::Type::integer;
+  r.min = lo;
+  r.max = hi;
+  r.help = help;
+  r.number = [m](const RenderSettings& s) { return double(s.*m); };
+  r.set_number = [m](RenderSettings& s, double v) { s.*m = int(v); };
+  return r;
+}
+
+// A number in [lo, hi], or with `positive` any finite number > lo (no maximum).
+SettingInfo float_row(const char* name, const char* flag, float RenderSettings::*m, double lo, double hi,
+                      bool positive, const char* help) {
+  SettingInfo r;
+  r.name = name;
+  r.flag = flag;
+  r.type = SettingInfo::Type::number;
+  r.min = lo;
+  r.max = hi;
+  r.above_min = positive;
+  r.has_max = !positive;
+  r.help = help;
+  r.number = [m](const RenderSettings& s) { return double(s.*m); };
+  r.set_number = [m](RenderSettings& s, double v) { s.*m = float(v); };
+  return r;
+}
+
+template <typename E, std::size_t N>
+SettingInfo choice_row(const char* name, const char* flag, E RenderSettings::*m, const Named<E> (&table)[N],
+                       const char* help) {
+  SettingInfo r;
+  r.name = name;
+  r.flag = flag;
+  r.type = SettingInfo::Type::choice;
+  for (const auto& t : table) r.choices.push_back(t.name);
+  r.help = help;
+  r.choice = [m, &table](const RenderSettings& s) { return std::string(name_of(table, s.*m)); };
+  r.set_choice = [m, &table](RenderSettings& s, const std::string& v) { return value_of(table, v, s.*m); };
+  return r;
+}
+
+std::vector<SettingInfo> make_table() {
+  using S = RenderSettings;
+  constexpr bool kPositive = true;
+  return {
+      choice_row("mode", "--mode", &S::mode, kModes,
+                 "multires: the lighting hierarchy; full: every pixel at full resolution (the baseline)"),
+      int_row("vpls", "--vpls", &S::vpls, 1, limits::kMaxVpls, "virtual point lights over all area lights"),
+      int_row("levels", "--levels", &S::levels, 0, limits::kMaxLevels, "multiresolution levels 0..N"),
+      int_row("coarsest_texels", "--coarsest-texels", &S::coarsest_texels, 1, limits::kMaxSize,
+              "the coarsest level keeps at least this many texels across the image's smaller side"),
+      float_row("depth_threshold", "--depth-threshold", &S::depth_threshold, 0.0, 0.0, kPositive,
+                "relative depth step between neighbours that marks a discontinuity"),
+      float_row("normal_threshold", "--normal-threshold", &S::normal_threshold, 0.0, 0.0, kPositive,
+                "1 - cos of the normal turn between neighbours that marks a crease"),
+      float_row("normal_spread", "--normal-spread", &S::normal_spread, 0.0, 0.0, kPositive,
+                "per-component normal range within a coarse footprint that refines it"),
+      choice_row("visibility", "--visibility", &S::visibility, kVisibilities,
+                 "none: no shadows; voxel: soft shadows by marching the voxel grid"),
+      choice_row("voxels", "--voxels", &S::voxels, kVoxelSpaces,
+                 "world: a grid over the scene's bounds (occluders outside the view too); frustum: the paper's slicemap"),
+      int_row("voxel_res", "--voxel-res", &S::voxel_res, limits::kMinVoxelRes, limits::kMaxVoxelRes,
+              "voxels across the grid"),
+      int_row("march_samples", "--march-samples", &S::march_samples, 1, limits::kMaxMarchSamples,
+              "points the jittered march tests along a segment"),
+      choice_row("march", "--march", &S::march, kMarches,
+                 "dda walks every voxel a segment crosses; jitter tests march_samples points and may miss thin surfaces"),
+      float_row("visibility_threshold", "--visibility-threshold", &S::visibility_threshold, 0.0, 1.0, false,
+                "share of 32 sampled VPLs whose visibility must differ between neighbouring texels to refine them (0: off)"),
+      int_row("visibility_level", "--visibility-level", &S::visibility_level, 1, limits::kMaxLevels,
+              "level at which visibility is compared (past the coarsest: the coarsest)"),
+      float_row("exposure", "--exposure", &S::exposure, 0.0, 0.0, kPositive,
+                "multiplies the radiance before tone mapping"),
+      int_row("samples", "--samples", &S::samples, 1, limits::kMaxSamples,
+              "anti-aliasing: samples per pixel at sub-pixel offsets, averaged in linear radiance"),
+      int_row("visibility_samples", "--visibility-samples", &S::visibility_samples, 0, limits::kMaxVpls,
+              "visibility directions per light: blocks of its VPLs share one test towards the block's centre; 0 tests every VPL"),
+      choice_row("backend", "--backend", &S::backend, kBackends,
+                 "gl: the GL pipeline; cpu: the same hierarchy on the CPU with Embree shadow rays (samples 1); "
+                 "auto: cpu on software GL with voxel visibility and one sample, else gl"),
+  };
+}
+
 }  // namespace
 
+std::string SettingInfo::allowed() const {
+  switch (type) {
+    case Type::integer:
+      return "an integer in [" + format_number(min) + ", " + format_number(max) + "]";
+    case Type::number:
+      if (above_min && !has_max) return "a finite number > " + format_number(min);
+      return "a number in [" + format_number(min) + ", " + format_number(max) + "]";
+    case Type::choice: {
+      std::string out = "one of ";
+      for (std::size_t i = 0; i < choices.size(); ++i) out += (i ? ", " : "") + choices[i];
+      return out;
+    }
+  }
+  return {};
+}
+
+std::string SettingInfo::default_text() const {
+  const RenderSettings d;
+  if (type == Type::choice) return choice(d);
+  return format_number(number(d));
+}
+
+bool SettingInfo::valid(const RenderSettings& s) const {
+  if (type == Type::choice) return true;  // an enum member always holds a named value
+  const double v = number(s);
+  if (!std::isfinite(v)) return false;
+  if (above_min ? !(v > min) : !(v >= min)) return false;
+  return !has_max || v <= max;
+}
+
+const std::vector<SettingInfo>& setting_table() {
+  static const std::vector<SettingInfo> table = make_table();
+  return table;
+}
+
+const SettingInfo* find_setting(const std::string& name) {
+  for (const SettingInfo& i : setting_table())
+    if (i.name == name) return &i;
+  return nullptr;
+}
+
+const SettingInfo* find_setting_flag(const std::string& flag) {
+  for (const SettingInfo& i : setting_table())
+    if (i.flag == flag) return &i;
+  return nullptr;
+}
+
+bool set_setting_text(RenderSettings& s, const SettingInfo& info, const std::string& text, std::string& message) {
+  if (info.type == SettingInfo::Type::choice) {
+    if (info.set_choice(s, text)) return true;
+    message = "must be " + info.allowed() + ", got '" + text + "'";
+    return false;
+  }
+  char* end = nullptr;
+  if (info.type == SettingInfo::Type::integer) {
+    const long long n = std::strtoll(text.c_str(), &end, 10);
+    if (text.empty() || *end != '\0' || n < -1000000000LL || n > 1000000000LL) {
+      message = "must be " + info.allowed() + ", got '" + text + "'";
+      return false;
+    }
+    info.set_number(s, double(n));
+    return true;
+  }
+  const double d = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || !std::isfinite(d)) {
+    message = "must be " + info.allowed() + ", got '" + text + "'";
+    return false;
+  }
+  info.set_number(s, d);
+  return true;
+}
+
 bool validate(const RenderSettings& s, std::string& field, std::string& message) {
-  return int_in(s.width, 1, limits::kMaxSize, "width", field, message) &&
-         int_in(s.height, 1, limits::kMaxSize, "height", field, message) &&
-         int_in(s.vpls, 1, limits::kMaxVpls, "vpls", field, message) &&
-         int_in(s.levels, 0, limits::kMaxLevels, "levels", field, message) &&
-         int_in(s.coarsest_texels, 1, limits::kMaxSize, "coarsest_texels", field, message) &&
-         positive_finite(s.depth_threshold, "depth_threshold", field, message) &&
-         positive_finite(s.normal_threshold, "normal_threshold", field, message) &&
-         positive_finite(s.normal_spread, "normal_spread", field, message) &&
-         int_in(s.voxel_res, limits::kMinVoxelRes, limits::kMaxVoxelRes, "voxel_res", field,
-                message) &&
-         int_in(s.march_samples, 1, limits::kMaxMarchSamples, "march_samples", field, message) &&
-         int_in(s.visibility_samples, 0, limits::kMaxVpls, "visibility_samples", field, message) &&
-         float_in(s.visibility_threshold, 0.0f, 1.0f, "visibility_threshold", field, message) &&
-         int_in(s.visibility_level, 1, limits::kMaxLevels, "visibility_level", field, message) &&
-         positive_finite(s.exposure, "exposure", field, message) &&
-         int_in(s.samples, 1, limits::kMaxSamples, "samples", field, message) &&
-         cpu_supports(s, field, message);
+  for (const auto& [name, v] : {std::pair<const char*, int>{"width", s.width}, {"height", s.height}}) {
+    if (v < 1 || v > limits::kMaxSize) {
+      field = name;
+      message = std::string(name) + " must be an integer in [1, " + std::to_string(limits::kMaxSize) + "], got " +
+                std::to_string(v);
+      return false;
+    }
+  }
+  for (const SettingInfo& i : setting_table()) {
+    if (i.valid(s)) continue;
+    field = i.name;
+    message = i.name + " must be " + i.allowed();
+    if (i.type == SettingInfo::Type::integer) message += ", got " + format_number(i.number(s));
+    return false;
+  }
+  return cpu_supports(s, field, message);
+}
+
+std::vector<std::string> view_names() {
+  std::vector<std::string> out;
+  for (const auto& v : kViews) out.push_back(v.name);
+  return out;
 }
 
 const char* to_string(RenderMode m) { return name_of(kModes, m); }

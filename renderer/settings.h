@@ -2,7 +2,9 @@
 // HTTP API both fill this struct and call validate().
 #pragma once
 
+#include <functional>
 #include <string>
+#include <vector>
 
 namespace arealight {
 
@@ -85,6 +87,43 @@ inline constexpr int kMaxMarchSamples = 64;
 inline constexpr int kMaxSamples = 16;
 }  // namespace limits
 
+// One row per setting of the API's "settings" object: everything the JSON bodies and answers, the
+// stream query strings, the command line, its --help and proto/schemas/settings.json know of it
+// (tests hold the schema to this table). Defaults are RenderSettings' member initialisers above.
+// A new setting is a member above, a row in settings.cpp's table, and the code that uses it.
+struct SettingInfo {
+  enum class Type { integer, number, choice };
+  std::string name;  // as the API and query strings spell it: "normal_spread"
+  std::string flag;  // as the command line does: "--normal-spread"
+  Type type = Type::integer;
+  // integer, number: the allowed range; `above_min`: min itself excluded; `has_max`: false for none
+  double min = 0.0, max = 0.0;
+  bool above_min = false;
+  bool has_max = true;
+  std::vector<std::string> choices;  // choice: the names parse() accepts, in order
+  std::string help;                  // one line
+  // integer and number: the value as a double, and setting it (rounded into the member's type).
+  std::function<double(const RenderSettings&)> number;
+  std::function<void(RenderSettings&, double)> set_number;
+  // choice: the value's name, and setting it by name (false for an unknown name).
+  std::function<std::string(const RenderSettings&)> choice;
+  std::function<bool(RenderSettings&, const std::string&)> set_choice;
+
+  // What a value must be: "an integer in [1, 4096]", "a number > 0", "one of multires, full".
+  std::string allowed() const;
+  // The default, as the API writes it: "256", "0.4", "multires".
+  std::string default_text() const;
+  // Whether `s` holds an allowed value of this setting.
+  bool valid(const RenderSettings& s) const;
+};
+const std::vector<SettingInfo>& setting_table();
+const SettingInfo* find_setting(const std::string& name);          // by API name; null if none
+const SettingInfo* find_setting_flag(const std::string& flag);     // by command-line flag
+// Sets a setting from text (command line, query strings): false, with `message` saying what is
+// allowed, when the text is not a value of its type. Ranges are validate()'s.
+bool set_setting_text(RenderSettings& s, const SettingInfo& info, const std::string& text,
+                      std::string& message);
+
 // Checks ranges. On failure returns false, with `field` the setting's name as the API spells it
 // (e.g. "vpls") and `message` saying what is allowed.
 bool validate(const RenderSettings& s, std::string& field, std::string& message);
@@ -96,6 +135,8 @@ const char* to_string(Visibility v);
 const char* to_string(VoxelSpace v);
 const char* to_string(March m);
 const char* to_string(Backend b);
+// Every view's name, in the order of the enum.
+std::vector<std::string> view_names();
 bool parse(const std::string& s, RenderMode& out);
 bool parse(const std::string& s, View& out);
 bool parse(const std::string& s, Visibility& out);

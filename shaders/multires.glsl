@@ -8,7 +8,7 @@ uniform ivec4 u_level_rect[9];
 layout(binding = 3) uniform sampler2D u_marks;
 layout(binding = 4) uniform sampler2D u_normal_min;
 layout(binding = 5) uniform sampler2D u_normal_max;
-uniform float u_normal_range;  // a footprint whose normals span more than this is refined
+uniform float u_normal_spread;  // a footprint whose normals span more than this is refined
 
 ivec2 level_texel(ivec2 t, int level) {
   return clamp(t, ivec2(0), u_level_rect[level].zw - 1);
@@ -24,5 +24,5 @@ bool discontinuous(ivec2 t, int level) {
   vec4 m = texelFetch(u_marks, c, level);
   if (m.r > 0.0 || m.g > 0.0 || m.a > 0.0) return true;  // depth, normal, visibility
   vec3 spread = texelFetch(u_normal_max, c, level).xyz - texelFetch(u_normal_min, c, level).xyz;
-  return m.b > 0.0 && max(spread.x, max(spread.y, spread.z)) > u_normal_range;
+  return m.b > 0.0 && max(spread.x, max(spread.y, spread.z)) > u_normal_spread;
 }

@@ -27,20 +27,21 @@ struct DiscontinuityPyramid {
 };
 
 struct DiscontinuitySettings {
-  float depth_threshold = 0.1f;
-  float normal_threshold = 0.1f;
+  float depth_threshold = RenderSettings{}.depth_threshold;
+  float normal_threshold = RenderSettings{}.normal_threshold;
 };
 
 // Visibility refinement: where the visibility of a subset of VPLs changes between neighbouring
 // texels of `level`, those texels are marked too (the refinement then uses the level below).
 struct VisibilityRefinement {
   const VoxelGrid* voxels = nullptr;  // null: off
-  March march = March::jitter;
-  int march_samples = 8;
+  // The defaults are the settings' (renderer/settings.h); the pipeline fills every field.
+  March march = RenderSettings{}.march;
+  int march_samples = RenderSettings{}.march_samples;
   unsigned vpl_buffer = 0;
   std::vector<int> subset;  // the VPLs compared (refinement_subset), at most 32
-  int level = 3;
-  float threshold = 0.1f;  // share of the 32 sampled VPLs that must differ
+  int level = RenderSettings{}.visibility_level;
+  float threshold = RenderSettings{}.visibility_threshold;  // share of the 32 sampled VPLs that must differ
 };
 
 void run_discontinuity(gl::ProgramCache& programs, const GBuffer& gb, const DiscontinuitySettings& s,

@@ -21,7 +21,7 @@ void run_refine(gl::ProgramCache& programs, const MultiresLayout& layout,
   gl::Program& prog = programs.get({"fullscreen.vert", "refine.frag"});
   prog.use();
   set_layout_uniforms(prog.id(), layout);
-  glUniform1f(prog.uniform("u_normal_range"), normal_spread);
+  glUniform1f(prog.uniform("u_normal_spread"), normal_spread);
   bind_pyramid(pyramid);
   glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
   glEnable(GL_STENCIL_TEST);

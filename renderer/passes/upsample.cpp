@@ -15,7 +15,7 @@ void run_upsample(gl::ProgramCache& programs, const MultiresLayout& layout,
   gl::Program& prog = programs.get({"fullscreen.vert", "upsample.frag"});
   prog.use();
   set_layout_uniforms(prog.id(), layout);
-  glUniform1f(prog.uniform("u_normal_range"), normal_spread);
+  glUniform1f(prog.uniform("u_normal_spread"), normal_spread);
   bind_pyramid(pyramid);
   glBindTextureUnit(0, gathered.irradiance.id());
   glBindTextureUnit(1, gathered.specular.id());

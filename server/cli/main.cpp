@@ -38,28 +38,7 @@ render options:
                          an explicit camera (default: the scene's first camera, else one
                          framing the scene's bounds)
   --size WxH             image size (default 512x512)
-  --vpls N               virtual point lights (default 256, at most 4096)
-  --mode multires|full   lighting hierarchy or every pixel at full resolution (default multires)
-  --levels N             multiresolution levels (default 6)
-  --coarsest-texels N    the coarsest level keeps N texels across the smaller side (default 64)
-  --depth-threshold X    depth discontinuity threshold (default 0.1)
-  --normal-threshold X   normal discontinuity threshold (default 0.1)
-  --normal-spread X      normal range in a coarse footprint that refines it (default 0.4)
-  --visibility none|voxel
-  --voxels world|frustum  world (default): a grid over the scene; frustum: the paper's slicemap
-  --voxel-res N          voxels across the grid (default 256)
-  --march dda|jitter     dda (default) walks every voxel, so no surface is stepped over; jitter
-                         tests --march-samples K points (the paper's; misses thin surfaces)
-  --visibility-threshold X --visibility-level N
-                         refine where sampled VPL visibility changes between neighbours
-  --exposure X           (default 1)
-  --visibility-samples N visibility directions per light (default 32): blocks of its VPLs share
-                         one test towards the block's centre; 0 tests every VPL
-  --samples N            anti-aliasing: samples per pixel at sub-pixel offsets (default 1)
-  --backend auto|gl|cpu  gl: the GL pipeline; cpu: the same hierarchy on the CPU with Embree shadow
-                         rays (one sample per pixel); auto (default): cpu on software GL with
-                         voxel visibility and one sample, else gl
-  --view final|albedo|normal|depth|emission|irradiance|visibility|levels|refinement|discontinuities
+@SETTINGS@  --view @VIEWS@
   --reference exact|converged
                          the CPU reference instead of the GPU: the same VPLs with exact
                          ray-triangle visibility, or 64x64 VPLs per light (ground truth)
@@ -67,6 +46,41 @@ render options:
   --timings FILE.json    stage name to milliseconds
   --gpu N                EGL device index
 )";
+
+// kUsage with its settings lines from the settings table (renderer/settings.h): flag, value,
+// help, default and range.
+std::string usage() {
+  std::string settings;
+  for (const SettingInfo& i : setting_table()) {
+    std::string value = i.type == SettingInfo::Type::integer ? "N" : i.type == SettingInfo::Type::number ? "X" : "";
+    for (std::size_t k = 0; k < i.choices.size(); ++k) value += (k ? "|" : "") + i.choices[k];
+    std::string head = "  " + i.flag + " " + value;
+    head += head.size() < 25 ? std::string(25 - head.size(), ' ') : "\n" + std::string(25, ' ');
+    const std::string text = i.help + " (default " + i.default_text() +
+                             (i.type == SettingInfo::Type::choice ? "" : "; " + i.allowed()) + ")";
+    // Words wrapped at 100 columns, continued under the first.
+    std::string line = head;
+    std::istringstream words(text);
+    std::string word;
+    bool first = true;
+    while (words >> word) {
+      if (!first && line.size() + 1 + word.size() > 100) {
+        settings += line + "\n";
+        line = std::string(25, ' ');
+        first = true;
+      }
+      line += (first ? "" : " ") + word;
+      first = false;
+    }
+    settings += line + "\n";
+  }
+  std::string views;
+  for (const std::string& v : view_names()) views += (views.empty() ? "" : "|") + v;
+  std::string out = kUsage;
+  out.replace(out.find("@SETTINGS@"), 10, settings);
+  out.replace(out.find("@VIEWS@"), 7, views);
+  return out;
+}
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -137,25 +151,11 @@ RenderArgs parse_render_args(const std::vector<std::string>& args) {
       if (std::sscanf(v.c_str(), "%dx%d%c", &s.width, &s.height, &extra) != 2) {
         throw UsageError("--size wants WxH (e.g. 512x512), got '" + v + "'");
       }
-    } else if (a == "--vpls") s.vpls = parse_int(a, value());
-    else if (a == "--mode") s.mode = parse_enum<RenderMode>(a, value());
-    else if (a == "--levels") s.levels = parse_int(a, value());
-    else if (a == "--coarsest-texels") s.coarsest_texels = parse_int(a, value());
-    else if (a == "--depth-threshold") s.depth_threshold = float(parse_number(a, value()));
-    else if (a == "--normal-threshold") s.normal_threshold = float(parse_number(a, value()));
-    else if (a == "--normal-spread") s.normal_spread = float(parse_number(a, value()));
-    else if (a == "--visibility-threshold") s.visibility_threshold = float(parse_number(a, value()));
-    else if (a == "--visibility-level") s.visibility_level = parse_int(a, value());
-    else if (a == "--visibility") s.visibility = parse_enum<Visibility>(a, value());
-    else if (a == "--voxels") s.voxels = parse_enum<VoxelSpace>(a, value());
-    else if (a == "--voxel-res") s.voxel_res = parse_int(a, value());
-    else if (a == "--march-samples") s.march_samples = parse_int(a, value());
-    else if (a == "--march") s.march = parse_enum<March>(a, value());
-    else if (a == "--exposure") s.exposure = float(parse_number(a, value()));
-    else if (a == "--samples") s.samples = parse_int(a, value());
-    else if (a == "--visibility-samples") s.visibility_samples = parse_int(a, value());
+    } else if (const SettingInfo* info = find_setting_flag(a)) {
+      std::string message;
+      if (!set_setting_text(s, *info, value(), message)) throw UsageError(a + ": " + message);
+    }
     else if (a == "--view") s.view = parse_enum<View>(a, value());
-    else if (a == "--backend") s.backend = parse_enum<Backend>(a, value());
     else if (a == "-o" || a == "--output") r.output = value();
     else if (a == "--timings") r.timings_path = value();
     else if (a == "--gpu") r.gpu = parse_int(a, value());
@@ -171,7 +171,11 @@ RenderArgs parse_render_args(const std::vector<std::string>& args) {
   }
   if (r.eye && !r.camera_name.empty()) throw UsageError("--camera and --eye/--target exclude each other");
   std::string field, message;
-  if (!validate(r.settings, field, message)) throw UsageError("--" + field + ": " + message);
+  if (!validate(r.settings, field, message)) {
+    const SettingInfo* info = find_setting(field);
+    throw UsageError((info ? info->flag : field == "width" || field == "height" ? "--size" : "--" + field) + ": " +
+                     message);
+  }
   ImageFormat f;
   if (!image_format_from_path(r.output, f)) {
     throw UsageError("-o " + r.output + ": the name must end in .png, .jpg/.jpeg or .exr");
@@ -309,7 +313,7 @@ int main(int argc, char** argv) {
   using namespace arealight;
   std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty() || args[0] == "-h" || args[0] == "--help" || args[0] == "help") {
-    std::cout << kUsage;
+    std::cout << usage();
     return args.empty() ? 2 : 0;
   }
   const std::string cmd = args[0];
@@ -317,7 +321,7 @@ int main(int argc, char** argv) {
   try {
     if (cmd == "render") return cmd_render(args);
     if (cmd == "info") return cmd_info(args);
-    std::cerr << "arealight: unknown command '" << cmd << "'\n\n" << kUsage;
+    std::cerr << "arealight: unknown command '" << cmd << "'\n\n" << usage();
     return 2;
   } catch (const UsageError& e) {
     std::cerr << "arealight " << cmd << ": " << e.what() << "\n(see arealight --help)\n";

@@ -94,6 +94,10 @@ float finite(const json& v, const std::string& path) {
 
 void reject_unknown(const json& obj, std::initializer_list<const char*> known,
                     const std::string& prefix) {
+  reject_unknown(obj, std::vector<const char*>(known), prefix);
+}
+
+void reject_unknown(const json& obj, const std::vector<const char*>& known, const std::string& prefix) {
   for (auto it = obj.begin(); it != obj.end(); ++it) {
     bool ok = false;
     for (const char* k : known) ok = ok || it.key() == k;

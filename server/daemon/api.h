@@ -52,6 +52,7 @@ json parse_json_body(const httplib::Request& req);
 // `path` (the field as the client spelt it, e.g. "settings.vpls").
 void reject_unknown(const json& obj, std::initializer_list<const char*> known,
                     const std::string& prefix = {});
+void reject_unknown(const json& obj, const std::vector<const char*>& known, const std::string& prefix = {});
 std::optional<double> opt_number(const json& obj, const char* key, const std::string& path);
 std::optional<long long> opt_integer(const json& obj, const char* key, const std::string& path);
 std::optional<std::string> opt_string(const json& obj, const char* key, const std::string& path);

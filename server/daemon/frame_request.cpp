@@ -10,12 +10,10 @@ namespace arealight::daemon {
 
 namespace {
 
-template <typename E>
-void parse_enum(const json& obj, const char* key, const std::string& path, E& out,
-                const char* allowed) {
-  if (auto s = opt_string(obj, key, path)) {
-    if (!parse(*s, out)) bad_request(path, path + " must be one of " + allowed);
-  }
+std::string join_names(const std::vector<std::string>& names) {
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out;
 }
 
 int int_field(const json& obj, const char* key, const std::string& path, int current) {
@@ -25,43 +23,28 @@ int int_field(const json& obj, const char* key, const std::string& path, int cur
   return int(*v);
 }
 
-float float_field(const json& obj, const char* key, const std::string& path, float current) {
-  auto v = opt_number(obj, key, path);
-  return v ? float(*v) : current;
-}
-
+// Every key of the settings object by the table (renderer/settings.h); ranges are validate()'s.
 void parse_settings(const json& s, RenderSettings& out) {
   if (!s.is_object()) bad_request("settings", "settings must be an object");
-  reject_unknown(s,
-                 {"mode", "vpls", "levels", "coarsest_texels", "depth_threshold", "normal_threshold", "normal_spread",
-                  "visibility", "voxels", "voxel_res", "march_samples", "march",
-                  "visibility_threshold", "visibility_level", "exposure", "samples", "visibility_samples",
-                  "backend"},
-                 "settings");
-  parse_enum(s, "mode", "settings.mode", out.mode, "multires, full");
-  out.vpls = int_field(s, "vpls", "settings.vpls", out.vpls);
-  out.levels = int_field(s, "levels", "settings.levels", out.levels);
-  out.coarsest_texels =
-      int_field(s, "coarsest_texels", "settings.coarsest_texels", out.coarsest_texels);
-  out.depth_threshold =
-      float_field(s, "depth_threshold", "settings.depth_threshold", out.depth_threshold);
-  out.normal_threshold =
-      float_field(s, "normal_threshold", "settings.normal_threshold", out.normal_threshold);
-  out.normal_spread = float_field(s, "normal_spread", "settings.normal_spread", out.normal_spread);
-  parse_enum(s, "visibility", "settings.visibility", out.visibility, "none, voxel");
-  parse_enum(s, "voxels", "settings.voxels", out.voxels, "frustum, world");
-  out.voxel_res = int_field(s, "voxel_res", "settings.voxel_res", out.voxel_res);
-  out.march_samples = int_field(s, "march_samples", "settings.march_samples", out.march_samples);
-  parse_enum(s, "march", "settings.march", out.march, "jitter, dda");
-  out.visibility_threshold = float_field(s, "visibility_threshold", "settings.visibility_threshold",
-                                         out.visibility_threshold);
-  out.visibility_level =
-      int_field(s, "visibility_level", "settings.visibility_level", out.visibility_level);
-  out.exposure = float_field(s, "exposure", "settings.exposure", out.exposure);
-  out.samples = int_field(s, "samples", "settings.samples", out.samples);
-  out.visibility_samples =
-      int_field(s, "visibility_samples", "settings.visibility_samples", out.visibility_samples);
-  parse_enum(s, "backend", "settings.backend", out.backend, "auto, gl, cpu");
+  std::vector<const char*> names;
+  for (const SettingInfo& i : setting_table()) names.push_back(i.name.c_str());
+  reject_unknown(s, names, "settings");
+  for (const SettingInfo& i : setting_table()) {
+    const std::string path = "settings." + i.name;
+    switch (i.type) {
+      case SettingInfo::Type::integer:
+        if (s.contains(i.name)) i.set_number(out, int_field(s, i.name.c_str(), path, 0));
+        break;
+      case SettingInfo::Type::number:
+        if (auto v = opt_number(s, i.name.c_str(), path)) i.set_number(out, *v);
+        break;
+      case SettingInfo::Type::choice:
+        if (auto v = opt_string(s, i.name.c_str(), path)) {
+          if (!i.set_choice(out, *v)) bad_request(path, path + " must be " + i.allowed());
+        }
+        break;
+    }
+  }
 }
 
 void parse_camera_fields(const json& obj, CameraSpec& spec, const std::string& prefix) {
@@ -166,9 +149,9 @@ FrameRequest parse_frame_request(const json& body, const FrameRequest& base, con
   r.settings.height = int_field(body, "height", "height", r.settings.height);
   if (auto it = body.find("settings"); it != body.end() && !it->is_null())
     parse_settings(*it, r.settings);
-  parse_enum(body, "view", "view", r.settings.view,
-             "final, albedo, normal, depth, emission, irradiance, visibility, levels, refinement, "
-             "discontinuities");
+  if (auto v = opt_string(body, "view", "view")) {
+    if (!parse(*v, r.settings.view)) bad_request("view", "view must be one of " + join_names(view_names()));
+  }
   if (auto t = opt_number(body, "time", "time")) {
     if (*t < 0) bad_request("time", "time must not be negative");
     r.time = *t;
@@ -187,10 +170,6 @@ FrameRequest parse_frame_query(const httplib::Request& req, const FrameRequest& 
                                const Options& limits) {
   json body = json::object();
   json settings = json::object();
-  static const char* kNumeric[] = {
-      "vpls",      "levels",        "coarsest_texels",      "depth_threshold",      "normal_threshold", "normal_spread",
-      "voxel_res", "march_samples", "visibility_threshold", "visibility_level", "exposure", "samples", "visibility_samples"};
-  static const char* kNames[] = {"mode", "visibility", "voxels", "march", "backend"};
   // Numbers stay strings when they do not parse, so the JSON reader names the field.
   auto value = [](const std::string& s) -> json {
     double d = 0;
@@ -201,11 +180,10 @@ FrameRequest parse_frame_query(const httplib::Request& req, const FrameRequest& 
     }
     return s;
   };
-  for (const char* k : kNumeric) {
-    if (req.has_param(k)) settings[k] = value(req.get_param_value(k));
-  }
-  for (const char* k : kNames) {
-    if (req.has_param(k)) settings[k] = req.get_param_value(k);
+  for (const SettingInfo& i : setting_table()) {
+    if (!req.has_param(i.name)) continue;
+    const std::string v = req.get_param_value(i.name);
+    settings[i.name] = i.type == SettingInfo::Type::choice ? json(v) : value(v);
   }
   if (!settings.empty()) body["settings"] = settings;
   if (req.has_param("view")) body["view"] = req.get_param_value("view");
@@ -264,24 +242,51 @@ json camera_json(const Camera& c) {
 }
 
 json settings_json(const RenderSettings& s) {
-  return {{"mode", to_string(s.mode)},
-          {"vpls", s.vpls},
-          {"levels", s.levels},
-          {"coarsest_texels", s.coarsest_texels},
-          {"depth_threshold", s.depth_threshold},
-          {"normal_threshold", s.normal_threshold},
-          {"normal_spread", s.normal_spread},
-          {"visibility", to_string(s.visibility)},
-          {"voxels", to_string(s.voxels)},
-          {"voxel_res", s.voxel_res},
-          {"march_samples", s.march_samples},
-          {"march", to_string(s.march)},
-          {"visibility_threshold", s.visibility_threshold},
-          {"visibility_level", s.visibility_level},
-          {"exposure", s.exposure},
-          {"samples", s.samples},
-          {"visibility_samples", s.visibility_samples},
-          {"backend", to_string(s.backend)}};
+  json out = json::object();
+  for (const SettingInfo& i : setting_table()) {
+    if (i.type == SettingInfo::Type::choice) out[i.name] = i.choice(s);
+    else if (i.type == SettingInfo::Type::integer) out[i.name] = int(i.number(s));
+    else out[i.name] = float(i.number(s));
+  }
+  return out;
+}
+
+nlohmann::ordered_json settings_schema() {
+  nlohmann::ordered_json props = nlohmann::ordered_json::object();
+  for (const SettingInfo& i : setting_table()) {
+    nlohmann::ordered_json p = nlohmann::ordered_json::object();
+    const RenderSettings d;
+    switch (i.type) {
+      case SettingInfo::Type::choice:
+        p["type"] = "string";
+        p["enum"] = i.choices;
+        p["default"] = i.choice(d);
+        break;
+      case SettingInfo::Type::integer:
+        p["type"] = "integer";
+        p["minimum"] = (long long)i.min;
+        p["maximum"] = (long long)i.max;
+        p["default"] = int(i.number(d));
+        break;
+      case SettingInfo::Type::number:
+        p["type"] = "number";
+        if (i.above_min) p["exclusiveMinimum"] = i.min;
+        else p["minimum"] = i.min;
+        if (i.has_max) p["maximum"] = i.max;
+        p["default"] = std::stod(i.default_text());  // as written, not the float's binary value
+        break;
+    }
+    p["description"] = i.help;
+    props[i.name] = p;
+  }
+  nlohmann::ordered_json schema = nlohmann::ordered_json::object();
+  schema["$schema"] = "https://json-schema.org/draft/2020-12/schema";
+  schema["title"] = "Render settings (all optional in requests; all present in answers)";
+  schema["description"] = "Generated from the settings table in renderer/settings.cpp; a test holds this file to it.";
+  schema["type"] = "object";
+  schema["additionalProperties"] = false;
+  schema["properties"] = props;
+  return schema;
 }
 
 json timings_json(const Frame& f) {

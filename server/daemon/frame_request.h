@@ -37,6 +37,8 @@ Camera resolve_camera(const Scene& scene, const CameraSpec& spec, float aspect);
 
 json camera_json(const Camera& c);
 json settings_json(const RenderSettings& s);
+// proto/schemas/settings.json as the settings table (renderer/settings.h) says it must be.
+nlohmann::ordered_json settings_schema();  // in the table's order
 json timings_json(const Frame& f);
 // "gbuffer;dur=1.8, gather;dur=12.0, ..." for every pipeline stage, then extra daemon entries.
 std::string server_timing(const Frame& f, double queue_ms, double encode_ms);

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "renderer/image/image.h"
+#include "renderer/settings.h"
 
 namespace arealight {
 namespace {
@@ -137,6 +138,25 @@ TEST_F(CliTest, BadArgumentsSayWhatIsWrongAndFail) {
     const Result r = run_cli(c.args, dir_);
     EXPECT_NE(r.status, 0) << c.args;
     EXPECT_NE(r.output.find(c.mentions), std::string::npos) << c.args << " said: " << r.output;
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "render.png"));
+}
+
+// Every setting of the table (renderer/settings.h) has its flag: a value out of its range is
+// refused naming the flag and what is allowed, and --help lists it with its default.
+TEST_F(CliTest, EverySettingHasItsFlagAndItsRange) {
+  const Result help = run_cli("--help", dir_);
+  EXPECT_EQ(help.status, 0);
+  for (const SettingInfo& i : setting_table()) {
+    std::string bad = "no-such-value";
+    if (i.type == SettingInfo::Type::integer) bad = std::to_string((long long)i.max + 1);
+    if (i.type == SettingInfo::Type::number) bad = i.has_max ? "1e9" : "-1";
+    const Result r = run_cli("render " + i.flag + " " + bad + " --size 8x8", dir_);
+    EXPECT_EQ(r.status, 2) << i.flag;
+    EXPECT_NE(r.output.find(i.flag + ":"), std::string::npos) << i.flag << " said: " << r.output;
+    EXPECT_NE(r.output.find(i.allowed()), std::string::npos) << i.flag << " said: " << r.output;
+    EXPECT_NE(help.output.find("  " + i.flag + " "), std::string::npos) << i.flag;
+    EXPECT_NE(help.output.find("(default " + i.default_text()), std::string::npos) << i.flag;
   }
   EXPECT_FALSE(fs::exists(dir_ / "render.png"));
 }
