@@ -1,14 +1,196 @@
 // KHR_draco_mesh_compression: a primitive's indices and attributes decoded from memory by Debian's
-// libdraco.
+// libdraco, after its header's counts have been read here and checked against the accessors.
 #include <draco/compression/decode.h>
 
+#include <cstring>
+
+#include "renderer/scene/draco_header.h"
 #include "renderer/scene/gltf_internal.h"
 
 namespace arealight::gltf_detail {
 
+namespace {
+
+// Reads the payload front to back; every read says whether the bytes were there.
+struct ByteReader {
+  const std::uint8_t* data;
+  std::size_t size;
+  std::size_t at = 0;
+
+  std::size_t left() const { return size - at; }
+  bool u8(std::uint32_t& v) {
+    if (left() < 1) return false;
+    v = data[at++];
+    return true;
+  }
+  bool u16(std::uint32_t& v) {
+    if (left() < 2) return false;
+    v = std::uint32_t(data[at]) | std::uint32_t(data[at + 1]) << 8;
+    at += 2;
+    return true;
+  }
+  bool u32(std::uint32_t& v) {
+    if (left() < 4) return false;
+    v = 0;
+    for (int k = 3; k >= 0; --k) v = v << 8 | data[at + std::size_t(k)];
+    at += 4;
+    return true;
+  }
+  bool skip(std::size_t n) {
+    if (left() < n) return false;
+    at += n;
+    return true;
+  }
+  // Draco's unsigned varint: 7 bits a byte, least significant group first, the high bit saying
+  // another byte follows. A 32-bit value takes at most 5 bytes; a longer or larger one is refused.
+  bool varint(std::uint32_t& v, bool& overflow) {
+    std::uint64_t value = 0;
+    overflow = false;
+    for (int k = 0; k < 5; ++k) {
+      std::uint32_t byte = 0;
+      if (!u8(byte)) return false;
+      value |= std::uint64_t(byte & 0x7f) << (7 * k);
+      if ((byte & 0x80) == 0) {
+        overflow = value > 0xffffffffu;
+        v = std::uint32_t(value);
+        return !overflow;
+      }
+    }
+    overflow = true;
+    return false;
+  }
+};
+
+constexpr std::uint32_t kMetadataFlag = 0x8000;
+constexpr int kMaxMetadataDepth = 32;
+
+// One metadata element (entries, then named sub-elements), skipped. `error` is set on failure.
+bool skip_metadata(ByteReader& in, int depth, std::string& error) {
+  if (depth > kMaxMetadataDepth) {
+    error = "metadata nests deeper than " + std::to_string(kMaxMetadataDepth);
+    return false;
+  }
+  bool overflow = false;
+  std::uint32_t entries = 0;
+  if (!in.varint(entries, overflow)) return false;
+  for (std::uint32_t e = 0; e < entries; ++e) {  // each entry consumes bytes: the loop ends with the payload
+    std::uint32_t name = 0, value = 0;
+    if (!in.u8(name) || !in.skip(name) || !in.varint(value, overflow) || !in.skip(value)) return false;
+  }
+  std::uint32_t children = 0;
+  if (!in.varint(children, overflow)) return false;
+  for (std::uint32_t c = 0; c < children; ++c) {
+    std::uint32_t name = 0;
+    if (!in.u8(name) || !in.skip(name) || !skip_metadata(in, depth + 1, error)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+bool read_draco_header(const std::uint8_t* data, std::size_t size, DracoHeader& out, std::string& error) {
+  out = DracoHeader{};
+  error.clear();
+  ByteReader in{data, size};
+  auto truncated = [&](const char* what) {
+    if (error.empty()) error = std::string("header is truncated or malformed at ") + what;
+    return false;
+  };
+  static const char kMagic[5] = {'D', 'R', 'A', 'C', 'O'};
+  if (size < 5 || std::memcmp(data, kMagic, 5) != 0) {
+    error = "not a Draco payload (no DRACO magic)";
+    return false;
+  }
+  in.at = 5;
+  std::uint32_t major = 0, minor = 0, type = 0, method = 0, flags = 0;
+  if (!in.u8(major) || !in.u8(minor)) return truncated("its version");
+  out.version_major = int(major);
+  out.version_minor = int(minor);
+  if (major != 2 || minor > 2) {
+    error = "bitstream version " + std::to_string(major) + "." + std::to_string(minor) +
+            " is not read (versions 2.0 to 2.2 are)";
+    return false;
+  }
+  if (!in.u8(type) || !in.u8(method) || !in.u16(flags)) return truncated("its encoder type, method and flags");
+  if (type != 1) {
+    error = type == 0 ? "a point cloud, not a triangle mesh" : "unknown geometry type " + std::to_string(type);
+    return false;
+  }
+  if (method > 1) {
+    error = "unknown encoding method " + std::to_string(method) + " (0 sequential, 1 edgebreaker are read)";
+    return false;
+  }
+  out.edgebreaker = method == 1;
+  bool overflow = false;
+  if ((flags & kMetadataFlag) != 0) {
+    // The attributes' metadata (each after its attribute's id), then the geometry's.
+    std::uint32_t count = 0;
+    if (!in.varint(count, overflow)) return truncated("its metadata");
+    for (std::uint32_t a = 0; a < count; ++a) {
+      std::uint32_t id = 0;
+      if (!in.varint(id, overflow) || !skip_metadata(in, 0, error)) return truncated("its metadata");
+    }
+    if (!skip_metadata(in, 0, error)) return truncated("its metadata");
+  }
+  const bool v22 = minor == 2;
+  if (out.edgebreaker) {
+    std::uint32_t traversal = 0, new_vertices = 0;
+    if (!in.u8(traversal)) return truncated("the edgebreaker traversal");
+    if (traversal > 2) {
+      error = "unknown edgebreaker traversal " + std::to_string(traversal) + " (0 standard, 1 predictive, 2 valence)";
+      return false;
+    }
+    if (!v22 && !in.varint(new_vertices, overflow)) return truncated("the count of new vertices");
+    if (!in.varint(out.vertices, overflow)) return truncated("the count of vertices");
+    if (!in.varint(out.faces, overflow)) return truncated("the count of faces");
+    if (std::uint64_t(out.vertices) > 3 * std::uint64_t(out.faces)) {
+      error = "header declares " + std::to_string(out.vertices) + " vertices for " + std::to_string(out.faces) +
+              " faces (at most 3 a face)";
+      return false;
+    }
+  } else {
+    const bool counts = v22 ? in.varint(out.faces, overflow) && in.varint(out.points, overflow)
+                            : in.u32(out.faces) && in.u32(out.points);
+    if (!counts) return truncated("the counts of faces and points");
+  }
+  out.connectivity_at = in.at;
+  if (!out.edgebreaker) {
+    std::uint32_t connectivity = 0;
+    if (!in.u8(connectivity)) return truncated("the connectivity method");
+    if (connectivity > 1) {
+      error = "unknown sequential connectivity method " + std::to_string(connectivity);
+      return false;
+    }
+    // Uncompressed indices take a fixed width each: the payload must hold them all.
+    const std::uint64_t width = out.points < 256 ? 1 : out.points < 65536 ? 2 : out.points < (1u << 21) ? 1 : 4;
+    if (connectivity == 1 && 3 * std::uint64_t(out.faces) * width > in.left()) {
+      error = "header declares " + std::to_string(out.faces) + " faces of uncompressed indices, the payload holds " +
+              std::to_string(in.left()) + " bytes";
+      return false;
+    }
+  }
+  return true;
+}
+
 bool decode_draco(const std::uint8_t* data, std::size_t size, const std::map<std::string, int>& ids,
                   std::size_t max_points, std::size_t max_indices, DracoPrimitive& out, std::string& error) {
   out = DracoPrimitive{};
+  DracoHeader header;
+  std::string why;
+  if (!read_draco_header(data, size, header, why)) {
+    error = "Draco: " + why;
+    return false;
+  }
+  // libdraco sizes its corner table and attribute arrays from these counts: bound them first. A
+  // point is at least one vertex, so the vertices bound the points too (points <= 3 x faces).
+  const std::uint64_t claimed_points = header.edgebreaker ? header.vertices : header.points;
+  if (claimed_points > max_points || std::uint64_t(header.faces) * 3 > max_indices) {
+    error = "Draco: header declares " + std::to_string(header.faces) + " faces and " +
+            std::to_string(claimed_points) + (header.edgebreaker ? " vertices" : " points") +
+            ", more than the accessors' " + std::to_string(max_indices) + " indices and " +
+            std::to_string(max_points) + " vertices";
+    return false;
+  }
   draco::DecoderBuffer buffer;
   buffer.Init(reinterpret_cast<const char*>(data), size);
   auto type = draco::Decoder::GetEncodedGeometryType(&buffer);

@@ -61,8 +61,9 @@ struct DracoPrimitive {
   std::map<std::string, int> components;
 };
 
-// Decodes `size` bytes; `ids` maps glTF attribute names to Draco unique ids. A payload with more
-// points or indices than the limits (the accessors' counts) is refused after decoding.
+// Decodes `size` bytes; `ids` maps glTF attribute names to Draco unique ids. A payload whose
+// header (read_draco_header, before libdraco sees it) declares more points or indices than the
+// limits (the accessors' counts) is refused before decoding; the decoded counts are checked again.
 bool decode_draco(const std::uint8_t* data, std::size_t size, const std::map<std::string, int>& ids,
                   std::size_t max_points, std::size_t max_indices, DracoPrimitive& out, std::string& error);
 

@@ -6,6 +6,9 @@
 #include <draco/mesh/triangle_soup_mesh_builder.h>
 #include <meshoptimizer.h>
 
+#include <memory>
+#include <string>
+
 #include <cmath>
 #include <vector>
 
@@ -51,9 +54,18 @@ inline int add_plain(GltfBuilder& b, const Soup& s, int material = -1) {
   return b.add_mesh({{"POSITION", pos}, {"NORMAL", nrm}, {"TEXCOORD_0", uv}}, -1, material);
 }
 
-// The soup Draco-encoded (lossless: no quantization) into a bufferView, as a
-// KHR_draco_mesh_compression primitive: its mesh index. Declares the extension used and required.
-inline int add_draco(GltfBuilder& b, const Soup& s, int material = -1) {
+// The soup Draco-encoded (lossless: no quantization) by libdraco with `method` (edgebreaker or
+// sequential); with `metadata`, the mesh and its POSITION carry metadata entries (one longer than
+// 127 bytes, one nested). `ids` gets the POSITION, NORMAL and TEXCOORD_0 unique ids; `points`
+// and `faces` the mesh's counts. Empty on failure.
+struct DracoPayload {
+  std::vector<std::uint8_t> bytes;
+  std::uint32_t ids[3] = {0, 0, 0};
+  std::size_t points = 0, faces = 0;
+};
+inline DracoPayload encode_draco(const Soup& s, int method = draco::MESH_EDGEBREAKER_ENCODING,
+                                 bool metadata = false) {
+  DracoPayload r;
   const int faces = int(s.corners() / 3);
   draco::TriangleSoupMeshBuilder mb;
   mb.Start(faces);
@@ -69,30 +81,59 @@ inline int add_draco(GltfBuilder& b, const Soup& s, int material = -1) {
     mb.SetAttributeValuesForFace(ta, draco::FaceIndex(f), &s.uvs[c * 2], &s.uvs[(c + 1) * 2], &s.uvs[(c + 2) * 2]);
   }
   std::unique_ptr<draco::Mesh> mesh = mb.Finalize();
+  if (!mesh) return r;
+  if (metadata) {
+    auto geometry = std::make_unique<draco::GeometryMetadata>();
+    geometry->AddEntryString("generator", std::string(300, 'g'));
+    auto child = std::make_unique<draco::Metadata>();
+    child->AddEntryInt("level", 3);
+    geometry->AddSubMetadata("child", std::move(child));
+    mesh->AddMetadata(std::move(geometry));
+    auto att = std::make_unique<draco::AttributeMetadata>();
+    att->AddEntryString("name", "position");
+    mesh->AddAttributeMetadata(pa, std::move(att));
+  }
   draco::Encoder enc;
+  enc.SetEncodingMethod(method);
   draco::EncoderBuffer out;
-  if (!mesh || !enc.EncodeMeshToBuffer(*mesh, &out).ok()) return -1;
-  const int view = b.add_view(out.data(), out.size());
-  const std::size_t points = mesh->num_points();
+  if (!enc.EncodeMeshToBuffer(*mesh, &out).ok()) return r;
+  r.bytes.assign(reinterpret_cast<const std::uint8_t*>(out.data()),
+                 reinterpret_cast<const std::uint8_t*>(out.data()) + out.size());
+  r.ids[0] = mesh->attribute(pa)->unique_id();
+  r.ids[1] = mesh->attribute(na)->unique_id();
+  r.ids[2] = mesh->attribute(ta)->unique_id();
+  r.points = mesh->num_points();
+  r.faces = mesh->num_faces();
+  return r;
+}
+
+// A Draco payload as a KHR_draco_mesh_compression primitive, with accessors for `points`
+// vertices and `faces` triangles: its mesh index. Declares the extension used and required.
+inline int add_draco_payload(GltfBuilder& b, const DracoPayload& d, int material = -1) {
+  const int view = b.add_view(d.bytes.data(), d.bytes.size());
+  const std::size_t points = d.points;
   const int pos = b.add_accessor(-1, kFloat, points, "VEC3");
   const int nrm = b.add_accessor(-1, kFloat, points, "VEC3");
   const int uv = b.add_accessor(-1, kFloat, points, "VEC2");
-  const int idx = b.add_accessor(-1, kUInt, std::size_t(mesh->num_faces()) * 3, "SCALAR");
+  const int idx = b.add_accessor(-1, kUInt, d.faces * 3, "SCALAR");
   nlohmann::json p = {{"attributes", {{"POSITION", pos}, {"NORMAL", nrm}, {"TEXCOORD_0", uv}}},
                       {"indices", idx},
                       {"extensions",
                        {{"KHR_draco_mesh_compression",
                          {{"bufferView", view},
-                          {"attributes",
-                           {{"POSITION", mesh->attribute(pa)->unique_id()},
-                            {"NORMAL", mesh->attribute(na)->unique_id()},
-                            {"TEXCOORD_0", mesh->attribute(ta)->unique_id()}}}}}}}};
+                          {"attributes", {{"POSITION", d.ids[0]}, {"NORMAL", d.ids[1]}, {"TEXCOORD_0", d.ids[2]}}}}}}}};
   if (material >= 0) p["material"] = material;
   for (const char* k : {"extensionsUsed", "extensionsRequired"}) {
     if (!b.doc.contains(k)) b.doc[k] = nlohmann::json::array();
     b.doc[k].push_back("KHR_draco_mesh_compression");
   }
   return b.push("meshes", {{"primitives", {p}}});
+}
+
+// The soup Draco-encoded (edgebreaker, lossless) as a KHR_draco_mesh_compression primitive.
+inline int add_draco(GltfBuilder& b, const Soup& s, int material = -1) {
+  const DracoPayload d = encode_draco(s);
+  return d.bytes.empty() ? -1 : add_draco_payload(b, d, material);
 }
 
 // The soup as an EXT_meshopt_compression primitive: its attributes (mode ATTRIBUTES) and an index

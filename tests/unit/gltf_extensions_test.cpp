@@ -7,10 +7,15 @@
 #include <array>
 #include <cmath>
 
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include "renderer/image/image.h"
+#include "renderer/scene/draco_header.h"
 #include "renderer/scene/gltf.h"
 #include "unit/compressed_builder.h"
 #include "unit/gltf_builder.h"
@@ -322,6 +327,205 @@ TEST(GltfCompressed, DracoPrimitiveDecodesToTheTrianglesOfItsUncompressedTwin) {
   const GltfResult rl = load(lying.glb(), b);
   EXPECT_FALSE(rl.ok);
   EXPECT_NE(rl.error.find("KHR_draco_mesh_compression"), std::string::npos) << rl.error;
+}
+
+namespace {
+
+std::vector<std::uint8_t> draco_varint(std::uint32_t v) {
+  std::vector<std::uint8_t> out;
+  do {
+    out.push_back(std::uint8_t((v & 0x7f) | (v >= 0x80 ? 0x80 : 0)));
+    v >>= 7;
+  } while (v != 0);
+  return out;
+}
+
+// The payload with its header's two counts (edgebreaker: vertices, faces; sequential: faces,
+// points; bitstream 2.2 writes both as varints) replaced.
+std::vector<std::uint8_t> patch_draco_counts(const std::vector<std::uint8_t>& bytes, std::uint32_t first,
+                                             std::uint32_t second) {
+  gltf_detail::DracoHeader h;
+  std::string error;
+  if (!gltf_detail::read_draco_header(bytes.data(), bytes.size(), h, error)) return {};
+  const std::uint32_t a = h.edgebreaker ? h.vertices : h.faces, b = h.edgebreaker ? h.faces : h.points;
+  const std::size_t start = h.connectivity_at - draco_varint(a).size() - draco_varint(b).size();
+  std::vector<std::uint8_t> out(bytes.begin(), bytes.begin() + std::ptrdiff_t(start));
+  for (std::uint32_t v : {first, second}) {
+    const std::vector<std::uint8_t> e = draco_varint(v);
+    out.insert(out.end(), e.begin(), e.end());
+  }
+  out.insert(out.end(), bytes.begin() + std::ptrdiff_t(h.connectivity_at), bytes.end());
+  return out;
+}
+
+// Loads the glb in a forked child whose address space is capped at 512 MB over what it holds: the
+// child's exit status is 0 when the load was refused with an error containing `expect`, 1 when it
+// loaded, 2 for another error (printed), 3 when an allocation failed. Under ASan (which reserves
+// terabytes of shadow) the cap is left off.
+int load_capped(const std::vector<std::uint8_t>& glb, const std::string& expect) {
+  std::fflush(nullptr);
+  const pid_t pid = fork();
+  if (pid == 0) {
+#if !defined(__SANITIZE_ADDRESS__)
+    long pages = 0;
+    if (FILE* f = std::fopen("/proc/self/statm", "r")) {
+      if (std::fscanf(f, "%ld", &pages) != 1) pages = 0;
+      std::fclose(f);
+    }
+    const rlim_t cap = rlim_t(pages) * rlim_t(sysconf(_SC_PAGESIZE)) + (rlim_t(512) << 20);
+    const rlimit lim{cap, cap};
+    setrlimit(RLIMIT_AS, &lim);
+#endif
+    int code = 2;
+    try {
+      Scene scene;
+      const GltfResult r = load(glb, scene);
+      code = r.ok ? 1 : r.error.find(expect) != std::string::npos ? 0 : 2;
+      if (code == 2) std::fprintf(stderr, "error: %s\n", r.error.c_str());
+    } catch (const std::bad_alloc&) {
+      code = 3;
+    }
+    std::fflush(nullptr);
+    _exit(code);
+  }
+  int status = 0;
+  if (pid < 0 || waitpid(pid, &status, 0) != pid) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 100 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+}
+
+std::vector<std::uint8_t> draco_glb(const gltftest::DracoPayload& d) {
+  GltfBuilder b;
+  b.add_node({{"mesh", gltftest::add_draco_payload(b, d)}});
+  b.set_scene({0});
+  return b.glb();
+}
+
+}  // namespace
+
+TEST(GltfCompressed, DracoHeaderIsReadAsLibdracoWritesIt) {
+  const gltftest::Soup soup = gltftest::bumpy_grid(4, -1.0f, 1.0f, -1.0f, 1.0f);
+  for (const int method : {draco::MESH_EDGEBREAKER_ENCODING, draco::MESH_SEQUENTIAL_ENCODING}) {
+    for (const bool metadata : {false, true}) {
+      SCOPED_TRACE(testing::Message() << "method " << method << " metadata " << metadata);
+      const gltftest::DracoPayload d = gltftest::encode_draco(soup, method, metadata);
+      ASSERT_FALSE(d.bytes.empty());
+      gltf_detail::DracoHeader h;
+      std::string error;
+      ASSERT_TRUE(gltf_detail::read_draco_header(d.bytes.data(), d.bytes.size(), h, error)) << error;
+      EXPECT_EQ(h.version_major, 2);
+      EXPECT_EQ(h.version_minor, 2);
+      EXPECT_EQ(h.edgebreaker, method == draco::MESH_EDGEBREAKER_ENCODING);
+      EXPECT_EQ(h.faces, d.faces);
+      if (h.edgebreaker) {
+        EXPECT_GT(h.vertices, 0u);
+        EXPECT_LE(h.vertices, d.points);
+      } else {
+        EXPECT_EQ(h.points, d.points);
+      }
+      // The payload still decodes and loads whole, header read first.
+      Scene scene;
+      const GltfResult r = load(draco_glb(d), scene);
+      ASSERT_TRUE(r.ok) << r.error;
+      EXPECT_EQ(scene.triangle_count(), d.faces);
+    }
+  }
+}
+
+TEST(GltfCompressed, DracoHeaderClaimingMoreThanTheAccessorsIsRefusedBeforeDecoding) {
+  const gltftest::Soup soup = gltftest::bumpy_grid(4, -1.0f, 1.0f, -1.0f, 1.0f);
+  const gltftest::DracoPayload eb = gltftest::encode_draco(soup, draco::MESH_EDGEBREAKER_ENCODING);
+  const gltftest::DracoPayload seq = gltftest::encode_draco(soup, draco::MESH_SEQUENTIAL_ENCODING);
+  ASSERT_FALSE(eb.bytes.empty());
+  ASSERT_FALSE(seq.bytes.empty());
+  gltf_detail::DracoHeader h;
+  std::string error;
+  ASSERT_TRUE(gltf_detail::read_draco_header(eb.bytes.data(), eb.bytes.size(), h, error)) << error;
+  const std::uint32_t eb_vertices = h.vertices;
+  struct Case {
+    const char* what;
+    gltftest::DracoPayload payload;
+    std::string expect;
+  };
+  std::vector<Case> cases;
+  // Edgebreaker: 2^28 faces (a corner table of gigabytes) for the same few vertices...
+  cases.push_back({"edgebreaker faces", eb, "header declares 268435456 faces"});
+  cases.back().payload.bytes = patch_draco_counts(eb.bytes, eb_vertices, 1u << 28);
+  // ... and 2^31 vertices for 2^30 faces.
+  cases.push_back({"edgebreaker vertices", eb, "header declares 1073741824 faces and 2147483648 vertices"});
+  cases.back().payload.bytes = patch_draco_counts(eb.bytes, 1u << 31, 1u << 30);
+  // Sequential: 2^31 points for its 32 faces (compressed indices: no size check applies).
+  cases.push_back({"sequential points", seq, "header declares 32 faces and 2147483648 points"});
+  cases.back().payload.bytes = patch_draco_counts(seq.bytes, std::uint32_t(seq.faces), 1u << 31);
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    ASSERT_FALSE(c.payload.bytes.empty());
+    const std::vector<std::uint8_t> glb = draco_glb(c.payload);
+    Scene scene;
+    const GltfResult r = load(glb, scene);
+    EXPECT_FALSE(r.ok);
+    EXPECT_NE(r.error.find("mesh 0 primitive 0 KHR_draco_mesh_compression: Draco: " + c.expect), std::string::npos)
+        << r.error;
+    // Refused without allocating what the header claims: under a 512 MB cap the child is refused
+    // by the same check rather than running out of memory.
+    EXPECT_EQ(load_capped(glb, c.expect), 0);
+  }
+}
+
+TEST(GltfCompressed, DracoHeaderTruncatedMalformedOrUnreadIsRefusedByName) {
+  const gltftest::Soup soup = gltftest::bumpy_grid(2, -1.0f, 1.0f, -1.0f, 1.0f);
+  for (const int method : {draco::MESH_EDGEBREAKER_ENCODING, draco::MESH_SEQUENTIAL_ENCODING}) {
+    for (const bool metadata : {false, true}) {
+      SCOPED_TRACE(testing::Message() << "method " << method << " metadata " << metadata);
+      const gltftest::DracoPayload d = gltftest::encode_draco(soup, method, metadata);
+      gltf_detail::DracoHeader h;
+      std::string error;
+      ASSERT_TRUE(gltf_detail::read_draco_header(d.bytes.data(), d.bytes.size(), h, error)) << error;
+      // Every prefix that stops inside the header (its counts, the sequential connectivity byte).
+      const std::size_t end = h.connectivity_at + (h.edgebreaker ? 0 : 1);
+      for (std::size_t n = 0; n < end; ++n) {
+        EXPECT_FALSE(gltf_detail::read_draco_header(d.bytes.data(), n, h, error)) << n;
+        EXPECT_NE(error.find(n < 5 ? "no DRACO magic" : "truncated"), std::string::npos) << n << ": " << error;
+      }
+      // Through the importer too: a bufferView cut to 12 bytes is refused by this check.
+      GltfBuilder cut;
+      cut.add_node({{"mesh", gltftest::add_draco_payload(cut, d)}});
+      cut.set_scene({0});
+      cut.doc["bufferViews"][0]["byteLength"] = 12;
+      Scene scene;
+      const GltfResult r = load(cut.glb(), scene);
+      EXPECT_FALSE(r.ok);
+      EXPECT_NE(r.error.find("KHR_draco_mesh_compression: Draco: header is truncated"), std::string::npos) << r.error;
+    }
+  }
+  const gltftest::DracoPayload d = gltftest::encode_draco(soup);
+  auto refused = [&](std::size_t at, std::uint8_t value, const std::string& expect) {
+    std::vector<std::uint8_t> bytes = d.bytes;
+    bytes[at] = value;
+    gltf_detail::DracoHeader h;
+    std::string error;
+    EXPECT_FALSE(gltf_detail::read_draco_header(bytes.data(), bytes.size(), h, error));
+    EXPECT_NE(error.find(expect), std::string::npos) << error;
+  };
+  refused(0, 'd', "no DRACO magic");
+  refused(5, 1, "bitstream version 1.2 is not read (versions 2.0 to 2.2 are)");
+  refused(6, 3, "bitstream version 2.3 is not read");
+  refused(7, 0, "a point cloud, not a triangle mesh");
+  refused(8, 2, "unknown encoding method 2");
+  refused(11, 7, "unknown edgebreaker traversal 7");
+  // A varint longer than five bytes.
+  std::vector<std::uint8_t> longer(d.bytes.begin(), d.bytes.begin() + 12);
+  longer.insert(longer.end(), {0xff, 0xff, 0xff, 0xff, 0xff, 0x01, 0x00});
+  gltf_detail::DracoHeader h;
+  std::string error;
+  EXPECT_FALSE(gltf_detail::read_draco_header(longer.data(), longer.size(), h, error));
+  EXPECT_NE(error.find("truncated or malformed at the count of vertices"), std::string::npos) << error;
+  // Metadata nested past the bound: 40 elements, each with no entries and one unnamed child.
+  std::vector<std::uint8_t> deep(d.bytes.begin(), d.bytes.begin() + 11);
+  deep[9] = 0x00, deep[10] = 0x80;  // the metadata flag
+  deep.push_back(0);                // no attribute metadata
+  for (int k = 0; k < 40; ++k) deep.insert(deep.end(), {0, 1, 0});
+  EXPECT_FALSE(gltf_detail::read_draco_header(deep.data(), deep.size(), h, error));
+  EXPECT_NE(error.find("metadata nests deeper than 32"), std::string::npos) << error;
 }
 
 TEST(GltfCompressed, MeshoptBufferViewsDecodeToTheTrianglesOfTheirUncompressedTwin) {
