@@ -1,6 +1,7 @@
 #include "renderer/gl/gpu_scene.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstddef>
 
@@ -87,6 +88,8 @@ void GpuScene::upload_texture(const Scene& scene, std::size_t index, bool emissi
   }
   glGenerateTextureMipmap(id);
   textures_[index] = std::move(t);
+  static std::atomic<std::uint64_t> uploads{0};
+  texture_uploads_[index] = ++uploads;
   const std::size_t texel_bytes = linear_float ? 8 : 4;
   texture_bytes_[index] = std::size_t(double(im.pixel_count() * texel_bytes) * 4.0 / 3.0);
 }
@@ -101,6 +104,7 @@ void GpuScene::sync(const Scene& scene) {
   }
   textures_.resize(scene.textures.size());
   texture_versions_.resize(scene.textures.size(), 0);
+  texture_uploads_.resize(scene.textures.size(), 0);
   texture_bytes_.resize(scene.textures.size(), 0);
   for (std::size_t i = 0; i < scene.textures.size(); ++i) {
     if (texture_versions_[i] != scene.textures[i].version) {

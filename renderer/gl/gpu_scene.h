@@ -27,6 +27,11 @@ class GpuScene {
   GLuint texture(int index) const {
     return index >= 0 && std::size_t(index) < textures_.size() ? textures_[std::size_t(index)].id() : 0;
   }
+  // A serial unique to each upload of texture `index` in this process (0: none): two equal ones
+  // are the same texels, whatever GpuScene or GL name holds them.
+  std::uint64_t texture_upload(int index) const {
+    return index >= 0 && std::size_t(index) < texture_uploads_.size() ? texture_uploads_[std::size_t(index)] : 0;
+  }
   std::size_t bytes() const { return bytes_; }
   // The scene's Embree copy for the CPU backend (renderer/cpu/), built by its first CPU frame.
   std::shared_ptr<RayScene>& ray_scene() { return ray_scene_; }
@@ -43,6 +48,7 @@ class GpuScene {
   GLsizei solid_index_count_ = 0;
   std::vector<gl::Texture> textures_;
   std::vector<std::uint64_t> texture_versions_;
+  std::vector<std::uint64_t> texture_uploads_;
   std::vector<std::size_t> texture_bytes_;
   std::uint64_t geometry_version_ = 0;
   std::size_t geometry_bytes_ = 0;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 
 #include "renderer/gl/gpu_scene.h"
@@ -44,6 +45,36 @@ glm::vec3 cell_mean(const Texture& t, float u0, float v0, float u1, float v1) {
     }
   }
   return glm::vec3(sum / double((x1 - x0) * (y1 - y0)));
+}
+
+// Texel index i of an axis n texels long, as the wrap mode repeats the texture.
+int wrap_index(int i, int n, Wrap mode) {
+  if (mode == Wrap::clamp) return std::clamp(i, 0, n - 1);
+  if (mode == Wrap::mirror) {
+    const int m = 2 * n, p = ((i % m) + m) % m;
+    return p < n ? p : m - 1 - p;
+  }
+  return ((i % n) + n) % n;
+}
+
+// Texels along one axis of the interval [a, b] (texel units), each with the length of it the
+// interval covers; an interval thinner than 1e-6 texel reads the one texel holding it. Exact up
+// to kMaxCellTexels texels; a longer interval (a huge texture over few VPLs, or one repeated many
+// times over a cell) reads the middle texel of each of kMaxCellTexels equal blocks instead.
+constexpr int kMaxCellTexels = 128;
+void axis_weights(double a, double b, std::vector<std::pair<int, double>>& out) {
+  out.clear();
+  const int i0 = int(std::floor(a));
+  if (b - a <= 1e-6) {
+    out.push_back({i0, 1.0});
+    return;
+  }
+  const int i1 = std::max(i0 + 1, int(std::ceil(b)));
+  const int step = std::max(1, (i1 - i0 + kMaxCellTexels - 1) / kMaxCellTexels);
+  for (int i = i0; i < i1; i += step) {
+    const double w = std::min(b, double(i + step)) - std::max(a, double(i));
+    if (w > 0.0) out.push_back({step == 1 ? i : int(std::floor(0.5 * (std::max(a, double(i)) + std::min(b, double(i + step))))), w});
+  }
 }
 
 const Texture* light_texture(const Scene& scene, const Material& m) {
@@ -143,6 +174,9 @@ void place_on_quad(const Quad& q, const Texture* tex, int light, int n, int visi
     lod = std::max(0.0f, std::log2(std::max({du, dv, 1.0f})));
   }
   LightSampling::Range r{light, std::uint32_t(out.vpls.size()), std::uint32_t(g1 * g2), g1, g2, {}};
+  // One cell's uv edges: the quad's mean uv derivatives along e1 and e2 over the grid.
+  r.cell_s = 0.5f * ((q.uv1 - q.uv0) + (q.uv3 - q.uv2)) / float(g1);
+  r.cell_t = 0.5f * ((q.uv2 - q.uv0) + (q.uv3 - q.uv1)) / float(g2);
   r.cell_index.resize(std::size_t(g1) * std::size_t(g2));
   // By k x k blocks of cells (narrower at the far edges), each block one run: see cluster_size.
   int k = 1;
@@ -242,6 +276,42 @@ void place_punctual(const Scene& scene, LightSampling& out) {
 }
 
 }  // namespace
+
+glm::vec3 texture_cell_mean(const Texture& t, glm::vec2 c, glm::vec2 cell_s, glm::vec2 cell_t) {
+  const Image& im = t.image;
+  const glm::dvec2 size(im.width, im.height);
+  auto flat = [](glm::vec2 e) { return std::min(std::abs(e.x), std::abs(e.y)) <= 1e-4f * glm::length(e); };
+  if (flat(cell_s) && flat(cell_t)) {
+    // An axis-aligned rectangle: separable texel weights.
+    const glm::dvec2 half = 0.5 * (glm::abs(glm::dvec2(cell_s)) + glm::abs(glm::dvec2(cell_t)));
+    const glm::dvec2 lo = (glm::dvec2(c) - half) * size, hi = (glm::dvec2(c) + half) * size;
+    std::vector<std::pair<int, double>> wx, wy;
+    axis_weights(lo.x, hi.x, wx);
+    axis_weights(lo.y, hi.y, wy);
+    glm::dvec3 sum(0.0);
+    double total = 0.0;
+    for (const auto& [y, ky] : wy) {
+      const int ty = wrap_index(y, im.height, t.wrap_t);
+      for (const auto& [x, kx] : wx) {
+        sum += kx * ky * glm::dvec3(glm::vec3(texel_linear(t, wrap_index(x, im.width, t.wrap_s), ty)));
+        total += kx * ky;
+      }
+    }
+    return glm::vec3(sum / std::max(total, 1e-300));
+  }
+  constexpr int kTaps = 16;
+  glm::dvec3 sum(0.0);
+  for (int j = 0; j < kTaps; ++j) {
+    for (int i = 0; i < kTaps; ++i) {
+      const float a = (float(i) + 0.5f) / kTaps - 0.5f, b = (float(j) + 0.5f) / kTaps - 0.5f;
+      const glm::dvec2 p = glm::dvec2(c + a * cell_s + b * cell_t) * size;
+      const int x = wrap_index(int(std::floor(p.x)), im.width, t.wrap_s);
+      const int y = wrap_index(int(std::floor(p.y)), im.height, t.wrap_t);
+      sum += glm::dvec3(glm::vec3(texel_linear(t, x, y)));
+    }
+  }
+  return glm::vec3(sum / double(kTaps * kTaps));
+}
 
 glm::vec3 vpl_irradiance(const VplRecord& v, glm::vec3 x, glm::vec3 n, glm::vec3& l) {
   if (v.radiance.w > 2.5f) {
@@ -402,7 +472,9 @@ void fill_vpl_radiance_cpu(const Scene& scene, LightSampling& sampling) {
     for (std::uint32_t k = r.first; k < r.first + r.count; ++k) {
       VplRecord& v = sampling.vpls[k];
       glm::vec3 l = base;
-      if (tex != nullptr) {
+      if (tex != nullptr && r.grid_x > 0) {
+        l *= texture_cell_mean(*tex, glm::vec2(v.uv_light), r.cell_s, r.cell_t);
+      } else if (tex != nullptr) {
         // The footprint of mip level `lod` around the VPL's texture coordinate.
         const float texels = std::exp2(std::floor(v.normal_lod.w + 0.5f));
         const float hu = 0.5f * texels / float(tex->image.width);
@@ -426,10 +498,32 @@ void LightSamplesPass::run(gl::ProgramCache& programs, const Scene& scene, const
   if (n > capacity_) {
     if (buffer_ != 0) glDeleteBuffers(1, &buffer_);
     glCreateBuffers(1, &buffer_);
+    invalidate();
     glNamedBufferStorage(buffer_, GLsizeiptr(n * sizeof(VplRecord)), nullptr, GL_DYNAMIC_STORAGE_BIT);
     capacity_ = n;
   }
   if (sampling.vpls.empty()) return;
+  std::vector<std::uint64_t> key;
+  auto bits = [](float f) {
+    std::uint32_t u = 0;
+    std::memcpy(&u, &f, sizeof u);
+    return std::uint64_t(u);
+  };
+  for (const LightSampling::Range& r : sampling.ranges) {
+    const Material& m = light_material(scene, r.light);
+    const Texture* t = light_texture(scene, m);
+    const glm::vec3 e = m.emissive_factor * m.emissive_strength;
+    key.insert(key.end(), {bits(e.r), bits(e.g), bits(e.b), bits(r.cell_s.x), bits(r.cell_s.y), bits(r.cell_t.x),
+                           bits(r.cell_t.y), std::uint64_t(r.grid_x),
+                           t != nullptr ? gpu.texture_upload(m.emissive_texture) : 0,
+                           t != nullptr ? std::uint64_t(int(t->wrap_s) * 3 + int(t->wrap_t)) : 9});
+  }
+  if (key == last_key_ && sampling.vpls.size() == last_vpls_.size() &&
+      std::memcmp(sampling.vpls.data(), last_vpls_.data(), sampling.vpls.size() * sizeof(VplRecord)) == 0) {
+    return;
+  }
+  last_key_ = std::move(key);
+  last_vpls_ = sampling.vpls;
   glNamedBufferSubData(buffer_, 0, GLsizeiptr(sampling.vpls.size() * sizeof(VplRecord)),
                        sampling.vpls.data());
   gl::Program& prog = programs.get({"vpl_radiance.comp"});
@@ -444,6 +538,12 @@ void LightSamplesPass::run(gl::ProgramCache& programs, const Scene& scene, const
     glUniform3f(prog.uniform("u_emission"), e.r, e.g, e.b);
     glUniform1ui(prog.uniform("u_first"), r.first);
     glUniform1ui(prog.uniform("u_count"), r.count);
+    glUniform2f(prog.uniform("u_cell_s"), r.cell_s.x, r.cell_s.y);
+    glUniform2f(prog.uniform("u_cell_t"), r.cell_t.x, r.cell_t.y);
+    const Texture* t = light_texture(scene, m);
+    const bool grid = r.grid_x > 0 && t != nullptr;
+    glUniform1i(prog.uniform("u_grid"), grid);
+    glUniform2i(prog.uniform("u_wrap"), grid ? int(t->wrap_s) : 0, grid ? int(t->wrap_t) : 0);
     glDispatchCompute((r.count + 63) / 64, 1, 1);
   }
   glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);

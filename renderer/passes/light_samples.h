@@ -1,6 +1,6 @@
 // Light samples: N virtual point lights spread over the scene's area lights in proportion to their
 // power, stratified over each light. Placement is geometry only (CPU); the radiance of each VPL
-// is read on the GPU from the light texture's mip level that matches its cell.
+// is its cell's mean over the light texture, computed on the GPU (vpl_radiance.comp) or the CPU.
 #pragma once
 
 #include <cstdint>
@@ -42,6 +42,13 @@ glm::vec3 vpl_irradiance(const VplRecord& v, glm::vec3 x, glm::vec3 n, glm::vec3
 // reverse direction).
 glm::vec3 vpl_target(const VplRecord& v, glm::vec3 x);
 
+// A texture's mean (linear RGB) over the parallelogram centred on uv `c` with edges `cell_s` and
+// `cell_t` (uv units), as the texture's wrap modes repeat it. An axis-aligned cell (a scale, offset
+// or quarter-turn transform) is integrated exactly: each texel weighted by the part of it the
+// cell covers (up to 128 texels a side; beyond, the middle texel of each of 128 blocks). A rotated
+// one averages 16 x 16 nearest-texel taps over it.
+glm::vec3 texture_cell_mean(const Texture& t, glm::vec2 c, glm::vec2 cell_s, glm::vec2 cell_t);
+
 struct LightSampling {
   std::vector<VplRecord> vpls;
   struct Range {
@@ -52,6 +59,10 @@ struct LightSampling {
     // Grid lights: the VPL of cell (x, y) is vpls[first + cell_index[y * grid_x + x]]. Their VPLs
     // are stored by square blocks of cells, so a block is one run of consecutive VPLs.
     std::vector<std::uint32_t> cell_index;
+    // Grid lights: one cell's extent in the light texture's uv (after its transform) along the
+    // grid's two axes; a VPL's radiance is the texture's mean over the parallelogram they span
+    // around its uv. Zero for other lights (their VPLs read the mip level of their share).
+    glm::vec2 cell_s{0.0f}, cell_t{0.0f};
   };
   std::vector<Range> ranges;
 };
@@ -94,17 +105,24 @@ class ProgramCache;
 }
 
 // Uploads the VPLs and runs the radiance compute pass; returns the buffer (binding 0 for gathers).
+// Uploads the VPLs and fills their radiance on the GPU. A frame whose VPLs, light textures (their
+// uploads: GpuScene::texture_upload) and emission are those of the previous run keeps the buffer: the
+// cell means are computed again only when something they depend on changed.
 class LightSamplesPass {
  public:
   void run(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
            const LightSampling& sampling);
   unsigned buffer() const { return buffer_; }
   std::size_t capacity() const { return capacity_; }
+  // Forgets the previous run, so the next one computes (benchmarks of the pass itself).
+  void invalidate() { last_vpls_.clear(), last_key_.clear(); }
   ~LightSamplesPass();
 
  private:
   unsigned buffer_ = 0;
   std::size_t capacity_ = 0;
+  std::vector<VplRecord> last_vpls_;
+  std::vector<std::uint64_t> last_key_;  // per range: what its radiance depends on besides the VPLs
 };
 
 // Reads the GPU-filled VPLs back (tests, the reference).

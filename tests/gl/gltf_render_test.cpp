@@ -489,12 +489,89 @@ TEST_F(GltfRenderTest, AreaLightVplsReadTheEmissiveTextureThroughItsTransform) {
   pass.run(programs, s, gpu, sampling);
   const std::vector<VplRecord> vpls = read_vpls(pass, sampling.vpls.size());
   for (std::size_t i = 0; i < vpls.size(); ++i) {
-    // The GPU reads a coarser mip (its filter reaches across the half-way edge at the corners);
-    // untransformed, half the VPLs would be pure red.
-    EXPECT_LT(vpls[i].radiance.r, 0.3f) << "GPU VPL " << i;
-    EXPECT_GT(vpls[i].radiance.b, 0.7f) << "GPU VPL " << i;
+    // Untransformed, half the VPLs would be pure red.
+    EXPECT_LT(vpls[i].radiance.r, 0.02f) << "GPU VPL " << i;
+    EXPECT_GT(vpls[i].radiance.b, 0.9f) << "GPU VPL " << i;
     EXPECT_LT(cpu.vpls[i].radiance.r, 0.02f) << "CPU VPL " << i;
     EXPECT_GT(cpu.vpls[i].radiance.b, 0.9f) << "CPU VPL " << i;
+  }
+}
+
+// The part of [a, b] (texel units, repeating every n texels) where the texel index is below
+// `edge`, as a fraction of b - a.
+double below_edge(double a, double b, int n, int edge) {
+  double covered = 0.0;
+  for (double p = std::floor(a / n) * n; p < b; p += n) {
+    covered += std::max(0.0, std::min(b, p + edge) - std::max(a, p));
+  }
+  return covered / (b - a);
+}
+
+TEST_F(GltfRenderTest, AreaLightVplsTakeTheExactCellMeansAcrossASharpEdge) {
+  // 64 x 64: red left of column 23, blue right of it; green above row 41. The edges fall inside
+  // the 4 x 4 grid's cells (16 texels wide untransformed), under each transform too.
+  constexpr int kSize = 64, kEdgeX = 23, kEdgeY = 41;
+  Image tex = Image::make_u8(kSize, kSize);
+  for (int y = 0; y < kSize; ++y) {
+    for (int x = 0; x < kSize; ++x) {
+      const std::uint8_t px[4] = {std::uint8_t(x < kEdgeX ? 255 : 0), std::uint8_t(y < kEdgeY ? 255 : 0),
+                                  std::uint8_t(x < kEdgeX ? 0 : 255), 255};
+      std::copy(px, px + 4, tex.rgba8.begin() + (y * kSize + x) * 4);
+    }
+  }
+  std::vector<std::uint8_t> png;
+  std::string err;
+  ASSERT_TRUE(encode_image(tex, ImageFormat::png, png, err)) << err;
+  struct Case {
+    const char* what;
+    json transform;
+    glm::dvec2 cell;  // one cell's uv size (u, v) after the transform
+  };
+  const double kQuarter = 1.5707963267948966;
+  const Case cases[] = {
+      {"untransformed", json::object(), {0.25, 0.25}},
+      {"offset and scale", {{"offset", {0.1, 0.05}}, {"scale", {0.75, 0.8}}}, {0.75 / 4, 0.8 / 4}},
+      {"quarter turn", {{"offset", {0.2, 0.9}}, {"rotation", kQuarter}, {"scale", {0.7, 0.7}}}, {0.7 / 4, 0.7 / 4}},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    GltfBuilder b;
+    add_floor(b);
+    const int img = b.push("images", {{"bufferView", b.add_view(png.data(), png.size())}, {"mimeType", "image/png"}});
+    b.push("textures", {{"source", img}});
+    json info = {{"index", 0}};
+    if (!c.transform.empty()) info["extensions"] = {{"KHR_texture_transform", c.transform}};
+    const int mat = b.push("materials", {{"emissiveFactor", {1.0, 1.0, 1.0}}, {"emissiveTexture", info}});
+    add_quad(b, {-0.5f, 2, -0.5f}, {0.5f, 2, -0.5f}, {0.5f, 2, 0.5f}, {-0.5f, 2, 0.5f}, mat);
+    const Scene s = import(b);
+    ASSERT_EQ(s.lights.size(), 1u);
+    LightSampling sampling = place_vpls(s, 16);
+    ASSERT_EQ(sampling.vpls.size(), 16u);
+    ASSERT_EQ(sampling.ranges.size(), 1u);
+    ASSERT_EQ(sampling.ranges[0].grid_x * sampling.ranges[0].grid_y, 16);
+    LightSampling cpu = sampling;
+    fill_vpl_radiance_cpu(s, cpu);
+    GpuScene gpu(s);
+    gl::ProgramCache programs;
+    LightSamplesPass pass;
+    pass.run(programs, s, gpu, sampling);
+    const std::vector<VplRecord> vpls = read_vpls(pass, sampling.vpls.size());
+    int straddling = 0;
+    for (std::size_t i = 0; i < vpls.size(); ++i) {
+      // The exact mean over the VPL's cell: the texture is red where x < kEdgeX, green where
+      // y < kEdgeY, blue elsewhere in x, so each channel is a covered fraction along one axis.
+      const glm::dvec2 centre = glm::dvec2(glm::vec2(sampling.vpls[i].uv_light)) * double(kSize);
+      const glm::dvec2 half = 0.5 * c.cell * double(kSize);
+      const double red = below_edge(centre.x - half.x, centre.x + half.x, kSize, kEdgeX);
+      const double green = below_edge(centre.y - half.y, centre.y + half.y, kSize, kEdgeY);
+      const glm::vec3 want(float(red), float(green), float(1.0 - red));
+      if ((red > 0.05 && red < 0.95) || (green > 0.05 && green < 0.95)) ++straddling;
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_NEAR(vpls[i].radiance[k], want[k], 2e-3f) << "GPU VPL " << i << " channel " << k;
+        EXPECT_NEAR(cpu.vpls[i].radiance[k], want[k], 2e-3f) << "CPU VPL " << i << " channel " << k;
+      }
+    }
+    EXPECT_GE(straddling, 4);  // the edges cut through cells, off the mip levels' texel grids
   }
 }
 
