@@ -27,7 +27,11 @@
  * @typedef {{id: string, scene: string, stream: string, camera: Object, width: number,
  *   height: number, view: string, settings: Settings, interactive_vpls: number,
  *   quality_steps: number}} Session
+ * @typedef {{name: string, type: 'point'|'spot'|'directional', color: Vec3, intensity: number,
+ *   range: number|null, inner_cone_angle: number|null, outer_cone_angle: number|null,
+ *   position: Vec3, direction: Vec3}} PunctualLight
  * @typedef {{id: string, name: string, triangles: number, vertices: number, lights: Object[],
+ *   punctual_lights: PunctualLight[],
  *   cameras: Object[], animations: Object[], bounds: {min: Vec3, max: Vec3}, warnings: string[],
  *   ignored_extensions: string[], bytes: number, gpu_bytes: number}} Scene
  * @typedef {{id: string, scene: string, start: number, duration: number,

@@ -65,11 +65,27 @@ json light_json(const Scene& scene, const std::map<int, VideoTexture>& videos, s
   return j;
 }
 
+// A KHR_lights_punctual light as the scene's JSON lists it (world position and direction).
+json punctual_light_json(const PunctualLight& p) {
+  const bool spot = p.type == PunctualLight::Type::spot;
+  return {{"name", p.name},
+          {"type", p.type == PunctualLight::Type::point ? "point" : spot ? "spot" : "directional"},
+          {"color", to_json(p.color)},
+          {"intensity", p.intensity},
+          {"range", p.range > 0.0f ? json(p.range) : json(nullptr)},
+          {"inner_cone_angle", spot ? json(p.inner_cone) : json(nullptr)},
+          {"outer_cone_angle", spot ? json(p.outer_cone) : json(nullptr)},
+          {"position", to_json(p.position)},
+          {"direction", to_json(p.direction)}};
+}
+
 // The scene's JSON; call with `e.mu` held (shared or exclusive).
 json scene_json_locked(const SceneEntry& e) {
   const Scene& s = *e.scene;
   json lights = json::array();
   for (std::size_t i = 0; i < s.lights.size(); ++i) lights.push_back(light_json(s, e.videos, i));
+  json punctual = json::array();
+  for (const PunctualLight& p : s.punctual_lights) punctual.push_back(punctual_light_json(p));
   json cameras = json::array();
   for (const Camera& c : s.cameras) cameras.push_back(camera_json(c));
   json animations = json::array();
@@ -85,6 +101,7 @@ json scene_json_locked(const SceneEntry& e) {
           {"triangles", s.triangle_count()},
           {"vertices", s.vertices.size()},
           {"lights", lights},
+          {"punctual_lights", punctual},
           {"cameras", cameras},
           {"animations", animations},
           {"bounds", {{"min", to_json(s.bounds.min)}, {"max", to_json(s.bounds.max)}}},

@@ -3,7 +3,9 @@
 // headers, progressive quality in live sessions, and the viewer's static files.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
+#include <cmath>
 #include <mutex>
 #include <thread>
 
@@ -120,6 +122,67 @@ TEST(HttpWeb, LiveSessionFrameIsFollowedByTheNextPartsHeadersAtOnce) {
   EXPECT_EQ(after.substr(head_end + 4), jpeg) << "the repeat is the same picture";
   EXPECT_EQ(c->Delete(("/v1/scenes/demo/sessions/" + s["id"].get<std::string>()).c_str())->status,
             204);
+}
+
+TEST(HttpWeb, SceneJsonListsPunctualLights) {
+  DaemonProcess& d = shared_daemon();
+  ASSERT_TRUE(d.ok());
+  auto c = d.client();
+  Model m =
+      load_glb(read_file(AREALIGHT_SHARED_SCENES "/cornell-box-original/CornellBox-Original.glb"));
+  m.doc["extensions"]["KHR_lights_punctual"]["lights"] = {
+      {{"name", "bulb"}, {"type", "point"}, {"color", {1.0, 0.5, 0.25}}, {"intensity", 20.0}, {"range", 5.0}},
+      {{"name", "lamp"}, {"type", "spot"}, {"intensity", 100.0},
+       {"spot", {{"innerConeAngle", 0.2}, {"outerConeAngle", 0.5}}}},
+      {{"name", "sun"}, {"type", "directional"}, {"intensity", 3.0}}};
+  m.doc["extensionsUsed"].push_back("KHR_lights_punctual");
+  const double h = std::sqrt(0.5);
+  const json nodes[] = {
+      {{"translation", {0.0, 1.5, 0.25}}, {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}},
+      // -Z turned a quarter about X to point down.
+      {{"translation", {0.5, 1.9, 0.0}}, {"rotation", {-h, 0.0, 0.0, h}},
+       {"extensions", {{"KHR_lights_punctual", {{"light", 1}}}}}},
+      {{"extensions", {{"KHR_lights_punctual", {{"light", 2}}}}}}};
+  for (const json& n : nodes) {
+    m.doc["nodes"].push_back(n);
+    m.doc["scenes"][m.doc.value("scene", 0)]["nodes"].push_back(m.doc["nodes"].size() - 1);
+  }
+  auto r = c->Put("/v1/scenes/lamps", to_glb(m), "model/gltf-binary");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  const json scene = json::parse(r->body);
+  std::vector<std::string> errors;
+  EXPECT_TRUE(matches_contract("PUT", "/v1/scenes/{id}", 201, scene, errors))
+      << testing::PrintToString(errors);
+  const json& lights = scene["punctual_lights"];
+  ASSERT_EQ(lights.size(), 3u) << scene.dump();
+  auto near = [](const json& v, std::array<double, 3> want) {
+    for (int k = 0; k < 3; ++k)
+      if (std::abs(v[k].get<double>() - want[std::size_t(k)]) > 1e-5) return false;
+    return true;
+  };
+  const json& bulb = lights[0];
+  EXPECT_EQ(bulb["name"], "bulb");
+  EXPECT_EQ(bulb["type"], "point");
+  EXPECT_TRUE(near(bulb["color"], {1.0, 0.5, 0.25})) << bulb.dump();
+  EXPECT_DOUBLE_EQ(bulb["intensity"].get<double>(), 20.0);
+  EXPECT_DOUBLE_EQ(bulb["range"].get<double>(), 5.0);
+  EXPECT_TRUE(bulb["inner_cone_angle"].is_null());
+  EXPECT_TRUE(near(bulb["position"], {0.0, 1.5, 0.25})) << bulb.dump();
+  const json& lamp = lights[1];
+  EXPECT_EQ(lamp["type"], "spot");
+  EXPECT_TRUE(lamp["range"].is_null()) << "no range is infinite";
+  EXPECT_NEAR(lamp["inner_cone_angle"].get<double>(), 0.2, 1e-6);
+  EXPECT_NEAR(lamp["outer_cone_angle"].get<double>(), 0.5, 1e-6);
+  EXPECT_TRUE(near(lamp["position"], {0.5, 1.9, 0.0})) << lamp.dump();
+  EXPECT_TRUE(near(lamp["direction"], {0.0, -1.0, 0.0})) << lamp.dump();
+  const json& sun = lights[2];
+  EXPECT_EQ(sun["type"], "directional");
+  EXPECT_TRUE(near(sun["color"], {1.0, 1.0, 1.0})) << sun.dump();
+  EXPECT_TRUE(near(sun["direction"], {0.0, 0.0, -1.0})) << sun.dump();
+  EXPECT_EQ(json::parse(c->Get("/v1/scenes/lamps")->body)["punctual_lights"], lights);
+  EXPECT_EQ(json::parse(c->Get("/v1/scenes/demo")->body)["punctual_lights"], json::array());
+  EXPECT_EQ(c->Delete("/v1/scenes/lamps")->status, 204);
 }
 
 TEST(HttpWeb, SceneJsonCarriesImporterWarningsAndIgnoredExtensions) {
