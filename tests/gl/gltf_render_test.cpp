@@ -4,7 +4,10 @@
 // code and imported.
 #include <gtest/gtest.h>
 
+#include <epoxy/gl.h>
+
 #include <cmath>
+#include <memory>
 
 #include "gl/gl_fixture.h"
 #include "renderer/gl/gpu_scene.h"
@@ -573,6 +576,50 @@ TEST_F(GltfRenderTest, AreaLightVplsTakeTheExactCellMeansAcrossASharpEdge) {
     }
     EXPECT_GE(straddling, 4);  // the edges cut through cells, off the mip levels' texel grids
   }
+}
+
+TEST_F(GltfRenderTest, LightSamplesPassRecomputesWhenItsInputsChangeAndOnlyThen) {
+  Scene s;
+  Texture t;
+  t.image = Image::make_u8(8, 8);
+  for (std::size_t i = 0; i < t.image.rgba8.size(); i += 4) t.image.rgba8[i] = t.image.rgba8[i + 3] = 255;  // red
+  s.textures.push_back(t);
+  s.add_rect_light("light", {0, 2, 0}, {0, -1, 0}, {0, 0, 1}, {1, 1}, glm::vec3(1.0f), 1.0f, 0);
+  s.finalize();
+  const LightSampling sampling = place_vpls(s, 16);
+  ASSERT_EQ(sampling.vpls.size(), 16u);
+  auto gpu = std::make_unique<GpuScene>(s);
+  gl::ProgramCache programs;
+  LightSamplesPass pass;
+  auto first = [&] { return read_vpls(pass, sampling.vpls.size())[0].radiance; };
+  pass.run(programs, s, *gpu, sampling);
+  EXPECT_NEAR(first().r, 1.0f, 1e-3f);
+  EXPECT_NEAR(first().b, 0.0f, 1e-3f);
+  // The same inputs again: the buffer is left as it is (a marker written into it stays).
+  const VplRecord marker{glm::vec4(0.0f), glm::vec4(0.0f), glm::vec4(-7.0f), glm::vec4(0.0f)};
+  glNamedBufferSubData(pass.buffer(), 0, sizeof(VplRecord), &marker);
+  pass.run(programs, s, *gpu, sampling);
+  EXPECT_EQ(first().r, -7.0f);
+  // The texture replaced (a new version, uploaded by sync): recomputed.
+  for (std::size_t i = 0; i < s.textures[0].image.rgba8.size(); i += 4) {
+    s.textures[0].image.rgba8[i] = 0;
+    s.textures[0].image.rgba8[i + 2] = 255;  // blue
+  }
+  ++s.textures[0].version;
+  gpu->sync(s);
+  pass.run(programs, s, *gpu, sampling);
+  EXPECT_NEAR(first().r, 0.0f, 1e-3f);
+  EXPECT_NEAR(first().b, 1.0f, 1e-3f);
+  // Its emission changed: recomputed.
+  s.materials[std::size_t(s.primitives[std::size_t(s.lights[0].primitive)].material)].emissive_strength = 3.0f;
+  pass.run(programs, s, *gpu, sampling);
+  EXPECT_NEAR(first().b, 3.0f, 3e-3f);
+  // Another GpuScene of the same scene (its texture uploaded again, perhaps under the same GL
+  // name): recomputed, so a texture that replaced another is never mistaken for it.
+  glNamedBufferSubData(pass.buffer(), 0, sizeof(VplRecord), &marker);
+  gpu = std::make_unique<GpuScene>(s);
+  pass.run(programs, s, *gpu, sampling);
+  EXPECT_NEAR(first().b, 3.0f, 3e-3f);
 }
 
 }  // namespace
