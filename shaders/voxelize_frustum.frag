@@ -27,7 +27,12 @@ layout(location = 3) out uvec4 out_slices3;
 void main() {
   if (alpha_masked(v_uv, v_uv1, v_alpha)) discard;  // a hole: no voxel
   float centre = depth_to_slice(v_depth);
+  // At least half a slice either side of its centre, so a surface is one slice thick even where
+  // its derivatives are wrong: along the edge two triangles of a quad share, llvmpipe gave NaN or
+  // too small a span (a helper pixel's depth, presumably), the fragment set no slice or too few,
+  // and light leaked through the seam.
   float half_span = 0.5 * fwidth(centre);
+  half_span = half_span < 1e30 ? max(half_span, 0.5) : 1.0;
   int s0 = clamp(int(floor(centre - half_span)), 0, u_voxel_res - 1);
   int s1 = clamp(int(floor(centre + half_span)), 0, u_voxel_res - 1);
   s1 = min(s1, s0 + 31);

@@ -214,6 +214,48 @@ WallScene wall_scene(const char* alpha_mode) {
   return w;
 }
 
+TEST_F(GltfRenderTest, DirectionalLightShadowIsRightInTheFrustumGridAsInTheWorldGrid) {
+  // The opaque panel (y = 1, x and z in [-1, 1]) under light travelling along (1, -1, 0) / sqrt(2):
+  // its shadow on the floor is exactly x in [0, 2], z in [-1, 1]; elsewhere the illuminance is
+  // cos 45 degrees. Seen from above and in front, so the panel and its whole shadow are in view
+  // (the frustum grid holds only what the camera's frustum does) and the panel hides none of it.
+  const WallScene solid = wall_scene("OPAQUE");
+  ASSERT_EQ(solid.scene.punctual_lights.size(), 1u);
+  const Camera cam = look_at({1.0f, 3.0f, 6.0f}, {1.0f, 0.3f, 0.0f}, 50.0f);
+  const int n = 128;
+  const double lit = kH;
+  const float margin = 0.2f;  // a voxel or two of either grid
+  for (const VoxelSpace space : {VoxelSpace::world, VoxelSpace::frustum}) {
+    SCOPED_TRACE(space == VoxelSpace::world ? "world grid" : "frustum grid");
+    RenderSettings rs = testing::small_settings(n, 16);
+    rs.view = View::irradiance;
+    rs.mode = RenderMode::full;
+    rs.visibility = Visibility::voxel;
+    rs.voxels = space;
+    const Frame f = pipeline().render(solid.scene, cam, rs);
+    int shadowed = 0, open = 0;
+    for (float z = -1.5f; z <= 1.51f; z += 0.25f) {
+      for (float x = -0.75f; x <= 3.01f; x += 0.25f) {
+        const bool inside = x > margin && x < 2.0f - margin && std::abs(z) < 1.0f - margin;
+        const bool outside = x < -margin || x > 2.0f + margin || std::abs(z) > 1.0f + margin;
+        if (!inside && !outside) continue;
+        const glm::ivec2 q = project(solid.scene, cam, {x, 0.0f, z}, n);
+        ASSERT_TRUE(q.x >= 0 && q.x < n && q.y >= 0 && q.y < n) << x << ", " << z;
+        const double e = pixel(f.radiance, q.x, q.y).r;
+        if (inside) {
+          EXPECT_LT(e, 0.05 * lit) << "in the shadow at x " << x << ", z " << z;
+          ++shadowed;
+        } else {
+          EXPECT_NEAR(e, lit, 0.05 * lit) << "lit at x " << x << ", z " << z;
+          ++open;
+        }
+      }
+    }
+    EXPECT_GT(shadowed, 10);
+    EXPECT_GT(open, 30);
+  }
+}
+
 TEST_F(GltfRenderTest, AlphaMaskedWallLetsLightThroughItsHolesAndShadowsWhereOpaque) {
   const int n = 96;
   // Floor points whose way to the light crosses y = 1 at x - 1: under the hole, under the opaque
