@@ -38,7 +38,8 @@ const char* sniff_extension(const std::uint8_t* d, std::size_t n) {
   if (n >= 3 && d[0] == 0xFF && d[1] == 0xD8 && d[2] == 0xFF) return "jpg";
   if (n >= 4 && d[0] == 0x76 && d[1] == 0x2F && d[2] == 0x31 && d[3] == 0x01) return "exr";
   if (n >= 2 && d[0] == '#' && d[1] == '?') return "hdr";
-  // glTF's EXT_texture_webp. OpenImageIO 2.4's WebP reader returns colour premultiplied by alpha.
+  // glTF's EXT_texture_webp. OpenImageIO 2.4's WebP reader returns colour premultiplied by alpha
+  // (decode_image divides it out).
   if (n >= 12 && std::memcmp(d, "RIFF", 4) == 0 && std::memcmp(d + 8, "WEBP", 4) == 0) return "webp";
   return nullptr;
 }
@@ -164,6 +165,17 @@ bool decode_image(const std::uint8_t* data, std::size_t size, Image& out, std::s
     if (!in->read_image(0, 0, 0, used, OIIO::TypeDesc::UINT8, tmp.data())) {
       error = "image: read failed: " + in->geterror();
       return false;
+    }
+    if (used == 4 && std::strcmp(ext, "webp") == 0) {
+      // OpenImageIO 2.4's WebP reader multiplies colour by alpha (in 8 bits, whatever
+      // oiio:UnassociatedAlpha says); WebP stores it unassociated, as glTF means it: divide it out.
+      for (std::size_t i = 0; i < px; ++i) {
+        const unsigned a = tmp[i * 4 + 3];
+        if (a == 0 || a == 255) continue;
+        for (std::size_t k = 0; k < 3; ++k) {
+          tmp[i * 4 + k] = std::uint8_t(std::min(255u, (unsigned(tmp[i * 4 + k]) * 255u + a / 2) / a));
+        }
+      }
     }
     out = Image::make_u8(w, h);
     expand_to_rgba(tmp, used, px, std::uint8_t(255), out.rgba8);

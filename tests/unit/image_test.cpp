@@ -98,6 +98,76 @@ TEST(ImageCodec, EightBitToExrIsScaledAndFloatToPngIsSrgbEncoded) {
   EXPECT_EQ(back.rgba8[2], 0);
 }
 
+// A lossless WebP (VP8L) of w x h texels of one colour, assembled here bit by bit: no transform,
+// no colour cache, no meta prefix codes, and five "simple" prefix codes of one symbol each (green,
+// red, blue, alpha, distance), so every pixel is that literal and costs no bits. Its stored colour
+// is exactly (r, g, b, a), unassociated, as WebP defines it.
+std::vector<std::uint8_t> one_colour_webp(int w, int h, std::uint8_t r, std::uint8_t g, std::uint8_t b,
+                                          std::uint8_t a) {
+  std::vector<std::uint8_t> bits;  // the VP8L payload
+  std::uint64_t acc = 0;
+  int used = 0;
+  auto put = [&](std::uint32_t v, int n) {
+    acc |= std::uint64_t(v) << used;
+    used += n;
+    while (used >= 8) {
+      bits.push_back(std::uint8_t(acc & 0xff));
+      acc >>= 8;
+      used -= 8;
+    }
+  };
+  put(0x2f, 8);                           // signature
+  put(std::uint32_t(w - 1), 14);
+  put(std::uint32_t(h - 1), 14);
+  put(1, 1);                              // alpha is used
+  put(0, 3);                              // version 0
+  put(0, 1);                              // no transform
+  put(0, 1);                              // no colour cache
+  put(0, 1);                              // no meta prefix codes
+  for (const std::uint8_t symbol : {g, r, b, a}) {
+    put(1, 1), put(0, 1), put(1, 1), put(symbol, 8);  // simple, one symbol, 8-bit symbol
+  }
+  put(1, 1), put(0, 1), put(0, 1), put(0, 1);  // distance: simple, one symbol, 1-bit symbol 0
+  if (used > 0) put(0, 8 - used);
+  std::vector<std::uint8_t> out;
+  auto u32 = [&](std::uint32_t v) {
+    for (int k = 0; k < 4; ++k) out.push_back(std::uint8_t(v >> (8 * k)));
+  };
+  const std::uint32_t chunk = std::uint32_t(bits.size()), padded = (chunk + 1) & ~1u;
+  out.insert(out.end(), {'R', 'I', 'F', 'F'});
+  u32(4 + 8 + padded);
+  out.insert(out.end(), {'W', 'E', 'B', 'P', 'V', 'P', '8', 'L'});
+  u32(chunk);
+  out.insert(out.end(), bits.begin(), bits.end());
+  if (padded != chunk) out.push_back(0);
+  return out;
+}
+
+TEST(ImageCodec, WebpColourUnderPartialAlphaIsUnpremultiplied) {
+  // OpenImageIO 2.4's WebP reader returns colour multiplied by alpha; the decoder divides it out.
+  struct Case {
+    std::uint8_t r, g, b, a;
+  };
+  for (const Case c : {Case{200, 100, 50, 128}, Case{240, 30, 90, 64}, Case{10, 250, 128, 200}, Case{90, 60, 30, 255},
+                       Case{77, 66, 55, 0}}) {
+    SCOPED_TRACE(testing::Message() << int(c.r) << " " << int(c.g) << " " << int(c.b) << " alpha " << int(c.a));
+    const std::vector<std::uint8_t> webp = one_colour_webp(4, 3, c.r, c.g, c.b, c.a);
+    Image im;
+    std::string err;
+    ASSERT_TRUE(decode_image(webp.data(), webp.size(), im, err)) << err;
+    ASSERT_EQ(im.width, 4);
+    ASSERT_EQ(im.height, 3);
+    for (std::size_t i = 0; i < 12; ++i) {
+      EXPECT_EQ(im.rgba8[i * 4 + 3], c.a) << "alpha of texel " << i;
+      if (c.a == 0) continue;  // no colour survives zero alpha
+      // Premultiplying to 8 bits and dividing again loses up to 255 / (2 a) of a step.
+      const int tolerance = 1 + 255 / (2 * c.a);
+      const std::uint8_t want[3] = {c.r, c.g, c.b};
+      for (std::size_t k = 0; k < 3; ++k) EXPECT_NEAR(im.rgba8[i * 4 + k], want[k], tolerance) << "texel " << i;
+    }
+  }
+}
+
 TEST(ImageCodec, GarbageFailsWithAnError) {
   std::mt19937 rng(7);
   std::vector<std::uint8_t> junk(512);
