@@ -429,6 +429,28 @@ TEST(GltfCompressed, DracoHeaderIsReadAsLibdracoWritesIt) {
       EXPECT_EQ(scene.triangle_count(), d.faces);
     }
   }
+  // Bitstream 2.1 wrote a sequential mesh's counts as two u32: the same payload with its header
+  // rewritten so is read with the same counts, by us and by libdraco (which still decodes 2.1).
+  gltftest::DracoPayload d = gltftest::encode_draco(soup, draco::MESH_SEQUENTIAL_ENCODING);
+  gltf_detail::DracoHeader h;
+  std::string error;
+  ASSERT_TRUE(gltf_detail::read_draco_header(d.bytes.data(), d.bytes.size(), h, error)) << error;
+  std::vector<std::uint8_t> v21(d.bytes.begin(), d.bytes.begin() + 11);
+  v21[6] = 1;
+  for (const std::uint32_t v : {h.faces, h.points})
+    for (int k = 0; k < 4; ++k) v21.push_back(std::uint8_t(v >> (8 * k)));
+  v21.insert(v21.end(), d.bytes.begin() + std::ptrdiff_t(h.connectivity_at), d.bytes.end());
+  d.bytes = v21;
+  gltf_detail::DracoHeader h21;
+  ASSERT_TRUE(gltf_detail::read_draco_header(d.bytes.data(), d.bytes.size(), h21, error)) << error;
+  EXPECT_EQ(h21.version_minor, 1);
+  EXPECT_EQ(h21.faces, h.faces);
+  EXPECT_EQ(h21.points, h.points);
+  EXPECT_EQ(h21.connectivity_at, 19u);
+  Scene scene;
+  const GltfResult r = load(draco_glb(d), scene);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(scene.triangle_count(), d.faces);
 }
 
 TEST(GltfCompressed, DracoHeaderClaimingMoreThanTheAccessorsIsRefusedBeforeDecoding) {
