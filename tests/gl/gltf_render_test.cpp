@@ -618,6 +618,51 @@ TEST_F(GltfRenderTest, AreaLightVplsTakeTheExactCellMeansAcrossASharpEdge) {
     }
     EXPECT_GE(straddling, 4);  // the edges cut through cells, off the mip levels' texel grids
   }
+
+  // Turned by 30 degrees the cells are rotated squares in uv, averaged by 16 x 16 taps: GPU and
+  // CPU agree, and both are within a tap's share of the mean a fine sampling of the square gives.
+  {
+    const double angle = 0.5235987755982988, scale = 0.7;
+    GltfBuilder b;
+    add_floor(b);
+    const int img = b.push("images", {{"bufferView", b.add_view(png.data(), png.size())}, {"mimeType", "image/png"}});
+    b.push("textures", {{"source", img}});
+    const json info = {{"index", 0},
+                       {"extensions",
+                        {{"KHR_texture_transform", {{"offset", {0.3, 0.1}}, {"rotation", angle}, {"scale", {scale, scale}}}}}}};
+    const int mat = b.push("materials", {{"emissiveFactor", {1.0, 1.0, 1.0}}, {"emissiveTexture", info}});
+    add_quad(b, {-0.5f, 2, -0.5f}, {0.5f, 2, -0.5f}, {0.5f, 2, 0.5f}, {-0.5f, 2, 0.5f}, mat);
+    const Scene s = import(b);
+    LightSampling sampling = place_vpls(s, 16);
+    ASSERT_EQ(sampling.vpls.size(), 16u);
+    LightSampling cpu = sampling;
+    fill_vpl_radiance_cpu(s, cpu);
+    GpuScene gpu(s);
+    gl::ProgramCache programs;
+    LightSamplesPass pass;
+    pass.run(programs, s, gpu, sampling);
+    const std::vector<VplRecord> vpls = read_vpls(pass, sampling.vpls.size());
+    // KHR_texture_transform: uv' = offset + R(angle) S uv, R = [cos sin; -sin cos].
+    const glm::dvec2 axis_u = scale / 4 * glm::dvec2(std::cos(angle), -std::sin(angle));
+    const glm::dvec2 axis_v = scale / 4 * glm::dvec2(std::sin(angle), std::cos(angle));
+    for (std::size_t i = 0; i < vpls.size(); ++i) {
+      const glm::dvec2 c = glm::dvec2(glm::vec2(sampling.vpls[i].uv_light));
+      glm::dvec3 fine(0.0);
+      constexpr int kFine = 256;
+      for (int j = 0; j < kFine; ++j) {
+        for (int k = 0; k < kFine; ++k) {
+          const glm::dvec2 p = (c + ((k + 0.5) / kFine - 0.5) * axis_u + ((j + 0.5) / kFine - 0.5) * axis_v) * double(kSize);
+          const int x = ((int(std::floor(p.x)) % kSize) + kSize) % kSize, y = ((int(std::floor(p.y)) % kSize) + kSize) % kSize;
+          fine += glm::dvec3(x < kEdgeX ? 1 : 0, y < kEdgeY ? 1 : 0, x < kEdgeX ? 0 : 1);
+        }
+      }
+      fine /= double(kFine * kFine);
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_NEAR(vpls[i].radiance[k], cpu.vpls[i].radiance[k], 2e-3f) << "VPL " << i << " channel " << k;
+        EXPECT_NEAR(vpls[i].radiance[k], fine[k], 0.04) << "VPL " << i << " channel " << k;
+      }
+    }
+  }
 }
 
 TEST_F(GltfRenderTest, LightSamplesPassRecomputesWhenItsInputsChangeAndOnlyThen) {
