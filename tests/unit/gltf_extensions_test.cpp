@@ -20,6 +20,15 @@
 #include "unit/compressed_builder.h"
 #include "unit/gltf_builder.h"
 
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define AREALIGHT_TEST_HAS_ASAN 1
+#endif
+#endif
+#ifndef AREALIGHT_TEST_HAS_ASAN
+#define AREALIGHT_TEST_HAS_ASAN 0
+#endif
+
 namespace arealight {
 namespace {
 
@@ -366,7 +375,7 @@ int load_capped(const std::vector<std::uint8_t>& glb, const std::string& expect)
   std::fflush(nullptr);
   const pid_t pid = fork();
   if (pid == 0) {
-#if !defined(__SANITIZE_ADDRESS__)
+#if !defined(__SANITIZE_ADDRESS__) && !AREALIGHT_TEST_HAS_ASAN
     long pages = 0;
     if (FILE* f = std::fopen("/proc/self/statm", "r")) {
       if (std::fscanf(f, "%ld", &pages) != 1) pages = 0;
