@@ -27,6 +27,11 @@ class GpuScene {
   GLuint texture(int index) const {
     return index >= 0 && std::size_t(index) < textures_.size() ? textures_[std::size_t(index)].id() : 0;
   }
+  // A serial unique to each upload of texture `index` in this process (0: none): two equal ones
+  // are the same texels, whatever GpuScene or GL name holds them.
+  std::uint64_t texture_upload(int index) const {
+    return index >= 0 && std::size_t(index) < texture_uploads_.size() ? texture_uploads_[std::size_t(index)] : 0;
+  }
   std::size_t bytes() const { return bytes_; }
   // Unique per GpuScene in this process (caches keyed by scene use it with the versions below).
   std::uint64_t uid() const { return uid_; }
@@ -47,6 +52,7 @@ class GpuScene {
   GLsizei solid_index_count_ = 0;
   std::vector<gl::Texture> textures_;
   std::vector<std::uint64_t> texture_versions_;
+  std::vector<std::uint64_t> texture_uploads_;
   std::vector<std::size_t> texture_bytes_;
   std::uint64_t geometry_version_ = 0;
   std::size_t geometry_bytes_ = 0;

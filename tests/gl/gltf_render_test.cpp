@@ -4,7 +4,10 @@
 // code and imported.
 #include <gtest/gtest.h>
 
+#include <epoxy/gl.h>
+
 #include <cmath>
+#include <memory>
 
 #include "gl/gl_fixture.h"
 #include "renderer/gl/gpu_scene.h"
@@ -209,6 +212,48 @@ WallScene wall_scene(const char* alpha_mode) {
   WallScene w;
   w.scene = import(b);
   return w;
+}
+
+TEST_F(GltfRenderTest, DirectionalLightShadowIsRightInTheFrustumGridAsInTheWorldGrid) {
+  // The opaque panel (y = 1, x and z in [-1, 1]) under light travelling along (1, -1, 0) / sqrt(2):
+  // its shadow on the floor is exactly x in [0, 2], z in [-1, 1]; elsewhere the illuminance is
+  // cos 45 degrees. Seen from above and in front, so the panel and its whole shadow are in view
+  // (the frustum grid holds only what the camera's frustum does) and the panel hides none of it.
+  const WallScene solid = wall_scene("OPAQUE");
+  ASSERT_EQ(solid.scene.punctual_lights.size(), 1u);
+  const Camera cam = look_at({1.0f, 3.0f, 6.0f}, {1.0f, 0.3f, 0.0f}, 50.0f);
+  const int n = 128;
+  const double lit = kH;
+  const float margin = 0.2f;  // a voxel or two of either grid
+  for (const VoxelSpace space : {VoxelSpace::world, VoxelSpace::frustum}) {
+    SCOPED_TRACE(space == VoxelSpace::world ? "world grid" : "frustum grid");
+    RenderSettings rs = testing::small_settings(n, 16);
+    rs.view = View::irradiance;
+    rs.mode = RenderMode::full;
+    rs.visibility = Visibility::voxel;
+    rs.voxels = space;
+    const Frame f = pipeline().render(solid.scene, cam, rs);
+    int shadowed = 0, open = 0;
+    for (float z = -1.5f; z <= 1.51f; z += 0.25f) {
+      for (float x = -0.75f; x <= 3.01f; x += 0.25f) {
+        const bool inside = x > margin && x < 2.0f - margin && std::abs(z) < 1.0f - margin;
+        const bool outside = x < -margin || x > 2.0f + margin || std::abs(z) > 1.0f + margin;
+        if (!inside && !outside) continue;
+        const glm::ivec2 q = project(solid.scene, cam, {x, 0.0f, z}, n);
+        ASSERT_TRUE(q.x >= 0 && q.x < n && q.y >= 0 && q.y < n) << x << ", " << z;
+        const double e = pixel(f.radiance, q.x, q.y).r;
+        if (inside) {
+          EXPECT_LT(e, 0.05 * lit) << "in the shadow at x " << x << ", z " << z;
+          ++shadowed;
+        } else {
+          EXPECT_NEAR(e, lit, 0.05 * lit) << "lit at x " << x << ", z " << z;
+          ++open;
+        }
+      }
+    }
+    EXPECT_GT(shadowed, 10);
+    EXPECT_GT(open, 30);
+  }
 }
 
 TEST_F(GltfRenderTest, AlphaMaskedWallLetsLightThroughItsHolesAndShadowsWhereOpaque) {
@@ -489,13 +534,179 @@ TEST_F(GltfRenderTest, AreaLightVplsReadTheEmissiveTextureThroughItsTransform) {
   pass.run(programs, s, gpu, sampling);
   const std::vector<VplRecord> vpls = read_vpls(pass, sampling.vpls.size());
   for (std::size_t i = 0; i < vpls.size(); ++i) {
-    // The GPU reads a coarser mip (its filter reaches across the half-way edge at the corners);
-    // untransformed, half the VPLs would be pure red.
-    EXPECT_LT(vpls[i].radiance.r, 0.3f) << "GPU VPL " << i;
-    EXPECT_GT(vpls[i].radiance.b, 0.7f) << "GPU VPL " << i;
+    // Untransformed, half the VPLs would be pure red.
+    EXPECT_LT(vpls[i].radiance.r, 0.02f) << "GPU VPL " << i;
+    EXPECT_GT(vpls[i].radiance.b, 0.9f) << "GPU VPL " << i;
     EXPECT_LT(cpu.vpls[i].radiance.r, 0.02f) << "CPU VPL " << i;
     EXPECT_GT(cpu.vpls[i].radiance.b, 0.9f) << "CPU VPL " << i;
   }
+}
+
+// The part of [a, b] (texel units, repeating every n texels) where the texel index is below
+// `edge`, as a fraction of b - a.
+double below_edge(double a, double b, int n, int edge) {
+  double covered = 0.0;
+  for (double p = std::floor(a / n) * n; p < b; p += n) {
+    covered += std::max(0.0, std::min(b, p + edge) - std::max(a, p));
+  }
+  return covered / (b - a);
+}
+
+TEST_F(GltfRenderTest, AreaLightVplsTakeTheExactCellMeansAcrossASharpEdge) {
+  // 64 x 64: red left of column 23, blue right of it; green above row 41. The edges fall inside
+  // the 4 x 4 grid's cells (16 texels wide untransformed), under each transform too.
+  constexpr int kSize = 64, kEdgeX = 23, kEdgeY = 41;
+  Image tex = Image::make_u8(kSize, kSize);
+  for (int y = 0; y < kSize; ++y) {
+    for (int x = 0; x < kSize; ++x) {
+      const std::uint8_t px[4] = {std::uint8_t(x < kEdgeX ? 255 : 0), std::uint8_t(y < kEdgeY ? 255 : 0),
+                                  std::uint8_t(x < kEdgeX ? 0 : 255), 255};
+      std::copy(px, px + 4, tex.rgba8.begin() + (y * kSize + x) * 4);
+    }
+  }
+  std::vector<std::uint8_t> png;
+  std::string err;
+  ASSERT_TRUE(encode_image(tex, ImageFormat::png, png, err)) << err;
+  struct Case {
+    const char* what;
+    json transform;
+    glm::dvec2 cell;  // one cell's uv size (u, v) after the transform
+  };
+  const double kQuarter = 1.5707963267948966;
+  const Case cases[] = {
+      {"untransformed", json::object(), {0.25, 0.25}},
+      {"offset and scale", {{"offset", {0.1, 0.05}}, {"scale", {0.75, 0.8}}}, {0.75 / 4, 0.8 / 4}},
+      {"quarter turn", {{"offset", {0.2, 0.9}}, {"rotation", kQuarter}, {"scale", {0.7, 0.7}}}, {0.7 / 4, 0.7 / 4}},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    GltfBuilder b;
+    add_floor(b);
+    const int img = b.push("images", {{"bufferView", b.add_view(png.data(), png.size())}, {"mimeType", "image/png"}});
+    b.push("textures", {{"source", img}});
+    json info = {{"index", 0}};
+    if (!c.transform.empty()) info["extensions"] = {{"KHR_texture_transform", c.transform}};
+    const int mat = b.push("materials", {{"emissiveFactor", {1.0, 1.0, 1.0}}, {"emissiveTexture", info}});
+    add_quad(b, {-0.5f, 2, -0.5f}, {0.5f, 2, -0.5f}, {0.5f, 2, 0.5f}, {-0.5f, 2, 0.5f}, mat);
+    const Scene s = import(b);
+    ASSERT_EQ(s.lights.size(), 1u);
+    LightSampling sampling = place_vpls(s, 16);
+    ASSERT_EQ(sampling.vpls.size(), 16u);
+    ASSERT_EQ(sampling.ranges.size(), 1u);
+    ASSERT_EQ(sampling.ranges[0].grid_x * sampling.ranges[0].grid_y, 16);
+    LightSampling cpu = sampling;
+    fill_vpl_radiance_cpu(s, cpu);
+    GpuScene gpu(s);
+    gl::ProgramCache programs;
+    LightSamplesPass pass;
+    pass.run(programs, s, gpu, sampling);
+    const std::vector<VplRecord> vpls = read_vpls(pass, sampling.vpls.size());
+    int straddling = 0;
+    for (std::size_t i = 0; i < vpls.size(); ++i) {
+      // The exact mean over the VPL's cell: the texture is red where x < kEdgeX, green where
+      // y < kEdgeY, blue elsewhere in x, so each channel is a covered fraction along one axis.
+      const glm::dvec2 centre = glm::dvec2(glm::vec2(sampling.vpls[i].uv_light)) * double(kSize);
+      const glm::dvec2 half = 0.5 * c.cell * double(kSize);
+      const double red = below_edge(centre.x - half.x, centre.x + half.x, kSize, kEdgeX);
+      const double green = below_edge(centre.y - half.y, centre.y + half.y, kSize, kEdgeY);
+      const glm::vec3 want(float(red), float(green), float(1.0 - red));
+      if ((red > 0.05 && red < 0.95) || (green > 0.05 && green < 0.95)) ++straddling;
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_NEAR(vpls[i].radiance[k], want[k], 2e-3f) << "GPU VPL " << i << " channel " << k;
+        EXPECT_NEAR(cpu.vpls[i].radiance[k], want[k], 2e-3f) << "CPU VPL " << i << " channel " << k;
+      }
+    }
+    EXPECT_GE(straddling, 4);  // the edges cut through cells, off the mip levels' texel grids
+  }
+
+  // Turned by 30 degrees the cells are rotated squares in uv, averaged by 16 x 16 taps: GPU and
+  // CPU agree, and both are within a tap's share of the mean a fine sampling of the square gives.
+  {
+    const double angle = 0.5235987755982988, scale = 0.7;
+    GltfBuilder b;
+    add_floor(b);
+    const int img = b.push("images", {{"bufferView", b.add_view(png.data(), png.size())}, {"mimeType", "image/png"}});
+    b.push("textures", {{"source", img}});
+    const json info = {{"index", 0},
+                       {"extensions",
+                        {{"KHR_texture_transform", {{"offset", {0.3, 0.1}}, {"rotation", angle}, {"scale", {scale, scale}}}}}}};
+    const int mat = b.push("materials", {{"emissiveFactor", {1.0, 1.0, 1.0}}, {"emissiveTexture", info}});
+    add_quad(b, {-0.5f, 2, -0.5f}, {0.5f, 2, -0.5f}, {0.5f, 2, 0.5f}, {-0.5f, 2, 0.5f}, mat);
+    const Scene s = import(b);
+    LightSampling sampling = place_vpls(s, 16);
+    ASSERT_EQ(sampling.vpls.size(), 16u);
+    LightSampling cpu = sampling;
+    fill_vpl_radiance_cpu(s, cpu);
+    GpuScene gpu(s);
+    gl::ProgramCache programs;
+    LightSamplesPass pass;
+    pass.run(programs, s, gpu, sampling);
+    const std::vector<VplRecord> vpls = read_vpls(pass, sampling.vpls.size());
+    // KHR_texture_transform: uv' = offset + R(angle) S uv, R = [cos sin; -sin cos].
+    const glm::dvec2 axis_u = scale / 4 * glm::dvec2(std::cos(angle), -std::sin(angle));
+    const glm::dvec2 axis_v = scale / 4 * glm::dvec2(std::sin(angle), std::cos(angle));
+    for (std::size_t i = 0; i < vpls.size(); ++i) {
+      const glm::dvec2 c = glm::dvec2(glm::vec2(sampling.vpls[i].uv_light));
+      glm::dvec3 fine(0.0);
+      constexpr int kFine = 256;
+      for (int j = 0; j < kFine; ++j) {
+        for (int k = 0; k < kFine; ++k) {
+          const glm::dvec2 p = (c + ((k + 0.5) / kFine - 0.5) * axis_u + ((j + 0.5) / kFine - 0.5) * axis_v) * double(kSize);
+          const int x = ((int(std::floor(p.x)) % kSize) + kSize) % kSize, y = ((int(std::floor(p.y)) % kSize) + kSize) % kSize;
+          fine += glm::dvec3(x < kEdgeX ? 1 : 0, y < kEdgeY ? 1 : 0, x < kEdgeX ? 0 : 1);
+        }
+      }
+      fine /= double(kFine * kFine);
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_NEAR(vpls[i].radiance[k], cpu.vpls[i].radiance[k], 2e-3f) << "VPL " << i << " channel " << k;
+        EXPECT_NEAR(vpls[i].radiance[k], fine[k], 0.04) << "VPL " << i << " channel " << k;
+      }
+    }
+  }
+}
+
+TEST_F(GltfRenderTest, LightSamplesPassRecomputesWhenItsInputsChangeAndOnlyThen) {
+  Scene s;
+  Texture t;
+  t.image = Image::make_u8(8, 8);
+  for (std::size_t i = 0; i < t.image.rgba8.size(); i += 4) t.image.rgba8[i] = t.image.rgba8[i + 3] = 255;  // red
+  s.textures.push_back(t);
+  s.add_rect_light("light", {0, 2, 0}, {0, -1, 0}, {0, 0, 1}, {1, 1}, glm::vec3(1.0f), 1.0f, 0);
+  s.finalize();
+  const LightSampling sampling = place_vpls(s, 16);
+  ASSERT_EQ(sampling.vpls.size(), 16u);
+  auto gpu = std::make_unique<GpuScene>(s);
+  gl::ProgramCache programs;
+  LightSamplesPass pass;
+  auto first = [&] { return read_vpls(pass, sampling.vpls.size())[0].radiance; };
+  pass.run(programs, s, *gpu, sampling);
+  EXPECT_NEAR(first().r, 1.0f, 1e-3f);
+  EXPECT_NEAR(first().b, 0.0f, 1e-3f);
+  // The same inputs again: the buffer is left as it is (a marker written into it stays).
+  const VplRecord marker{glm::vec4(0.0f), glm::vec4(0.0f), glm::vec4(-7.0f), glm::vec4(0.0f)};
+  glNamedBufferSubData(pass.buffer(), 0, sizeof(VplRecord), &marker);
+  pass.run(programs, s, *gpu, sampling);
+  EXPECT_EQ(first().r, -7.0f);
+  // The texture replaced (a new version, uploaded by sync): recomputed.
+  for (std::size_t i = 0; i < s.textures[0].image.rgba8.size(); i += 4) {
+    s.textures[0].image.rgba8[i] = 0;
+    s.textures[0].image.rgba8[i + 2] = 255;  // blue
+  }
+  ++s.textures[0].version;
+  gpu->sync(s);
+  pass.run(programs, s, *gpu, sampling);
+  EXPECT_NEAR(first().r, 0.0f, 1e-3f);
+  EXPECT_NEAR(first().b, 1.0f, 1e-3f);
+  // Its emission changed: recomputed.
+  s.materials[std::size_t(s.primitives[std::size_t(s.lights[0].primitive)].material)].emissive_strength = 3.0f;
+  pass.run(programs, s, *gpu, sampling);
+  EXPECT_NEAR(first().b, 3.0f, 3e-3f);
+  // Another GpuScene of the same scene (its texture uploaded again, perhaps under the same GL
+  // name): recomputed, so a texture that replaced another is never mistaken for it.
+  glNamedBufferSubData(pass.buffer(), 0, sizeof(VplRecord), &marker);
+  gpu = std::make_unique<GpuScene>(s);
+  pass.run(programs, s, *gpu, sampling);
+  EXPECT_NEAR(first().b, 3.0f, 3e-3f);
 }
 
 }  // namespace
