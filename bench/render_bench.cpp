@@ -16,6 +16,9 @@
 //                [--backend auto|gl|cpu] (the rows' backend; default auto)
 //                [--compare-backends] (gl against cpu on the same frames, back to back: time and
 //                                      error against the exact reference, then exit)
+//                [--moving 10000,100000,1000000] (frame time with moving geometry against static
+//                                      geometry per triangle count, GL and CPU backends, measured
+//                                      back to back; then exit)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -36,6 +39,7 @@
 #include "renderer/scene/build.h"
 #include "renderer/scene/demo.h"
 #include "renderer/scene/gltf.h"
+#include "renderer/scene/pose.h"
 
 namespace arealight {
 namespace {
@@ -156,6 +160,68 @@ Run measure(Pipeline& p, GpuScene& gpu, const Scene& scene, const Camera& cam,
 }  // namespace
 }  // namespace arealight
 
+// Moving geometry against static geometry: the sphere field with all its spheres on one node that
+// a client places elsewhere every frame (every sphere's vertices move, as an animation moves
+// them), against the same field standing still, back to back per triangle count and backend.
+int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, int warmup,
+                 int frames, const std::string& json_path) {
+  using namespace arealight;
+  using Clock = std::chrono::steady_clock;
+  auto ms = [](Clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  };
+  nlohmann::json out = {{"moving", nlohmann::json::array()}};
+  std::printf("moving geometry against static (256x256, 256 VPLs, multires, voxel visibility; wall ms, medians of %d)\n",
+              frames);
+  std::printf("%-10s %-8s %10s %10s %9s %9s\n", "triangles", "backend", "static_ms", "moving_ms", "pose_ms", "overhead");
+  for (int target : counts) {
+    Scene field = make_sphere_field(target);
+    field.animations.clear();  // the demo's own moving box holds still: only the node below moves
+    Node spheres;
+    spheres.name = "spheres";
+    field.nodes.push_back(spheres);
+    const int node = int(field.nodes.size()) - 1;
+    for (Primitive& p : field.primitives)
+      if (p.name.rfind("sphere_", 0) == 0) p.node = node;
+    for (Backend backend : {Backend::gl, Backend::cpu}) {
+      RenderSettings rs;
+      rs.width = rs.height = 256;
+      rs.vpls = 256;
+      rs.backend = backend;
+      std::shared_ptr<GpuScene> gpu = pipeline.upload(field);
+      ScenePoser poser;
+      std::vector<double> still, moved, posing;
+      for (int i = 0; i < warmup + frames; ++i) {
+        field.nodes[std::size_t(node)].placed.reset();
+        auto t0 = Clock::now();
+        pipeline.render(*gpu, poser.pose(field, 0.0), field.cameras[0], rs);
+        const double s_ms = ms(t0);
+        NodeTransform t;
+        t.translation = {0.02f * std::sin(0.7f * float(i + 1)), 0.0f, 0.0f};
+        field.nodes[std::size_t(node)].placed = t;
+        t0 = Clock::now();
+        const Scene& posed = poser.pose(field, 0.0);
+        const double p_ms = ms(t0);
+        pipeline.render(*gpu, posed, field.cameras[0], rs);
+        const double m_ms = ms(t0);
+        if (i < warmup) continue;
+        still.push_back(s_ms);
+        moved.push_back(m_ms);
+        posing.push_back(p_ms);
+      }
+      const double a = median(still), b = median(moved), c = median(posing);
+      std::printf("%-10zu %-8s %10.1f %10.1f %9.1f %8.1f%%\n", field.triangle_count(), to_string(backend), a, b, c,
+                  100.0 * (b - a) / std::max(a, 1e-9));
+      std::fflush(stdout);
+      out["moving"].push_back({{"triangles", field.triangle_count()}, {"backend", to_string(backend)},
+                               {"static_ms", a}, {"moving_ms", b}, {"pose_ms", c}});
+    }
+  }
+  std::ofstream(json_path) << out.dump(2) << "\n";
+  std::printf("\nwrote %s\n", json_path.c_str());
+  return 0;
+}
+
 // "name=ms name=ms ..." in the run's stage order.
 std::string stage_list(const arealight::Run& r) {
   std::ostringstream out;
@@ -174,6 +240,7 @@ int main(int argc, char** argv) {
   double max_seconds = 30.0;
   int reference_size = 128;
   std::vector<int> voxel_scaling = {10000, 100000, 1000000};
+  std::vector<int> moving;
   bool no_full = false;  // --no-full: time multires only (no speedup or PSNR against full)
   bool compare_backends = false;
   RenderSettings base;  // --march, --voxels and --samples change the defaults every row starts from
@@ -197,6 +264,7 @@ int main(int argc, char** argv) {
     else if (a == "--max-seconds") max_seconds = std::atof(value().c_str());
     else if (a == "--reference-size") reference_size = std::atoi(value().c_str());
     else if (a == "--voxel-scaling") voxel_scaling = parse_list(value());
+    else if (a == "--moving") moving = parse_list(value());
     else if (a == "--march" && parse(value(), base.march)) continue;
     else if (a == "--voxels" && parse(value(), base.voxels)) continue;
     else if (a == "--no-full") no_full = true;
@@ -239,6 +307,7 @@ int main(int argc, char** argv) {
   Pipeline pipeline(*ctx);
   std::shared_ptr<GpuScene> gpu = pipeline.upload(scene);
   const gl::ContextInfo& info = ctx->info();
+  if (!moving.empty()) return bench_moving(pipeline, moving, warmup, frames, json_path);
 
   nlohmann::json out;
   out["device"] = {{"vendor", info.vendor}, {"renderer", info.renderer}, {"version", info.version},

@@ -296,6 +296,7 @@ async function buildControls() {
     width: { type: "integer", minimum: 1 },
     height: { type: "integer", minimum: 1 },
     interactive_vpls: { type: "integer", minimum: 0, description: "VPLs while the camera moves (0: off)" },
+    animate: { type: "boolean", description: "node animations play (off: they hold at the session's time)" },
   };
   for (const [name, schema] of Object.entries(fields)) {
     const c = control(name, schema, undefined, (v) => updateSettings({ [name]: v }));
@@ -307,7 +308,7 @@ async function buildControls() {
 function showSession(s) {
   state.session = s;
   for (const [name, value] of Object.entries(s.settings)) settingInputs.get(name)?.set(value);
-  for (const name of ["view", "width", "height", "interactive_vpls"]) settingInputs.get(name)?.set(s[name]);
+  for (const name of ["view", "width", "height", "interactive_vpls", "animate"]) settingInputs.get(name)?.set(s[name]);
 }
 
 async function updateSettings(update) {
@@ -352,7 +353,8 @@ async function openScene(id) {
   const [width, height] = defaultSize();
   const old = state.session;
   const request = { width: old ? old.width : width, height: old ? old.height : height,
-    interactive_vpls: old ? old.interactive_vpls : Number(params.get("interactive") ?? 32) };
+    interactive_vpls: old ? old.interactive_vpls : Number(params.get("interactive") ?? 32),
+    animate: old ? old.animate : params.get("animate") !== "0" };
   if (old) request.settings = old.settings;
   let session;
   try {

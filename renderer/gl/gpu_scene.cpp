@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstddef>
 
+#include "renderer/scene/pose.h"
 #include "renderer/scene/topology.h"
 
 namespace arealight {
@@ -18,8 +19,11 @@ int mip_count(int w, int h) {
 }  // namespace
 
 void GpuScene::upload_geometry(const Scene& scene) {
+  // Dynamic: moving geometry rewrites the vertices in place (update_vertices).
   vertices_ = gl::make_buffer(GLsizeiptr(scene.vertices.size() * sizeof(Vertex)),
-                              scene.vertices.data(), 0);
+                              scene.vertices.data(), GL_DYNAMIC_STORAGE_BIT);
+  vertex_count_ = scene.vertices.size();
+  index_count_ = scene.indices.size();
   indices_ = gl::make_buffer(GLsizeiptr(scene.indices.size() * sizeof(std::uint32_t)),
                              scene.indices.data(), 0);
   const std::vector<std::uint32_t> solid = closed_surface_indices(scene);
@@ -42,6 +46,12 @@ void GpuScene::upload_geometry(const Scene& scene) {
   vao_ = make_vao(indices_.id());
   solid_vao_ = make_vao(solid_indices_.id());
   geometry_bytes_ = scene.vertices.size() * sizeof(Vertex) + (scene.indices.size() + solid.size()) * 4;
+  geometry_version_ = scene.geometry_version;
+}
+
+void GpuScene::update_vertices(const Scene& scene) {
+  glNamedBufferSubData(vertices_.id(), 0, GLsizeiptr(scene.vertices.size() * sizeof(Vertex)),
+                       scene.vertices.data());
   geometry_version_ = scene.geometry_version;
 }
 
@@ -92,7 +102,16 @@ void GpuScene::upload_texture(const Scene& scene, std::size_t index, bool emissi
 }
 
 void GpuScene::sync(const Scene& scene) {
-  if (geometry_version_ != scene.geometry_version || !vao_) upload_geometry(scene);
+  if (geometry_version_ != scene.geometry_version || !vao_) {
+    // Moving geometry (a posed copy of the same shape): the triangles, and so the closed surfaces,
+    // are the same; only the vertices are written again.
+    if (vao_ && geometry_shape(geometry_version_) == geometry_shape(scene.geometry_version) &&
+        vertex_count_ == scene.vertices.size() && index_count_ == scene.indices.size()) {
+      update_vertices(scene);
+    } else {
+      upload_geometry(scene);
+    }
+  }
   std::vector<bool> emissive(scene.textures.size(), false);
   for (const Material& m : scene.materials) {
     if (m.emissive_texture >= 0 && std::size_t(m.emissive_texture) < emissive.size()) {

@@ -33,6 +33,7 @@ class GpuScene {
 
  private:
   void upload_geometry(const Scene& scene);
+  void update_vertices(const Scene& scene);
   void upload_texture(const Scene& scene, std::size_t index, bool emissive);
 
   gl::Buffer vertices_;
@@ -45,6 +46,7 @@ class GpuScene {
   std::vector<std::uint64_t> texture_versions_;
   std::vector<std::size_t> texture_bytes_;
   std::uint64_t geometry_version_ = 0;
+  std::size_t vertex_count_ = 0, index_count_ = 0;
   std::size_t geometry_bytes_ = 0;
   std::size_t bytes_ = 0;
   std::shared_ptr<RayScene> ray_scene_;

@@ -176,6 +176,11 @@ int animated_camera(const Scene& scene, const Animation& animation) {
 
 std::vector<Node> sample_animation(const Scene& scene, const Animation& animation, float t) {
   std::vector<Node> nodes = scene.nodes;
+  apply_animation(animation, t, nodes);
+  return nodes;
+}
+
+void apply_animation(const Animation& animation, float t, std::vector<Node>& nodes) {
   for (const AnimationChannel& c : animation.channels) {
     if (c.node < 0 || c.node >= int(nodes.size())) continue;
     Node& node = nodes[std::size_t(c.node)];
@@ -192,7 +197,6 @@ std::vector<Node> sample_animation(const Scene& scene, const Animation& animatio
         break;
     }
   }
-  return nodes;
 }
 
 Camera evaluate_camera_animation(const Scene& scene, const Animation& animation, int camera,

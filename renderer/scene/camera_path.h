@@ -54,6 +54,8 @@ int animated_camera(const Scene& scene, const Animation& animation);
 // Local transforms of every node with the animation's channels sampled at time `t` (clamped to
 // the keys; linear, step and cubic-spline interpolation as glTF defines them).
 std::vector<Node> sample_animation(const Scene& scene, const Animation& animation, float t);
+// The same, on `nodes` in place (channels naming no node of `nodes` are skipped).
+void apply_animation(const Animation& animation, float t, std::vector<Node>& nodes);
 
 // The scene camera `camera` (an index into Scene::cameras, carried by a node) as the animation
 // places it at time `t`: eye at the node's world origin, looking down its -Z, up its +Y.

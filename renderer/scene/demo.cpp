@@ -14,6 +14,33 @@ glm::vec3 hsv(float h, float sat, float v) {
   return v * glm::mix(glm::vec3(1.0f), k, sat);
 }
 
+// A small box between the screen and the floor that slides slowly along the screen, from the
+// back of the room to the front and back (a looping glTF-style node animation), so the demo's
+// shadows move. At time 0 it stands at the back in its rest pose, where its vertices are built,
+// so a frame at time 0 is the static scene's (where the tests of the demo's fidelity look, its
+// shadow falls on none of their sample points).
+void add_moving_box(Scene& s, int material) {
+  const glm::vec3 rest{-0.72f, 0.0f, -0.6f};
+  Node node;
+  node.name = "moving_box";
+  node.translation = rest;
+  s.nodes.push_back(node);
+  add_box(s, "moving_box", material, {rest.x, rest.z}, {0.12f, 0.12f}, 0.45f, 0.0f);
+  s.primitives.back().node = int(s.nodes.size()) - 1;
+  AnimationChannel slide;
+  slide.node = int(s.nodes.size()) - 1;
+  slide.path = AnimationChannel::Path::translation;
+  slide.interpolation = AnimationChannel::Interpolation::linear;
+  slide.times = {0.0f, kDemoLoopSeconds * 0.5f, kDemoLoopSeconds};
+  slide.values = {glm::vec4(rest, 0.0f), glm::vec4(rest.x, rest.y, 0.45f, 0.0f),
+                  glm::vec4(rest, 0.0f)};
+  Animation anim;
+  anim.name = "moving_box";
+  anim.channels.push_back(slide);
+  anim.duration = kDemoLoopSeconds;
+  s.animations.push_back(anim);
+}
+
 }  // namespace
 
 Image make_test_pattern(int size) {
@@ -55,6 +82,7 @@ Scene make_demo_scene() {
   add_quad(s, "right_wall", right, {1, 0, -1}, {1, 0, 1}, {1, 2, 1}, {1, 2, -1});
   add_box(s, "tall_box", box, {0.35f, -0.35f}, {0.24f, 0.24f}, 1.1f, 20.0f);
   add_box(s, "short_box", glossy, {-0.2f, 0.3f}, {0.25f, 0.25f}, 0.5f, -18.0f);
+  add_moving_box(s, box);
 
   // The video screen: a 16:9 quad just in front of the left wall, facing into the room, so the
   // floor, the right wall and the boxes' sides the camera sees take on its colours.

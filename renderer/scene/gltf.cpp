@@ -987,7 +987,7 @@ bool Importer::flatten_primitive(int mesh_index, int prim_index, int node, const
     warn(where + ": no POSITION attribute; skipped");
     return true;
   }
-  if (!gp.targets.empty()) warn(where + ": morph targets ignored");
+  if (!gp.targets.empty()) warn(where + ": morph targets ignored (drawn in the bind pose)");
 
   std::vector<float> pos, nrm, uv;
   std::size_t n = 0, nn = 0;

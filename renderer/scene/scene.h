@@ -1,8 +1,10 @@
-// The scene as the renderer sees it: geometry flattened to world space, materials, textures,
-// cameras, the node hierarchy (for animations) and the area lights.
+// The scene as the renderer sees it: geometry flattened to world space in the rest pose,
+// materials, textures, cameras, the node hierarchy (animations and placed nodes move primitives
+// from the rest pose: renderer/scene/pose.h) and the area lights.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -113,6 +115,17 @@ struct Camera {
   int node = -1;  // glTF node carrying it, -1 if not from a node
 };
 
+// A node's local transform as a client places it (PATCH .../nodes/{node}): TRS, or a matrix.
+struct NodeTransform {
+  glm::vec3 translation{0.0f};
+  glm::quat rotation{1.0f, 0.0f, 0.0f, 0.0f};
+  glm::vec3 scale{1.0f};
+  bool has_matrix = false;  // when true, `matrix` is the local transform and TRS is unused
+  glm::mat4 matrix{1.0f};
+};
+
+// The transform below is the file's: vertices are flattened to world space with it (the rest
+// pose). Animations and `placed` move the node from there at render time (renderer/scene/pose.h).
 struct Node {
   std::string name;
   int parent = -1;
@@ -122,6 +135,8 @@ struct Node {
   bool has_matrix = false;  // when true, `matrix` is the local transform and TRS is unused
   glm::mat4 matrix{1.0f};
   int camera = -1;  // index into Scene::cameras
+  // Set by a client: replaces the local transform, over any animation of the node.
+  std::optional<NodeTransform> placed;
 };
 
 struct AnimationChannel {

@@ -20,6 +20,7 @@
 #include "renderer/reference/reference.h"
 #include "renderer/scene/demo.h"
 #include "renderer/scene/gltf.h"
+#include "renderer/scene/pose.h"
 #include "renderer/settings.h"
 
 namespace arealight {
@@ -38,6 +39,7 @@ render options:
                          an explicit camera (default: the scene's first camera, else one
                          framing the scene's bounds)
   --size WxH             image size (default 512x512)
+  --time SECONDS         scene time: the scene's node animations at that time (default 0)
   --vpls N               virtual point lights (default 256, at most 4096)
   --mode multires|full   lighting hierarchy or every pixel at full resolution (default multires)
   --levels N             multiresolution levels (default 6)
@@ -114,6 +116,7 @@ struct RenderArgs {
   std::string timings_path;
   int gpu = -1;
   std::optional<ReferenceMode> reference;
+  double time = 0.0;  // scene time, seconds
 };
 
 RenderArgs parse_render_args(const std::vector<std::string>& args) {
@@ -131,6 +134,10 @@ RenderArgs parse_render_args(const std::vector<std::string>& args) {
     else if (a == "--target") r.target = parse_vec3(a, value());
     else if (a == "--up") r.up = parse_vec3(a, value());
     else if (a == "--fov") r.fov = float(parse_number(a, value()));
+    else if (a == "--time") {
+      r.time = parse_number(a, value());
+      if (!(r.time >= 0.0 && r.time <= 1e9)) throw UsageError("--time must be in [0, 1e9] seconds");
+    }
     else if (a == "--size") {
       const std::string& v = value();
       char extra = 0;
@@ -219,6 +226,9 @@ int cmd_render(const std::vector<std::string>& args) {
     for (const std::string& w : res.warnings) log_warn(r.scene_path + ": " + w);
   }
   const Camera cam = choose_camera(scene, r);
+  // The camera comes from the scene as loaded; the geometry stands as it does at --time.
+  ScenePoser poser;
+  const Scene& posed = poser.pose(scene, r.time);
   if (r.reference) {
     if (r.settings.view != View::final && r.settings.view != View::visibility) {
       throw UsageError("--reference draws the final or the visibility view only");
@@ -235,7 +245,7 @@ int cmd_render(const std::vector<std::string>& args) {
         std::cerr << "reference: " << tenth * 10 << "%\n";
       }
     };
-    const ReferenceImage ref = render_reference(scene, cam, r.settings, ro);
+    const ReferenceImage ref = render_reference(posed, cam, r.settings, ro);
     ImageFormat fmt;
     image_format_from_path(r.output, fmt);
     std::string error;
@@ -252,13 +262,13 @@ int cmd_render(const std::vector<std::string>& args) {
   }
   Frame frame;
   if (r.settings.backend == Backend::cpu) {
-    frame = render_cpu(scene, cam, r.settings);  // no GL context needed
+    frame = render_cpu(posed, cam, r.settings);  // no GL context needed
   } else {
     gl::ContextOptions opts;
     opts.gpu_index = r.gpu;
     std::unique_ptr<gl::Context> ctx = gl::Context::create(opts);
     Pipeline pipeline(*ctx);
-    frame = pipeline.render(scene, cam, r.settings);
+    frame = pipeline.render(posed, cam, r.settings);
   }
 
   ImageFormat fmt;

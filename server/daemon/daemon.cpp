@@ -138,6 +138,8 @@ const std::vector<Route>& route_table() {
       {"GET", "/v1/scenes/{id}/lights", &Daemon::list_lights},
       {"POST", "/v1/scenes/{id}/lights", &Daemon::add_light},
       {"PUT", "/v1/scenes/{id}/lights/{light}/texture", &Daemon::put_light_texture},
+      {"GET", "/v1/scenes/{id}/nodes", &Daemon::list_nodes},
+      {"PATCH", "/v1/scenes/{id}/nodes/{node}", &Daemon::patch_node},
       {"POST", "/v1/scenes/{id}/render", &Daemon::render},
       {"GET", "/v1/scenes/{id}/paths", &Daemon::list_paths},
       {"POST", "/v1/scenes/{id}/paths", &Daemon::create_path},
@@ -282,7 +284,7 @@ void Daemon::install_routes() {
     if (!options_.replica.empty()) res.set_header("X-Arealight-Replica", options_.replica);
     if (req.method == "OPTIONS" && !options_.cors.empty()) {
       res.status = 204;
-      res.set_header("Access-Control-Allow-Methods", "GET, POST, PUT, DELETE, OPTIONS");
+      res.set_header("Access-Control-Allow-Methods", "GET, POST, PUT, PATCH, DELETE, OPTIONS");
       res.set_header("Access-Control-Allow-Headers",
                      "Authorization, Content-Type, Accept, If-Match");
       res.set_header("Access-Control-Max-Age", "600");
@@ -426,6 +428,8 @@ void Daemon::install_routes() {
       svr.Post(pattern, handler);
     else if (m == "PUT")
       svr.Put(pattern, handler);
+    else if (m == "PATCH")
+      svr.Patch(pattern, handler);
     else if (m == "DELETE")
       svr.Delete(pattern, handler);
   }
@@ -441,7 +445,8 @@ void Daemon::check_workers() const {
 std::shared_ptr<RenderJob> Daemon::submit_frame(const std::shared_ptr<SceneEntry>& entry,
                                                 const Camera& camera,
                                                 const RenderSettings& settings, double time, int fd,
-                                                bool blocking) {
+                                                bool blocking,
+                                                std::optional<double> animation_time) {
   if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
   if (!queue_.gl().ok) throw ApiError(503, "unavailable", "no GL context: " + queue_.gl().error);
   auto job = std::make_shared<RenderJob>();
@@ -449,6 +454,7 @@ std::shared_ptr<RenderJob> Daemon::submit_frame(const std::shared_ptr<SceneEntry
   job->camera = camera;
   job->settings = settings;
   job->time = time;
+  job->animation_time = animation_time;
   if (blocking) {
     if (!queue_.submit_blocking(job, [&] { return !stopping_ && !peer_closed(fd); })) {
       if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");

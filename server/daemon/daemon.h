@@ -33,7 +33,7 @@ using PathParams = std::map<std::string, std::string>;
 
 class Daemon;
 struct Route {
-  const char* method;  // GET, POST, PUT, DELETE
+  const char* method;  // GET, POST, PUT, PATCH, DELETE
   const char* path;    // as the OpenAPI document spells it: /v1/scenes/{id}
   void (Daemon::*handler)(const httplib::Request&, httplib::Response&, const PathParams&);
 };
@@ -71,6 +71,8 @@ class Daemon {
   void list_lights(const httplib::Request&, httplib::Response&, const PathParams&);
   void add_light(const httplib::Request&, httplib::Response&, const PathParams&);
   void put_light_texture(const httplib::Request&, httplib::Response&, const PathParams&);
+  void list_nodes(const httplib::Request&, httplib::Response&, const PathParams&);
+  void patch_node(const httplib::Request&, httplib::Response&, const PathParams&);
   void render(const httplib::Request&, httplib::Response&, const PathParams&);
   void list_paths(const httplib::Request&, httplib::Response&, const PathParams&);
   void create_path(const httplib::Request&, httplib::Response&, const PathParams&);
@@ -123,7 +125,8 @@ class Daemon {
   // 503 (stopping, no GL). Null when `fd`'s client went away while waiting for room.
   std::shared_ptr<RenderJob> submit_frame(const std::shared_ptr<SceneEntry>& entry,
                                           const Camera& camera, const RenderSettings& settings,
-                                          double time, int fd, bool blocking);
+                                          double time, int fd, bool blocking,
+                                          std::optional<double> animation_time = std::nullopt);
   // Waits for it, cancelling when `fd`'s client goes away (then false). Throws 500 on failure.
   bool await_frame(RenderJob& job, int fd);
   void record_frame(const RenderJob& job, double encode_ms);

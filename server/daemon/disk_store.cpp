@@ -125,7 +125,7 @@ std::optional<StoredMeta> parse_meta(const std::string& text) {
                          p.at("file").get<std::string>()});
     for (const json& o : j.at("ops"))
       m.ops.push_back({o.at("kind").get<std::string>(), o.value("light", -1), o.value("type", ""),
-                       o.at("file").get<std::string>(), o.value("path", "")});
+                       o.at("file").get<std::string>(), o.value("path", ""), o.value("node", -1)});
     m.summary = j.value("summary", json::object());
     return m;
   } catch (const json::exception&) {
@@ -144,6 +144,7 @@ json meta_json(const StoredMeta& m) {
       oj["type"] = o.type;
     }
     if (o.kind == "path") oj["path"] = o.path;
+    if (o.kind == "node") oj["node"] = o.node;
     ops.push_back(oj);
   }
   return {{"id", m.id},     {"owner", m.owner}, {"etag", m.etag},      {"type", m.type},
@@ -355,6 +356,10 @@ StoredMeta DiskStore::append_op(const std::string& id, StoredOp op, const std::s
     // Only the last texture of a light shows: the earlier ones need not be kept or replayed.
     std::erase_if(m.ops,
                   [&](const StoredOp& o) { return o.kind == "texture" && o.light == op.light; });
+  }
+  if (op.kind == "node") {
+    // A node op holds the node's whole placement: only its last one counts.
+    std::erase_if(m.ops, [&](const StoredOp& o) { return o.kind == "node" && o.node == op.node; });
   }
   m.ops.push_back(std::move(op));
   write_meta(m);

@@ -31,12 +31,13 @@ struct Upload {
 
 // An edit, replayed in order on the upload when the scene is loaded.
 struct StoredOp {
-  std::string kind;  // "light" (the POST .../lights body), "texture" (a light texture body) or
-                     // "path" (the POST .../paths body)
+  std::string kind;  // "light" (the POST .../lights body), "texture" (a light texture body),
+                     // "path" (the POST .../paths body) or "node" (a node's placement)
   int light = -1;    // texture: the light's index
   std::string type;  // texture: the body's media type
   std::string file;
   std::string path;  // path: its id
+  int node = -1;     // node: its index
 };
 
 struct StoredPart {

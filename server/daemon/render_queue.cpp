@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "renderer/gl/context.h"
+#include "renderer/scene/pose.h"
 
 namespace arealight::daemon {
 
@@ -48,6 +49,7 @@ struct RenderQueue::Gpu {
     std::weak_ptr<SceneEntry> entry;
     std::shared_ptr<GpuScene> gpu;
     std::uint64_t geometry_version = 0;
+    ScenePoser poser;  // the scene at the frame's scene time, when something in it moves
   };
   std::map<std::uint64_t, Copy> copies;  // by SceneEntry::uid
 
@@ -269,15 +271,19 @@ void RenderQueue::render(RenderJob& job) {
   } release{entry, scene};
   bool uploaded = false;
   Gpu::Copy& copy = gpu_->copies[entry.uid];
+  // Animations at the job's scene time and placed nodes move primitives: the posed copy is the
+  // render thread's own, the snapshot stays untouched.
+  const Scene& drawn = copy.poser.pose(*scene, std::max(0.0, job.animation_time.value_or(job.time)));
   if (!copy.gpu || copy.geometry_version != geometry_version) {
     copy.gpu.reset();  // free the old copy before building the new one
     copy.entry = job.scene;
-    copy.gpu = gpu_->pipeline->upload(*scene);
+    copy.gpu = gpu_->pipeline->upload(drawn);
     copy.geometry_version = geometry_version;
-    entry.gpu_bytes = gpu_bytes(*copy.gpu);
     uploaded = true;
   }
-  job.frame = gpu_->pipeline->render(*copy.gpu, *scene, job.camera, job.settings);
+  job.frame = gpu_->pipeline->render(*copy.gpu, drawn, job.camera, job.settings);
+  // The posed copy counts with the GPU copy in the scene's share of the budget.
+  entry.gpu_bytes = gpu_bytes(*copy.gpu) + copy.poser.bytes();
   if (uploaded && on_upload) on_upload(entry);
 }
 

@@ -21,6 +21,8 @@ struct RenderJob {
   Camera camera;
   RenderSettings settings;
   double time = 0.0;
+  // Node animations' scene time when it is not `time` (a session holding animations still).
+  std::optional<double> animation_time;
 
   enum class State { queued, running, done, failed, cancelled };
   // Set by the waiter when its client went away: a queued job is skipped.

@@ -66,6 +66,9 @@ struct Session {
   FrameRequest request;
   // VPLs of a frame right after a change (0: off); still views then refine up to request's.
   int interactive_vpls = 0;
+  // Node animations play by the session's scene time (request.time plus wall time since the
+  // stream opened); false holds them at request.time (light videos play on).
+  bool animate = true;
   std::uint64_t version = 1;
   std::atomic<bool> closed{false};
 };

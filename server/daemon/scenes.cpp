@@ -8,6 +8,7 @@
 #include "server/daemon/api.h"
 #include "server/daemon/daemon.h"
 #include "server/daemon/frame_request.h"
+#include "server/daemon/nodes.h"
 #include "server/daemon/video.h"
 
 namespace arealight::daemon {
@@ -298,6 +299,8 @@ std::shared_ptr<SceneEntry> Daemon::load_stored(const StoredMeta& m) {
         throw ApiError(500, "store_failed",
                        "the stored scene '" + m.id + "' names a missing light");
       install_light_texture(*e, s, std::size_t(op.light), read_light_texture(*e, op.type, content));
+    } else if (op.kind == "node") {
+      apply_stored_placement(s, parse_json_object(content));
     } else if (op.kind == "path" && int(e->paths.size()) < options_.max_paths) {
       PathEntry path = parse_path(parse_json_object(content), s);
       path.id = op.path;

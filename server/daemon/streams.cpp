@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "renderer/scene/pose.h"
 #include "server/daemon/api.h"
 #include "server/daemon/connection.h"
 #include "server/daemon/daemon.h"
@@ -105,6 +106,17 @@ std::uint64_t video_tick(SceneEntry& e, double t) {
   return tick;
 }
 
+// The most frames a second a live session renders for animations alone.
+constexpr double kAnimationFps = 30.0;
+
+// Changes whenever an animation of the scene moves geometry on by a frame at scene time `t`
+// (never for a scene whose animations move no primitive or light: it holds still).
+std::uint64_t animation_tick(SceneEntry& e, double t) {
+  std::shared_lock lock(e.mu);
+  if (!animates_geometry(*e.scene)) return 0;
+  return std::uint64_t(std::floor(std::max(0.0, t) * kAnimationFps)) + 1;
+}
+
 struct Encoded {
   std::vector<std::uint8_t> jpeg;
   double ms = 0.0;
@@ -130,6 +142,16 @@ int take_interactive_vpls(json& body, int current, const Options& limits) {
                                         std::to_string(limits.max_vpls) + "] (0: off)");
   body.erase("interactive_vpls");
   return int(v);
+}
+
+// Reads and removes the session-only "animate" field: false holds node animations at `time`.
+bool take_animate(json& body, bool current) {
+  if (!body.contains("animate")) return current;
+  const json& v = body.at("animate");
+  if (!v.is_boolean()) bad_request("animate", "animate must be true or false");
+  const bool animate = v.get<bool>();
+  body.erase("animate");
+  return animate;
 }
 
 // A path's summary; call with the scene's lock held.
@@ -178,6 +200,7 @@ json session_json(const SceneEntry& e, Session& s, const Camera& cam) {
           {"view", to_string(s.request.settings.view)},
           {"settings", settings_json(s.request.settings)},
           {"interactive_vpls", s.interactive_vpls},
+          {"animate", s.animate},
           {"quality_steps", vpl_ladder(s.request.settings.vpls, s.interactive_vpls).size()}};
 }
 
@@ -366,10 +389,12 @@ void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
   base.settings.width = base.settings.height = 256;
   json body = parse_json_body(req);
   const int interactive = take_interactive_vpls(body, 0, options_);
+  const bool animate = take_animate(body, true);
   const FrameRequest request = parse_frame_request(body, base, options_, nullptr);
   auto s = std::make_shared<Session>();
   s->request = request;
   s->interactive_vpls = interactive;
+  s->animate = animate;
   json out;
   {
     std::lock_guard lock(e->mu);  // sessions are the entry's, not the scene's: no copy
@@ -396,12 +421,15 @@ void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& 
   json body = parse_json_body(req);
   FrameRequest current;
   int interactive = 0;
+  bool animate = true;
   {
     std::lock_guard lock(s->mu);
     current = s->request;
     interactive = s->interactive_vpls;
+    animate = s->animate;
   }
   interactive = take_interactive_vpls(body, interactive, options_);
+  animate = take_animate(body, animate);
   const FrameRequest next = parse_frame_request(body, current, options_, nullptr);
   Camera cam;
   {
@@ -414,6 +442,7 @@ void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& 
     std::lock_guard lock(s->mu);
     s->request = next;
     s->interactive_vpls = interactive;
+    s->animate = animate;
     ++s->version;
     out = session_json(*e, *s, cam);
   }
@@ -491,6 +520,7 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
           // refine a still view by its next quality step.
           FrameRequest request;
           int interactive = 0;
+          bool animate = true;
           std::uint64_t sv = 0, cv = 0;
           for (;;) {
             if (stopping_ || st->session->closed || st->entry->dropped) return end();
@@ -499,11 +529,13 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
               sv = st->session->version;
               request = st->session->request;
               interactive = st->session->interactive_vpls;
+              animate = st->session->animate;
             }
             cv = st->entry->content_version;
-            // A light video advances by wall time: its next frame is a change too.
-            const std::uint64_t vt =
-                video_tick(*st->entry, request.time + seconds_since(st->opened));
+            // A light video and animations advance by wall time: their next frame is a change.
+            const double now = request.time + seconds_since(st->opened);
+            const std::uint64_t vt = video_tick(*st->entry, now) * 1000003u +
+                                     (animate ? animation_tick(*st->entry, now) : 0);
             if (st->index == 0 || sv != st->shown_session || cv != st->shown_content ||
                 vt != st->shown_video) {
               st->shown_video = vt;
@@ -528,7 +560,8 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
                                  float(request.settings.width) / float(request.settings.height));
           }
           const double t = request.time + seconds_since(st->opened);
-          auto job = submit_frame(st->entry, cam, settings, t, st->fd, true);
+          auto job = submit_frame(st->entry, cam, settings, t, st->fd, true,
+                                  animate ? std::nullopt : std::optional<double>(request.time));
           if (!job || !await_frame(*job, st->fd)) return false;
           Encoded enc;
           if (!st->ndjson || st->images) enc = encode_jpeg(job->frame, st->quality);

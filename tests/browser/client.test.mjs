@@ -60,7 +60,8 @@ describe("client module", () => {
     const got = await page.evaluate(async (token) => {
       const { Arealight } = await import("/web/arealight.js");
       const al = new Arealight({ token });
-      const s = await al.createSession("demo", { width: 32, height: 32, interactive_vpls: 4, settings: { vpls: 16 } });
+      // animate: false holds the demo's moving box, so only the camera update restarts the steps.
+      const s = await al.createSession("demo", { width: 32, height: 32, interactive_vpls: 4, settings: { vpls: 16 }, animate: false });
       const seen = [];
       let moved = false;
       for await (const f of al.streamSession("demo", s.id, { max_frames: 4 })) {

@@ -58,7 +58,9 @@ describe("viewer", () => {
   });
 
   test("the page loads and builds a control for every setting of the schema", async () => {
-    const res = await page.goto(`${daemon.base}/?size=96&interactive=16`);
+    // animate=0: the demo's moving box holds still, so a still view settles and matches a one-shot
+    // render at time 0.
+    const res = await page.goto(`${daemon.base}/?size=96&interactive=16&animate=0`);
     assert.equal(res.status(), 200);
     assert.equal(await page.title(), "arealight viewer");
     await page.waitForFunction(() => window.arealightViewer.ready, null, { timeout: 60000 });
@@ -160,7 +162,7 @@ describe("viewer", () => {
     const result = await viewer(async () => {
       const v = window.arealightViewer;
       const cam = { eye: [0.3, 1.1, 3.0], target: [0, 0.9, 0] };
-      const s = await v.client.createSession("demo", { width: 64, height: 64, ...cam, settings: { vpls: 32 } });
+      const s = await v.client.createSession("demo", { width: 64, height: 64, ...cam, settings: { vpls: 32 }, animate: false });
       const img = document.createElement("img");
       img.id = "plain";
       img.src = s.stream;

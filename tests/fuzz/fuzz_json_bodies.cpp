@@ -1,13 +1,16 @@
 // libFuzzer: every JSON request body reader — render and session bodies (parse_frame_request,
-// with and without `format`), camera paths (parse_path), added lights (parse_light) — on the demo scene, as the daemon runs
-// them. ApiError and json exceptions are the expected answers (400); anything else is a bug.
+// with and without `format`), camera paths (parse_path), added lights (parse_light), node
+// placements (parse_node_placement, then posed) — on the demo scene, as the daemon runs them. ApiError and json exceptions are the expected answers (400); anything else is a bug.
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <string>
 
 #include "renderer/scene/demo.h"
+#include "renderer/scene/pose.h"
 #include "server/daemon/api.h"
 #include "server/daemon/frame_request.h"
+#include "server/daemon/nodes.h"
 
 using namespace arealight::daemon;
 
@@ -42,6 +45,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   try {
     parse_light(j);
+  } catch (const ApiError&) {
+  } catch (const json::exception&) {
+  }
+  try {
+    // A placement the parser accepts poses to finite vertices.
+    arealight::Scene placed = scene;
+    placed.nodes[0].placed = parse_node_placement(j, placed, 0);
+    arealight::ScenePoser poser;
+    for (const arealight::Vertex& v : poser.pose(placed, 1.0).vertices) {
+      if (!std::isfinite(v.position.x + v.position.y + v.position.z)) __builtin_trap();
+    }
   } catch (const ApiError&) {
   } catch (const json::exception&) {
   }

@@ -88,7 +88,8 @@ TEST(HttpContract, EveryRouteAnswersOverHttp) {
   for (const auto& r : daemon::route_table()) {
     std::string path = r.path;
     for (const auto& [k, val] : std::vector<std::pair<std::string, std::string>>{
-             {"{id}", "demo"}, {"{light}", "0"}, {"{path}", "p404"}, {"{session}", "v404"}}) {
+             {"{id}", "demo"}, {"{light}", "0"}, {"{path}", "p404"}, {"{session}", "v404"},
+             {"{node}", "n404"}}) {
       const auto at = path.find(k);
       if (at != std::string::npos) path.replace(at, k.size(), val);
     }
@@ -97,6 +98,7 @@ TEST(HttpContract, EveryRouteAnswersOverHttp) {
     httplib::Result res = m == "GET"      ? c->Get(path.c_str())
                           : m == "DELETE" ? c->Delete(path.c_str())
                           : m == "PUT"    ? c->Put(path.c_str(), "{", "application/json")
+                          : m == "PATCH"  ? c->Patch(path.c_str(), "{", "application/json")
                                           : c->Post(path.c_str(), "{", "application/json");
     ASSERT_TRUE(res) << m << " " << path;
     if (res->status == 404) {

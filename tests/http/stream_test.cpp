@@ -119,7 +119,9 @@ TEST(HttpStream, LiveSessionRendersAgainWhenTheCameraMoves) {
   DaemonProcess& d = shared_daemon();
   ASSERT_TRUE(d.ok());
   auto c = d.client();
-  auto s = c->Post("/v1/scenes/demo/sessions", R"({"width":64,"height":64,"settings":{"vpls":16}})",
+  // "animate": false holds the demo's moving box still, so only the changes below render again.
+  auto s = c->Post("/v1/scenes/demo/sessions",
+                   R"({"width":64,"height":64,"settings":{"vpls":16},"animate":false})",
                    "application/json");
   ASSERT_EQ(s->status, 201) << s->body;
   const json session = json::parse(s->body);

@@ -94,13 +94,14 @@ TEST(HttpWeb, PathStreamBytesCloseEachPartRightAfterItsJpeg) {
 }
 
 TEST(HttpWeb, LiveSessionFrameIsFollowedByTheNextPartsHeadersAtOnce) {
-  // A session sends nothing more until something changes. Chromium shows a part once it has the
-  // next part's headers, so the frame is followed at once by the delimiter and a repeat of it.
+  // A session sends nothing more until something changes (animate: false holds the demo's moving
+  // box). Chromium shows a part once it has the next part's headers, so the frame is followed at
+  // once by the delimiter and a repeat of it.
   DaemonProcess& d = shared_daemon();
   ASSERT_TRUE(d.ok());
   auto c = d.client();
   const json s = post_json(*c, "/v1/scenes/demo/sessions",
-                           R"({"width":32,"height":32,"settings":{"vpls":8}})", 201);
+                           R"({"width":32,"height":32,"settings":{"vpls":8},"animate":false})", 201);
   StreamReader reader(d, s["stream"].get<std::string>());
   ASSERT_EQ(reader.wait_parts(1).size(), 1u);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -239,7 +240,8 @@ TEST(HttpWeb, StillSessionRefinesToAFrameEqualToAOneShotRender) {
   const std::string cam = R"("eye":[0.4,1.1,3.0],"target":[0,0.9,0])";
   const json s = post_json(
       *c, "/v1/scenes/demo/sessions",
-      "{\"width\":64,\"height\":48," + cam + ",\"interactive_vpls\":4,\"settings\":{\"vpls\":64}}",
+      "{\"width\":64,\"height\":48," + cam +
+          ",\"interactive_vpls\":4,\"settings\":{\"vpls\":64},\"animate\":false}",
       201);
   EXPECT_EQ(s["quality_steps"], 3);  // 4, 16, 64
   StreamReader reader(d, s["stream"].get<std::string>());
@@ -276,7 +278,8 @@ TEST(HttpWeb, SessionNdjsonLinesSayTheirQualityStep) {
   auto c = d.client();
   const json s =
       post_json(*c, "/v1/scenes/demo/sessions",
-                R"({"width":32,"height":32,"interactive_vpls":4,"settings":{"vpls":16}})", 201);
+                R"({"width":32,"height":32,"interactive_vpls":4,"settings":{"vpls":16},"animate":false})",
+                201);
   auto r = c->Get((s["stream"].get<std::string>() + "?format=ndjson&max_frames=2").c_str());
   ASSERT_EQ(r->status, 200);
   EXPECT_EQ(r->get_header_value("Content-Type"), "application/x-ndjson");
