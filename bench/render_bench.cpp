@@ -173,7 +173,8 @@ int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, 
   nlohmann::json out = {{"moving", nlohmann::json::array()}};
   std::printf("moving geometry against static (256x256, 256 VPLs, multires, voxel visibility; wall ms, medians of %d)\n",
               frames);
-  std::printf("%-10s %-8s %10s %10s %9s %9s\n", "triangles", "backend", "static_ms", "moving_ms", "pose_ms", "overhead");
+  std::printf("%-10s %-8s %10s %10s %9s %9s %11s\n", "triangles", "backend", "static_ms", "moving_ms", "pose_ms",
+              "overhead", "rebuild_ms");
   for (int target : counts) {
     Scene field = make_sphere_field(target);
     field.animations.clear();  // the demo's own moving box holds still: only the node below moves
@@ -188,13 +189,16 @@ int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, 
       rs.width = rs.height = 256;
       rs.vpls = 256;
       rs.backend = backend;
-      std::shared_ptr<GpuScene> gpu = pipeline.upload(field);
+      // Each its own GPU (and Embree) copy, as two scenes of the daemon would have.
+      std::shared_ptr<GpuScene> still_gpu = pipeline.upload(field);
+      std::shared_ptr<GpuScene> moving_gpu = pipeline.upload(field);
       ScenePoser poser;
       std::vector<double> still, moved, posing;
+      double rebuild_ms = 0.0;
       for (int i = 0; i < warmup + frames; ++i) {
         field.nodes[std::size_t(node)].placed.reset();
         auto t0 = Clock::now();
-        pipeline.render(*gpu, poser.pose(field, 0.0), field.cameras[0], rs);
+        pipeline.render(*still_gpu, field, field.cameras[0], rs);
         const double s_ms = ms(t0);
         NodeTransform t;
         t.translation = {0.02f * std::sin(0.7f * float(i + 1)), 0.0f, 0.0f};
@@ -202,19 +206,28 @@ int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, 
         t0 = Clock::now();
         const Scene& posed = poser.pose(field, 0.0);
         const double p_ms = ms(t0);
-        pipeline.render(*gpu, posed, field.cameras[0], rs);
+        pipeline.render(*moving_gpu, posed, field.cameras[0], rs);
         const double m_ms = ms(t0);
+        if (i == 0 && backend == Backend::gl) {
+          // What a moving frame would pay to rebuild the whole GPU copy (closed surfaces
+          // included) instead of rewriting its vertices.
+          t0 = Clock::now();
+          std::shared_ptr<GpuScene> fresh = pipeline.upload(posed);
+          rebuild_ms = ms(t0);
+        }
         if (i < warmup) continue;
         still.push_back(s_ms);
         moved.push_back(m_ms);
         posing.push_back(p_ms);
       }
       const double a = median(still), b = median(moved), c = median(posing);
-      std::printf("%-10zu %-8s %10.1f %10.1f %9.1f %8.1f%%\n", field.triangle_count(), to_string(backend), a, b, c,
-                  100.0 * (b - a) / std::max(a, 1e-9));
+      std::printf("%-10zu %-8s %10.1f %10.1f %9.1f %8.1f%% %11s\n", field.triangle_count(),
+                  to_string(backend), a, b, c, 100.0 * (b - a) / std::max(a, 1e-9),
+                  backend == Backend::gl ? std::to_string(int(std::lround(rebuild_ms))).c_str() : "-");
       std::fflush(stdout);
       out["moving"].push_back({{"triangles", field.triangle_count()}, {"backend", to_string(backend)},
-                               {"static_ms", a}, {"moving_ms", b}, {"pose_ms", c}});
+                               {"static_ms", a}, {"moving_ms", b}, {"pose_ms", c},
+                               {"gpu_rebuild_ms", rebuild_ms}});
     }
   }
   std::ofstream(json_path) << out.dump(2) << "\n";

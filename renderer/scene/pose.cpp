@@ -227,15 +227,18 @@ const Scene& ScenePoser::pose(const Scene& scene, double t) {
   for (const PunctualLight& l : scene.punctual_lights) any = any || moved(l.node);
   if (!any) return scene;
 
+  bool fresh = false;
   if (!copy_ || source_ != &scene || source_version_ != scene.geometry_version ||
       source_vertices_ != scene.vertices.size() || source_indices_ != scene.indices.size() ||
       source_primitives_ != scene.primitives.size()) {
     rebuild(scene);
-    posed_.geometry_version = next_posed_version(shape_);
+    fresh = true;
   }
   sync_small(scene);
 
-  bool changed = false;
+  // A fresh copy has no lights or bounds yet: it is finalized below even if only punctual lights
+  // moved.
+  bool changed = fresh;
   for (std::size_t p = 0; p < scene.primitives.size(); ++p) {
     const Primitive& prim = scene.primitives[p];
     if (last_vertex_[p] < first_vertex_[p]) continue;

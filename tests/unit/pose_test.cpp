@@ -201,3 +201,37 @@ TEST(Pose, SkinsAndMorphTargetsAreDrawnInTheBindPoseWithAWarning) {
 
 }  // namespace
 }  // namespace arealight
+
+namespace arealight {
+namespace {
+
+TEST(Pose, PunctualLightsFollowTheirNodesAndTheAreaLightsStay) {
+  Scene s;
+  s.add_rect_light("panel", {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0.5f, 0.5f}, glm::vec3(1.0f), 5.0f);
+  Node n;
+  n.name = "bulb";
+  n.translation = {0.0f, 2.0f, 0.0f};
+  s.nodes.push_back(n);
+  PunctualLight bulb;
+  bulb.node = 0;
+  bulb.position = {0.0f, 2.0f, 0.0f};
+  s.punctual_lights.push_back(bulb);
+  NodeTransform t;
+  t.translation = {1.0f, 3.0f, 0.0f};
+  t.rotation = glm::angleAxis(glm::radians(90.0f), glm::vec3(0, 1, 0));
+  s.nodes[0].placed = t;
+  ScenePoser p;
+  const Scene& posed = p.pose(s, 0.0);
+  ASSERT_NE(&posed, &s);
+  ASSERT_EQ(posed.punctual_lights.size(), 1u);
+  EXPECT_NEAR(posed.punctual_lights[0].position.x, 1.0f, 1e-5f);
+  EXPECT_NEAR(posed.punctual_lights[0].position.y, 3.0f, 1e-5f);
+  // -Z turned a quarter about +Y points along -X.
+  EXPECT_NEAR(posed.punctual_lights[0].direction.x, -1.0f, 1e-5f);
+  ASSERT_EQ(posed.lights.size(), 1u) << "the area light, which did not move, is still there";
+  EXPECT_NEAR(posed.lights[0].area, 0.25f, 1e-6f);
+  EXPECT_EQ(posed.bounds.max.x, s.bounds.max.x);
+}
+
+}  // namespace
+}  // namespace arealight
