@@ -8,6 +8,7 @@
 #include "gl/gl_fixture.h"
 #include "renderer/cpu/cpu_pipeline.h"
 #include "renderer/passes/light_samples.h"
+#include "renderer/reference/raycast.h"
 #include "renderer/reference/reference.h"
 #include "renderer/scene/demo.h"
 #include "renderer/scene/gltf.h"
@@ -74,6 +75,7 @@ TEST_F(AnimationTest, AnimatedBoxMovesItsShadowAcrossTheFloorAsTheReferenceDoes)
   ScenePoser poser;
   std::shared_ptr<GpuScene> gpu;
   std::vector<float> gl, ref;
+  std::shared_ptr<RayScene> rays;
   for (double t : {0.0, 1.0, 2.0}) {
     const Scene& posed = poser.pose(s, t);
     if (!gpu) gpu = pipeline().upload(posed);
@@ -81,6 +83,13 @@ TEST_F(AnimationTest, AnimatedBoxMovesItsShadowAcrossTheFloorAsTheReferenceDoes)
     RenderSettings cpu_rs = rs;
     cpu_rs.backend = Backend::cpu;
     const Frame cpu = render_cpu(posed, cam, cpu_rs);
+    // With the Embree copy kept from time to time (as the daemon's render thread keeps it, synced
+    // to the moved vertices), the same picture as one built afresh.
+    const Frame kept = render_cpu(posed, cam, cpu_rs, &rays);
+    int differ = 0;
+    for (std::size_t i = 0; i < cpu.radiance.rgba32f.size(); ++i)
+      differ += std::abs(cpu.radiance.rgba32f[i] - kept.radiance.rgba32f[i]) > 1e-4f;
+    EXPECT_LT(differ, int(cpu.radiance.rgba32f.size() / 200)) << "t = " << t;
     const ReferenceImage exact = render_reference(posed, cam, rs);
     gl.push_back(dark_centre(f.radiance, row, 0.5f));
     ref.push_back(dark_centre(exact.visibility, row, 0.5f));
