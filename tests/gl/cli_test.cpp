@@ -149,3 +149,23 @@ TEST_F(CliTest, CpuReferenceRenders) {
 
 }  // namespace
 }  // namespace arealight
+
+namespace arealight {
+namespace {
+
+TEST_F(CliTest, TimePosesTheScenesAnimations) {
+  // The demo's box slides for 6 s and is back at 12 s; the CPU backend, as on software GL.
+  const std::string base = "render --size 64x64 --vpls 16 --backend cpu";
+  ASSERT_EQ(run_cli(base + " -o t0.png", dir_).status, 0);
+  ASSERT_EQ(run_cli(base + " --time 6 -o t6.png", dir_).status, 0);
+  ASSERT_EQ(run_cli(base + " --time 12 -o t12.png", dir_).status, 0);
+  const Image t0 = read("t0.png"), t6 = read("t6.png"), t12 = read("t12.png");
+  EXPECT_NE(t0.rgba8, t6.rgba8) << "the box moved";
+  EXPECT_EQ(t0.rgba8, t12.rgba8) << "and came back";
+  const Result bad = run_cli(base + " --time -1", dir_);
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.output.find("--time"), std::string::npos) << bad.output;
+}
+
+}  // namespace
+}  // namespace arealight
