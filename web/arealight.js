@@ -23,7 +23,7 @@
  *   camera?: string|CameraSpec, eye?: Vec3, target?: Vec3, up?: Vec3, fov?: number,
  *   width?: number, height?: number, settings?: Settings, view?: string, time?: number
  * }} FrameRequest
- * @typedef {FrameRequest & {interactive_vpls?: number}} SessionRequest
+ * @typedef {FrameRequest & {interactive_vpls?: number, animate?: boolean}} SessionRequest
  * @typedef {{id: string, scene: string, stream: string, camera: Object, width: number,
  *   height: number, view: string, settings: Settings, interactive_vpls: number,
  *   quality_steps: number}} Session
@@ -232,6 +232,24 @@ export class Arealight {
   /** @param {string} scene @returns {Promise<Object[]>} the scene's area lights */
   async listLights(scene) {
     return (await this.json(`/v1/scenes/${encodeURIComponent(scene)}/lights`)).lights;
+  }
+
+  /** @param {string} scene @returns {Promise<Object[]>} the scene's nodes with their transforms */
+  async listNodes(scene) {
+    return (await this.json(`/v1/scenes/${encodeURIComponent(scene)}/nodes`)).nodes;
+  }
+
+  /**
+   * Places a node (by index or name): the primitives it carries move from the next frame.
+   * @param {string} scene @param {string|number} node
+   * @param {{translation?: Vec3, rotation?: number[], scale?: Vec3, matrix?: number[],
+   *          reset?: true}} placement
+   * @returns {Promise<Object>} the node
+   */
+  placeNode(scene, node, placement) {
+    return this.json(
+      `/v1/scenes/${encodeURIComponent(scene)}/nodes/${encodeURIComponent(String(node))}`, "PATCH",
+      placement);
   }
 
   /**

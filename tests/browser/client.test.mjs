@@ -78,6 +78,31 @@ describe("client module", () => {
       { step: 2, steps: 2 }]);
   });
 
+  test("nodes list with their transforms and a placed node renders elsewhere", async () => {
+    const got = await page.evaluate(async (token) => {
+      const { Arealight, ArealightError } = await import("/web/arealight.js");
+      const al = new Arealight({ token });
+      const box = (await al.listNodes("demo")).find((n) => n.name === "moving_box");
+      const frame = async () => new Uint8Array(await (await al.render("demo",
+        { width: 32, height: 32, settings: { vpls: 16 }, format: "png" })).blob.arrayBuffer());
+      const before = await frame();
+      const placed = await al.placeNode("demo", "moving_box", { translation: [0, 0, 0.6], scale: [3, 3, 3] });
+      const after = await frame();
+      const reset = await al.placeNode("demo", box.index, { reset: true });
+      let field = null;
+      try {
+        await al.placeNode("demo", "moving_box", { scale: [1, 1] });
+      } catch (e) {
+        field = e instanceof ArealightError ? e.field : String(e);
+      }
+      const same = before.length === after.length && before.every((v, i) => v === after[i]);
+      return { animated: box.animated, placed: placed.placed, z: Math.abs(placed.translation[2] - 0.6) < 1e-6,
+        same, reset: reset.placed, field };
+    }, token);
+    assert.deepEqual(got, { animated: true, placed: true, z: true, same: false, reset: false,
+      field: "scale" });
+  });
+
   test("scenes upload, list and delete; lights take textures; errors name the field", async () => {
     const glb = readFileSync(join(sharedScenes, "cornell-box-original", "CornellBox-Original.glb")).toString("base64");
     const got = await page.evaluate(async ({ token, glb }) => {
