@@ -8,7 +8,8 @@
 //                [--reference-size N] (error against the CPU references at N x N; 0 skips)
 //                [--voxel-scaling 10000,100000,1000000] (voxelization time against triangles;
 //                                      an empty list skips)
-//                [--no-full] (multires only) and settings every row starts from: [--march M]
+//                [--no-full] (multires only) [--no-stencil] (skip the gather-against-marked study)
+//                and settings every row starts from: [--march M]
 //                [--voxels G] [--voxel-res N] [--visibility-level N] [--visibility-samples N]
 //                [--samples N] [--coarsest-texels N]
 // Rows report frame_ms (the stages' sum: GPU timer queries on a GPU) and wall_ms (the wall time
@@ -176,6 +177,7 @@ int main(int argc, char** argv) {
   std::vector<int> voxel_scaling = {10000, 100000, 1000000};
   bool no_full = false;  // --no-full: time multires only (no speedup or PSNR against full)
   bool compare_backends = false;
+  bool stencil_study = true;
   RenderSettings base;  // --march, --voxels and --samples change the defaults every row starts from
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -200,6 +202,7 @@ int main(int argc, char** argv) {
     else if (a == "--march" && parse(value(), base.march)) continue;
     else if (a == "--voxels" && parse(value(), base.voxels)) continue;
     else if (a == "--no-full") no_full = true;
+    else if (a == "--no-stencil") stencil_study = false;
     else if (a == "--compare-backends") compare_backends = true;
     else if (a == "--backend" && parse(value(), base.backend)) continue;
     else if (a == "--voxel-res") base.voxel_res = std::atoi(value().c_str());
@@ -396,7 +399,7 @@ int main(int argc, char** argv) {
   }
   // The stencil is what skips the work: the gather's time against the share of marked texels, the
   // share set by the coarsest level (levels 0: every pixel marked at level 0).
-  {
+  if (stencil_study) {
     RenderSettings rs;
     rs.width = sizes.empty() ? 256 : sizes.back().w;
     rs.height = sizes.empty() ? 256 : sizes.back().h;

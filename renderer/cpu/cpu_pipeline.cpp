@@ -8,6 +8,7 @@
 #include <functional>
 #include <thread>
 
+#include "renderer/cpu/gather_kernel.h"
 #include "renderer/passes/compose.h"
 #include "renderer/passes/gbuffer.h"
 #include "renderer/passes/light_samples.h"
@@ -118,6 +119,7 @@ struct Workspace {
   std::vector<DLevel> pyr;
   std::vector<Plane> irr, spec, up_irr, up_spec;
   std::vector<Texel> texels;
+  VplArrays arrays;
 };
 
 glm::vec3 rgb(const glm::vec4& v) { return glm::vec3(v); }
@@ -404,10 +406,13 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
       }
     }
     const glm::vec3 eye = cam.eye;
+    VplArrays& arrays = ws.arrays;
+    arrays.build(vpls);
     parallel_for(int(texels.size()), threads, 64, [&](int b, int e) {
       std::vector<RTCRay> batch;
       std::vector<int> ray_of(cluster_first.size(), -1);
       std::vector<char> seen(cluster_first.size(), 1);
+      std::vector<float> visible(vpls.size(), 1.0f), scratch;
       std::uint64_t cast = 0, done = 0;
       for (int i = b; i < e; ++i) {
         const Texel& tx = texels[std::size_t(i)];
@@ -443,17 +448,15 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
             if (ray_of[c] >= 0) seen[c] = batch[std::size_t(ray_of[c])].tfar >= 0.0f;
           }
         }
-        glm::vec3 irradiance(0.0f), specular(0.0f);
-        float unshadowed = 0.0f;
-        for (std::size_t k = 0; k < vpls.size(); ++k) {
-          glm::vec3 l;
-          const glm::vec3 ek = vpl_irradiance(vpls[k], x, n, l);
-          if (ek == glm::vec3(0.0f)) continue;
-          unshadowed += reference::luminance(ek);
-          if (visibility && cluster_of[k] >= 0 && !seen[std::size_t(cluster_of[k])]) continue;
-          irradiance += ek;
-          specular += ek * reference::specular_brdf(n, v, l, nr.w, f0);
+        if (visibility) {
+          for (std::size_t k = 0; k < vpls.size(); ++k)
+            visible[k] = cluster_of[k] >= 0 && !seen[std::size_t(cluster_of[k])] ? 0.0f : 1.0f;
         }
+        const Receiver rcv{x, n, v, nr.w, f0};
+        const GatherSum sum =
+            gather_texel(arrays, vpls, rcv, visibility ? visible.data() : nullptr, scratch);
+        const glm::vec3 irradiance = sum.irradiance, specular = sum.specular;
+        const float unshadowed = sum.unshadowed;
         irr[std::size_t(tx.level)].at(tx.x, tx.y) = glm::vec4(irradiance, 1.0f);
         spec[std::size_t(tx.level)].at(tx.x, tx.y) = glm::vec4(specular, unshadowed);
       }

@@ -1,0 +1,46 @@
+// The CPU gather's inner loop: one receiver's irradiance and specular from every VPL. The area
+// VPLs are laid out as structure of arrays so the loop runs over SIMD lanes (the build's baseline
+// and, on x86-64 with GCC, an AVX2 clone picked at run time); punctual VPLs, few, stay scalar.
+// gather_texel_scalar is the straightforward loop it replaced (vpl_irradiance and specular_brdf
+// per VPL), kept so tests can hold the two to a tolerance.
+#pragma once
+
+#include <glm/glm.hpp>
+#include <vector>
+
+#include "renderer/passes/light_samples.h"
+
+namespace arealight {
+
+// The frame's area VPLs as arrays, padded with zero-radiance entries to a multiple of kLanes;
+// `first[i]` is the VPL index of entry i. Punctual VPLs are listed by index.
+struct VplArrays {
+  static constexpr int kLanes = 16;
+  std::vector<float> px, py, pz, nx, ny, nz, r, g, b, area;
+  std::vector<int> first;     // entry -> VPL index (-1: padding)
+  std::vector<int> punctual;  // VPL indices of the punctual lights
+  int count = 0;              // entries, padding included
+  void build(const std::vector<VplRecord>& vpls);
+};
+
+// One receiver: position, unit normal, unit direction to the eye, roughness, specular F0.
+struct Receiver {
+  glm::vec3 x, n, v;
+  float roughness;
+  glm::vec3 f0;
+};
+
+struct GatherSum {
+  glm::vec3 irradiance{0.0f};  // shadowed
+  glm::vec3 specular{0.0f};    // shadowed, times the specular BRDF
+  float unshadowed = 0.0f;     // luminance of the unshadowed irradiance
+};
+
+// `visible`: per VPL (indexed like `vpls`), 1 visible, 0 blocked; null: all visible.
+// `scratch` holds per-entry visibility between calls (sized here).
+GatherSum gather_texel(const VplArrays& arrays, const std::vector<VplRecord>& vpls,
+                       const Receiver& rcv, const float* visible, std::vector<float>& scratch);
+GatherSum gather_texel_scalar(const std::vector<VplRecord>& vpls, const Receiver& rcv,
+                              const float* visible);
+
+}  // namespace arealight

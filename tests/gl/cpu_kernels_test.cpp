@@ -1,0 +1,114 @@
+// The CPU backend's optimized kernels against the straightforward code they replaced: the gather's
+// SIMD loop over the VPLs against the per-VPL loop (vpl_irradiance, specular_brdf).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "renderer/cpu/gather_kernel.h"
+#include "renderer/passes/light_samples.h"
+#include "renderer/reference/brdf.h"
+#include "renderer/scene/demo.h"
+
+namespace arealight {
+namespace {
+
+float max_component(glm::vec3 v) { return std::max(v.x, std::max(v.y, v.z)); }
+
+// The demo's area lights plus a point, a spot and a directional light, so both of the kernel's
+// paths (the lanes and the punctual VPLs) run.
+Scene demo_with_punctual_lights() {
+  Scene s = make_demo_scene();
+  PunctualLight point;
+  point.position = s.bounds.center() + glm::vec3(0.0f, 0.3f, 0.0f) * s.bounds.extent();
+  point.intensity = 5.0f;
+  PunctualLight spot = point;
+  spot.type = PunctualLight::Type::spot;
+  spot.direction = {0.0f, -1.0f, 0.0f};
+  spot.range = glm::length(s.bounds.extent());
+  PunctualLight sun;
+  sun.type = PunctualLight::Type::directional;
+  sun.direction = glm::normalize(glm::vec3(0.3f, -1.0f, 0.2f));
+  sun.intensity = 2.0f;
+  s.punctual_lights = {point, spot, sun};
+  return s;
+}
+
+TEST(CpuKernels, SimdGatherMatchesThePerVplLoop) {
+  const Scene s = demo_with_punctual_lights();
+  LightSampling sampling = place_vpls(s, 256, 32);
+  fill_vpl_radiance_cpu(s, sampling);
+  const std::vector<VplRecord>& vpls = sampling.vpls;
+  ASSERT_GT(vpls.size(), 256u);  // the area VPLs and the three punctual ones
+  VplArrays arrays;
+  arrays.build(vpls);
+  EXPECT_EQ(arrays.punctual.size(), 3u);
+  EXPECT_EQ(arrays.count % VplArrays::kLanes, 0);
+
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  auto unit = [&] {
+    glm::vec3 d;
+    do d = glm::vec3(u(rng), u(rng), u(rng)) * 2.0f - 1.0f;
+    while (glm::dot(d, d) > 1.0f || glm::dot(d, d) < 1e-4f);
+    return glm::normalize(d);
+  };
+  std::vector<float> visible(vpls.size()), scratch;
+  int lit = 0;
+  double worst = 0.0;
+  for (int i = 0; i < 2000; ++i) {
+    Receiver r;
+    r.x = s.bounds.min + glm::vec3(u(rng), u(rng), u(rng)) * s.bounds.extent();
+    r.n = unit();
+    r.v = unit();
+    r.roughness = u(rng);
+    r.f0 = reference::specular_f0(glm::vec3(u(rng), u(rng), u(rng)), u(rng) < 0.3f ? 1.0f : 0.0f,
+                                  0.04f);
+    // Every other receiver sees every VPL; the rest a random half of them.
+    const bool all = i % 2 == 0;
+    for (float& v : visible) v = u(rng) < 0.5f ? 1.0f : 0.0f;
+    const GatherSum fast = gather_texel(arrays, vpls, r, all ? nullptr : visible.data(), scratch);
+    const GatherSum slow = gather_texel_scalar(vpls, r, all ? nullptr : visible.data());
+    if (slow.unshadowed > 0.0f) ++lit;
+    // Relative to the receiver's unshadowed irradiance: the sums differ only by rounding order.
+    const float scale = std::max({slow.unshadowed, max_component(slow.irradiance), 1e-6f});
+    const float spec_scale = std::max(max_component(slow.specular), scale);
+    const double err =
+        std::max({double(max_component(glm::abs(fast.irradiance - slow.irradiance)) / scale),
+                  double(max_component(glm::abs(fast.specular - slow.specular)) / spec_scale),
+                  double(std::abs(fast.unshadowed - slow.unshadowed) / scale)});
+    worst = std::max(worst, err);
+    ASSERT_LT(err, 1e-5) << "receiver " << i << " roughness " << r.roughness << " irr "
+                         << fast.irradiance.x << " " << slow.irradiance.x << " spec "
+                         << fast.specular.x << " " << slow.specular.x << " unsh " << fast.unshadowed
+                         << " " << slow.unshadowed;
+  }
+  EXPECT_GT(lit, 500);  // most receivers face some light
+  RecordProperty("worst_relative_error", std::to_string(worst));
+}
+
+TEST(CpuKernels, BlockedVplsAddNothingButStillCountAsUnshadowed) {
+  const Scene s = make_demo_scene();
+  LightSampling sampling = place_vpls(s, 256, 32);
+  fill_vpl_radiance_cpu(s, sampling);
+  VplArrays arrays;
+  arrays.build(sampling.vpls);
+  Receiver r;
+  r.x = s.bounds.center();
+  r.x.y = s.bounds.min.y + 0.01f * s.bounds.extent().y;  // just above the floor, facing up
+  r.n = {0.0f, 1.0f, 0.0f};
+  r.v = glm::normalize(glm::vec3(0.0f, 1.0f, 1.0f));
+  r.roughness = 0.5f;
+  r.f0 = glm::vec3(0.04f);
+  std::vector<float> none(sampling.vpls.size(), 0.0f), scratch;
+  const GatherSum open = gather_texel(arrays, sampling.vpls, r, nullptr, scratch);
+  const GatherSum blocked = gather_texel(arrays, sampling.vpls, r, none.data(), scratch);
+  ASSERT_GT(open.unshadowed, 0.0f);
+  EXPECT_GT(max_component(open.irradiance), 0.0f);
+  EXPECT_EQ(blocked.irradiance, glm::vec3(0.0f));
+  EXPECT_EQ(blocked.specular, glm::vec3(0.0f));
+  EXPECT_FLOAT_EQ(blocked.unshadowed, open.unshadowed);
+}
+
+}  // namespace
+}  // namespace arealight
