@@ -21,7 +21,7 @@ file(GLOB AREALIGHT_RENDERER_SOURCES CONFIGURE_DEPENDS
 add_library(arealight_renderer STATIC ${AREALIGHT_RENDERER_SOURCES})
 # The CPU gather's VPL loop runs over SIMD lanes: square roots need no errno and a division may
 # be computed in a lane whose result a select then drops. Neither changes a result.
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cpu/gather_kernel.cpp PROPERTIES
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cpu/kernels.cpp PROPERTIES
   COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 target_compile_options(arealight_renderer PRIVATE ${AREALIGHT_WARNINGS})
 target_link_libraries(arealight_renderer PUBLIC arealight_core PRIVATE arealight_shaders PkgConfig::EPOXY embree Threads::Threads)

@@ -8,7 +8,7 @@
 #include <functional>
 #include <thread>
 
-#include "renderer/cpu/gather_kernel.h"
+#include "renderer/cpu/kernels.h"
 #include "renderer/passes/compose.h"
 #include "renderer/passes/gbuffer.h"
 #include "renderer/passes/light_samples.h"
@@ -31,6 +31,12 @@ struct Plane {
     w = nw;
     h = nh;
     px.assign(std::size_t(w) * std::size_t(h), fill);
+  }
+  // For a writer that sets every texel: the old contents stay (no fill), memory is kept.
+  void reshape(int nw, int nh) {
+    w = nw;
+    h = nh;
+    px.resize(std::size_t(w) * std::size_t(h));
   }
   glm::vec4& at(int x, int y) { return px[std::size_t(y) * std::size_t(w) + std::size_t(x)]; }
   const glm::vec4& at(int x, int y) const {
@@ -81,7 +87,7 @@ struct Timer {
 };
 
 void box_down(const Plane& in, Plane& out) {
-  out.resize(std::max(1, in.w / 2), std::max(1, in.h / 2));
+  out.reshape(std::max(1, in.w / 2), std::max(1, in.h / 2));
   for (int y = 0; y < out.h; ++y) {
     for (int x = 0; x < out.w; ++x) {
       glm::vec4 s(0.0f);
@@ -119,6 +125,7 @@ struct Workspace {
   std::vector<DLevel> pyr;
   std::vector<Plane> irr, spec, up_irr, up_spec;
   std::vector<Texel> texels;
+  std::vector<Texel> last_texels;  // what the last frame gathered (the texels of irr and spec set)
   VplArrays arrays;
 };
 
@@ -169,16 +176,20 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
     Timer t{timings, "gbuffer"};
     const PixelRays rays(cam, w, h);
     GLevel& g0 = gb[0];
-    g0.position.resize(w, h);
-    g0.normal.resize(w, h);
-    g0.albedo.resize(w, h);
-    g0.emission.resize(w, h);
+    g0.position.reshape(w, h);
+    g0.normal.reshape(w, h);
+    g0.albedo.reshape(w, h);
+    g0.emission.reshape(w, h);
     parallel_for(h, threads, 4, [&](int y0, int y1) {
       for (int y = y0; y < y1; ++y) {
         const float py = float(h - 1 - y) + 0.5f;  // GL row y is image row h - 1 - y
         for (int x = 0; x < w; ++x) {
           SurfacePoint sp;
-          if (!rays_scene.primary(scene, rays, float(x) + 0.5f, py, sp)) continue;
+          if (!rays_scene.primary(scene, rays, float(x) + 0.5f, py, sp)) {
+            g0.position.at(x, y) = g0.normal.at(x, y) = g0.albedo.at(x, y) =
+                g0.emission.at(x, y) = glm::vec4(0.0f);
+            continue;
+          }
           const float depth = -(cam.view * glm::vec4(sp.position, 1.0f)).z;
           g0.position.at(x, y) = glm::vec4(sp.position, depth);
           g0.normal.at(x, y) = glm::vec4(sp.normal, sp.roughness);
@@ -219,9 +230,9 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
     {
       Timer t{timings, "discontinuity"};
       DLevel& d0 = pyr[0];
-      d0.marks.resize(w, h);
-      d0.nmin.resize(w, h);
-      d0.nmax.resize(w, h);
+      d0.marks.reshape(w, h);
+      d0.nmin.reshape(w, h);
+      d0.nmax.reshape(w, h);
       const Plane& pos = gb[0].position;
       const Plane& nrm = gb[0].normal;
       parallel_for(h, threads, 16, [&](int y0, int y1) {
@@ -260,9 +271,9 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
         const DLevel& in = pyr[std::size_t(L - 1)];
         DLevel& out = pyr[std::size_t(L)];
         const int ow = std::max(1, w >> L), oh = std::max(1, h >> L);
-        out.marks.resize(ow, oh);
-        out.nmin.resize(ow, oh);
-        out.nmax.resize(ow, oh);
+        out.marks.reshape(ow, oh);
+        out.nmin.reshape(ow, oh);
+        out.nmax.reshape(ow, oh);
         for (int y = 0; y < oh; ++y) {
           for (int x = 0; x < ow; ++x) {
             // Odd sizes: the last texel also takes the leftover row/column below it.
@@ -375,13 +386,27 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
   // unshadowed irradiance's luminance, for the visibility view).
   std::vector<Plane>& irr = ws.irr;
   std::vector<Plane>& spec = ws.spec;
-  irr.resize(static_cast<std::size_t>(levels));
-  spec.resize(static_cast<std::size_t>(levels));
-  for (int L = 0; L < levels; ++L) {
-    const int lw = std::max(1, w >> L), lh = std::max(1, h >> L);
-    irr[std::size_t(L)].resize(lw, lh);
-    spec[std::size_t(L)].resize(lw, lh);
+  // Only the gathered texels are non-zero: clear what the last frame gathered where the planes
+  // kept their size, instead of filling them all.
+  bool same = irr.size() == std::size_t(levels) && spec.size() == std::size_t(levels);
+  for (int L = 0; same && L < levels; ++L) {
+    same = irr[std::size_t(L)].w == std::max(1, w >> L) && irr[std::size_t(L)].h == std::max(1, h >> L);
   }
+  if (same) {
+    for (const Texel& t : ws.last_texels) {
+      irr[std::size_t(t.level)].at(t.x, t.y) = glm::vec4(0.0f);
+      spec[std::size_t(t.level)].at(t.x, t.y) = glm::vec4(0.0f);
+    }
+  } else {
+    irr.resize(static_cast<std::size_t>(levels));
+    spec.resize(static_cast<std::size_t>(levels));
+    for (int L = 0; L < levels; ++L) {
+      const int lw = std::max(1, w >> L), lh = std::max(1, h >> L);
+      irr[std::size_t(L)].resize(lw, lh);
+      spec[std::size_t(L)].resize(lw, lh);
+    }
+  }
+  ws.last_texels = texels;
   std::atomic<std::uint64_t> gathered{0};
   {
     Timer t{timings, "gather"};
@@ -477,8 +502,8 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
       const Plane& gs = spec[std::size_t(L)];
       Plane& oi = up_irr[std::size_t(L)];
       Plane& os = up_spec[std::size_t(L)];
-      oi.resize(gi.w, gi.h);
-      os.resize(gi.w, gi.h);
+      oi.reshape(gi.w, gi.h);
+      os.reshape(gi.w, gi.h);
       parallel_for(gi.h, threads, 32, [&](int y0, int y1) {
         for (int y = y0; y < y1; ++y) {
           for (int x = 0; x < gi.w; ++x) {
@@ -487,6 +512,8 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
               os.at(x, y) = gs.at(x, y);
               continue;
             }
+            // Every texel is written (the planes are not cleared between frames).
+            oi.at(x, y) = os.at(x, y) = glm::vec4(0.0f);
             if (L == levels - 1 || discontinuous(pyr, x, y, L, settings.normal_spread)) continue;
             const Plane& ui = up_irr[std::size_t(L + 1)];
             const Plane& us = up_spec[std::size_t(L + 1)];
@@ -515,10 +542,10 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
         }
       });
     }
-  } else {
-    up_irr[0] = irr[0];
-    up_spec[0] = spec[0];
   }
+  // The lighting compose reads: upsampled, or in full mode the gather's own planes.
+  const Plane& final_irr = multires ? up_irr[0] : irr[0];
+  const Plane& final_spec = multires ? up_spec[0] : spec[0];
 
   {
     // shaders/compose.frag (and refinement_view.frag), writing images top to bottom.
@@ -536,6 +563,7 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
     auto display_of = [&](glm::vec3 radiance) {
       return encode(reference::tonemap_aces(radiance * exposure));
     };
+    const Srgb8Encoder& srgb8 = srgb8_encoder();
     if (multires && view == View::refinement) {
       frame.image = Image::make_u8(layout.width, layout.height);
       for (int L = 0; L < levels; ++L) {
@@ -578,22 +606,26 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
             const glm::vec4 alb = g.albedo.at(x, y);
             const glm::vec3 emission = rgb(g.emission.at(x, y));
             const bool covered = pos.w > 0.0f;
-            const glm::vec4 e = up_irr[0].at(x, y), s = up_spec[0].at(x, y);
+            const glm::vec4 e = final_irr.at(x, y), s = final_spec.at(x, y);
             glm::vec3 radiance(0.0f);
             if (covered)
               radiance = rgb(alb) * (1.0f - alb.a) / reference::kPi * rgb(e) + rgb(s) + emission;
-            glm::vec3 display = display_of(radiance);
-            if (view == View::albedo)
-              display = encode(glm::clamp(rgb(alb), 0.0f, 1.0f));
-            else if (view == View::normal)
+            // `display` is linear where `srgb` (encoded on output), else written as it is.
+            glm::vec3 display = reference::tonemap_aces(radiance * exposure);
+            bool srgb = true;
+            if (view == View::albedo) {
+              display = glm::clamp(rgb(alb), 0.0f, 1.0f);
+            } else if (view == View::normal) {
               display = covered ? rgb(nr) * 0.5f + 0.5f : glm::vec3(0.0f);
-            else if (view == View::depth)
+              srgb = false;
+            } else if (view == View::depth) {
               display = glm::vec3(covered ? 1.0f - pos.w / cam.zfar : 0.0f);
-            else if (view == View::emission)
-              display = display_of(emission);
-            else if (view == View::irradiance) {
+              srgb = false;
+            } else if (view == View::emission) {
+              display = reference::tonemap_aces(emission * exposure);
+            } else if (view == View::irradiance) {
               radiance = covered ? rgb(e) : glm::vec3(0.0f);
-              display = display_of(radiance / reference::kPi);
+              display = reference::tonemap_aces(radiance / reference::kPi * exposure);
             } else if (view == View::visibility) {
               const float unshadowed = s.a, shadowed = reference::luminance(rgb(e));
               const float vis =
@@ -602,17 +634,21 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
                       : 0.0f;
               radiance = glm::vec3(vis);
               display = glm::vec3(vis);
+              srgb = false;
             } else if (view == View::levels) {
               const int L = covered && multires ? level_used(x, y) : (covered ? 0 : -1);
               display =
                   L >= 0 ? glm::vec3(kLevelPalette[L][0], kLevelPalette[L][1], kLevelPalette[L][2])
                          : glm::vec3(0.0f);
+              srgb = false;
             } else if (view == View::discontinuities) {
               const glm::vec4 m = multires ? pyr[0].marks.at(x, y) : glm::vec4(0.0f);
               display = glm::vec3(m.x, m.y, 0.0f) + (covered ? glm::vec3(0.15f) : glm::vec3(0.0f));
+              srgb = false;
             }
             const std::size_t o = (std::size_t(h - 1 - y) * std::size_t(w) + std::size_t(x)) * 4;
-            for (int k = 0; k < 3; ++k) frame.image.rgba8[o + std::size_t(k)] = to_u8(display[k]);
+            for (int k = 0; k < 3; ++k)
+              frame.image.rgba8[o + std::size_t(k)] = srgb ? srgb8(display[k]) : to_u8(display[k]);
             frame.image.rgba8[o + 3] = 255;
             if (keep_radiance) {
               for (int k = 0; k < 3; ++k) frame.radiance.rgba32f[o + std::size_t(k)] = radiance[k];

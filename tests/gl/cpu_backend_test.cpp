@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <limits>
+#include <thread>
 
 #include "gl/gl_fixture.h"
 #include "renderer/cpu/cpu_pipeline.h"
@@ -193,6 +194,50 @@ TEST_F(CpuBackendTest, AutoPicksTheCpuOnSoftwareGl) {
   rs.samples = 1;
   rs.visibility = Visibility::none;
   EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::gl);
+}
+
+// The backend keeps its planes from frame to frame (and clears only what the last frame wrote):
+// frames of other scenes, sizes and modes in between change nothing in the next one. The
+// references are rendered on fresh threads (each has its own planes).
+TEST_F(CpuBackendTest, AFrameDoesNotDependOnTheFramesBefore) {
+  const Scene demo = make_demo_scene(), box = cornell_box();
+  const Camera demo_cam = first_camera(demo);
+  const Camera box_cam = frame_bounds(box.bounds);  // the box with background around it
+  RenderSettings rs = testing::small_settings(96);
+  rs.height = 80;
+  rs.coarsest_texels = 8;  // levels 0 to 3 at this size
+  rs.backend = Backend::cpu;
+  RenderSettings full = rs, other_size = rs;
+  full.mode = RenderMode::full;
+  other_size.width = 128;
+  other_size.height = 48;
+  auto fresh = [](const Scene& s, const Camera& c, const RenderSettings& r) {
+    Frame f;
+    std::thread([&] { f = render_cpu(s, c, r); }).join();
+    return f;
+  };
+  const Frame demo_ref = fresh(demo, demo_cam, rs), box_ref = fresh(box, box_cam, rs);
+  const Frame box_full_ref = fresh(box, box_cam, full);
+  ASSERT_EQ(box_ref.stats.level_fraction.size(), 4u);
+  std::size_t background = 0;
+  for (std::size_t i = 3; i < box_ref.radiance.rgba32f.size(); i += 4)
+    background += box_ref.radiance.rgba32f[i] == 0.0f;
+  ASSERT_GT(background, 100u) << "the box frame must show background";
+  auto same = [](const Frame& a, const Frame& b) {
+    return a.image.rgba8 == b.image.rgba8 && a.radiance.rgba32f == b.radiance.rgba32f;
+  };
+  // Each pair: what was rendered last, then the frame checked.
+  EXPECT_TRUE(same(render_cpu(demo, demo_cam, rs), demo_ref));
+  EXPECT_TRUE(same(render_cpu(box, box_cam, rs), box_ref)) << "after the demo, same size";
+  EXPECT_TRUE(same(render_cpu(demo, demo_cam, rs), demo_ref)) << "after the box, same size";
+  EXPECT_TRUE(same(render_cpu(box, box_cam, full), box_full_ref)) << "full after multires";
+  EXPECT_TRUE(same(render_cpu(box, box_cam, rs), box_ref)) << "multires after full";
+  render_cpu(demo, demo_cam, other_size);
+  EXPECT_TRUE(same(render_cpu(box, box_cam, rs), box_ref)) << "after another size";
+  RenderSettings view = rs;
+  view.view = View::refinement;
+  render_cpu(demo, demo_cam, view);
+  EXPECT_TRUE(same(render_cpu(box, box_cam, rs), box_ref)) << "after a debug view";
 }
 
 TEST_F(CpuBackendTest, CachedSceneFollowsTextureAndGeometryEdits) {

@@ -1,11 +1,16 @@
 // The CPU backend's optimized kernels against the straightforward code they replaced: the gather's
-// SIMD loop over the VPLs against the per-VPL loop (vpl_irradiance, specular_brdf).
+// SIMD loop over the VPLs against the per-VPL loop (vpl_irradiance, specular_brdf); compose's
+// 8-bit sRGB encoding by table against pow.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
 #include <random>
 
-#include "renderer/cpu/gather_kernel.h"
+#include "renderer/cpu/kernels.h"
+#include "renderer/image/image.h"
 #include "renderer/passes/light_samples.h"
 #include "renderer/reference/brdf.h"
 #include "renderer/scene/demo.h"
@@ -108,6 +113,37 @@ TEST(CpuKernels, BlockedVplsAddNothingButStillCountAsUnshadowed) {
   EXPECT_EQ(blocked.irradiance, glm::vec3(0.0f));
   EXPECT_EQ(blocked.specular, glm::vec3(0.0f));
   EXPECT_FLOAT_EQ(blocked.unshadowed, open.unshadowed);
+}
+
+TEST(CpuKernels, Srgb8EncoderIsTheDirectEncoding) {
+  const Srgb8Encoder& enc = srgb8_encoder();
+  auto direct = [](float c) {
+    return std::uint8_t(std::lround(std::clamp(linear_to_srgb(c), 0.0f, 1.0f) * 255.0f));
+  };
+  // Every float from 0 to 1 around each code's step, a million random values, and out of range.
+  int steps = 0;
+  std::uint8_t last = 0;
+  for (std::uint32_t bits = 0; bits <= std::bit_cast<std::uint32_t>(1.0f); bits += 997) {
+    const float c = std::bit_cast<float>(bits);
+    const std::uint8_t want = direct(c);
+    ASSERT_EQ(enc(c), want) << "c = " << c;
+    if (want != last) {
+      ++steps;
+      // Near the step: the floats just below and above it.
+      for (std::uint32_t b = bits > 2000 ? bits - 2000 : 0; b <= bits; ++b)
+        ASSERT_EQ(enc(std::bit_cast<float>(b)), direct(std::bit_cast<float>(b))) << "bits " << b;
+      last = want;
+    }
+  }
+  EXPECT_EQ(steps, 255);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (int i = 0; i < 1000000; ++i) {
+    const float c = u(rng);
+    ASSERT_EQ(enc(c), direct(c)) << "c = " << c;
+  }
+  for (float c : {-1.0f, -0.0f, 0.0f, 1.0f, 1.5f, 1e30f, std::numeric_limits<float>::infinity()})
+    EXPECT_EQ(enc(c), direct(c)) << "c = " << c;
 }
 
 }  // namespace

@@ -1,8 +1,11 @@
-#include "renderer/cpu/gather_kernel.h"
+#include "renderer/cpu/kernels.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <limits>
 
+#include "renderer/image/image.h"
 #include "renderer/reference/brdf.h"
 
 namespace arealight {
@@ -166,6 +169,34 @@ GatherSum gather_texel_scalar(const std::vector<VplRecord>& vpls, const Receiver
   for (std::size_t k = 0; k < vpls.size(); ++k)
     add_vpl(vpls[k], rcv, visible ? visible[k] : 1.0f, sum);
   return sum;
+}
+
+namespace {
+
+std::uint8_t srgb8_direct(float c) {
+  return std::uint8_t(std::lround(std::clamp(linear_to_srgb(c), 0.0f, 1.0f) * 255.0f));
+}
+
+}  // namespace
+
+Srgb8Encoder::Srgb8Encoder() {
+  // The code is non-decreasing in c, so each step is found by bisection over the bit patterns of
+  // the floats in [0, 1] (ordered as the numbers are).
+  const std::uint32_t one = std::bit_cast<std::uint32_t>(1.0f);
+  for (int k = 1; k <= 255; ++k) {
+    std::uint32_t lo = 0, hi = one;  // code(lo) < k <= code(hi)
+    while (hi - lo > 1) {
+      const std::uint32_t mid = lo + (hi - lo) / 2;
+      (srgb8_direct(std::bit_cast<float>(mid)) >= k ? hi : lo) = mid;
+    }
+    steps_[std::size_t(k - 1)] = std::bit_cast<float>(hi);
+  }
+  steps_[255] = std::numeric_limits<float>::infinity();
+}
+
+const Srgb8Encoder& srgb8_encoder() {
+  static const Srgb8Encoder encoder;
+  return encoder;
 }
 
 }  // namespace arealight
