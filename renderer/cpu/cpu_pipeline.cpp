@@ -180,21 +180,33 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
     g0.normal.reshape(w, h);
     g0.albedo.reshape(w, h);
     g0.emission.reshape(w, h);
+    // Primary rays as packets of eight neighbouring pixels of a row.
     parallel_for(h, threads, 4, [&](int y0, int y1) {
+      float pxs[8], pys[8];
+      SurfacePoint sp[8];
+      bool hit[8];
       for (int y = y0; y < y1; ++y) {
         const float py = float(h - 1 - y) + 0.5f;  // GL row y is image row h - 1 - y
-        for (int x = 0; x < w; ++x) {
-          SurfacePoint sp;
-          if (!rays_scene.primary(scene, rays, float(x) + 0.5f, py, sp)) {
-            g0.position.at(x, y) = g0.normal.at(x, y) = g0.albedo.at(x, y) =
-                g0.emission.at(x, y) = glm::vec4(0.0f);
-            continue;
+        for (int x0 = 0; x0 < w; x0 += 8) {
+          const int n = std::min(8, w - x0);
+          for (int i = 0; i < n; ++i) {
+            pxs[i] = float(x0 + i) + 0.5f;
+            pys[i] = py;
           }
-          const float depth = -(cam.view * glm::vec4(sp.position, 1.0f)).z;
-          g0.position.at(x, y) = glm::vec4(sp.position, depth);
-          g0.normal.at(x, y) = glm::vec4(sp.normal, sp.roughness);
-          g0.albedo.at(x, y) = glm::vec4(sp.base_color, sp.metallic);
-          g0.emission.at(x, y) = glm::vec4(sp.emission, sp.dielectric_f0);
+          rays_scene.primary8(scene, rays, pxs, pys, n, sp, hit);
+          for (int i = 0; i < n; ++i) {
+            const int x = x0 + i;
+            if (!hit[i]) {
+              g0.position.at(x, y) = g0.normal.at(x, y) = g0.albedo.at(x, y) =
+                  g0.emission.at(x, y) = glm::vec4(0.0f);
+              continue;
+            }
+            const float depth = -(cam.view * glm::vec4(sp[i].position, 1.0f)).z;
+            g0.position.at(x, y) = glm::vec4(sp[i].position, depth);
+            g0.normal.at(x, y) = glm::vec4(sp[i].normal, sp[i].roughness);
+            g0.albedo.at(x, y) = glm::vec4(sp[i].base_color, sp[i].metallic);
+            g0.emission.at(x, y) = glm::vec4(sp[i].emission, sp[i].dielectric_f0);
+          }
         }
       }
     });

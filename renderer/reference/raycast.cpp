@@ -251,7 +251,6 @@ std::size_t RayScene::bytes() const {
 
 bool RayScene::primary(const Scene& scene, const PixelRays& rays, float px, float py,
                        SurfacePoint& out) const {
-  static const Material kDefault{};
   glm::vec3 org, dir;
   rays.ray(px, py, org, dir);
   RTCIntersectContext ctx;
@@ -272,7 +271,58 @@ bool RayScene::primary(const Scene& scene, const PixelRays& rays, float px, floa
     rtcInitIntersectContext(&ctx);
     rtcIntersect1(scene_, &ctx, &rh);
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
-    const std::uint32_t tri = rh.hit.primID;
+    if (surface_at(scene, rays, px, py, org, dir, rh.ray.tfar, rh.hit.primID, rh.hit.u, rh.hit.v,
+                   out))
+      return true;
+    tnear = rh.ray.tfar + eps_;
+  }
+  return false;
+}
+
+void RayScene::primary8(const Scene& scene, const PixelRays& rays, const float* px, const float* py,
+                        int n, SurfacePoint* out, bool* hit) const {
+  alignas(32) int valid[8];
+  alignas(32) RTCRayHit8 rh;
+  glm::vec3 org[8], dir[8];
+  for (int i = 0; i < 8; ++i) {
+    valid[i] = i < n ? -1 : 0;
+    if (i < n) rays.ray(px[i], py[i], org[i], dir[i]);
+    else org[i] = dir[i] = glm::vec3(0.0f, 0.0f, 1.0f);
+    rh.ray.org_x[i] = org[i].x;
+    rh.ray.org_y[i] = org[i].y;
+    rh.ray.org_z[i] = org[i].z;
+    rh.ray.dir_x[i] = dir[i].x;
+    rh.ray.dir_y[i] = dir[i].y;
+    rh.ray.dir_z[i] = dir[i].z;
+    rh.ray.tnear[i] = 0.0f;
+    rh.ray.tfar[i] = std::numeric_limits<float>::infinity();
+    rh.ray.time[i] = 0.0f;
+    rh.ray.mask[i] = 0xFFFFFFFFu;
+    rh.ray.id[i] = 0;
+    rh.ray.flags[i] = 0;
+    rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+  }
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcIntersect8(valid, scene_, &ctx, &rh);
+  for (int i = 0; i < n; ++i) {
+    if (rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
+      hit[i] = false;
+      continue;
+    }
+    hit[i] = surface_at(scene, rays, px[i], py[i], org[i], dir[i], rh.ray.tfar[i],
+                        rh.hit.primID[i], rh.hit.u[i], rh.hit.v[i], out[i]) ||
+             // A single-sided back face first: the ray is walked on alone.
+             primary(scene, rays, px[i], py[i], out[i]);
+  }
+}
+
+bool RayScene::surface_at(const Scene& scene, const PixelRays& rays, float px, float py,
+                          glm::vec3 org, glm::vec3 dir, float distance, std::uint32_t tri,
+                          float u, float v, SurfacePoint& out) const {
+  static const Material kDefault{};
+  {
     const int prim = prim_of_[tri];
     const Material& m =
         (prim >= 0 && scene.primitives[std::size_t(prim)].material >= 0 &&
@@ -284,12 +334,8 @@ bool RayScene::primary(const Scene& scene, const PixelRays& rays, float px, floa
     const Vertex& v2 = scene.vertices[scene.indices[3 * tri + 2]];
     const glm::vec3 geo = glm::cross(v1.position - v0.position, v2.position - v0.position);
     const bool front = glm::dot(geo, dir) < 0.0f;
-    if (!front && !m.double_sided) {
-      tnear = rh.ray.tfar + eps_;
-      continue;
-    }
-    const float u = rh.hit.u, v = rh.hit.v;
-    out.position = org + rh.ray.tfar * dir;
+    if (!front && !m.double_sided) return false;
+    out.position = org + distance * dir;
     glm::vec3 n = glm::normalize((1 - u - v) * v0.normal + u * v1.normal + v * v2.normal);
     if (!front) n = -n;
     out.normal = n;
@@ -363,7 +409,6 @@ bool RayScene::primary(const Scene& scene, const PixelRays& rays, float px, floa
     out.dielectric_f0 = m.dielectric_f0;
     return true;
   }
-  return false;
 }
 
 bool RayScene::occluded(glm::vec3 org, glm::vec3 dir, float tfar) const {

@@ -51,6 +51,10 @@ class RayScene {
   // the ray leaves the scene.
   bool primary(const Scene& scene, const PixelRays& rays, float px, float py,
                SurfacePoint& out) const;
+  // Up to eight pixels' primary rays as one coherent packet (rtcIntersect8): the same surfaces as
+  // primary() gives each; hit[i] false where pixel i's ray leaves the scene.
+  void primary8(const Scene& scene, const PixelRays& rays, const float* px, const float* py, int n,
+                SurfacePoint* out, bool* hit) const;
 
   // True when something lies on the segment org + t dir, 0 < t < tfar (dir unit).
   bool occluded(glm::vec3 org, glm::vec3 dir, float tfar) const;
@@ -64,6 +68,11 @@ class RayScene {
  private:
   struct Mips;
   void build_geometry(const Scene& scene);
+  // The G-buffer's values where pixel (px, py)'s ray (org, dir) meets triangle `tri` at
+  // `distance`, barycentrics (u, v); false on a single-sided back face (the rasteriser culls it).
+  bool surface_at(const Scene& scene, const PixelRays& rays, float px, float py, glm::vec3 org,
+                  glm::vec3 dir, float distance, std::uint32_t tri, float u, float v,
+                  SurfacePoint& out) const;
   bool masked_out(std::uint32_t tri, float u, float v) const;
   static void mask_filter(const RTCFilterFunctionNArguments* args);
   RTCDevice device_ = nullptr;

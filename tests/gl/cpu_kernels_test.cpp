@@ -13,7 +13,10 @@
 #include "renderer/image/image.h"
 #include "renderer/passes/light_samples.h"
 #include "renderer/reference/brdf.h"
+#include "renderer/reference/raycast.h"
+#include "renderer/scene/build.h"
 #include "renderer/scene/demo.h"
+#include "renderer/scene/gltf.h"
 
 namespace arealight {
 namespace {
@@ -113,6 +116,73 @@ TEST(CpuKernels, BlockedVplsAddNothingButStillCountAsUnshadowed) {
   EXPECT_EQ(blocked.irradiance, glm::vec3(0.0f));
   EXPECT_EQ(blocked.specular, glm::vec3(0.0f));
   EXPECT_FLOAT_EQ(blocked.unshadowed, open.unshadowed);
+}
+
+// Every pixel of a frame whose row length is not a multiple of the packet: packets of eight
+// against one ray per pixel, on the Cornell box (background around it, and from its camera), the
+// textured demo, and the demo with single-sided walls from outside (back faces in front).
+TEST(CpuKernels, RayPacketsFindTheSurfacesOfSingleRays) {
+  Scene box;
+  const GltfResult r = load_gltf_file(
+      std::string(AREALIGHT_SHARED_SCENES) + "/cornell-box-original/CornellBox-Original.glb", box);
+  ASSERT_TRUE(r.ok) << r.error;
+  const Scene demo = make_demo_scene();
+  // The demo room with single-sided walls seen from outside: its rays step through back faces.
+  Scene one_sided = demo;
+  for (Material& m : one_sided.materials) m.double_sided = false;
+  Camera outside = frame_bounds(demo.bounds);
+  outside.target = demo.bounds.center();
+  outside.eye = outside.target + 1.5f * glm::length(demo.bounds.extent()) *
+                                     glm::normalize(glm::vec3(0.3f, 0.4f, 1.0f));
+  struct View {
+    const Scene* scene;
+    Camera camera;
+  };
+  const View views[] = {
+      {&box, frame_bounds(box.bounds)},
+      {&box, box.cameras.empty() ? frame_bounds(box.bounds) : box.cameras[0]},
+      {&one_sided, outside},
+      {&demo, demo.cameras.empty() ? frame_bounds(demo.bounds) : demo.cameras[0]}};
+  int misses = 0, stepped = 0;
+  for (const View& view : views) {
+    const Scene& s = *view.scene;
+    RayScene rs(s);
+    const int w = 61, h = 47;
+    const PixelRays rays(camera_matrices(view.camera, s.bounds, float(w) / float(h)), w, h);
+    for (int y = 0; y < h; ++y) {
+      for (int x0 = 0; x0 < w; x0 += 8) {
+        const int n = std::min(8, w - x0);
+        float px[8], py[8];
+        SurfacePoint got[8];
+        bool hit[8];
+        for (int i = 0; i < n; ++i) {
+          px[i] = float(x0 + i) + 0.5f;
+          py[i] = float(y) + 0.5f;
+        }
+        rs.primary8(s, rays, px, py, n, got, hit);
+        for (int i = 0; i < n; ++i) {
+          SurfacePoint want;
+          const bool want_hit = rs.primary(s, rays, px[i], py[i], want);
+          ASSERT_EQ(hit[i], want_hit) << "pixel " << x0 + i << ", " << y;
+          misses += !want_hit;
+          if (!want_hit) continue;
+          glm::vec3 org, dir;
+          rays.ray(px[i], py[i], org, dir);
+          stepped += rs.occluded(org, dir, glm::length(want.position - org) * 0.999f);
+          const float scale = glm::length(s.bounds.extent());
+          EXPECT_LT(glm::length(got[i].position - want.position), 1e-5f * scale);
+          EXPECT_LT(glm::length(got[i].normal - want.normal), 1e-4f);
+          EXPECT_LT(glm::length(got[i].base_color - want.base_color), 1e-4f);
+          EXPECT_LT(glm::length(got[i].emission - want.emission),
+                    1e-4f * (1.0f + glm::length(want.emission)));
+          EXPECT_EQ(got[i].metallic, want.metallic);
+          EXPECT_NEAR(got[i].roughness, want.roughness, 1e-5f);
+        }
+      }
+    }
+  }
+  EXPECT_GT(misses, 100) << "some rays leave the scene";
+  EXPECT_GT(stepped, 100) << "some rays pass a back face before the surface they find";
 }
 
 TEST(CpuKernels, Srgb8EncoderIsTheDirectEncoding) {
