@@ -307,14 +307,16 @@ void RayScene::primary8(const Scene& scene, const PixelRays& rays, const float* 
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   rtcIntersect8(valid, scene_, &ctx, &rh);
   for (int i = 0; i < n; ++i) {
-    if (rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
-      hit[i] = false;
-      continue;
-    }
-    hit[i] = surface_at(scene, rays, px[i], py[i], org[i], dir[i], rh.ray.tfar[i],
-                        rh.hit.primID[i], rh.hit.u[i], rh.hit.v[i], out[i]) ||
-             // A single-sided back face first: the ray is walked on alone.
-             primary(scene, rays, px[i], py[i], out[i]);
+    // The packet and a single ray may break a tie differently where a ray grazes an edge (a
+    // pixel centre on the line where two walls meet): there, and where the packet saw nothing,
+    // the single ray decides, so the G-buffer is primary()'s. So does a single-sided back face.
+    const float u = rh.hit.u[i], v = rh.hit.v[i];
+    const bool clear = rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID &&
+                       std::min(std::min(u, v), 1.0f - u - v) > 1e-4f;
+    hit[i] = clear ? surface_at(scene, rays, px[i], py[i], org[i], dir[i], rh.ray.tfar[i],
+                                rh.hit.primID[i], u, v, out[i]) ||
+                         primary(scene, rays, px[i], py[i], out[i])
+                   : primary(scene, rays, px[i], py[i], out[i]);
   }
 }
 

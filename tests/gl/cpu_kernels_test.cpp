@@ -134,20 +134,29 @@ TEST(CpuKernels, RayPacketsFindTheSurfacesOfSingleRays) {
   outside.target = demo.bounds.center();
   outside.eye = outside.target + 1.5f * glm::length(demo.bounds.extent()) *
                                      glm::normalize(glm::vec3(0.3f, 0.4f, 1.0f));
+  // The validation's camera on the box: at a square size its symmetry puts pixel centres exactly on
+  // the line where the floor meets a wall, where packet and single ray may break the tie apart.
+  Camera centred;
+  centred.eye = {0.0f, 1.0f, 3.4f};
+  centred.target = {0.0f, 1.0f, 0.0f};
+  centred.yfov_deg = 40.0f;
   struct View {
     const Scene* scene;
     Camera camera;
+    int w, h;
   };
   const View views[] = {
-      {&box, frame_bounds(box.bounds)},
-      {&box, box.cameras.empty() ? frame_bounds(box.bounds) : box.cameras[0]},
-      {&one_sided, outside},
-      {&demo, demo.cameras.empty() ? frame_bounds(demo.bounds) : demo.cameras[0]}};
+      {&box, frame_bounds(box.bounds), 61, 47},
+      {&box, box.cameras.empty() ? frame_bounds(box.bounds) : box.cameras[0], 61, 47},
+      {&box, centred, 64, 64},
+      {&box, centred, 256, 256},
+      {&one_sided, outside, 61, 47},
+      {&demo, demo.cameras.empty() ? frame_bounds(demo.bounds) : demo.cameras[0], 61, 47}};
   int misses = 0, stepped = 0;
   for (const View& view : views) {
     const Scene& s = *view.scene;
     RayScene rs(s);
-    const int w = 61, h = 47;
+    const int w = view.w, h = view.h;
     const PixelRays rays(camera_matrices(view.camera, s.bounds, float(w) / float(h)), w, h);
     for (int y = 0; y < h; ++y) {
       for (int x0 = 0; x0 < w; x0 += 8) {
