@@ -47,6 +47,7 @@ struct Pipeline::Impl {
   ComposeTargets accumulated;  // anti-aliasing: the sum of the samples' radiance
   VoxelGrid voxels;
   LightSamplesPass light_samples;
+  VplCache vpl_cache;  // what light_samples' buffer holds
   gl::VertexArray empty_vao = gl::make_vertex_array();  // core profile draws need a bound VAO
 };
 
@@ -183,12 +184,16 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
   const int samples = settings.view == View::final ? settings.samples : 1;
 
   glBindVertexArray(s.empty_vao.id());
-  LightSampling sampling;
+  const LightSampling* placed = nullptr;
   {
+    // The VPL buffer (placement and the GPU's radiance pass) is rebuilt only when the lights,
+    // their textures or the geometry changed (VplCache's key).
     gl::StageTimers::Scope t(s.timers, "light_samples");
-    sampling = place_vpls(scene, settings.vpls, settings.visibility == Visibility::voxel ? settings.visibility_samples : 0);
-    s.light_samples.run(s.programs, scene, gpu, sampling);
+    placed = &s.vpl_cache.get(
+        gpu.identity(), scene, settings.vpls, settings.visibility == Visibility::voxel ? settings.visibility_samples : 0,
+        [&](LightSampling& ls) { s.light_samples.run(s.programs, scene, gpu, ls); }, frame.stats.vpls_reused);
   }
+  const LightSampling& sampling = *placed;
   frame.stats.vpl_count = int(sampling.vpls.size());
   const MultiresLayout layout = make_multires_layout(w, h, settings.levels, settings.coarsest_texels);
   const bool refinement_view = multires && settings.view == View::refinement;

@@ -26,6 +26,7 @@ struct FrameStats {
   int vpl_count = 0;
   double marked_fraction = 0.0;  // marked texels of the multiresolution buffer / (W x H)
   std::vector<double> level_fraction;  // share of pixels whose lighting came from each level
+  bool vpls_reused = false;  // the VPL set of an earlier frame (nothing it depends on changed)
 };
 
 struct Frame {

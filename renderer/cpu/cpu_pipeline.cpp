@@ -127,6 +127,7 @@ struct Workspace {
   std::vector<Texel> texels;
   std::vector<Texel> last_texels;  // what the last frame gathered (the texels of irr and spec set)
   VplArrays arrays;
+  VplCache vpl_cache;
 };
 
 glm::vec3 rgb(const glm::vec4& v) { return glm::vec3(v); }
@@ -146,17 +147,21 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
 
   std::shared_ptr<RayScene> local;
   std::shared_ptr<RayScene>& rs = cache ? *cache : local;
-  LightSampling sampling;
+  thread_local Workspace ws;
+  const LightSampling* placed = nullptr;
   {
     Timer t{timings, "light_samples"};
-    sampling = place_vpls(scene, settings.vpls, visibility ? settings.visibility_samples : 0);
-    fill_vpl_radiance_cpu(scene, sampling);
     // The scene's Embree copy: built once, then only what changed (the light texture of a video).
     if (!rs)
       rs = std::make_shared<RayScene>(scene);
     else
       rs->sync(scene);
+    // The VPLs: placed and filled only when the lights, their textures or the geometry changed.
+    placed = &ws.vpl_cache.get(
+        rs, scene, settings.vpls, visibility ? settings.visibility_samples : 0,
+        [&](LightSampling& ls) { fill_vpl_radiance_cpu(scene, ls); }, frame.stats.vpls_reused);
   }
+  const LightSampling& sampling = *placed;
   const RayScene& rays_scene = *rs;
   frame.stats.vpl_count = int(sampling.vpls.size());
   const std::vector<VplRecord>& vpls = sampling.vpls;
@@ -169,7 +174,6 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
   // offset that stops a texel shadowing itself.
   const float pixel_per_depth = 2.0f * std::tan(glm::radians(camera.yfov_deg) * 0.5f) / float(h);
 
-  thread_local Workspace ws;
   std::vector<GLevel>& gb = ws.gb;
   gb.resize(static_cast<std::size_t>(levels));
   {

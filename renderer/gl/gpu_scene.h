@@ -30,6 +30,9 @@ class GpuScene {
   std::size_t bytes() const { return bytes_; }
   // The scene's Embree copy for the CPU backend (renderer/cpu/), built by its first CPU frame.
   std::shared_ptr<RayScene>& ray_scene() { return ray_scene_; }
+  // This copy's identity for caches of what was made from it (VplCache holds it weakly, so a
+  // later copy at a freed one's address is not taken for it).
+  const std::shared_ptr<const int>& identity() const { return identity_; }
 
  private:
   void upload_geometry(const Scene& scene);
@@ -48,6 +51,7 @@ class GpuScene {
   std::size_t geometry_bytes_ = 0;
   std::size_t bytes_ = 0;
   std::shared_ptr<RayScene> ray_scene_;
+  std::shared_ptr<const int> identity_ = std::make_shared<const int>(0);
 };
 
 }  // namespace arealight

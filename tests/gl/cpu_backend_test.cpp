@@ -240,6 +240,69 @@ TEST_F(CpuBackendTest, AFrameDoesNotDependOnTheFramesBefore) {
   EXPECT_TRUE(same(render_cpu(box, box_cam, rs), box_ref)) << "after a debug view";
 }
 
+// Both backends keep the VPL set between frames (VplCache) and place it again after any edit it
+// depends on: each edited frame matches a frame from a fresh copy of the scene (no cache), and
+// the frame after it reuses the set again.
+TEST_F(CpuBackendTest, CachedVplsAreRebuiltAfterLightTextureAndGeometryEdits) {
+  for (Backend backend : {Backend::gl, Backend::cpu}) {
+    SCOPED_TRACE(to_string(backend));
+    Scene s = make_demo_scene();
+    const Camera cam = first_camera(s);
+    RenderSettings rs = testing::small_settings(64);
+    rs.backend = backend;
+    rs.visibility = Visibility::voxel;
+    std::shared_ptr<GpuScene> gpu = pipeline().upload(s);
+    auto render = [&] { return pipeline().render(*gpu, s, cam, rs); };
+    auto fresh = [&] {
+      std::shared_ptr<GpuScene> other = pipeline().upload(s);
+      const Frame f = pipeline().render(*other, s, cam, rs);
+      EXPECT_FALSE(f.stats.vpls_reused) << "a new copy of the scene places its own VPLs";
+      return f;
+    };
+    auto near = [](const Frame& a, const Frame& b) {
+      // GL frames of the same VPLs agree to rounding; CPU frames exactly.
+      return psnr_rgb(a.radiance, b.radiance, std::max(max_rgb(b.radiance), 1e-6)) > 80.0;
+    };
+    const Frame first = render();
+    EXPECT_FALSE(first.stats.vpls_reused);
+    const Frame second = render();
+    EXPECT_TRUE(second.stats.vpls_reused) << "nothing changed";
+    EXPECT_TRUE(near(second, first));
+    EXPECT_TRUE(near(first, fresh()));
+    // Each edit: the next frame places VPLs again and matches a fresh copy; the one after reuses.
+    auto check_edit = [&](const char* what) {
+      SCOPED_TRACE(what);
+      const Frame edited = render();
+      EXPECT_FALSE(edited.stats.vpls_reused);
+      const Frame again = render();
+      EXPECT_TRUE(again.stats.vpls_reused);
+      EXPECT_TRUE(near(again, edited));
+      // (The cache holds one set: the fresh copy's frame replaces it.)
+      EXPECT_TRUE(near(edited, fresh()));
+      EXPECT_FALSE(near(edited, first)) << "the edit changes the light";
+    };
+    ASSERT_FALSE(s.lights.empty());
+    Material& light = s.materials[std::size_t(s.primitives[std::size_t(s.lights[0].primitive)].material)];
+    light.emissive_strength *= 2.0f;
+    check_edit("light strength");
+    ASSERT_GE(light.emissive_texture, 0) << "the demo's screen is a textured light";
+    Texture& tex = s.textures[std::size_t(light.emissive_texture)];
+    for (std::size_t i = 0; i < tex.image.pixel_count(); ++i) {
+      if (tex.image.is_float()) tex.image.rgba32f[i * 4 + 1] = 0.0f;
+      else tex.image.rgba8[i * 4 + 1] = 0;
+    }
+    ++tex.version;
+    check_edit("light texture");
+    const Primitive& prim = s.primitives[std::size_t(s.lights[0].primitive)];
+    for (std::uint32_t i = 0; i < prim.index_count; ++i)
+      s.vertices[s.indices[prim.first_index + i]].position.y -= 0.01f * s.bounds.extent().y;
+    ++s.geometry_version;
+    check_edit("light moved");
+    rs.vpls = 128;
+    check_edit("VPL count");
+  }
+}
+
 TEST_F(CpuBackendTest, CachedSceneFollowsTextureAndGeometryEdits) {
   Scene s = make_demo_scene();
   const Camera cam = first_camera(s);
