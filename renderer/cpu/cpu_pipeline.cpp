@@ -86,9 +86,9 @@ struct Timer {
   }
 };
 
-// Rows [y0, y1) of `out` (already shaped) as the 2x2 box filter of `in`.
-void box_down_rows(const Plane& in, Plane& out, int y0, int y1) {
-  for (int y = y0; y < y1; ++y) {
+void box_down(const Plane& in, Plane& out) {
+  out.reshape(std::max(1, in.w / 2), std::max(1, in.h / 2));
+  for (int y = 0; y < out.h; ++y) {
     for (int x = 0; x < out.w; ++x) {
       glm::vec4 s(0.0f);
       for (int dy = 0; dy < 2; ++dy)
@@ -217,14 +217,10 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
     for (int L = 1; L < levels; ++L) {
       const GLevel& up = gb[std::size_t(L - 1)];
       GLevel& g = gb[std::size_t(L)];
-      const int lw = std::max(1, up.position.w / 2), lh = std::max(1, up.position.h / 2);
-      for (Plane* p : {&g.position, &g.normal, &g.albedo, &g.emission}) p->reshape(lw, lh);
-      parallel_for(lh, threads, 16, [&](int y0, int y1) {
-        box_down_rows(up.position, g.position, y0, y1);
-        box_down_rows(up.normal, g.normal, y0, y1);
-        box_down_rows(up.albedo, g.albedo, y0, y1);
-        box_down_rows(up.emission, g.emission, y0, y1);
-      });
+      box_down(up.position, g.position);
+      box_down(up.normal, g.normal);
+      box_down(up.albedo, g.albedo);
+      box_down(up.emission, g.emission);
     }
   }
 
@@ -294,28 +290,26 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
         out.marks.reshape(ow, oh);
         out.nmin.reshape(ow, oh);
         out.nmax.reshape(ow, oh);
-        parallel_for(oh, threads, 16, [&](int y0, int y1) {
-          for (int y = y0; y < y1; ++y) {
-            for (int x = 0; x < ow; ++x) {
-              // Odd sizes: the last texel also takes the leftover row/column below it.
-              const int ex =
-                  std::min(2 * x + 2 + (x == ow - 1 ? in.marks.w - 2 * ow : 0), in.marks.w);
-              const int ey =
-                  std::min(2 * y + 2 + (y == oh - 1 ? in.marks.h - 2 * oh : 0), in.marks.h);
-              glm::vec4 m(0.0f), lo(1e4f), hi(-1e4f);
-              for (int qy = 2 * y; qy < ey; ++qy) {
-                for (int qx = 2 * x; qx < ex; ++qx) {
-                  m = glm::max(m, in.marks.at(qx, qy));
-                  lo = glm::min(lo, in.nmin.at(qx, qy));
-                  hi = glm::max(hi, in.nmax.at(qx, qy));
-                }
+        for (int y = 0; y < oh; ++y) {
+          for (int x = 0; x < ow; ++x) {
+            // Odd sizes: the last texel also takes the leftover row/column below it.
+            const int ex =
+                std::min(2 * x + 2 + (x == ow - 1 ? in.marks.w - 2 * ow : 0), in.marks.w);
+            const int ey =
+                std::min(2 * y + 2 + (y == oh - 1 ? in.marks.h - 2 * oh : 0), in.marks.h);
+            glm::vec4 m(0.0f), lo(1e4f), hi(-1e4f);
+            for (int qy = 2 * y; qy < ey; ++qy) {
+              for (int qx = 2 * x; qx < ex; ++qx) {
+                m = glm::max(m, in.marks.at(qx, qy));
+                lo = glm::min(lo, in.nmin.at(qx, qy));
+                hi = glm::max(hi, in.nmax.at(qx, qy));
               }
-              out.marks.at(x, y) = m;
-              out.nmin.at(x, y) = lo;
-              out.nmax.at(x, y) = hi;
             }
+            out.marks.at(x, y) = m;
+            out.nmin.at(x, y) = lo;
+            out.nmax.at(x, y) = hi;
           }
-        });
+        }
         if (refine_visibility && L == visibility_level && !subset.empty()) {
           // shaders/visibility_marks.comp and visibility_edges.comp, with shadow rays.
           const int sampled = std::min(32, int(subset.size()));
