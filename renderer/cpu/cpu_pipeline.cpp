@@ -8,6 +8,7 @@
 #include <functional>
 #include <thread>
 
+#include "renderer/cpu/kernels.h"
 #include "renderer/passes/compose.h"
 #include "renderer/passes/gbuffer.h"
 #include "renderer/passes/light_samples.h"
@@ -30,6 +31,12 @@ struct Plane {
     w = nw;
     h = nh;
     px.assign(std::size_t(w) * std::size_t(h), fill);
+  }
+  // For a writer that sets every texel: the old contents stay (no fill), memory is kept.
+  void reshape(int nw, int nh) {
+    w = nw;
+    h = nh;
+    px.resize(std::size_t(w) * std::size_t(h));
   }
   glm::vec4& at(int x, int y) { return px[std::size_t(y) * std::size_t(w) + std::size_t(x)]; }
   const glm::vec4& at(int x, int y) const {
@@ -80,7 +87,7 @@ struct Timer {
 };
 
 void box_down(const Plane& in, Plane& out) {
-  out.resize(std::max(1, in.w / 2), std::max(1, in.h / 2));
+  out.reshape(std::max(1, in.w / 2), std::max(1, in.h / 2));
   for (int y = 0; y < out.h; ++y) {
     for (int x = 0; x < out.w; ++x) {
       glm::vec4 s(0.0f);
@@ -118,6 +125,9 @@ struct Workspace {
   std::vector<DLevel> pyr;
   std::vector<Plane> irr, spec, up_irr, up_spec;
   std::vector<Texel> texels;
+  std::vector<Texel> last_texels;  // what the last frame gathered (the texels of irr and spec set)
+  VplArrays arrays;
+  VplCache vpl_cache;
 };
 
 glm::vec3 rgb(const glm::vec4& v) { return glm::vec3(v); }
@@ -137,17 +147,21 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
 
   std::shared_ptr<RayScene> local;
   std::shared_ptr<RayScene>& rs = cache ? *cache : local;
-  LightSampling sampling;
+  thread_local Workspace ws;
+  const LightSampling* placed = nullptr;
   {
     Timer t{timings, "light_samples"};
-    sampling = place_vpls(scene, settings.vpls, visibility ? settings.visibility_samples : 0);
-    fill_vpl_radiance_cpu(scene, sampling);
     // The scene's Embree copy: built once, then only what changed (the light texture of a video).
     if (!rs)
       rs = std::make_shared<RayScene>(scene);
     else
       rs->sync(scene);
+    // The VPLs: placed and filled only when the lights, their textures or the geometry changed.
+    placed = &ws.vpl_cache.get(
+        rs, scene, settings.vpls, visibility ? settings.visibility_samples : 0,
+        [&](LightSampling& ls) { fill_vpl_radiance_cpu(scene, ls); }, frame.stats.vpls_reused);
   }
+  const LightSampling& sampling = *placed;
   const RayScene& rays_scene = *rs;
   frame.stats.vpl_count = int(sampling.vpls.size());
   const std::vector<VplRecord>& vpls = sampling.vpls;
@@ -160,28 +174,43 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
   // offset that stops a texel shadowing itself.
   const float pixel_per_depth = 2.0f * std::tan(glm::radians(camera.yfov_deg) * 0.5f) / float(h);
 
-  thread_local Workspace ws;
   std::vector<GLevel>& gb = ws.gb;
   gb.resize(static_cast<std::size_t>(levels));
   {
     Timer t{timings, "gbuffer"};
     const PixelRays rays(cam, w, h);
     GLevel& g0 = gb[0];
-    g0.position.resize(w, h);
-    g0.normal.resize(w, h);
-    g0.albedo.resize(w, h);
-    g0.emission.resize(w, h);
+    g0.position.reshape(w, h);
+    g0.normal.reshape(w, h);
+    g0.albedo.reshape(w, h);
+    g0.emission.reshape(w, h);
+    // Primary rays as packets of eight neighbouring pixels of a row.
     parallel_for(h, threads, 4, [&](int y0, int y1) {
+      float pxs[8], pys[8];
+      SurfacePoint sp[8];
+      bool hit[8];
       for (int y = y0; y < y1; ++y) {
         const float py = float(h - 1 - y) + 0.5f;  // GL row y is image row h - 1 - y
-        for (int x = 0; x < w; ++x) {
-          SurfacePoint sp;
-          if (!rays_scene.primary(scene, rays, float(x) + 0.5f, py, sp)) continue;
-          const float depth = -(cam.view * glm::vec4(sp.position, 1.0f)).z;
-          g0.position.at(x, y) = glm::vec4(sp.position, depth);
-          g0.normal.at(x, y) = glm::vec4(sp.normal, sp.roughness);
-          g0.albedo.at(x, y) = glm::vec4(sp.base_color, sp.metallic);
-          g0.emission.at(x, y) = glm::vec4(sp.emission, sp.dielectric_f0);
+        for (int x0 = 0; x0 < w; x0 += 8) {
+          const int n = std::min(8, w - x0);
+          for (int i = 0; i < n; ++i) {
+            pxs[i] = float(x0 + i) + 0.5f;
+            pys[i] = py;
+          }
+          rays_scene.primary8(scene, rays, pxs, pys, n, sp, hit);
+          for (int i = 0; i < n; ++i) {
+            const int x = x0 + i;
+            if (!hit[i]) {
+              g0.position.at(x, y) = g0.normal.at(x, y) = g0.albedo.at(x, y) =
+                  g0.emission.at(x, y) = glm::vec4(0.0f);
+              continue;
+            }
+            const float depth = -(cam.view * glm::vec4(sp[i].position, 1.0f)).z;
+            g0.position.at(x, y) = glm::vec4(sp[i].position, depth);
+            g0.normal.at(x, y) = glm::vec4(sp[i].normal, sp[i].roughness);
+            g0.albedo.at(x, y) = glm::vec4(sp[i].base_color, sp[i].metallic);
+            g0.emission.at(x, y) = glm::vec4(sp[i].emission, sp[i].dielectric_f0);
+          }
         }
       }
     });
@@ -217,9 +246,9 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
     {
       Timer t{timings, "discontinuity"};
       DLevel& d0 = pyr[0];
-      d0.marks.resize(w, h);
-      d0.nmin.resize(w, h);
-      d0.nmax.resize(w, h);
+      d0.marks.reshape(w, h);
+      d0.nmin.reshape(w, h);
+      d0.nmax.reshape(w, h);
       const Plane& pos = gb[0].position;
       const Plane& nrm = gb[0].normal;
       parallel_for(h, threads, 16, [&](int y0, int y1) {
@@ -258,9 +287,9 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
         const DLevel& in = pyr[std::size_t(L - 1)];
         DLevel& out = pyr[std::size_t(L)];
         const int ow = std::max(1, w >> L), oh = std::max(1, h >> L);
-        out.marks.resize(ow, oh);
-        out.nmin.resize(ow, oh);
-        out.nmax.resize(ow, oh);
+        out.marks.reshape(ow, oh);
+        out.nmin.reshape(ow, oh);
+        out.nmax.reshape(ow, oh);
         for (int y = 0; y < oh; ++y) {
           for (int x = 0; x < ow; ++x) {
             // Odd sizes: the last texel also takes the leftover row/column below it.
@@ -373,13 +402,27 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
   // unshadowed irradiance's luminance, for the visibility view).
   std::vector<Plane>& irr = ws.irr;
   std::vector<Plane>& spec = ws.spec;
-  irr.resize(static_cast<std::size_t>(levels));
-  spec.resize(static_cast<std::size_t>(levels));
-  for (int L = 0; L < levels; ++L) {
-    const int lw = std::max(1, w >> L), lh = std::max(1, h >> L);
-    irr[std::size_t(L)].resize(lw, lh);
-    spec[std::size_t(L)].resize(lw, lh);
+  // Only the gathered texels are non-zero: clear what the last frame gathered where the planes
+  // kept their size, instead of filling them all.
+  bool same = irr.size() == std::size_t(levels) && spec.size() == std::size_t(levels);
+  for (int L = 0; same && L < levels; ++L) {
+    same = irr[std::size_t(L)].w == std::max(1, w >> L) && irr[std::size_t(L)].h == std::max(1, h >> L);
   }
+  if (same) {
+    for (const Texel& t : ws.last_texels) {
+      irr[std::size_t(t.level)].at(t.x, t.y) = glm::vec4(0.0f);
+      spec[std::size_t(t.level)].at(t.x, t.y) = glm::vec4(0.0f);
+    }
+  } else {
+    irr.resize(static_cast<std::size_t>(levels));
+    spec.resize(static_cast<std::size_t>(levels));
+    for (int L = 0; L < levels; ++L) {
+      const int lw = std::max(1, w >> L), lh = std::max(1, h >> L);
+      irr[std::size_t(L)].resize(lw, lh);
+      spec[std::size_t(L)].resize(lw, lh);
+    }
+  }
+  ws.last_texels = texels;
   std::atomic<std::uint64_t> gathered{0};
   {
     Timer t{timings, "gather"};
@@ -404,10 +447,13 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
       }
     }
     const glm::vec3 eye = cam.eye;
+    VplArrays& arrays = ws.arrays;
+    arrays.build(vpls);
     parallel_for(int(texels.size()), threads, 64, [&](int b, int e) {
       std::vector<RTCRay> batch;
       std::vector<int> ray_of(cluster_first.size(), -1);
       std::vector<char> seen(cluster_first.size(), 1);
+      std::vector<float> visible(vpls.size(), 1.0f), scratch;
       std::uint64_t cast = 0, done = 0;
       for (int i = b; i < e; ++i) {
         const Texel& tx = texels[std::size_t(i)];
@@ -443,17 +489,15 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
             if (ray_of[c] >= 0) seen[c] = batch[std::size_t(ray_of[c])].tfar >= 0.0f;
           }
         }
-        glm::vec3 irradiance(0.0f), specular(0.0f);
-        float unshadowed = 0.0f;
-        for (std::size_t k = 0; k < vpls.size(); ++k) {
-          glm::vec3 l;
-          const glm::vec3 ek = vpl_irradiance(vpls[k], x, n, l);
-          if (ek == glm::vec3(0.0f)) continue;
-          unshadowed += reference::luminance(ek);
-          if (visibility && cluster_of[k] >= 0 && !seen[std::size_t(cluster_of[k])]) continue;
-          irradiance += ek;
-          specular += ek * reference::specular_brdf(n, v, l, nr.w, f0);
+        if (visibility) {
+          for (std::size_t k = 0; k < vpls.size(); ++k)
+            visible[k] = cluster_of[k] >= 0 && !seen[std::size_t(cluster_of[k])] ? 0.0f : 1.0f;
         }
+        const Receiver rcv{x, n, v, nr.w, f0};
+        const GatherSum sum =
+            gather_texel(arrays, vpls, rcv, visibility ? visible.data() : nullptr, scratch);
+        const glm::vec3 irradiance = sum.irradiance, specular = sum.specular;
+        const float unshadowed = sum.unshadowed;
         irr[std::size_t(tx.level)].at(tx.x, tx.y) = glm::vec4(irradiance, 1.0f);
         spec[std::size_t(tx.level)].at(tx.x, tx.y) = glm::vec4(specular, unshadowed);
       }
@@ -474,8 +518,8 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
       const Plane& gs = spec[std::size_t(L)];
       Plane& oi = up_irr[std::size_t(L)];
       Plane& os = up_spec[std::size_t(L)];
-      oi.resize(gi.w, gi.h);
-      os.resize(gi.w, gi.h);
+      oi.reshape(gi.w, gi.h);
+      os.reshape(gi.w, gi.h);
       parallel_for(gi.h, threads, 32, [&](int y0, int y1) {
         for (int y = y0; y < y1; ++y) {
           for (int x = 0; x < gi.w; ++x) {
@@ -484,6 +528,8 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
               os.at(x, y) = gs.at(x, y);
               continue;
             }
+            // Every texel is written (the planes are not cleared between frames).
+            oi.at(x, y) = os.at(x, y) = glm::vec4(0.0f);
             if (L == levels - 1 || discontinuous(pyr, x, y, L, settings.normal_spread)) continue;
             const Plane& ui = up_irr[std::size_t(L + 1)];
             const Plane& us = up_spec[std::size_t(L + 1)];
@@ -512,10 +558,10 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
         }
       });
     }
-  } else {
-    up_irr[0] = irr[0];
-    up_spec[0] = spec[0];
   }
+  // The lighting compose reads: upsampled, or in full mode the gather's own planes.
+  const Plane& final_irr = multires ? up_irr[0] : irr[0];
+  const Plane& final_spec = multires ? up_spec[0] : spec[0];
 
   {
     // shaders/compose.frag (and refinement_view.frag), writing images top to bottom.
@@ -533,6 +579,7 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
     auto display_of = [&](glm::vec3 radiance) {
       return encode(reference::tonemap_aces(radiance * exposure));
     };
+    const Srgb8Encoder& srgb8 = srgb8_encoder();
     if (multires && view == View::refinement) {
       frame.image = Image::make_u8(layout.width, layout.height);
       for (int L = 0; L < levels; ++L) {
@@ -575,22 +622,26 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
             const glm::vec4 alb = g.albedo.at(x, y);
             const glm::vec3 emission = rgb(g.emission.at(x, y));
             const bool covered = pos.w > 0.0f;
-            const glm::vec4 e = up_irr[0].at(x, y), s = up_spec[0].at(x, y);
+            const glm::vec4 e = final_irr.at(x, y), s = final_spec.at(x, y);
             glm::vec3 radiance(0.0f);
             if (covered)
               radiance = rgb(alb) * (1.0f - alb.a) / reference::kPi * rgb(e) + rgb(s) + emission;
-            glm::vec3 display = display_of(radiance);
-            if (view == View::albedo)
-              display = encode(glm::clamp(rgb(alb), 0.0f, 1.0f));
-            else if (view == View::normal)
+            // `display` is linear where `srgb` (encoded on output), else written as it is.
+            glm::vec3 display = reference::tonemap_aces(radiance * exposure);
+            bool srgb = true;
+            if (view == View::albedo) {
+              display = glm::clamp(rgb(alb), 0.0f, 1.0f);
+            } else if (view == View::normal) {
               display = covered ? rgb(nr) * 0.5f + 0.5f : glm::vec3(0.0f);
-            else if (view == View::depth)
+              srgb = false;
+            } else if (view == View::depth) {
               display = glm::vec3(covered ? 1.0f - pos.w / cam.zfar : 0.0f);
-            else if (view == View::emission)
-              display = display_of(emission);
-            else if (view == View::irradiance) {
+              srgb = false;
+            } else if (view == View::emission) {
+              display = reference::tonemap_aces(emission * exposure);
+            } else if (view == View::irradiance) {
               radiance = covered ? rgb(e) : glm::vec3(0.0f);
-              display = display_of(radiance / reference::kPi);
+              display = reference::tonemap_aces(radiance / reference::kPi * exposure);
             } else if (view == View::visibility) {
               const float unshadowed = s.a, shadowed = reference::luminance(rgb(e));
               const float vis =
@@ -599,17 +650,21 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
                       : 0.0f;
               radiance = glm::vec3(vis);
               display = glm::vec3(vis);
+              srgb = false;
             } else if (view == View::levels) {
               const int L = covered && multires ? level_used(x, y) : (covered ? 0 : -1);
               display =
                   L >= 0 ? glm::vec3(kLevelPalette[L][0], kLevelPalette[L][1], kLevelPalette[L][2])
                          : glm::vec3(0.0f);
+              srgb = false;
             } else if (view == View::discontinuities) {
               const glm::vec4 m = multires ? pyr[0].marks.at(x, y) : glm::vec4(0.0f);
               display = glm::vec3(m.x, m.y, 0.0f) + (covered ? glm::vec3(0.15f) : glm::vec3(0.0f));
+              srgb = false;
             }
             const std::size_t o = (std::size_t(h - 1 - y) * std::size_t(w) + std::size_t(x)) * 4;
-            for (int k = 0; k < 3; ++k) frame.image.rgba8[o + std::size_t(k)] = to_u8(display[k]);
+            for (int k = 0; k < 3; ++k)
+              frame.image.rgba8[o + std::size_t(k)] = srgb ? srgb8(display[k]) : to_u8(display[k]);
             frame.image.rgba8[o + 3] = 255;
             if (keep_radiance) {
               for (int k = 0; k < 3; ++k) frame.radiance.rgba32f[o + std::size_t(k)] = radiance[k];

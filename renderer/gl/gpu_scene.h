@@ -39,6 +39,9 @@ class GpuScene {
   std::uint64_t geometry_version() const { return geometry_version_; }
   // The scene's Embree copy for the CPU backend (renderer/cpu/), built by its first CPU frame.
   std::shared_ptr<RayScene>& ray_scene() { return ray_scene_; }
+  // This copy's identity for caches of what was made from it (VplCache holds it weakly, so a
+  // later copy at a freed one's address is not taken for it).
+  const std::shared_ptr<const int>& identity() const { return identity_; }
 
  private:
   void upload_geometry(const Scene& scene);
@@ -63,6 +66,7 @@ class GpuScene {
   std::uint64_t uid_ = next_uid();
 
   static std::uint64_t next_uid();
+  std::shared_ptr<const int> identity_ = std::make_shared<const int>(0);
 };
 
 }  // namespace arealight

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <limits>
+#include <thread>
 
 #include "gl/gl_fixture.h"
 #include "renderer/cpu/cpu_pipeline.h"
@@ -193,6 +194,113 @@ TEST_F(CpuBackendTest, AutoPicksTheCpuOnSoftwareGl) {
   rs.samples = 1;
   rs.visibility = Visibility::none;
   EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::gl);
+}
+
+// The backend keeps its planes from frame to frame (and clears only what the last frame wrote):
+// frames of other scenes, sizes and modes in between change nothing in the next one. The
+// references are rendered on fresh threads (each has its own planes).
+TEST_F(CpuBackendTest, AFrameDoesNotDependOnTheFramesBefore) {
+  const Scene demo = make_demo_scene(), box = cornell_box();
+  const Camera demo_cam = first_camera(demo);
+  const Camera box_cam = frame_bounds(box.bounds);  // the box with background around it
+  RenderSettings rs = testing::small_settings(96);
+  rs.height = 80;
+  rs.coarsest_texels = 8;  // levels 0 to 3 at this size
+  rs.backend = Backend::cpu;
+  RenderSettings full = rs, other_size = rs;
+  full.mode = RenderMode::full;
+  other_size.width = 128;
+  other_size.height = 48;
+  auto fresh = [](const Scene& s, const Camera& c, const RenderSettings& r) {
+    Frame f;
+    std::thread([&] { f = render_cpu(s, c, r); }).join();
+    return f;
+  };
+  const Frame demo_ref = fresh(demo, demo_cam, rs), box_ref = fresh(box, box_cam, rs);
+  const Frame box_full_ref = fresh(box, box_cam, full);
+  ASSERT_EQ(box_ref.stats.level_fraction.size(), 4u);
+  std::size_t background = 0;
+  for (std::size_t i = 3; i < box_ref.radiance.rgba32f.size(); i += 4)
+    background += box_ref.radiance.rgba32f[i] == 0.0f;
+  ASSERT_GT(background, 100u) << "the box frame must show background";
+  auto same = [](const Frame& a, const Frame& b) {
+    return a.image.rgba8 == b.image.rgba8 && a.radiance.rgba32f == b.radiance.rgba32f;
+  };
+  // Each pair: what was rendered last, then the frame checked.
+  EXPECT_TRUE(same(render_cpu(demo, demo_cam, rs), demo_ref));
+  EXPECT_TRUE(same(render_cpu(box, box_cam, rs), box_ref)) << "after the demo, same size";
+  EXPECT_TRUE(same(render_cpu(demo, demo_cam, rs), demo_ref)) << "after the box, same size";
+  EXPECT_TRUE(same(render_cpu(box, box_cam, full), box_full_ref)) << "full after multires";
+  EXPECT_TRUE(same(render_cpu(box, box_cam, rs), box_ref)) << "multires after full";
+  render_cpu(demo, demo_cam, other_size);
+  EXPECT_TRUE(same(render_cpu(box, box_cam, rs), box_ref)) << "after another size";
+  RenderSettings view = rs;
+  view.view = View::refinement;
+  render_cpu(demo, demo_cam, view);
+  EXPECT_TRUE(same(render_cpu(box, box_cam, rs), box_ref)) << "after a debug view";
+}
+
+// Both backends keep the VPL set between frames (VplCache) and place it again after any edit it
+// depends on: each edited frame matches a frame from a fresh copy of the scene (no cache), and
+// the frame after it reuses the set again.
+TEST_F(CpuBackendTest, CachedVplsAreRebuiltAfterLightTextureAndGeometryEdits) {
+  for (Backend backend : {Backend::gl, Backend::cpu}) {
+    SCOPED_TRACE(to_string(backend));
+    Scene s = make_demo_scene();
+    const Camera cam = first_camera(s);
+    RenderSettings rs = testing::small_settings(64);
+    rs.backend = backend;
+    rs.visibility = Visibility::voxel;
+    std::shared_ptr<GpuScene> gpu = pipeline().upload(s);
+    auto render = [&] { return pipeline().render(*gpu, s, cam, rs); };
+    auto fresh = [&] {
+      std::shared_ptr<GpuScene> other = pipeline().upload(s);
+      const Frame f = pipeline().render(*other, s, cam, rs);
+      EXPECT_FALSE(f.stats.vpls_reused) << "a new copy of the scene places its own VPLs";
+      return f;
+    };
+    auto near = [](const Frame& a, const Frame& b) {
+      // GL frames of the same VPLs agree to rounding; CPU frames exactly.
+      return psnr_rgb(a.radiance, b.radiance, std::max(max_rgb(b.radiance), 1e-6)) > 80.0;
+    };
+    const Frame first = render();
+    EXPECT_FALSE(first.stats.vpls_reused);
+    const Frame second = render();
+    EXPECT_TRUE(second.stats.vpls_reused) << "nothing changed";
+    EXPECT_TRUE(near(second, first));
+    EXPECT_TRUE(near(first, fresh()));
+    // Each edit: the next frame places VPLs again and matches a fresh copy; the one after reuses.
+    auto check_edit = [&](const char* what) {
+      SCOPED_TRACE(what);
+      const Frame edited = render();
+      EXPECT_FALSE(edited.stats.vpls_reused);
+      const Frame again = render();
+      EXPECT_TRUE(again.stats.vpls_reused);
+      EXPECT_TRUE(near(again, edited));
+      // (The cache holds one set: the fresh copy's frame replaces it.)
+      EXPECT_TRUE(near(edited, fresh()));
+      EXPECT_FALSE(near(edited, first)) << "the edit changes the light";
+    };
+    ASSERT_FALSE(s.lights.empty());
+    Material& light = s.materials[std::size_t(s.primitives[std::size_t(s.lights[0].primitive)].material)];
+    light.emissive_strength *= 2.0f;
+    check_edit("light strength");
+    ASSERT_GE(light.emissive_texture, 0) << "the demo's screen is a textured light";
+    Texture& tex = s.textures[std::size_t(light.emissive_texture)];
+    for (std::size_t i = 0; i < tex.image.pixel_count(); ++i) {
+      if (tex.image.is_float()) tex.image.rgba32f[i * 4 + 1] = 0.0f;
+      else tex.image.rgba8[i * 4 + 1] = 0;
+    }
+    ++tex.version;
+    check_edit("light texture");
+    const Primitive& prim = s.primitives[std::size_t(s.lights[0].primitive)];
+    for (std::uint32_t i = 0; i < prim.index_count; ++i)
+      s.vertices[s.indices[prim.first_index + i]].position.y -= 0.01f * s.bounds.extent().y;
+    ++s.geometry_version;
+    check_edit("light moved");
+    rs.vpls = 128;
+    check_edit("VPL count");
+  }
 }
 
 TEST_F(CpuBackendTest, CachedSceneFollowsTextureAndGeometryEdits) {
