@@ -190,9 +190,12 @@ int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, 
       rs.width = rs.height = 256;
       rs.vpls = 256;
       rs.backend = backend;
-      // Each its own GPU (and Embree) copy, as two scenes of the daemon would have.
+      // Each its own GPU (and Embree) copy, as two scenes of the daemon would have, and its own
+      // pipeline, so the static scene keeps its world voxel grid as a render thread that renders
+      // it again would (one pipeline keeps the grid of the last scene it voxelized).
       std::shared_ptr<GpuScene> still_gpu = pipeline.upload(field);
       std::shared_ptr<GpuScene> moving_gpu = pipeline.upload(field);
+      Pipeline moving_pipeline(pipeline.context());
       ScenePoser poser;
       std::vector<double> still, moved, posing;
       double rebuild_ms = 0.0;
@@ -207,7 +210,7 @@ int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, 
         t0 = Clock::now();
         const Scene& posed = poser.pose(field, 0.0);
         const double p_ms = ms(t0);
-        pipeline.render(*moving_gpu, posed, field.cameras[0], rs);
+        moving_pipeline.render(*moving_gpu, posed, field.cameras[0], rs);
         const double m_ms = ms(t0);
         if (i == 0 && backend == Backend::gl) {
           // What a moving frame would pay to rebuild the whole GPU copy (closed surfaces

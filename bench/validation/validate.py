@@ -369,6 +369,24 @@ def cycles_timing(args):
             spp, out[spp]["psnr"], samples, render_s))
     out[samples] = {"render_s": cycles_render_time(conv)}
     print("Cycles %4d spp: render %.2f s" % (samples, out[samples]["render_s"]))
+    # arealight's default settings on the same frame, in the same run: the PSNR against the same
+    # converged image and the pipeline's time of a warm frame (the stage sum of --timings after
+    # --warm-up 2, as a daemon renders them: shaders compiled, Embree or GPU copies built), median
+    # of 5 processes.
+    ours_ms = []
+    for k in range(5):
+        exr = os.path.join(wd, "timing_default.exr")
+        timings = os.path.join(wd, "timing_default_%d.json" % k)
+        ours(args, s, f, exr, ["--warm-up", "2", "--timings", timings])
+        with open(timings) as t:
+            stages = json.load(t)
+        ours_ms.append(sum(v for v in stages.values() if isinstance(v, (int, float))))
+    img = read_ours(os.path.join(wd, "timing_default.exr"))
+    p, _ = psnr(img, ref, mask)
+    ms = float(np.median(ours_ms))
+    out["arealight_default"] = {"psnr": p, "pipeline_ms": ms, "runs_ms": ours_ms}
+    print("arealight default: %.2f dB against %d spp, pipeline %.1f ms (median of 5; Cycles 4 spp "
+          "took %.0fx as long)" % (p, samples, ms, 1000.0 * out[4]["render_s"] / max(ms, 1e-9)))
     return out
 
 

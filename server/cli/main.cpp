@@ -46,6 +46,8 @@ render options:
                          ray-triangle visibility, or 64x64 VPLs per light (ground truth)
   -o FILE                output .png, .jpg or .exr (EXR holds linear radiance; default render.png)
   --timings FILE.json    stage name to milliseconds
+  --warm-up N            render N frames first and drop them, so the frame written and its
+                         timings are warm (default 0: a one-shot frame, shaders compiled in it)
   --gpu N                EGL device index
 )";
 
@@ -128,6 +130,7 @@ struct RenderArgs {
   RenderSettings settings;
   std::string output = "render.png";
   std::string timings_path;
+  int warm_up = 0;  // frames rendered and dropped before the one written
   int gpu = -1;
   std::optional<ReferenceMode> reference;
   double time = 0.0;  // scene time, seconds
@@ -165,6 +168,10 @@ RenderArgs parse_render_args(const std::vector<std::string>& args) {
     else if (a == "--view") s.view = parse_enum<View>(a, value());
     else if (a == "-o" || a == "--output") r.output = value();
     else if (a == "--timings") r.timings_path = value();
+    else if (a == "--warm-up") {
+      r.warm_up = parse_int(a, value());
+      if (r.warm_up < 0 || r.warm_up > 100) throw UsageError("--warm-up wants a whole number in [0, 100]");
+    }
     else if (a == "--gpu") r.gpu = parse_int(a, value());
     else if (a == "--reference") {
       ReferenceMode m;
@@ -264,15 +271,19 @@ int cmd_render(const std::vector<std::string>& args) {
               << ref.vpl_count << " VPLs) reference=" << ref.ms << "ms\n";
     return 0;
   }
+  // --warm-up N: N frames rendered first and dropped, so the frame written (and its --timings)
+  // is a warm one, as a daemon's are: the scene's GPU and Embree copies built, shaders compiled.
   Frame frame;
   if (r.settings.backend == Backend::cpu) {
-    frame = render_cpu(posed, cam, r.settings);  // no GL context needed
+    std::shared_ptr<RayScene> rays;  // no GL context needed
+    for (int k = 0; k <= r.warm_up; ++k) frame = render_cpu(posed, cam, r.settings, &rays);
   } else {
     gl::ContextOptions opts;
     opts.gpu_index = r.gpu;
     std::unique_ptr<gl::Context> ctx = gl::Context::create(opts);
     Pipeline pipeline(*ctx);
-    frame = pipeline.render(posed, cam, r.settings);
+    std::shared_ptr<GpuScene> gpu = pipeline.upload(posed);
+    for (int k = 0; k <= r.warm_up; ++k) frame = pipeline.render(*gpu, posed, cam, r.settings);
   }
 
   ImageFormat fmt;

@@ -161,6 +161,24 @@ TEST_F(CliTest, EverySettingHasItsFlagAndItsRange) {
   EXPECT_FALSE(fs::exists(dir_ / "render.png"));
 }
 
+// --warm-up renders frames first and drops them: the frame written is the one-shot frame's image
+// (the pipeline is deterministic), and a value out of range is refused.
+TEST_F(CliTest, WarmUpFramesLeaveTheImageAsAOneShotFrame) {
+  for (const char* backend : {"cpu", "gl"}) {
+    const std::string common = std::string("render --size 48x32 --vpls 32 --backend ") + backend;
+    ASSERT_EQ(run_cli(common + " -o cold.png", dir_).status, 0) << backend;
+    const Result warm = run_cli(common + " --warm-up 2 --timings warm.json -o warm.png", dir_);
+    ASSERT_EQ(warm.status, 0) << warm.output;
+    EXPECT_EQ(read("cold.png").rgba8, read("warm.png").rgba8) << backend;
+    std::ifstream t(dir_ / "warm.json");
+    const nlohmann::json stages = nlohmann::json::parse(t);
+    EXPECT_TRUE(stages.contains("gather")) << stages.dump();
+  }
+  const Result bad = run_cli("render --warm-up -1", dir_);
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.output.find("--warm-up"), std::string::npos) << bad.output;
+}
+
 TEST_F(CliTest, CpuReferenceRenders) {
   const Result r = run_cli("render --size 48x48 --vpls 16 --reference exact -o ref.png", dir_);
   ASSERT_EQ(r.status, 0) << r.output;
