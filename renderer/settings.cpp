@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <iterator>
+#include <type_traits>
 #include <utility>
 
 namespace arealight {
@@ -65,34 +66,31 @@ bool cpu_supports(const RenderSettings& s, std::string& field, std::string& mess
   return false;
 }
 
-SettingInfo int_row(const char* name, const char* flag, int RenderSettings::*m, int lo, int hi, const char* help) {
+// An integer or float member in [lo, hi], or with `positive` any finite number > lo (no maximum).
+template <typename T>
+SettingInfo number_row(const char* name, const char* flag, T RenderSettings::*m, double lo, double hi,
+                       bool positive, const char* help) {
   SettingInfo r;
   r.name = name;
   r.flag = flag;
-  r.type = SettingInfo::Type::integer;
-  r.min = lo;
-  r.max = hi;
-  r.help = help;
-  r.number = [m](const RenderSettings& s) { return double(s.*m); };
-  r.set_number = [m](RenderSettings& s, double v) { s.*m = int(v); };
-  return r;
-}
-
-// A number in [lo, hi], or with `positive` any finite number > lo (no maximum).
-SettingInfo float_row(const char* name, const char* flag, float RenderSettings::*m, double lo, double hi,
-                      bool positive, const char* help) {
-  SettingInfo r;
-  r.name = name;
-  r.flag = flag;
-  r.type = SettingInfo::Type::number;
+  r.type = std::is_integral_v<T> ? SettingInfo::Type::integer : SettingInfo::Type::number;
   r.min = lo;
   r.max = hi;
   r.above_min = positive;
   r.has_max = !positive;
   r.help = help;
   r.number = [m](const RenderSettings& s) { return double(s.*m); };
-  r.set_number = [m](RenderSettings& s, double v) { s.*m = float(v); };
+  r.set_number = [m](RenderSettings& s, double v) { s.*m = T(v); };
   return r;
+}
+
+SettingInfo int_row(const char* name, const char* flag, int RenderSettings::*m, int lo, int hi, const char* help) {
+  return number_row(name, flag, m, lo, hi, false, help);
+}
+
+SettingInfo float_row(const char* name, const char* flag, float RenderSettings::*m, double lo, double hi,
+                      bool positive, const char* help) {
+  return number_row(name, flag, m, lo, hi, positive, help);
 }
 
 template <typename E, std::size_t N>
