@@ -35,8 +35,6 @@ const char* level_name(LogLevel l) {
 
 }  // namespace
 
-void set_log_level(LogLevel level) { g_level = level; }
-
 void log(LogLevel level, std::string_view message) {
   if (level < g_level.load()) return;
   const auto now = std::chrono::system_clock::now();

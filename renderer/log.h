@@ -7,11 +7,10 @@ namespace arealight {
 
 enum class LogLevel { debug, info, warn, error };
 
+// Messages below the level AREALIGHT_LOG names (debug|info|warn|error; default info) are dropped.
 void log(LogLevel level, std::string_view message);
 inline void log_info(std::string_view m) { log(LogLevel::info, m); }
 inline void log_warn(std::string_view m) { log(LogLevel::warn, m); }
 inline void log_error(std::string_view m) { log(LogLevel::error, m); }
-// Messages below this level are dropped (default info; AREALIGHT_LOG=debug|info|warn|error).
-void set_log_level(LogLevel level);
 
 }  // namespace arealight

@@ -198,8 +198,4 @@ void Context::make_current() {
   }
 }
 
-void Context::release_current() {
-  eglMakeCurrent(egl_->display, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
-}
-
 }  // namespace arealight::gl

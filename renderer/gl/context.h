@@ -32,7 +32,6 @@ class Context {
   const ContextInfo& info() const { return info_; }
   // Makes the context current on the calling thread (the render thread calls it once).
   void make_current();
-  void release_current();
 
  private:
   Context() = default;

@@ -12,7 +12,7 @@ namespace arealight::gl {
 
 class Program {
  public:
-  // `stages` are embedded shader names ("fullscreen.vert", "gather.frag", "vpl.comp"); the stage
+  // `stages` are embedded shader names ("fullscreen.vert", "gather.frag", "vpl_radiance.comp"); the stage
   // is taken from the extension. Throws std::runtime_error with the compile/link log.
   Program(const std::vector<std::string>& stages, const std::vector<std::string>& defines = {});
 

@@ -60,7 +60,8 @@ bool decode_image(const std::uint8_t* data, std::size_t size, Image& out, std::s
 bool encode_image(const Image& image, ImageFormat format, std::vector<std::uint8_t>& out,
                   std::string& error, int jpeg_quality = 90);
 
-// Helpers for files (the command-line tools; the daemon never writes files).
+// Helpers for files (the command-line tools; the daemon reads uploads from memory and writes only
+// its --store, server/daemon/disk_store.*).
 bool write_image_file(const std::string& path, const Image& image, std::string& error);
 bool read_file_bytes(const std::string& path, std::vector<std::uint8_t>& out, std::string& error);
 

@@ -226,33 +226,4 @@ void bind_voxel_grid(unsigned program, const VoxelGrid& grid, int march_samples)
   glBindTextureUnit(8, grid.texture.id());
 }
 
-std::vector<bool> read_voxels(const VoxelGrid& grid) {
-  const int r = grid.res;
-  std::vector<bool> out(std::size_t(r) * std::size_t(r) * std::size_t(r), false);
-  if (grid.space == VoxelSpace::frustum) {
-    std::vector<GLuint> words(std::size_t(r) * std::size_t(r) * std::size_t(grid.layers()) * 4);
-    glGetTextureImage(grid.texture.id(), 0, GL_RGBA_INTEGER, GL_UNSIGNED_INT,
-                      GLsizei(words.size() * 4), words.data());
-    for (int z = 0; z < r; ++z)
-      for (int y = 0; y < r; ++y)
-        for (int x = 0; x < r; ++x) {
-          const std::size_t texel = (std::size_t(z >> 7) * std::size_t(r) + std::size_t(y)) * std::size_t(r) + std::size_t(x);
-          const GLuint w = words[texel * 4 + std::size_t((z >> 5) & 3)];
-          out[(std::size_t(z) * std::size_t(r) + std::size_t(y)) * std::size_t(r) + std::size_t(x)] = (w >> (z & 31)) & 1u;
-        }
-  } else {
-    const int zw = (r + 31) / 32;
-    std::vector<GLuint> words(std::size_t(r) * std::size_t(r) * std::size_t(zw));
-    glGetTextureImage(grid.texture.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, GLsizei(words.size() * 4),
-                      words.data());
-    for (int z = 0; z < r; ++z)
-      for (int y = 0; y < r; ++y)
-        for (int x = 0; x < r; ++x) {
-          const GLuint w = words[(std::size_t(z >> 5) * std::size_t(r) + std::size_t(y)) * std::size_t(r) + std::size_t(x)];
-          out[(std::size_t(z) * std::size_t(r) + std::size_t(y)) * std::size_t(r) + std::size_t(x)] = (w >> (z & 31)) & 1u;
-        }
-  }
-  return out;
-}
-
 }  // namespace arealight

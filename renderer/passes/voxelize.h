@@ -67,7 +67,4 @@ void bind_voxel_grid(unsigned program, const VoxelGrid& grid, int march_samples)
 // The defines a program including voxel.glsl needs for this grid and march.
 std::vector<std::string> voxel_defines(const VoxelGrid& grid, March march);
 
-// Reads a frustum or world grid back as one bool per voxel, x fastest (tests, debugging).
-std::vector<bool> read_voxels(const VoxelGrid& grid);
-
 }  // namespace arealight

@@ -22,11 +22,6 @@ RenderJob::State RenderJob::state() const {
   return state_;
 }
 
-bool RenderJob::finished() const {
-  const State s = state();
-  return s == State::done || s == State::failed || s == State::cancelled;
-}
-
 bool RenderJob::wait_for(std::chrono::milliseconds timeout) {
   std::unique_lock lock(mu_);
   return cv_.wait_for(lock, timeout, [&] {

@@ -28,14 +28,13 @@ struct RenderJob {
   // Set by the waiter when its client went away: a queued job is skipped.
   std::atomic<bool> cancel{false};
 
-  // Results, valid once finished() is true.
+  // Results, valid once the job is done (state(), wait_for).
   Frame frame;
   std::string error;
   double queue_ms = 0.0;   // waiting in the queue
   double render_ms = 0.0;  // on the render thread, upload included
 
   State state() const;
-  bool finished() const;
   // Waits up to `timeout` for the job to finish; true when it has.
   bool wait_for(std::chrono::milliseconds timeout);
 
