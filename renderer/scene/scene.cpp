@@ -2,18 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <glm/gtc/matrix_transform.hpp>
 #include <limits>
+
+#include "renderer/scene/pose.h"
 
 namespace arealight {
 
 namespace {
-
-glm::mat4 local_matrix(const Node& n) {
-  if (n.has_matrix) return n.matrix;
-  return glm::translate(glm::mat4(1.0f), n.translation) * glm::mat4_cast(n.rotation) *
-         glm::scale(glm::mat4(1.0f), n.scale);
-}
 
 float triangle_area(const Vertex& a, const Vertex& b, const Vertex& c) {
   return 0.5f * glm::length(glm::cross(b.position - a.position, c.position - a.position));
