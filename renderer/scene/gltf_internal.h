@@ -1,6 +1,7 @@
 // Shared by the glTF importer's files: tinygltf as configured for it (header-only, no file
-// system, no stb; gltf.cpp holds the implementation) and the parts of the import that live in
-// their own files (materials and samplers, punctual lights, compressed meshes).
+// system, no stb; gltf.cpp holds the implementation) and the free functions of the import that
+// live in their own files (materials and samplers, punctual lights, compressed meshes). The
+// Importer itself and its sandbox are in gltf_importer.h.
 #pragma once
 
 // tinygltf 2.7 uses std::ofstream without including <fstream> when TINYGLTF_NO_FS is defined.
