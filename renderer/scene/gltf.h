@@ -1,4 +1,5 @@
-// glTF 2.0 import from memory. Never touches the file system.
+// glTF 2.0 import. load_gltf reads from memory and never touches the file system: the files a
+// document names come in a FileMap. load_gltf_file reads a file from disk and the files beside it.
 #pragma once
 
 #include <cstdint>
