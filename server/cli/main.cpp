@@ -18,6 +18,7 @@
 #include "renderer/log.h"
 #include "renderer/pipeline.h"
 #include "renderer/reference/reference.h"
+#include "renderer/scene/camera_spec.h"
 #include "renderer/scene/demo.h"
 #include "renderer/scene/gltf.h"
 #include "renderer/scene/pose.h"
@@ -197,30 +198,21 @@ RenderArgs parse_render_args(const std::vector<std::string>& args) {
   return r;
 }
 
+// The shared rule (renderer/scene/camera_spec.h), its errors named by the flag at fault.
 Camera choose_camera(const Scene& scene, const RenderArgs& r) {
-  const float aspect = float(r.settings.width) / float(r.settings.height);
-  Camera cam;
-  if (!r.camera_name.empty()) {
-    for (const Camera& c : scene.cameras) {
-      if (c.name == r.camera_name) return c;
-    }
-    std::string names;
-    for (const Camera& c : scene.cameras) names += (names.empty() ? "" : ", ") + c.name;
-    throw UsageError("--camera " + r.camera_name + ": no such camera (the scene has: " +
-                     (names.empty() ? "none" : names) + ")");
+  CameraSpec spec;
+  if (!r.camera_name.empty()) spec.name = r.camera_name;
+  spec.eye = r.eye;
+  spec.target = r.target;
+  spec.up = r.up;
+  spec.fov = r.fov;
+  try {
+    return resolve_camera(scene, spec, float(r.settings.width) / float(r.settings.height));
+  } catch (const CameraError& e) {
+    if (e.field == "camera") throw UsageError("--camera " + r.camera_name + ": " + e.what());
+    if (e.field == "target") throw UsageError("--eye and --target are the same point");
+    throw UsageError("--" + e.field + ": " + e.what());
   }
-  if (r.eye) {
-    cam.name = "command line";
-    cam.eye = *r.eye;
-    cam.target = *r.target;
-    if (r.up) cam.up = *r.up;
-    if (r.fov) cam.yfov_deg = *r.fov;
-    if (glm::length(cam.target - cam.eye) <= 0.0f) throw UsageError("--eye and --target are the same point");
-    return cam;
-  }
-  cam = scene.cameras.empty() ? frame_bounds(scene.bounds, r.fov.value_or(45.0f), aspect) : scene.cameras[0];
-  if (r.fov) cam.yfov_deg = *r.fov;
-  return cam;
 }
 
 int cmd_render(const std::vector<std::string>& args) {

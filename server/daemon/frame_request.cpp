@@ -201,36 +201,12 @@ FrameRequest parse_frame_query(const httplib::Request& req, const FrameRequest& 
   return parse_frame_request(body, base, limits, nullptr);
 }
 
-Camera resolve_camera(const Scene& scene, const CameraSpec& spec, float aspect) {
-  Camera cam;
-  if (spec.name) {
-    bool found = false;
-    for (const Camera& c : scene.cameras) {
-      if (c.name == *spec.name) {
-        cam = c;
-        found = true;
-        break;
-      }
-    }
-    if (!found) {
-      std::string names;
-      for (const Camera& c : scene.cameras) names += (names.empty() ? "" : ", ") + c.name;
-      bad_request("camera",
-                  "the scene has no camera '" + *spec.name + "'" +
-                      (names.empty() ? std::string(" (it has none)") : "; it has: " + names));
-    }
-  } else if (!scene.cameras.empty()) {
-    cam = scene.cameras.front();
-  } else {
-    cam = frame_bounds(scene.bounds, spec.fov.value_or(45.0f), aspect);
+Camera resolve_request_camera(const Scene& scene, const CameraSpec& spec, float aspect) {
+  try {
+    return resolve_camera(scene, spec, aspect);
+  } catch (const CameraError& e) {
+    bad_request(e.field, e.what());
   }
-  if (spec.eye) cam.eye = *spec.eye;
-  if (spec.target) cam.target = *spec.target;
-  if (spec.up) cam.up = glm::normalize(*spec.up);
-  if (spec.fov) cam.yfov_deg = *spec.fov;
-  if (glm::length(cam.target - cam.eye) < 1e-6f)
-    bad_request("target", "target must differ from eye");
-  return cam;
 }
 
 json camera_json(const Camera& c) {

@@ -31,9 +31,9 @@ double frame_cost(const RenderSettings& s, int vpls);
 // The limits again with the scene's light count (each light takes at least one VPL).
 void check_scene_vpls(const RenderSettings& s, const Scene& scene, const Options& limits);
 
-// The camera a spec names: a scene camera by name, else the first one, else a view of the
-// bounds; then eye/target/up/fov override. Throws 400 naming "camera" for an unknown name.
-Camera resolve_camera(const Scene& scene, const CameraSpec& spec, float aspect);
+// resolve_camera (renderer/scene/camera_spec.h) with its errors as a 400 naming the field
+// ("camera" for an unknown name, "target" for eye equal to target).
+Camera resolve_request_camera(const Scene& scene, const CameraSpec& spec, float aspect);
 
 json camera_json(const Camera& c);
 json settings_json(const RenderSettings& s);

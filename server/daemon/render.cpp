@@ -29,8 +29,8 @@ void Daemon::render(const httplib::Request& req, httplib::Response& res, const P
   Camera camera;
   {
     std::shared_lock lock(entry->mu);
-    camera = resolve_camera(*entry->scene, request.camera,
-                            float(request.settings.width) / float(request.settings.height));
+    camera = resolve_request_camera(*entry->scene, request.camera,
+                                    float(request.settings.width) / float(request.settings.height));
   }
   check_workers();
   const int fd = connection_socket(req);

@@ -18,6 +18,7 @@
 
 #include "renderer/image/image.h"
 #include "renderer/scene/camera_path.h"
+#include "renderer/scene/camera_spec.h"
 #include "renderer/scene/scene.h"
 #include "renderer/settings.h"
 #include "server/daemon/disk_store.h"
@@ -47,12 +48,6 @@ struct PathEntry {
 };
 
 // How a frame is asked for: the camera and the settings (width/height included).
-struct CameraSpec {
-  std::optional<std::string> name;
-  std::optional<glm::vec3> eye, target, up;
-  std::optional<float> fov;
-};
-
 struct FrameRequest {
   CameraSpec camera;
   RenderSettings settings;

@@ -398,7 +398,7 @@ void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
   json out;
   {
     std::lock_guard lock(e->mu);  // sessions are the entry's, not the scene's: no copy
-    const Camera cam = resolve_camera(
+    const Camera cam = resolve_request_camera(
         *e->scene, request.camera, float(request.settings.width) / float(request.settings.height));
     if (int(e->sessions.size()) >= options_.max_sessions) {
       throw ApiError(429, "too_many_sessions",
@@ -434,8 +434,8 @@ void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& 
   Camera cam;
   {
     std::shared_lock lock(e->mu);
-    cam = resolve_camera(*e->scene, next.camera,
-                         float(next.settings.width) / float(next.settings.height));
+    cam = resolve_request_camera(*e->scene, next.camera,
+                                 float(next.settings.width) / float(next.settings.height));
   }
   json out;
   {
@@ -460,8 +460,8 @@ void Daemon::get_session(const httplib::Request&, httplib::Response& res, const 
   Camera cam;
   {
     std::shared_lock lock(e->mu);
-    cam = resolve_camera(*e->scene, request.camera,
-                         float(request.settings.width) / float(request.settings.height));
+    cam = resolve_request_camera(*e->scene, request.camera,
+                                 float(request.settings.width) / float(request.settings.height));
   }
   std::lock_guard lock(s->mu);
   send_json(res, session_json(*e, *s, cam));
@@ -556,8 +556,9 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
           {
             std::shared_lock lock(st->entry->mu);
             check_scene_vpls(request.settings, *st->entry->scene, options_);
-            cam = resolve_camera(*st->entry->scene, request.camera,
-                                 float(request.settings.width) / float(request.settings.height));
+            cam = resolve_request_camera(
+                *st->entry->scene, request.camera,
+                float(request.settings.width) / float(request.settings.height));
           }
           const double t = request.time + seconds_since(st->opened);
           auto job = submit_frame(st->entry, cam, settings, t, st->fd, true,
