@@ -233,8 +233,7 @@ void RenderQueue::render(RenderJob& job) {
       if (video.frames() <= 0 || texture < 0 || texture >= int(entry.scene->textures.size())) {
         continue;
       }
-      const double t = std::max(0.0, job.time);
-      const int frame = int(std::fmod(std::floor(t * video.fps()), double(video.frames())));
+      const int frame = video.frame_at(job.time);
       if (frame != video.shown) due.push_back({texture, video.decoder, frame});
     }
   }

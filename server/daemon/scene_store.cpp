@@ -2,7 +2,9 @@
 
 #include <sys/random.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <stdexcept>
 
 #include "server/daemon/api.h"
@@ -34,6 +36,10 @@ std::string random_id() {
   }
   if (bits > 0) id += kAlphabet[(acc << (6 - bits)) & 63];
   return id;
+}
+
+int VideoTexture::frame_at(double t) const {
+  return int(std::fmod(std::floor(std::max(0.0, t) * fps()), double(frames())));
 }
 
 Scene& SceneEntry::edit(std::unique_lock<std::shared_mutex>& lock, std::size_t room) {

@@ -33,6 +33,8 @@ struct VideoTexture {
   int shown = -1;  // frame currently in the texture
   int frames() const { return decoder ? decoder->frames() : 0; }
   double fps() const { return decoder ? decoder->fps() : 30.0; }
+  // The frame shown at scene time `t` (looping; a negative time is the start). frames() > 0.
+  int frame_at(double t) const;
   std::size_t bytes() const { return decoder ? decoder->bytes() : 0; }
 };
 

@@ -100,8 +100,7 @@ std::uint64_t video_tick(SceneEntry& e, double t) {
   std::uint64_t tick = 0;
   for (const auto& [texture, video] : e.videos) {
     if (video.frames() <= 0) continue;
-    tick = tick * 1000003u +
-           std::uint64_t(std::floor(t * video.fps())) % std::uint64_t(video.frames());
+    tick = tick * 1000003u + std::uint64_t(video.frame_at(t));
   }
   return tick;
 }
