@@ -32,6 +32,11 @@ struct ApiError : std::runtime_error {
   std::string field;
 };
 
+// 503: the daemon is stopping and takes no more work.
+[[noreturn]] inline void shutting_down() {
+  throw ApiError(503, "unavailable", "the daemon is shutting down");
+}
+
 [[noreturn]] inline void bad_request(const std::string& field, const std::string& message) {
   throw ApiError(400, "invalid_argument", message, field);
 }

@@ -442,13 +442,17 @@ void Daemon::check_workers() const {
   }
 }
 
+void Daemon::check_can_render() const {
+  if (stopping_) shutting_down();
+  if (!queue_.gl().ok) throw ApiError(503, "unavailable", "no GL context: " + queue_.gl().error);
+}
+
 std::shared_ptr<RenderJob> Daemon::submit_frame(const std::shared_ptr<SceneEntry>& entry,
                                                 const Camera& camera,
                                                 const RenderSettings& settings, double time, int fd,
                                                 bool blocking,
                                                 std::optional<double> animation_time) {
-  if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
-  if (!queue_.gl().ok) throw ApiError(503, "unavailable", "no GL context: " + queue_.gl().error);
+  check_can_render();
   auto job = std::make_shared<RenderJob>();
   job->scene = entry;
   job->camera = camera;
@@ -457,7 +461,7 @@ std::shared_ptr<RenderJob> Daemon::submit_frame(const std::shared_ptr<SceneEntry
   job->animation_time = animation_time;
   if (blocking) {
     if (!queue_.submit_blocking(job, [&] { return !stopping_ && !peer_closed(fd); })) {
-      if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
+      if (stopping_) shutting_down();
       return nullptr;
     }
   } else if (!queue_.submit(job)) {
@@ -472,7 +476,7 @@ bool Daemon::await_frame(RenderJob& job, int fd) {
   while (!job.wait_for(std::chrono::milliseconds(20))) {
     if (stopping_) {
       job.cancel = true;  // skipped if still queued; a running frame is not waited for
-      throw ApiError(503, "unavailable", "the daemon is shutting down");
+      shutting_down();
     }
     if (peer_closed(fd)) {
       job.cancel = true;  // skipped if still queued; a running frame finishes
@@ -482,7 +486,7 @@ bool Daemon::await_frame(RenderJob& job, int fd) {
   }
   switch (job.state()) {
     case RenderJob::State::cancelled:
-      if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
+      if (stopping_) shutting_down();
       return false;
     case RenderJob::State::failed:
       throw ApiError(500, "render_failed", "the render failed: " + job.error);

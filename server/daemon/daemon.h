@@ -121,6 +121,8 @@ class Daemon {
   LightTexture read_light_texture(const SceneEntry& e, const std::string& type,
                                   const std::string& body) const;
   void install_light_texture(SceneEntry& e, Scene& s, std::size_t index, LightTexture texture);
+  // Throws ApiError 503 while stopping or without a GL context: what rendering needs.
+  void check_can_render() const;
   // Queues one frame. Throws ApiError 429 (queue full, unless `blocking`: then waits for room),
   // 503 (stopping, no GL). Null when `fd`'s client went away while waiting for room.
   std::shared_ptr<RenderJob> submit_frame(const std::shared_ptr<SceneEntry>& entry,

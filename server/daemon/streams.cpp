@@ -303,8 +303,7 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
   FrameRequest base;
   base.settings.width = base.settings.height = 256;
   const FrameRequest request = parse_frame_query(req, base, options_);
-  if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
-  if (!queue_.gl().ok) throw ApiError(503, "unavailable", "no GL context: " + queue_.gl().error);
+  check_can_render();
   if (int(queue_.depth()) >= queue_.capacity()) {
     throw ApiError(429, "queue_full", "the render queue is full; retry later");
   }
@@ -485,8 +484,7 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
   if (format != "mjpeg" && format != "ndjson")
     bad_request("format", "format must be mjpeg or ndjson");
   const std::string images = req.get_param_value("images");
-  if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
-  if (!queue_.gl().ok) throw ApiError(503, "unavailable", "no GL context: " + queue_.gl().error);
+  check_can_render();
   struct State {
     std::shared_ptr<SceneEntry> entry;
     std::shared_ptr<Session> session;
