@@ -18,6 +18,7 @@
 
 #include "renderer/image/image.h"
 #include "renderer/scene/camera_path.h"
+#include "renderer/scene/camera_spec.h"
 #include "renderer/scene/scene.h"
 #include "renderer/settings.h"
 #include "server/daemon/disk_store.h"
@@ -32,6 +33,8 @@ struct VideoTexture {
   int shown = -1;  // frame currently in the texture
   int frames() const { return decoder ? decoder->frames() : 0; }
   double fps() const { return decoder ? decoder->fps() : 30.0; }
+  // The frame shown at scene time `t` (looping; a negative time is the start). frames() > 0.
+  int frame_at(double t) const;
   std::size_t bytes() const { return decoder ? decoder->bytes() : 0; }
 };
 
@@ -47,12 +50,6 @@ struct PathEntry {
 };
 
 // How a frame is asked for: the camera and the settings (width/height included).
-struct CameraSpec {
-  std::optional<std::string> name;
-  std::optional<glm::vec3> eye, target, up;
-  std::optional<float> fov;
-};
-
 struct FrameRequest {
   CameraSpec camera;
   RenderSettings settings;

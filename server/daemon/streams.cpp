@@ -100,8 +100,7 @@ std::uint64_t video_tick(SceneEntry& e, double t) {
   std::uint64_t tick = 0;
   for (const auto& [texture, video] : e.videos) {
     if (video.frames() <= 0) continue;
-    tick = tick * 1000003u +
-           std::uint64_t(std::floor(t * video.fps())) % std::uint64_t(video.frames());
+    tick = tick * 1000003u + std::uint64_t(video.frame_at(t));
   }
   return tick;
 }
@@ -304,8 +303,7 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
   FrameRequest base;
   base.settings.width = base.settings.height = 256;
   const FrameRequest request = parse_frame_query(req, base, options_);
-  if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
-  if (!queue_.gl().ok) throw ApiError(503, "unavailable", "no GL context: " + queue_.gl().error);
+  check_can_render();
   if (int(queue_.depth()) >= queue_.capacity()) {
     throw ApiError(429, "queue_full", "the render queue is full; retry later");
   }
@@ -398,7 +396,7 @@ void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
   json out;
   {
     std::lock_guard lock(e->mu);  // sessions are the entry's, not the scene's: no copy
-    const Camera cam = resolve_camera(
+    const Camera cam = resolve_request_camera(
         *e->scene, request.camera, float(request.settings.width) / float(request.settings.height));
     if (int(e->sessions.size()) >= options_.max_sessions) {
       throw ApiError(429, "too_many_sessions",
@@ -434,8 +432,8 @@ void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& 
   Camera cam;
   {
     std::shared_lock lock(e->mu);
-    cam = resolve_camera(*e->scene, next.camera,
-                         float(next.settings.width) / float(next.settings.height));
+    cam = resolve_request_camera(*e->scene, next.camera,
+                                 float(next.settings.width) / float(next.settings.height));
   }
   json out;
   {
@@ -460,8 +458,8 @@ void Daemon::get_session(const httplib::Request&, httplib::Response& res, const 
   Camera cam;
   {
     std::shared_lock lock(e->mu);
-    cam = resolve_camera(*e->scene, request.camera,
-                         float(request.settings.width) / float(request.settings.height));
+    cam = resolve_request_camera(*e->scene, request.camera,
+                                 float(request.settings.width) / float(request.settings.height));
   }
   std::lock_guard lock(s->mu);
   send_json(res, session_json(*e, *s, cam));
@@ -486,8 +484,7 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
   if (format != "mjpeg" && format != "ndjson")
     bad_request("format", "format must be mjpeg or ndjson");
   const std::string images = req.get_param_value("images");
-  if (stopping_) throw ApiError(503, "unavailable", "the daemon is shutting down");
-  if (!queue_.gl().ok) throw ApiError(503, "unavailable", "no GL context: " + queue_.gl().error);
+  check_can_render();
   struct State {
     std::shared_ptr<SceneEntry> entry;
     std::shared_ptr<Session> session;
@@ -556,8 +553,9 @@ void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
           {
             std::shared_lock lock(st->entry->mu);
             check_scene_vpls(request.settings, *st->entry->scene, options_);
-            cam = resolve_camera(*st->entry->scene, request.camera,
-                                 float(request.settings.width) / float(request.settings.height));
+            cam = resolve_request_camera(
+                *st->entry->scene, request.camera,
+                float(request.settings.width) / float(request.settings.height));
           }
           const double t = request.time + seconds_since(st->opened);
           auto job = submit_frame(st->entry, cam, settings, t, st->fd, true,
