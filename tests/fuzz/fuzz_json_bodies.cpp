@@ -27,7 +27,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     arealight::ImageFormat format = arealight::ImageFormat::png;
     const FrameRequest r = parse_frame_request(j, FrameRequest{}, options, &format);
-    resolve_camera(scene, r.camera, float(r.settings.width) / float(r.settings.height));
+    resolve_request_camera(scene, r.camera, float(r.settings.width) / float(r.settings.height));
   } catch (const ApiError&) {
   } catch (const json::exception&) {
   }
