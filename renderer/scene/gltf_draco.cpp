@@ -86,16 +86,109 @@ bool skip_metadata(ByteReader& in, int depth, std::string& error) {
   return true;
 }
 
+// Sets `error` (unless a deeper reader set it) to name the field the payload ended or broke in.
+bool truncated(std::string& error, const char* what) {
+  if (error.empty()) error = std::string("header is truncated or malformed at ") + what;
+  return false;
+}
+
+// The counts after the header and its metadata, and for a sequential mesh its connectivity
+// method, checked against the bytes left.
+bool read_counts(ByteReader& in, bool v22, DracoHeader& out, std::string& error) {
+  bool overflow = false;
+  if (out.edgebreaker) {
+    std::uint32_t traversal = 0, new_vertices = 0;
+    if (!in.u8(traversal)) return truncated(error, "the edgebreaker traversal");
+    if (traversal > 2) {
+      error = "unknown edgebreaker traversal " + std::to_string(traversal) + " (0 standard, 1 predictive, 2 valence)";
+      return false;
+    }
+    if (!v22 && !in.varint(new_vertices, overflow)) return truncated(error, "the count of new vertices");
+    if (!in.varint(out.vertices, overflow)) return truncated(error, "the count of vertices");
+    if (!in.varint(out.faces, overflow)) return truncated(error, "the count of faces");
+    if (std::uint64_t(out.vertices) > 3 * std::uint64_t(out.faces)) {
+      error = "header declares " + std::to_string(out.vertices) + " vertices for " + std::to_string(out.faces) +
+              " faces (at most 3 a face)";
+      return false;
+    }
+    out.connectivity_at = in.at;
+    return true;
+  }
+  const bool counts = v22 ? in.varint(out.faces, overflow) && in.varint(out.points, overflow)
+                          : in.u32(out.faces) && in.u32(out.points);
+  if (!counts) return truncated(error, "the counts of faces and points");
+  out.connectivity_at = in.at;
+  std::uint32_t connectivity = 0;
+  if (!in.u8(connectivity)) return truncated(error, "the connectivity method");
+  if (connectivity > 1) {
+    error = "unknown sequential connectivity method " + std::to_string(connectivity);
+    return false;
+  }
+  // Uncompressed indices take a fixed width each: the payload must hold them all.
+  const std::uint64_t width = out.points < 256 ? 1 : out.points < 65536 ? 2 : out.points < (1u << 21) ? 1 : 4;
+  if (connectivity == 1 && 3 * std::uint64_t(out.faces) * width > in.left()) {
+    error = "header declares " + std::to_string(out.faces) + " faces of uncompressed indices, the payload holds " +
+            std::to_string(in.left()) + " bytes";
+    return false;
+  }
+  return true;
+}
+
+// The mesh's faces as indices, each checked against its points.
+bool copy_faces(const draco::Mesh& mesh, DracoPrimitive& out, std::string& error) {
+  const std::size_t points = mesh.num_points();
+  const std::size_t faces = mesh.num_faces();
+  out.indices.resize(faces * 3);
+  for (std::size_t f = 0; f < faces; ++f) {
+    const draco::Mesh::Face& face = mesh.face(draco::FaceIndex(std::uint32_t(f)));
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t p = face[k].value();
+      if (p >= points) {
+        error = "Draco: face " + std::to_string(f) + " names point " + std::to_string(p) + " of " +
+                std::to_string(points);
+        return false;
+      }
+      out.indices[f * 3 + std::size_t(k)] = p;
+    }
+  }
+  return true;
+}
+
+// The glTF attributes (name to Draco unique id) as floats per point.
+bool copy_attributes(const draco::Mesh& mesh, const std::map<std::string, int>& ids, DracoPrimitive& out,
+                     std::string& error) {
+  const std::size_t points = mesh.num_points();
+  for (const auto& [name, id] : ids) {
+    const draco::PointAttribute* att = id >= 0 ? mesh.GetAttributeByUniqueId(std::uint32_t(id)) : nullptr;
+    if (att == nullptr) {
+      error = "Draco: attribute " + name + " (id " + std::to_string(id) + ") is not in the payload";
+      return false;
+    }
+    const int comps = att->num_components();
+    if (comps < 1 || comps > 4) {
+      error = "Draco: attribute " + name + " has " + std::to_string(comps) + " components";
+      return false;
+    }
+    std::vector<float>& values = out.attributes[name];
+    values.assign(points * std::size_t(comps), 0.0f);
+    for (std::size_t p = 0; p < points; ++p) {
+      if (!att->ConvertValue<float>(att->mapped_index(draco::PointIndex(std::uint32_t(p))), std::int8_t(comps),
+                                    &values[p * std::size_t(comps)])) {
+        error = "Draco: attribute " + name + " could not be read";
+        return false;
+      }
+    }
+    out.components[name] = comps;
+  }
+  return true;
+}
+
 }  // namespace
 
 bool read_draco_header(const std::uint8_t* data, std::size_t size, DracoHeader& out, std::string& error) {
   out = DracoHeader{};
   error.clear();
   ByteReader in{data, size};
-  auto truncated = [&](const char* what) {
-    if (error.empty()) error = std::string("header is truncated or malformed at ") + what;
-    return false;
-  };
   static const char kMagic[5] = {'D', 'R', 'A', 'C', 'O'};
   if (size < 5 || std::memcmp(data, kMagic, 5) != 0) {
     error = "not a Draco payload (no DRACO magic)";
@@ -103,7 +196,7 @@ bool read_draco_header(const std::uint8_t* data, std::size_t size, DracoHeader& 
   }
   in.at = 5;
   std::uint32_t major = 0, minor = 0, type = 0, method = 0, flags = 0;
-  if (!in.u8(major) || !in.u8(minor)) return truncated("its version");
+  if (!in.u8(major) || !in.u8(minor)) return truncated(error, "its version");
   out.version_major = int(major);
   out.version_minor = int(minor);
   if (major != 2 || minor > 2) {
@@ -111,7 +204,7 @@ bool read_draco_header(const std::uint8_t* data, std::size_t size, DracoHeader& 
             " is not read (versions 2.0 to 2.2 are)";
     return false;
   }
-  if (!in.u8(type) || !in.u8(method) || !in.u16(flags)) return truncated("its encoder type, method and flags");
+  if (!in.u8(type) || !in.u8(method) || !in.u16(flags)) return truncated(error, "its encoder type, method and flags");
   if (type != 1) {
     error = type == 0 ? "a point cloud, not a triangle mesh" : "unknown geometry type " + std::to_string(type);
     return false;
@@ -125,51 +218,14 @@ bool read_draco_header(const std::uint8_t* data, std::size_t size, DracoHeader& 
   if ((flags & kMetadataFlag) != 0) {
     // The attributes' metadata (each after its attribute's id), then the geometry's.
     std::uint32_t count = 0;
-    if (!in.varint(count, overflow)) return truncated("its metadata");
+    if (!in.varint(count, overflow)) return truncated(error, "its metadata");
     for (std::uint32_t a = 0; a < count; ++a) {
       std::uint32_t id = 0;
-      if (!in.varint(id, overflow) || !skip_metadata(in, 0, error)) return truncated("its metadata");
+      if (!in.varint(id, overflow) || !skip_metadata(in, 0, error)) return truncated(error, "its metadata");
     }
-    if (!skip_metadata(in, 0, error)) return truncated("its metadata");
+    if (!skip_metadata(in, 0, error)) return truncated(error, "its metadata");
   }
-  const bool v22 = minor == 2;
-  if (out.edgebreaker) {
-    std::uint32_t traversal = 0, new_vertices = 0;
-    if (!in.u8(traversal)) return truncated("the edgebreaker traversal");
-    if (traversal > 2) {
-      error = "unknown edgebreaker traversal " + std::to_string(traversal) + " (0 standard, 1 predictive, 2 valence)";
-      return false;
-    }
-    if (!v22 && !in.varint(new_vertices, overflow)) return truncated("the count of new vertices");
-    if (!in.varint(out.vertices, overflow)) return truncated("the count of vertices");
-    if (!in.varint(out.faces, overflow)) return truncated("the count of faces");
-    if (std::uint64_t(out.vertices) > 3 * std::uint64_t(out.faces)) {
-      error = "header declares " + std::to_string(out.vertices) + " vertices for " + std::to_string(out.faces) +
-              " faces (at most 3 a face)";
-      return false;
-    }
-  } else {
-    const bool counts = v22 ? in.varint(out.faces, overflow) && in.varint(out.points, overflow)
-                            : in.u32(out.faces) && in.u32(out.points);
-    if (!counts) return truncated("the counts of faces and points");
-  }
-  out.connectivity_at = in.at;
-  if (!out.edgebreaker) {
-    std::uint32_t connectivity = 0;
-    if (!in.u8(connectivity)) return truncated("the connectivity method");
-    if (connectivity > 1) {
-      error = "unknown sequential connectivity method " + std::to_string(connectivity);
-      return false;
-    }
-    // Uncompressed indices take a fixed width each: the payload must hold them all.
-    const std::uint64_t width = out.points < 256 ? 1 : out.points < 65536 ? 2 : out.points < (1u << 21) ? 1 : 4;
-    if (connectivity == 1 && 3 * std::uint64_t(out.faces) * width > in.left()) {
-      error = "header declares " + std::to_string(out.faces) + " faces of uncompressed indices, the payload holds " +
-              std::to_string(in.left()) + " bytes";
-      return false;
-    }
-  }
-  return true;
+  return read_counts(in, minor == 2, out, error);
 }
 
 bool decode_draco(const std::uint8_t* data, std::size_t size, const std::map<std::string, int>& ids,
@@ -217,42 +273,7 @@ bool decode_draco(const std::uint8_t* data, std::size_t size, const std::map<std
     return false;
   }
   out.vertex_count = points;
-  out.indices.resize(faces * 3);
-  for (std::size_t f = 0; f < faces; ++f) {
-    const draco::Mesh::Face& face = mesh->face(draco::FaceIndex(std::uint32_t(f)));
-    for (int k = 0; k < 3; ++k) {
-      const std::uint32_t p = face[k].value();
-      if (p >= points) {
-        error = "Draco: face " + std::to_string(f) + " names point " + std::to_string(p) + " of " +
-                std::to_string(points);
-        return false;
-      }
-      out.indices[f * 3 + std::size_t(k)] = p;
-    }
-  }
-  for (const auto& [name, id] : ids) {
-    const draco::PointAttribute* att = id >= 0 ? mesh->GetAttributeByUniqueId(std::uint32_t(id)) : nullptr;
-    if (att == nullptr) {
-      error = "Draco: attribute " + name + " (id " + std::to_string(id) + ") is not in the payload";
-      return false;
-    }
-    const int comps = att->num_components();
-    if (comps < 1 || comps > 4) {
-      error = "Draco: attribute " + name + " has " + std::to_string(comps) + " components";
-      return false;
-    }
-    std::vector<float>& values = out.attributes[name];
-    values.assign(points * std::size_t(comps), 0.0f);
-    for (std::size_t p = 0; p < points; ++p) {
-      if (!att->ConvertValue<float>(att->mapped_index(draco::PointIndex(std::uint32_t(p))), std::int8_t(comps),
-                                    &values[p * std::size_t(comps)])) {
-        error = "Draco: attribute " + name + " could not be read";
-        return false;
-      }
-    }
-    out.components[name] = comps;
-  }
-  return true;
+  return copy_faces(*mesh, out, error) && copy_attributes(*mesh, ids, out, error);
 }
 
 }  // namespace arealight::gltf_detail

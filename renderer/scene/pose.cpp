@@ -35,6 +35,44 @@ bool same(const glm::mat4& a, const glm::mat4& b) {
   return true;
 }
 
+// Vertices [first, last] of `src` moved by `m` into `dst`: positions by m, normals by its inverse
+// transpose (a collapsed transform keeps the rest normals), tangents by its linear part with the
+// handedness flipped by a mirroring transform.
+void transform_vertices(const std::vector<Vertex>& src, const glm::mat4& m, std::size_t first,
+                        std::size_t last, std::vector<Vertex>& dst) {
+  const glm::mat3 linear(m);
+  const float det = glm::determinant(linear);
+  const bool invertible = std::abs(det) > 1e-30f && std::isfinite(det);
+  const glm::mat3 normal_matrix = invertible ? glm::transpose(glm::inverse(linear)) : glm::mat3(1.0f);
+  const float handed = det < 0.0f ? -1.0f : 1.0f;
+  for (std::size_t v = first; v <= last; ++v) {
+    const Vertex& a = src[v];
+    Vertex& b = dst[v];
+    b.position = glm::vec3(m * glm::vec4(a.position, 1.0f));
+    const glm::vec3 n = normal_matrix * a.normal;
+    const float nl = glm::length(n);
+    b.normal = nl > 0.0f && std::isfinite(nl) ? n / nl : a.normal;
+    const glm::vec3 tg = linear * glm::vec3(a.tangent);
+    const float tl = glm::length(tg);
+    b.tangent = tl > 0.0f && std::isfinite(tl) ? glm::vec4(tg / tl, a.tangent.w * handed) : a.tangent;
+  }
+}
+
+// Punctual lights follow their nodes, from the scene's rest placement each time (`lights` holds
+// the rest placement on entry).
+void move_punctual_lights(const std::vector<glm::mat4>& rest, const std::vector<glm::mat4>& now,
+                          std::vector<PunctualLight>& lights) {
+  for (PunctualLight& l : lights) {
+    if (l.node < 0 || std::size_t(l.node) >= rest.size()) continue;
+    const std::size_t n = std::size_t(l.node);
+    if (same(rest[n], now[n])) continue;
+    const glm::mat4 m = now[n] * glm::inverse(rest[n]);
+    l.position = glm::vec3(m * glm::vec4(l.position, 1.0f));
+    const glm::vec3 d = glm::mat3(m) * l.direction;
+    if (glm::length(d) > 0.0f) l.direction = glm::normalize(d);
+  }
+}
+
 // The nodes carrying a primitive or a punctual light, with their ancestors.
 std::vector<bool> carrying_nodes(const Scene& scene) {
   std::vector<bool> out(scene.nodes.size(), false);
@@ -257,26 +295,7 @@ const Scene& ScenePoser::pose(const Scene& scene, double t) {
                 scene.vertices.begin() + std::ptrdiff_t(last + 1),
                 posed_.vertices.begin() + std::ptrdiff_t(first));
     } else {
-      const glm::mat4& m = *delta;
-      const glm::mat3 linear(m);
-      const float det = glm::determinant(linear);
-      // Normals go by the inverse transpose; a collapsed transform keeps the rest normals.
-      const bool invertible = std::abs(det) > 1e-30f && std::isfinite(det);
-      const glm::mat3 normal_matrix =
-          invertible ? glm::transpose(glm::inverse(linear)) : glm::mat3(1.0f);
-      const float handed = det < 0.0f ? -1.0f : 1.0f;
-      for (std::size_t v = first; v <= last; ++v) {
-        const Vertex& src = scene.vertices[v];
-        Vertex& dst = posed_.vertices[v];
-        dst.position = glm::vec3(m * glm::vec4(src.position, 1.0f));
-        const glm::vec3 n = normal_matrix * src.normal;
-        const float nl = glm::length(n);
-        dst.normal = nl > 0.0f && std::isfinite(nl) ? n / nl : src.normal;
-        const glm::vec3 tg = linear * glm::vec3(src.tangent);
-        const float tl = glm::length(tg);
-        dst.tangent = tl > 0.0f && std::isfinite(tl) ? glm::vec4(tg / tl, src.tangent.w * handed)
-                                                     : src.tangent;
-      }
+      transform_vertices(scene.vertices, *delta, first, last, posed_.vertices);
     }
     // A mirroring transform turns counter-clockwise into clockwise: swap to keep front faces.
     const bool flip = delta && glm::determinant(glm::mat3(*delta)) < 0.0f;
@@ -290,15 +309,7 @@ const Scene& ScenePoser::pose(const Scene& scene, double t) {
     }
     applied_[p] = delta;
   }
-  // Punctual lights follow their nodes (from the scene's rest placement each time).
-  for (PunctualLight& l : posed_.punctual_lights) {
-    if (!moved(l.node)) continue;
-    const std::size_t n = std::size_t(l.node);
-    const glm::mat4 m = now[n] * glm::inverse(rest[n]);
-    l.position = glm::vec3(m * glm::vec4(l.position, 1.0f));
-    const glm::vec3 d = glm::mat3(m) * l.direction;
-    if (glm::length(d) > 0.0f) l.direction = glm::normalize(d);
-  }
+  move_punctual_lights(rest, now, posed_.punctual_lights);
   if (changed) {
     posed_.geometry_version = next_posed_version(shape_);
     // Bounds and the lights' areas (a scaled emitter's area scales) follow the posed vertices.
