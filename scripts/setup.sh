@@ -31,6 +31,8 @@ PACKAGES=(
   curl ffmpeg python3 chromium fonts-liberation nodejs nginx python3-yaml
   # benchmark charts
   gnuplot-nox
+  # the code's size limits (tests/structure/check_structure.py finds functions with it)
+  universal-ctags
 )
 
 # The shared libraries arealightd links (readelf -d) and loads (EGL through GLVND: Mesa's vendor
