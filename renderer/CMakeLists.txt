@@ -3,6 +3,7 @@ file(GLOB AREALIGHT_CORE_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/image/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/scene/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/settings.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/frame.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/log.cpp)
 add_library(arealight_core STATIC ${AREALIGHT_CORE_SOURCES})
 target_include_directories(arealight_core PUBLIC ${PROJECT_SOURCE_DIR})

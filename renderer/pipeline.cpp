@@ -25,12 +25,6 @@
 
 namespace arealight {
 
-double Frame::total_ms() const {
-  double t = 0.0;
-  for (const StageTiming& s : timings) t += s.ms;
-  return t;
-}
-
 std::size_t gpu_bytes(const GpuScene& gpu) { return gpu.bytes(); }
 
 struct Pipeline::Impl {

@@ -3,10 +3,8 @@
 #pragma once
 
 #include <memory>
-#include <string>
-#include <vector>
 
-#include "renderer/image/image.h"
+#include "renderer/frame.h"
 #include "renderer/scene/scene.h"
 #include "renderer/settings.h"
 
@@ -15,28 +13,6 @@ namespace arealight {
 namespace gl {
 class Context;
 }
-
-struct StageTiming {
-  std::string name;  // gbuffer, voxelize, light_samples, discontinuity, refine, gather, upsample,
-                     // compose, readback
-  double ms = 0.0;
-};
-
-struct FrameStats {
-  int vpl_count = 0;
-  double marked_fraction = 0.0;  // marked texels of the multiresolution buffer / (W x H)
-  std::vector<double> level_fraction;  // share of pixels whose lighting came from each level
-  bool vpls_reused = false;  // the VPL set of an earlier frame (nothing it depends on changed)
-};
-
-struct Frame {
-  Image image;     // RGBA8, sRGB: the requested view, tone mapped where it is radiance
-  Image radiance;  // RGBA32F linear radiance before tone mapping (final view only)
-  std::vector<StageTiming> timings;
-  FrameStats stats;
-  Backend backend = Backend::gl;  // where it was rendered (settings.backend resolved)
-  double total_ms() const;
-};
 
 // GPU copies of one scene's geometry, materials and textures. Created by Pipeline::upload;
 // refreshed by Pipeline::render when the scene's geometry or texture versions change.

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "renderer/gl/objects.h"
-#include "renderer/pipeline.h"
+#include "renderer/frame.h"
 
 namespace arealight::gl {
 

@@ -1,0 +1,37 @@
+// What one rendered frame gives back, whichever backend drew it: the image, the linear radiance,
+// the stage timings (named once per stage: the same names reach Server-Timing, the JSON, the
+// metrics and the benchmark tables) and the frame's statistics. No GL: the HTTP side, the CPU
+// backend and the stage timers all read these types.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "renderer/image/image.h"
+#include "renderer/settings.h"
+
+namespace arealight {
+
+struct StageTiming {
+  std::string name;  // gbuffer, voxelize, light_samples, discontinuity, refine, gather, upsample,
+                     // compose, readback
+  double ms = 0.0;
+};
+
+struct FrameStats {
+  int vpl_count = 0;
+  double marked_fraction = 0.0;        // marked texels of the multiresolution buffer / (W x H)
+  std::vector<double> level_fraction;  // share of pixels whose lighting came from each level
+  bool vpls_reused = false;  // the VPL set of an earlier frame (nothing it depends on changed)
+};
+
+struct Frame {
+  Image image;     // RGBA8, sRGB: the requested view, tone mapped where it is radiance
+  Image radiance;  // RGBA32F linear radiance before tone mapping (final view only)
+  std::vector<StageTiming> timings;
+  FrameStats stats;
+  Backend backend = Backend::gl;  // where it was rendered (settings.backend resolved)
+  double total_ms() const;
+};
+
+}  // namespace arealight
