@@ -1,5 +1,5 @@
 // The BRDF: Lambert diffuse plus a GGX specular lobe (Smith height-correlated visibility,
-// Schlick Fresnel). The C++ reference (renderer/reference/brdf.h) mirrors these names.
+// Schlick Fresnel). The CPU paths (renderer/technique/brdf.h) mirror these names.
 
 // Roughness below this makes a VPL a visible speck on glossy surfaces.
 const float MIN_ROUGHNESS = 0.08;

@@ -1,4 +1,4 @@
-// Shared declarations: the VPL record (std430, as renderer/passes/light_samples.h lays it out).
+// Shared declarations: the VPL record (std430, as renderer/technique/vpl.h lays it out).
 const float PI = 3.14159265358979;
 
 struct Vpl {
@@ -11,7 +11,7 @@ struct Vpl {
 // radiance.w: 1 an area light's patch; 2 a point or spot light (position_area.w its range, 0
 // infinite; normal_lod.xyz the spot's axis, 0 for a point; uv_light.xy the cone's scale and
 // offset; rgb its intensity); 3 a directional light (position_area.xyz the way it travels, .w the
-// length of its visibility segment; rgb its illuminance). renderer/passes/light_samples.h says the
+// length of its visibility segment; rgb its illuminance). renderer/technique/vpl.h says the
 // same in C++ (vpl_irradiance, vpl_target).
 const float VPL_AREA = 1.0;
 const float VPL_POINT = 2.0;

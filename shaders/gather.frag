@@ -29,6 +29,20 @@ uniform int u_level;  // drawn once per level, over that level's block
 layout(location = 0) out vec4 out_irradiance;
 layout(location = 1) out vec4 out_specular;
 
+// One VPL's light at the receiver (x, n, v, roughness, f0): the luminance of its irradiance is
+// added to `unshadowed` and, when `visible`, the irradiance and the specular radiance to theirs.
+// C++ twin: gather_vpl in renderer/technique/vpl_light.h (the CPU reference and backend).
+void gather_vpl(Vpl vpl, vec3 x, vec3 n, vec3 v, float roughness, vec3 f0, bool visible,
+                inout vec3 irradiance, inout vec3 specular, inout float unshadowed) {
+  vec3 l;
+  vec3 e = vpl_irradiance(vpl, x, n, l);
+  if (e == vec3(0.0)) return;
+  unshadowed += dot(e, vec3(0.2126, 0.7152, 0.0722));
+  if (!visible) return;
+  irradiance += e;
+  specular += e * specular_brdf(n, v, l, roughness, f0);
+}
+
 uint hash_seed(ivec2 p) { return uint(p.x) * 73856093u ^ uint(p.y) * 19349663u; }
 
 void main() {
@@ -77,15 +91,7 @@ void main() {
                      vpl_visible(x, n, centre, centre_n, seed + uint(i) * 0x9E3779B9u);
     }
 #endif
-    vec3 l;
-    vec3 e = vpl_irradiance(vpl, x, n, l);
-    if (e == vec3(0.0)) continue;
-    unshadowed += dot(e, vec3(0.2126, 0.7152, 0.0722));
-#ifdef VISIBILITY
-    if (!cluster_seen) continue;
-#endif
-    irradiance += e;
-    specular += e * specular_brdf(n, v, l, nr.w, f0);
+    gather_vpl(vpl, x, n, v, nr.w, f0, cluster_seen, irradiance, specular, unshadowed);
   }
   // Irradiance alpha marks a gathered texel (the first draw writes it). Specular alpha sums the
   // unshadowed irradiance's luminance: the visibility view divides the shadowed one by it.

@@ -1,6 +1,6 @@
 #version 450 core
 // Visibility refinement, step 1: at one coarse level, each texel tests a subset of up to 32 VPLs
-// (stratified over each light in both axes: refinement_subset in renderer/passes/light_samples.h)
+// (stratified over each light in both axes: refinement_subset in renderer/technique/light_sampling.h)
 // against the voxel grid and keeps the answers as bits.
 #include "common.glsl"
 #include "voxel.glsl"

@@ -25,6 +25,28 @@ if(TARGET arealight_daemon)
   arealight_test_binary(test_http http arealight_daemon)
 endif()
 
+# renderer/technique/ and renderer/reference/ stay free of GL: their includes (transitively) and
+# their libraries' link lists (written here at generate time) are checked, and a program linked
+# with arealight_reference alone renders the demo scene.
+find_program(AREALIGHT_PYTHON python3)
+if(AREALIGHT_PYTHON)
+  set(AREALIGHT_LAYERING_LINKS ${CMAKE_CURRENT_BINARY_DIR}/layering_links.txt)
+  file(GENERATE OUTPUT ${AREALIGHT_LAYERING_LINKS} CONTENT
+"arealight_technique=$<TARGET_PROPERTY:arealight_technique,LINK_LIBRARIES>
+arealight_reference=$<TARGET_PROPERTY:arealight_reference,LINK_LIBRARIES>
+arealight_renderer=$<TARGET_PROPERTY:arealight_renderer,LINK_LIBRARIES>
+")
+  add_test(NAME layering_no_gl COMMAND ${AREALIGHT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_no_gl.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(layering_no_gl PROPERTIES LABELS unit
+    ENVIRONMENT "AREALIGHT_LAYERING_LINKS=${AREALIGHT_LAYERING_LINKS}")
+endif()
+add_executable(reference_only layering/reference_only.cpp)
+target_compile_options(reference_only PRIVATE ${AREALIGHT_WARNINGS})
+target_link_libraries(reference_only PRIVATE arealight_reference)
+add_test(NAME reference_without_gl COMMAND reference_only)
+set_tests_properties(reference_without_gl PROPERTIES LABELS unit)
+
 # The contract and the web viewer, checked with npm tools (installed by scripts/npm.sh from the
 # lockfile): the OpenAPI document by Redocly's linter, the viewer and the JavaScript client in a
 # real headless Chromium (Debian's) driven by playwright-core against a daemon each test starts.

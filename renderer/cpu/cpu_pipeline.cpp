@@ -9,12 +9,12 @@
 #include <thread>
 
 #include "renderer/cpu/kernels.h"
-#include "renderer/passes/compose.h"
-#include "renderer/passes/gbuffer.h"
-#include "renderer/passes/light_samples.h"
-#include "renderer/passes/multires.h"
 #include "renderer/reference/brdf.h"
 #include "renderer/reference/raycast.h"
+#include "renderer/technique/camera.h"
+#include "renderer/technique/light_sampling.h"
+#include "renderer/technique/multires_layout.h"
+#include "renderer/technique/vpl_cache.h"
 
 namespace arealight {
 

@@ -1,7 +1,7 @@
 // The multiresolution pipeline on the CPU, for hosts whose GL is software: the same hierarchy as
 // renderer/pipeline.cpp (discontinuities, refinement, gather at the marked texels, upsampling,
 // compose), with the G-buffer from primary rays and visibility from Embree shadow rays instead of
-// the voxel grid. It shares the VPL placement (renderer/passes/light_samples.h), the BRDF and the
+// the voxel grid. It shares the VPL placement (renderer/technique/), the BRDF and the
 // ray casting (renderer/reference/) with the CPU reference, and returns the same Frame.
 #pragma once
 

@@ -134,13 +134,7 @@ void area_loop(const VplArrays& a, const float* vis, const Receiver& rcv, float 
 }
 
 void add_vpl(const VplRecord& vpl, const Receiver& rcv, float visible, GatherSum& sum) {
-  glm::vec3 l;
-  const glm::vec3 ek = vpl_irradiance(vpl, rcv.x, rcv.n, l);
-  if (ek == glm::vec3(0.0f)) return;
-  sum.unshadowed += reference::luminance(ek);
-  if (visible <= 0.0f) return;
-  sum.irradiance += ek;
-  sum.specular += ek * reference::specular_brdf(rcv.n, rcv.v, l, rcv.roughness, rcv.f0);
+  gather_vpl(vpl, rcv, [visible] { return visible > 0.0f; }, sum);
 }
 
 }  // namespace

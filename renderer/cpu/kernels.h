@@ -3,8 +3,8 @@
 // The gather's inner loop: one receiver's irradiance and specular from every VPL. The area
 // VPLs are laid out as structure of arrays so the loop runs over SIMD lanes (the build's baseline
 // and, on x86-64 with GCC, an AVX2 clone picked at run time); punctual VPLs, few, stay scalar.
-// gather_texel_scalar is the straightforward loop it replaced (vpl_irradiance and specular_brdf
-// per VPL), kept so tests can hold the two to a tolerance.
+// gather_texel_scalar is the straightforward loop it replaced (gather_vpl per VPL), kept so tests
+// can hold the two to a tolerance. Receiver and GatherSum are renderer/technique/vpl_light.h's.
 #pragma once
 
 #include <array>
@@ -12,7 +12,7 @@
 #include <glm/glm.hpp>
 #include <vector>
 
-#include "renderer/passes/light_samples.h"
+#include "renderer/technique/vpl_light.h"
 
 namespace arealight {
 
@@ -25,19 +25,6 @@ struct VplArrays {
   std::vector<int> punctual;  // VPL indices of the punctual lights
   int count = 0;              // entries, padding included
   void build(const std::vector<VplRecord>& vpls);
-};
-
-// One receiver: position, unit normal, unit direction to the eye, roughness, specular F0.
-struct Receiver {
-  glm::vec3 x, n, v;
-  float roughness;
-  glm::vec3 f0;
-};
-
-struct GatherSum {
-  glm::vec3 irradiance{0.0f};  // shadowed
-  glm::vec3 specular{0.0f};    // shadowed, times the specular BRDF
-  float unshadowed = 0.0f;     // luminance of the unshadowed irradiance
 };
 
 // `visible`: per VPL (indexed like `vpls`), 1 visible, 0 blocked; null: all visible.

@@ -4,6 +4,7 @@
 
 #include "renderer/gl/objects.h"
 #include "renderer/settings.h"
+#include "renderer/technique/multires_layout.h"
 
 namespace arealight {
 
@@ -31,11 +32,6 @@ struct ComposeInputs {
   float exposure = 1.0f;
   float max_depth = 1.0f;
 };
-
-// Colours of the levels view, level 0 first (so tests and docs can read the view back).
-inline constexpr float kLevelPalette[9][3] = {
-    {1.0f, 0.1f, 0.1f}, {1.0f, 0.6f, 0.0f}, {1.0f, 1.0f, 0.1f}, {0.2f, 0.9f, 0.2f}, {0.1f, 0.8f, 0.9f},
-    {0.2f, 0.3f, 1.0f}, {0.7f, 0.2f, 0.9f}, {1.0f, 1.0f, 1.0f}, {0.5f, 0.5f, 0.5f}};
 
 void run_compose(gl::ProgramCache& programs, const ComposeInputs& in, ComposeTargets& out);
 

@@ -7,6 +7,7 @@
 
 #include "renderer/gl/objects.h"
 #include "renderer/scene/scene.h"
+#include "renderer/technique/camera.h"
 
 namespace arealight {
 
@@ -26,17 +27,6 @@ struct GBuffer {
 
   void resize(int w, int h);
 };
-
-struct CameraMatrices {
-  glm::mat4 view{1.0f};
-  glm::mat4 proj{1.0f};
-  glm::mat4 view_proj{1.0f};
-  glm::vec3 eye{0.0f};
-  float znear = 0.01f, zfar = 100.0f;
-};
-
-// Near and far planes fitted to the scene's bounds.
-CameraMatrices camera_matrices(const Camera& camera, const Bounds& bounds, float aspect);
 
 // Sets a material's per-texture uv sets and transforms (u_uv_transform[5], u_uv_set[5]: base,
 // metallic-roughness, emissive, normal, occlusion) and its alpha mask (u_alpha_mask,

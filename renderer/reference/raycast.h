@@ -10,7 +10,7 @@
 #include <memory>
 #include <vector>
 
-#include "renderer/passes/gbuffer.h"
+#include "renderer/technique/camera.h"
 #include "renderer/scene/scene.h"
 
 namespace arealight {
