@@ -102,6 +102,119 @@ const Texture* texture_at(const Scene& s, int index) {
   return s.textures[std::size_t(index)].image.empty() ? nullptr : &s.textures[std::size_t(index)];
 }
 
+// The material of primitive `prim` (a default one where it has none).
+const Material& primitive_material(const Scene& scene, int prim) {
+  static const Material kDefault{};
+  if (prim < 0) return kDefault;
+  const int mi = scene.primitives[std::size_t(prim)].material;
+  return mi >= 0 && std::size_t(mi) < scene.materials.size() ? scene.materials[std::size_t(mi)] : kDefault;
+}
+
+// Whether any of a material's textures is read (then a hit needs its filter footprint).
+bool reads_texture(const Scene& scene, const Material& m) {
+  return texture_at(scene, m.base_color_texture) || texture_at(scene, m.metallic_roughness_texture) ||
+         texture_at(scene, m.emissive_texture) || texture_at(scene, m.normal_texture) ||
+         texture_at(scene, m.occlusion_texture);
+}
+
+// A triangle's three corners.
+struct Corners {
+  const Vertex& v0;
+  const Vertex& v1;
+  const Vertex& v2;
+};
+
+Corners corners_of(const Scene& scene, std::uint32_t tri) {
+  return {scene.vertices[scene.indices[3 * tri]], scene.vertices[scene.indices[3 * tri + 1]],
+          scene.vertices[scene.indices[3 * tri + 2]]};
+}
+
+// The triangle's vertex attributes (both uv sets, colour, tangent) at barycentrics (b1, b2).
+Vertex interpolate(const Corners& c, float b1, float b2) {
+  Vertex at;
+  at.uv = (1 - b1 - b2) * c.v0.uv + b1 * c.v1.uv + b2 * c.v2.uv;
+  at.uv1 = (1 - b1 - b2) * c.v0.uv1 + b1 * c.v1.uv1 + b2 * c.v2.uv1;
+  at.color = (1 - b1 - b2) * c.v0.color + b1 * c.v1.color + b2 * c.v2.color;
+  at.tangent = (1 - b1 - b2) * c.v0.tangent + b1 * c.v1.tangent + b2 * c.v2.tangent;
+  return at;
+}
+
+// Where a hit reads its textures: its interpolated vertex, and the neighbouring pixels' rays'
+// on the triangle's plane (ray differentials: the filter's footprint).
+struct Footprint {
+  Vertex at, at_dx, at_dy;
+};
+
+// The footprint of pixel (px, py)'s hit at (u, v); the two neighbouring rays are cast only where
+// a texture is read (`textured`): two more rays' worth of work per pixel.
+Footprint footprint(const PixelRays& rays, float px, float py, const Corners& c, float u, float v,
+                    bool textured) {
+  Footprint fp;
+  fp.at = interpolate(c, u, v);
+  fp.at_dx = fp.at_dy = fp.at;
+  for (int axis = 0; axis < (textured ? 2 : 0); ++axis) {
+    glm::vec3 o2, d2;
+    rays.ray(px + (axis == 0 ? 1.0f : 0.0f), py + (axis == 1 ? 1.0f : 0.0f), o2, d2);
+    float b1 = 0.0f, b2 = 0.0f;
+    if (plane_barycentrics(o2, d2, c.v0.position, c.v1.position, c.v2.position, b1, b2)) {
+      (axis == 0 ? fp.at_dx : fp.at_dy) = interpolate(c, b1, b2);
+    }
+  }
+  return fp;
+}
+
+glm::vec4 sample(const MipChain& c, const UvTransform& t, const Footprint& fp) {
+  const glm::vec2 st = t.apply(fp.at);
+  return c.sample(st, t.apply(fp.at_dx) - st, t.apply(fp.at_dy) - st);
+}
+
+// As gbuffer.frag: the normal map's normal in the tangent frame of the interpolated normal `gn`
+// and tangent; false where the tangent is degenerate (the interpolated normal stays).
+bool mapped_normal(const MipChain& c, const Material& m, const Footprint& fp, glm::vec3 gn,
+                   glm::vec3& out) {
+  const glm::vec4 tangent = fp.at.tangent;
+  glm::vec3 t = glm::vec3(tangent) - gn * glm::dot(gn, glm::vec3(tangent));
+  if (!(glm::dot(t, t) > 1e-12f)) return false;
+  t = glm::normalize(t);
+  const glm::vec3 b = glm::cross(gn, t) * (tangent.w < 0.0f ? -1.0f : 1.0f);
+  glm::vec3 tn = glm::vec3(sample(c, m.normal_uv, fp)) * 2.0f - 1.0f;
+  tn.x *= m.normal_scale;
+  tn.y *= m.normal_scale;
+  out = glm::normalize(t * tn.x + b * tn.y + gn * tn.z);
+  return true;
+}
+
+// The G-buffer's material values at a hit: base colour (factor x vertex colour x texture,
+// darkened by occlusion), metallic and roughness, the normal map's normal, emission (front faces
+// only). `chain(texture)` is the texture's mips, null where it has none.
+template <class Chain>
+void read_material(const Material& m, const Chain& chain, const Footprint& fp, glm::vec3 gn,
+                   bool front, SurfacePoint& out) {
+  glm::vec4 base = m.base_color_factor * fp.at.color;
+  if (const MipChain* c = chain(m.base_color_texture)) base *= sample(*c, m.base_color_uv, fp);
+  float metallic = m.metallic, roughness = m.roughness;
+  if (const MipChain* c = chain(m.metallic_roughness_texture)) {
+    const glm::vec4 mr = sample(*c, m.metallic_roughness_uv, fp);
+    roughness *= mr.g;
+    metallic *= mr.b;
+  }
+  glm::vec3 mapped;
+  if (const MipChain* c = chain(m.normal_texture); c && mapped_normal(*c, m, fp, gn, mapped)) {
+    out.normal = front ? mapped : -mapped;
+  }
+  if (const MipChain* c = chain(m.occlusion_texture)) {
+    const float ao = sample(*c, m.occlusion_uv, fp).r;
+    base = glm::vec4(glm::vec3(base) * (1.0f + (ao - 1.0f) * m.occlusion_strength), base.a);
+  }
+  out.metallic = std::clamp(metallic, 0.0f, 1.0f);
+  out.roughness = std::clamp(roughness, 0.0f, 1.0f);
+  out.base_color = glm::vec3(base);
+  glm::vec3 emission = front ? m.emissive_factor * m.emissive_strength : glm::vec3(0.0f);
+  if (const MipChain* c = chain(m.emissive_texture)) emission *= glm::vec3(sample(*c, m.emissive_uv, fp));
+  out.emission = emission;
+  out.dielectric_f0 = m.dielectric_f0;
+}
+
 }  // namespace
 
 struct RayScene::Mips {
@@ -114,22 +227,13 @@ struct RayScene::Mips {
 // The alpha is read from the base texture's finest level.
 bool RayScene::masked_out(std::uint32_t tri, float u, float v) const {
   const Scene& s = *mask_scene_;
-  const int prim = prim_of_[tri];
-  if (prim < 0) return false;
-  const int mi = s.primitives[std::size_t(prim)].material;
-  if (mi < 0 || std::size_t(mi) >= s.materials.size()) return false;
-  const Material& m = s.materials[std::size_t(mi)];
+  const Material& m = primitive_material(s, prim_of_[tri]);
   if (!m.alpha_mask) return false;
-  const Vertex& v0 = s.vertices[s.indices[3 * tri]];
-  const Vertex& v1 = s.vertices[s.indices[3 * tri + 1]];
-  const Vertex& v2 = s.vertices[s.indices[3 * tri + 2]];
-  float a = m.base_color_factor.a * ((1 - u - v) * v0.color.a + u * v1.color.a + v * v2.color.a);
+  const Corners c = corners_of(s, tri);
+  float a = m.base_color_factor.a * ((1 - u - v) * c.v0.color.a + u * c.v1.color.a + v * c.v2.color.a);
   const int t = m.base_color_texture;
   if (texture_at(s, t) && std::size_t(t) < mips_.size() && mips_[std::size_t(t)]) {
-    Vertex at;
-    at.uv = (1 - u - v) * v0.uv + u * v1.uv + v * v2.uv;
-    at.uv1 = (1 - u - v) * v0.uv1 + u * v1.uv1 + v * v2.uv1;
-    a *= mips_[std::size_t(t)]->chain.bilinear(0, m.base_color_uv.apply(at)).a;
+    a *= mips_[std::size_t(t)]->chain.bilinear(0, m.base_color_uv.apply(interpolate(c, u, v))).a;
   }
   return a < m.alpha_cutoff;
 }
@@ -323,94 +427,22 @@ void RayScene::primary8(const Scene& scene, const PixelRays& rays, const float* 
 bool RayScene::surface_at(const Scene& scene, const PixelRays& rays, float px, float py,
                           glm::vec3 org, glm::vec3 dir, float distance, std::uint32_t tri,
                           float u, float v, SurfacePoint& out) const {
-  static const Material kDefault{};
-  {
-    const int prim = prim_of_[tri];
-    const Material& m =
-        (prim >= 0 && scene.primitives[std::size_t(prim)].material >= 0 &&
-         std::size_t(scene.primitives[std::size_t(prim)].material) < scene.materials.size())
-            ? scene.materials[std::size_t(scene.primitives[std::size_t(prim)].material)]
-            : kDefault;
-    const Vertex& v0 = scene.vertices[scene.indices[3 * tri]];
-    const Vertex& v1 = scene.vertices[scene.indices[3 * tri + 1]];
-    const Vertex& v2 = scene.vertices[scene.indices[3 * tri + 2]];
-    const glm::vec3 geo = glm::cross(v1.position - v0.position, v2.position - v0.position);
-    const bool front = glm::dot(geo, dir) < 0.0f;
-    if (!front && !m.double_sided) return false;
-    out.position = org + distance * dir;
-    glm::vec3 n = glm::normalize((1 - u - v) * v0.normal + u * v1.normal + v * v2.normal);
-    if (!front) n = -n;
-    out.normal = n;
-    // The hit as a vertex (both uv sets, colour, tangent), interpolated.
-    auto interpolate = [&](float b1, float b2) {
-      Vertex at;
-      at.uv = (1 - b1 - b2) * v0.uv + b1 * v1.uv + b2 * v2.uv;
-      at.uv1 = (1 - b1 - b2) * v0.uv1 + b1 * v1.uv1 + b2 * v2.uv1;
-      at.color = (1 - b1 - b2) * v0.color + b1 * v1.color + b2 * v2.color;
-      at.tangent = (1 - b1 - b2) * v0.tangent + b1 * v1.tangent + b2 * v2.tangent;
-      return at;
-    };
-    const Vertex at = interpolate(u, v);
-    // Ray differentials: the neighbouring pixels' rays on this triangle's plane (only where a
-    // texture is read: two more rays' worth of work per pixel).
-    const bool textured = texture_at(scene, m.base_color_texture) ||
-                          texture_at(scene, m.metallic_roughness_texture) ||
-                          texture_at(scene, m.emissive_texture) || texture_at(scene, m.normal_texture) ||
-                          texture_at(scene, m.occlusion_texture);
-    Vertex at_dx = at, at_dy = at;
-    for (int axis = 0; axis < (textured ? 2 : 0); ++axis) {
-      glm::vec3 o2, d2;
-      rays.ray(px + (axis == 0 ? 1.0f : 0.0f), py + (axis == 1 ? 1.0f : 0.0f), o2, d2);
-      float b1 = 0.0f, b2 = 0.0f;
-      if (plane_barycentrics(o2, d2, v0.position, v1.position, v2.position, b1, b2)) {
-        (axis == 0 ? at_dx : at_dy) = interpolate(b1, b2);
-      }
-    }
-    auto chain = [&](int index) -> const MipChain* {
-      if (!texture_at(scene, index) || std::size_t(index) >= mips_.size() ||
-          !mips_[std::size_t(index)])
-        return nullptr;
-      return &mips_[std::size_t(index)]->chain;
-    };
-    auto sample = [&](const MipChain* c, const UvTransform& t) {
-      const glm::vec2 st = t.apply(at);
-      return c->sample(st, t.apply(at_dx) - st, t.apply(at_dy) - st);
-    };
-    glm::vec4 base = m.base_color_factor * at.color;
-    if (const MipChain* c = chain(m.base_color_texture)) base *= sample(c, m.base_color_uv);
-    float metallic = m.metallic, roughness = m.roughness;
-    if (const MipChain* c = chain(m.metallic_roughness_texture)) {
-      const glm::vec4 mr = sample(c, m.metallic_roughness_uv);
-      roughness *= mr.g;
-      metallic *= mr.b;
-    }
-    if (const MipChain* c = chain(m.normal_texture)) {
-      // As gbuffer.frag: the tangent frame from the interpolated normal and tangent.
-      const glm::vec3 gn = glm::normalize((1 - u - v) * v0.normal + u * v1.normal + v * v2.normal);
-      glm::vec3 t = glm::vec3(at.tangent) - gn * glm::dot(gn, glm::vec3(at.tangent));
-      if (glm::dot(t, t) > 1e-12f) {
-        t = glm::normalize(t);
-        const glm::vec3 b = glm::cross(gn, t) * (at.tangent.w < 0.0f ? -1.0f : 1.0f);
-        glm::vec3 tn = glm::vec3(sample(c, m.normal_uv)) * 2.0f - 1.0f;
-        tn.x *= m.normal_scale;
-        tn.y *= m.normal_scale;
-        out.normal = glm::normalize(t * tn.x + b * tn.y + gn * tn.z);
-        if (!front) out.normal = -out.normal;
-      }
-    }
-    if (const MipChain* c = chain(m.occlusion_texture)) {
-      const float ao = sample(c, m.occlusion_uv).r;
-      base = glm::vec4(glm::vec3(base) * (1.0f + (ao - 1.0f) * m.occlusion_strength), base.a);
-    }
-    out.metallic = std::clamp(metallic, 0.0f, 1.0f);
-    out.roughness = std::clamp(roughness, 0.0f, 1.0f);
-    out.base_color = glm::vec3(base);
-    glm::vec3 emission = front ? m.emissive_factor * m.emissive_strength : glm::vec3(0.0f);
-    if (const MipChain* c = chain(m.emissive_texture)) emission *= glm::vec3(sample(c, m.emissive_uv));
-    out.emission = emission;
-    out.dielectric_f0 = m.dielectric_f0;
-    return true;
-  }
+  const Material& m = primitive_material(scene, prim_of_[tri]);
+  const Corners c = corners_of(scene, tri);
+  const glm::vec3 geo = glm::cross(c.v1.position - c.v0.position, c.v2.position - c.v0.position);
+  const bool front = glm::dot(geo, dir) < 0.0f;
+  if (!front && !m.double_sided) return false;
+  out.position = org + distance * dir;
+  const glm::vec3 gn = glm::normalize((1 - u - v) * c.v0.normal + u * c.v1.normal + v * c.v2.normal);
+  out.normal = front ? gn : -gn;
+  const Footprint fp = footprint(rays, px, py, c, u, v, reads_texture(scene, m));
+  auto chain = [&](int index) -> const MipChain* {
+    if (!texture_at(scene, index) || std::size_t(index) >= mips_.size() || !mips_[std::size_t(index)])
+      return nullptr;
+    return &mips_[std::size_t(index)]->chain;
+  };
+  read_material(m, chain, fp, gn, front, out);
+  return true;
 }
 
 bool RayScene::occluded(glm::vec3 org, glm::vec3 dir, float tfar) const {
