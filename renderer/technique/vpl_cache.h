@@ -1,4 +1,4 @@
-// The frame's VPL set, kept from frame to frame while nothing it is made from changes.
+// VplCache: the VPL set a backend keeps between frames.
 #pragma once
 
 #include <cstdint>
