@@ -215,77 +215,51 @@ Camera choose_camera(const Scene& scene, const RenderArgs& r) {
   }
 }
 
-int cmd_render(const std::vector<std::string>& args) {
-  const RenderArgs r = parse_render_args(args);
-  Scene scene;
-  if (r.scene_path.empty()) {
-    scene = make_demo_scene();
-  } else {
-    const GltfResult res = load_gltf_file(r.scene_path, scene);
-    if (!res.ok) {
-      std::cerr << "arealight: " << r.scene_path << ": " << res.error << "\n";
-      return 1;
-    }
-    for (const std::string& w : res.warnings) log_warn(r.scene_path + ": " + w);
-  }
-  const Camera cam = choose_camera(scene, r);
-  // The camera comes from the scene as loaded; the geometry stands as it does at --time.
-  ScenePoser poser;
-  const Scene& posed = poser.pose(scene, r.time);
-  if (r.reference) {
-    if (r.settings.view != View::final && r.settings.view != View::visibility) {
-      throw UsageError("--reference draws the final or the visibility view only");
-    }
-    ReferenceOptions ro;
-    ro.mode = *r.reference;
-    ro.visibility = r.settings.visibility == Visibility::voxel;
-    // Long renders (the converged mode) say how far they are, every tenth of the image.
-    int last_tenth = 0;
-    ro.progress = [&last_tenth](double done) {
-      const int tenth = int(done * 10.0);
-      if (tenth > last_tenth && tenth < 10) {
-        last_tenth = tenth;
-        std::cerr << "reference: " << tenth * 10 << "%\n";
-      }
-    };
-    const ReferenceImage ref = render_reference(posed, cam, r.settings, ro);
-    ImageFormat fmt;
-    image_format_from_path(r.output, fmt);
-    std::string error;
-    const Image& out = r.settings.view == View::visibility ? ref.visibility
-                       : fmt == ImageFormat::exr           ? ref.radiance
-                                                           : ref.image;
-    if (!write_image_file(r.output, out, error)) {
-      std::cerr << "arealight: writing " << r.output << ": " << error << "\n";
-      return 1;
-    }
-    std::cout << "wrote " << r.output << " (CPU reference, " << to_string(*r.reference) << ", "
-              << ref.vpl_count << " VPLs) reference=" << ref.ms << "ms\n";
-    return 0;
-  }
-  // --warm-up N: N frames rendered first and dropped, so the frame written (and its --timings)
-  // is a warm one, as a daemon's are: the scene's GPU and Embree copies built, shaders compiled.
-  Frame frame;
-  if (r.settings.backend == Backend::cpu) {
-    std::shared_ptr<RayScene> rays;  // no GL context needed
-    for (int k = 0; k <= r.warm_up; ++k) frame = render_cpu(posed, cam, r.settings, &rays);
-  } else {
-    gl::ContextOptions opts;
-    opts.gpu_index = r.gpu;
-    std::unique_ptr<gl::Context> ctx = gl::Context::create(opts);
-    Pipeline pipeline(*ctx);
-    std::shared_ptr<GpuScene> gpu = pipeline.upload(posed);
-    for (int k = 0; k <= r.warm_up; ++k) frame = pipeline.render(*gpu, posed, cam, r.settings);
-  }
+// Writes `image` to --output; false (said on stderr) when it cannot.
+bool write_output(const RenderArgs& r, const Image& image) {
+  std::string error;
+  if (write_image_file(r.output, image, error)) return true;
+  std::cerr << "arealight: writing " << r.output << ": " << error << "\n";
+  return false;
+}
 
+ImageFormat output_format(const RenderArgs& r) {
   ImageFormat fmt;
   image_format_from_path(r.output, fmt);
-  std::string error;
-  const Image& out = (fmt == ImageFormat::exr && !frame.radiance.empty()) ? frame.radiance : frame.image;
-  if (!write_image_file(r.output, out, error)) {
-    std::cerr << "arealight: writing " << r.output << ": " << error << "\n";
-    return 1;
+  return fmt;
+}
+
+// --reference: the CPU reference of the posed scene, written to --output.
+int render_reference_frame(const Scene& posed, const Camera& cam, const RenderArgs& r) {
+  if (r.settings.view != View::final && r.settings.view != View::visibility) {
+    throw UsageError("--reference draws the final or the visibility view only");
   }
+  ReferenceOptions ro;
+  ro.mode = *r.reference;
+  ro.visibility = r.settings.visibility == Visibility::voxel;
+  // Long renders (the converged mode) say how far they are, every tenth of the image.
+  int last_tenth = 0;
+  ro.progress = [&last_tenth](double done) {
+    const int tenth = int(done * 10.0);
+    if (tenth > last_tenth && tenth < 10) {
+      last_tenth = tenth;
+      std::cerr << "reference: " << tenth * 10 << "%\n";
+    }
+  };
+  const ReferenceImage ref = render_reference(posed, cam, r.settings, ro);
+  const Image& out = r.settings.view == View::visibility       ? ref.visibility
+                     : output_format(r) == ImageFormat::exr ? ref.radiance
+                                                              : ref.image;
+  if (!write_output(r, out)) return 1;
+  std::cout << "wrote " << r.output << " (CPU reference, " << to_string(*r.reference) << ", "
+            << ref.vpl_count << " VPLs) reference=" << ref.ms << "ms\n";
+  return 0;
+}
+
+// A rendered frame written to --output, its line on stdout and its --timings file.
+int write_frame(const Frame& frame, const RenderArgs& r) {
+  const bool exr = output_format(r) == ImageFormat::exr;
+  if (!write_output(r, exr && !frame.radiance.empty() ? frame.radiance : frame.image)) return 1;
   std::ostringstream line;
   line << "wrote " << r.output << " (" << r.settings.width << "x" << r.settings.height << ", "
        << frame.stats.vpl_count << " VPLs, " << to_string(r.settings.mode) << ", backend "
@@ -303,6 +277,41 @@ int cmd_render(const std::vector<std::string>& args) {
     }
   }
   return 0;
+}
+
+int cmd_render(const std::vector<std::string>& args) {
+  const RenderArgs r = parse_render_args(args);
+  Scene scene;
+  if (r.scene_path.empty()) {
+    scene = make_demo_scene();
+  } else {
+    const GltfResult res = load_gltf_file(r.scene_path, scene);
+    if (!res.ok) {
+      std::cerr << "arealight: " << r.scene_path << ": " << res.error << "\n";
+      return 1;
+    }
+    for (const std::string& w : res.warnings) log_warn(r.scene_path + ": " + w);
+  }
+  const Camera cam = choose_camera(scene, r);
+  // The camera comes from the scene as loaded; the geometry stands as it does at --time.
+  ScenePoser poser;
+  const Scene& posed = poser.pose(scene, r.time);
+  if (r.reference) return render_reference_frame(posed, cam, r);
+  // --warm-up N: N frames rendered first and dropped, so the frame written (and its --timings)
+  // is a warm one, as a daemon's are: the scene's GPU and Embree copies built, shaders compiled.
+  Frame frame;
+  if (r.settings.backend == Backend::cpu) {
+    std::shared_ptr<RayScene> rays;  // no GL context needed
+    for (int k = 0; k <= r.warm_up; ++k) frame = render_cpu(posed, cam, r.settings, &rays);
+  } else {
+    gl::ContextOptions opts;
+    opts.gpu_index = r.gpu;
+    std::unique_ptr<gl::Context> ctx = gl::Context::create(opts);
+    Pipeline pipeline(*ctx);
+    std::shared_ptr<GpuScene> gpu = pipeline.upload(posed);
+    for (int k = 0; k <= r.warm_up; ++k) frame = pipeline.render(*gpu, posed, cam, r.settings);
+  }
+  return write_frame(frame, r);
 }
 
 int cmd_info(const std::vector<std::string>& args) {

@@ -236,44 +236,79 @@ void GuardedServer::to_reader(Conn c) {
   if (wake_[1] >= 0) (void)!::write(wake_[1], "x", 1);
 }
 
+namespace {
+
+// The answer to a request whose line and headers outgrow --max-header-kb.
+const std::string& header_refusal() {
+  static const std::string body =
+      R"({"error":{"code":"header_too_large","message":"the request line )"
+      R"(and headers exceed the daemon's --max-header-kb","field":"headers"}})";
+  static const std::string refusal =
+      "HTTP/1.1 431 Request Header Fields Too Large\r\nContent-Type: application/json\r\n"
+      "Connection: close\r\nContent-Length: " +
+      std::to_string(body.size()) + "\r\n\r\n" + body;
+  return refusal;
+}
+
+}  // namespace
+
+void GuardedServer::sweep(std::list<Conn>& conns, Clock::time_point& next) {
+  const auto now = Clock::now();
+  for (auto it = conns.begin(); it != conns.end();) {
+    const std::size_t end = it->buf.find("\r\n\r\n");
+    if (end != std::string::npos || it->buf.size() > limits_.max_header_bytes) {
+      if (end == std::string::npos || end + 4 > limits_.max_header_bytes) {
+        ++refused_headers_;
+        send_now(it->fd, header_refusal());
+        close_conn(*it);
+      } else {
+        dispatch(std::move(*it));
+      }
+      it = conns.erase(it);
+    } else if (now >= it->deadline) {
+      if (it->started) ++timed_out_;
+      close_conn(*it);
+      it = conns.erase(it);
+    } else {
+      next = std::min(next, it->deadline);
+      ++it;
+    }
+  }
+}
+
+void GuardedServer::receive(std::list<Conn>& conns, const std::vector<pollfd>& fds,
+                            const std::vector<std::list<Conn>::iterator>& order) {
+  for (std::size_t i = 1; i < fds.size(); ++i) {
+    if (!fds[i].revents) continue;
+    Conn& c = *order[i - 1];
+    char chunk[4096];
+    const ssize_t n = recv(c.fd, chunk, sizeof chunk, MSG_DONTWAIT);
+    if (n > 0) {
+      if (!c.started) {
+        // The request's clock starts with its first byte: headers and body in request_timeout.
+        c.started = true;
+        c.first_byte = Clock::now();
+        c.deadline = c.first_byte + std::chrono::seconds(limits_.request_timeout_s);
+      }
+      c.buf.append(chunk, std::size_t(n));
+    } else if (n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)) {
+      close_conn(c);
+      conns.erase(order[i - 1]);
+    }
+  }
+}
+
 void GuardedServer::read_loop() {
   std::list<Conn> conns;  // in arrival order: the front has waited longest
   std::vector<pollfd> fds;
   std::vector<std::list<Conn>::iterator> order;
-  const std::string too_large =
-      "HTTP/1.1 431 Request Header Fields Too Large\r\nContent-Type: application/json\r\n"
-      "Connection: close\r\nContent-Length: ";
-  const std::string body =
-      R"({"error":{"code":"header_too_large","message":"the request line )"
-      R"(and headers exceed the daemon's --max-header-kb","field":"headers"}})";
-  const std::string refusal = too_large + std::to_string(body.size()) + "\r\n\r\n" + body;
   while (!stopping_) {
     {
       std::lock_guard lock(mu_);
       conns.splice(conns.end(), incoming_);
     }
-    const auto now = Clock::now();
-    auto next = now + std::chrono::milliseconds(limits_.read_slice_ms);
-    for (auto it = conns.begin(); it != conns.end();) {
-      const std::size_t end = it->buf.find("\r\n\r\n");
-      if (end != std::string::npos || it->buf.size() > limits_.max_header_bytes) {
-        if (end == std::string::npos || end + 4 > limits_.max_header_bytes) {
-          ++refused_headers_;
-          send_now(it->fd, refusal);
-          close_conn(*it);
-        } else {
-          dispatch(std::move(*it));
-        }
-        it = conns.erase(it);
-      } else if (now >= it->deadline) {
-        if (it->started) ++timed_out_;
-        close_conn(*it);
-        it = conns.erase(it);
-      } else {
-        next = std::min(next, it->deadline);
-        ++it;
-      }
-    }
+    auto next = Clock::now() + std::chrono::milliseconds(limits_.read_slice_ms);
+    sweep(conns, next);
     // Past the connection limit the one that has sent headers longest gives way.
     while (open_.load() > limits_.max_connections && !conns.empty()) {
       ++timed_out_;
@@ -296,24 +331,7 @@ void GuardedServer::read_loop() {
       while (::read(wake_[0], drain, sizeof drain) > 0) {
       }
     }
-    for (std::size_t i = 1; i < fds.size(); ++i) {
-      if (!fds[i].revents) continue;
-      Conn& c = *order[i - 1];
-      char chunk[4096];
-      const ssize_t n = recv(c.fd, chunk, sizeof chunk, MSG_DONTWAIT);
-      if (n > 0) {
-        if (!c.started) {
-          // The request's clock starts with its first byte: headers and body in request_timeout.
-          c.started = true;
-          c.first_byte = Clock::now();
-          c.deadline = c.first_byte + std::chrono::seconds(limits_.request_timeout_s);
-        }
-        c.buf.append(chunk, std::size_t(n));
-      } else if (n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)) {
-        close_conn(c);
-        conns.erase(order[i - 1]);
-      }
-    }
+    receive(conns, fds, order);
   }
   for (Conn& c : conns) close_conn(c);
 }

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <httplib.h>
+#include <poll.h>
 
 #include <atomic>
 #include <chrono>
@@ -19,6 +20,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 namespace arealight::daemon {
 
@@ -64,6 +66,11 @@ class GuardedServer : public httplib::Server {
   void start_workers();
   void stop_workers();
   void read_loop();
+  // The reader's steps: hands on connections whose headers are whole, closes those past their
+  // deadline (lowering `next` to the earliest one left); then reads what `fds` says arrived.
+  void sweep(std::list<Conn>& conns, std::chrono::steady_clock::time_point& next);
+  void receive(std::list<Conn>& conns, const std::vector<pollfd>& fds,
+               const std::vector<std::list<Conn>::iterator>& order);
   // Queues `c` for the reader (a new or kept-alive connection).
   void to_reader(Conn c);
   // Hands a connection whose headers are whole to a worker pool.

@@ -136,6 +136,10 @@ struct VideoDecoder::State {
 
   // Opens `bytes` (kept by the caller for the state's life).
   VideoResult open(const std::string& bytes, const VideoLimits& limits, std::string& error);
+  // open's steps: the demuxer over the bytes in memory, pinned to `container`; then the video
+  // stream's decoder, its frame size bounded by `limits`.
+  VideoResult open_demuxer(const std::string& bytes, const char* container, std::string& error);
+  VideoResult open_decoder(const VideoLimits& limits, std::string& error);
   // The packets of the video stream, counting at most `cap`.
   int count_packets(int cap);
   // The next frame in presentation order, converted into `out` unless null: 1, 0 at the end,
@@ -151,6 +155,13 @@ VideoResult VideoDecoder::State::open(const std::string& bytes, const VideoLimit
     error = "not an MP4, MOV or WebM file (no ftyp box or EBML header)";
     return VideoResult::invalid;
   }
+  if (const VideoResult r = open_demuxer(bytes, container, error); r != VideoResult::ok) return r;
+  return open_decoder(limits, error);
+}
+
+VideoResult VideoDecoder::State::open_demuxer(const std::string& bytes, const char* container,
+                                              std::string& error) {
+  const auto* data = reinterpret_cast<const std::uint8_t*>(bytes.data());
   const AVInputFormat* demuxer =
       av_find_input_format(std::strcmp(container, "webm") == 0 ? "matroska" : "mov");
   if (!demuxer) {
@@ -196,6 +207,10 @@ VideoResult VideoDecoder::State::open(const std::string& bytes, const VideoLimit
     error = "not a readable video: " + av_error(r);
     return VideoResult::invalid;
   }
+  return VideoResult::ok;
+}
+
+VideoResult VideoDecoder::State::open_decoder(const VideoLimits& limits, std::string& error) {
   stream = av_find_best_stream(fmt.get(), AVMEDIA_TYPE_VIDEO, -1, -1, nullptr, 0);
   if (stream < 0) {
     error = "the file has no video stream";
