@@ -64,25 +64,10 @@ TEST(HttpNodes, APatchedNodeMovesInTheNextFrameOfALiveSession) {
   ASSERT_EQ(s->status, 201) << s->body;
   const json session = json::parse(s->body);
   EXPECT_FALSE(session["animate"].get<bool>());
-  std::string got;
-  std::atomic<int> parts{0};
-  std::thread viewer([&] {
-    auto v = d.client();
-    v->Get((session["stream"].get<std::string>() + "?max_frames=2").c_str(),
-           [&](const char* data, std::size_t n) {
-             got.append(data, n);
-             parts = int(parse_multipart(got, "arealightframe").size());
-             return true;
-           });
-  });
-  auto wait_for = [&](int n) {
-    for (int i = 0; i < 600 && parts < n; ++i)
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    return parts >= n;
-  };
-  EXPECT_TRUE(wait_for(1));
+  StreamViewer viewer(d, session["stream"].get<std::string>() + "?max_frames=2");
+  EXPECT_TRUE(viewer.wait_for(1));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  EXPECT_EQ(parts.load(), 1) << "a still scene renders no new frame";
+  EXPECT_EQ(viewer.parts(), 1) << "a still scene renders no new frame";
   // The box moves to the middle of the floor, in front of the camera.
   int status = 0;
   const std::string placed = patch(*c, "/v1/scenes/demo/nodes/moving_box",
@@ -95,9 +80,8 @@ TEST(HttpNodes, APatchedNodeMovesInTheNextFrameOfALiveSession) {
   EXPECT_FLOAT_EQ(pj["translation"][2].get<float>(), 0.6f);
   EXPECT_FLOAT_EQ(pj["world"][12].get<float>(), 0.0f);
   EXPECT_NE(c->Get("/v1/scenes/demo")->get_header_value("ETag"), etag) << "an edit: a new version";
-  EXPECT_TRUE(wait_for(2)) << "the PATCH renders the session again";
-  viewer.join();
-  const auto all = parse_multipart(got, "arealightframe");
+  EXPECT_TRUE(viewer.wait_for(2)) << "the PATCH renders the session again";
+  const auto all = viewer.finish();
   ASSERT_EQ(all.size(), 2u);
   EXPECT_GT(mean_abs_diff(decode(all[0].body), decode(all[1].body)), 1.0) << "the box moved";
 

@@ -129,39 +129,23 @@ TEST(HttpStream, LiveSessionRendersAgainWhenTheCameraMoves) {
   EXPECT_TRUE(matches_contract("POST", "/v1/scenes/{id}/sessions", 201, session, errors))
       << testing::PrintToString(errors);
   const std::string id = session["id"];
-  std::string got;
-  std::atomic<int> parts{0};
-  std::thread viewer([&] {
-    auto v = d.client();
-    v->Get((session["stream"].get<std::string>() + "?max_frames=3").c_str(),
-           [&](const char* data, std::size_t n) {
-             got.append(data, n);
-             parts = int(parse_multipart(got, "arealightframe").size());
-             return true;
-           });
-  });
-  auto wait_for = [&](int n) {
-    for (int i = 0; i < 600 && parts < n; ++i)
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    return parts >= n;
-  };
-  EXPECT_TRUE(wait_for(1));
+  StreamViewer viewer(d, session["stream"].get<std::string>() + "?max_frames=3");
+  EXPECT_TRUE(viewer.wait_for(1));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  EXPECT_EQ(parts.load(), 1) << "no change, no new frame";
+  EXPECT_EQ(viewer.parts(), 1) << "no change, no new frame";
   auto moved = c->Put(("/v1/scenes/demo/sessions/" + id + "/camera").c_str(),
                       R"({"eye":[0.8,1.4,2.6],"target":[0,0.8,0]})", "application/json");
   ASSERT_EQ(moved->status, 200) << moved->body;
   EXPECT_TRUE(matches_contract("PUT", "/v1/scenes/{id}/sessions/{session}/camera", 200,
                                json::parse(moved->body), errors));
-  EXPECT_TRUE(wait_for(2));
+  EXPECT_TRUE(viewer.wait_for(2));
   // A settings change is a change too.
   ASSERT_EQ(c->Put(("/v1/scenes/demo/sessions/" + id + "/camera").c_str(), R"({"view":"albedo"})",
                    "application/json")
                 ->status,
             200);
-  EXPECT_TRUE(wait_for(3));
-  viewer.join();
-  const auto all = parse_multipart(got, "arealightframe");
+  EXPECT_TRUE(viewer.wait_for(3));
+  const auto all = viewer.finish();
   ASSERT_EQ(all.size(), 3u);
   const Image a = decode(all[0].body), b = decode(all[1].body), e = decode(all[2].body);
   EXPECT_EQ(a.width, 64);
@@ -178,21 +162,10 @@ TEST(HttpStream, SigtermEndsOpenStreamsAndExitsZero) {
   auto s = c->Post("/v1/scenes/demo/sessions", R"({"width":32,"height":32,"settings":{"vpls":16}})",
                    "application/json");
   ASSERT_EQ(s->status, 201);
-  std::atomic<int> parts{0};
-  std::thread viewer([&] {
-    auto v = d.client();
-    std::string got;
-    v->Get(json::parse(s->body)["stream"].get<std::string>().c_str(),
-           [&](const char* data, std::size_t n) {
-             got.append(data, n);
-             parts = int(parse_multipart(got, "arealightframe").size());
-             return true;
-           });
-  });
-  for (int i = 0; i < 600 && parts < 1; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  StreamViewer viewer(d, json::parse(s->body)["stream"].get<std::string>());
+  viewer.wait_for(1);
   EXPECT_EQ(d.terminate(30), 0);
-  viewer.join();
+  viewer.finish();
 }
 
 }  // namespace

@@ -224,6 +224,30 @@ std::vector<Part> parse_multipart(const std::string& data, const std::string& bo
   return parts;
 }
 
+StreamViewer::StreamViewer(const DaemonProcess& d, const std::string& url)
+    : thread_([this, client = d.client(), url] {
+        client->Get(url.c_str(), [this](const char* data, std::size_t n) {
+          got_.append(data, n);
+          parts_ = int(parse_multipart(got_, "arealightframe").size());
+          return true;
+        });
+      }) {}
+
+StreamViewer::~StreamViewer() {
+  if (thread_.joinable()) thread_.join();
+}
+
+bool StreamViewer::wait_for(int n) {
+  for (int i = 0; i < 600 && parts_ < n; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  return parts_ >= n;
+}
+
+std::vector<Part> StreamViewer::finish() {
+  if (thread_.joinable()) thread_.join();
+  return parse_multipart(got_, "arealightframe");
+}
+
 Image decode(const std::string& bytes) {
   Image im;
   std::string error;

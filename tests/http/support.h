@@ -5,10 +5,12 @@
 #include <httplib.h>
 #include <sys/types.h>
 
+#include <atomic>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -61,6 +63,26 @@ struct Part {
 // `consumed` tells how much was used.
 std::vector<Part> parse_multipart(const std::string& data, const std::string& boundary,
                                   std::size_t* consumed = nullptr);
+
+// A viewer of a multipart stream (a live session's, a path's) on its own thread and client,
+// counting the frames as they arrive.
+class StreamViewer {
+ public:
+  StreamViewer(const DaemonProcess& d, const std::string& url);
+  ~StreamViewer();
+  StreamViewer(const StreamViewer&) = delete;
+  StreamViewer& operator=(const StreamViewer&) = delete;
+  // Waits up to 30 s for `n` frames in all; true when they came.
+  bool wait_for(int n);
+  int parts() const { return parts_.load(); }
+  // Waits for the stream to end; then its frames.
+  std::vector<Part> finish();
+
+ private:
+  std::string got_;
+  std::atomic<int> parts_{0};
+  std::thread thread_;
+};
 
 Image decode(const std::string& bytes);
 // Mean of each RGB channel over the image, in [0, 255].
