@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -21,7 +22,9 @@ LogLevel initial_level() {
 }
 
 std::atomic<LogLevel> g_level{initial_level()};
+std::atomic<LogFormat> g_format{LogFormat::text};
 std::mutex g_mutex;
+thread_local std::string tl_request_id;
 
 const char* level_name(LogLevel l) {
   switch (l) {
@@ -33,10 +36,100 @@ const char* level_name(LogLevel l) {
   return "?";
 }
 
-}  // namespace
+// The length of the well-formed UTF-8 sequence at s[i], or 0 when it is not one.
+std::size_t utf8_length(std::string_view s, std::size_t i) {
+  const auto c = static_cast<unsigned char>(s[i]);
+  std::size_t n = 0;
+  unsigned lo = 0x80, hi = 0xbf;  // the second byte's range (narrower after E0, ED, F0, F4)
+  if (c >= 0xc2 && c <= 0xdf) {
+    n = 2;
+  } else if (c >= 0xe0 && c <= 0xef) {
+    n = 3;
+    if (c == 0xe0) lo = 0xa0;  // overlong
+    if (c == 0xed) hi = 0x9f;  // surrogates
+  } else if (c >= 0xf0 && c <= 0xf4) {
+    n = 4;
+    if (c == 0xf0) lo = 0x90;  // overlong
+    if (c == 0xf4) hi = 0x8f;  // past U+10FFFF
+  } else {
+    return 0;
+  }
+  if (i + n > s.size()) return 0;
+  for (std::size_t k = 1; k < n; ++k) {
+    const auto b = static_cast<unsigned char>(s[i + k]);
+    if (b < (k == 1 ? lo : 0x80) || b > (k == 1 ? hi : 0xbf)) return 0;
+  }
+  return n;
+}
 
-void log(LogLevel level, std::string_view message) {
-  if (level < g_level.load()) return;
+// A JSON string: control characters escaped, bytes that are not UTF-8 replaced by U+FFFD, so any
+// client's bytes (a path, a header) give a line that parses.
+void append_json_string(std::string& out, std::string_view s) {
+  out += '"';
+  for (std::size_t i = 0; i < s.size();) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += char(c);
+    } else if (c < 0x20 || c == 0x7f) {
+      char esc[8];
+      std::snprintf(esc, sizeof esc, "\\u%04x", c);
+      out += esc;
+    } else if (c >= 0x80) {
+      const std::size_t n = utf8_length(s, i);
+      if (n == 0) {
+        out += "\\ufffd";
+        ++i;
+        continue;
+      }
+      out.append(s.substr(i, n));
+      i += n;
+      continue;
+    } else {
+      out += char(c);
+    }
+    ++i;
+  }
+  out += '"';
+}
+
+// Text: control characters as \xNN (one call stays one line), a value quoted when it has blanks.
+void append_text(std::string& out, std::string_view s, bool value) {
+  const bool quote = value && (s.empty() || s.find_first_of(" \"=") != std::string_view::npos);
+  if (quote) out += '"';
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c < 0x20 || c == 0x7f || (quote && (c == '"' || c == '\\'))) {
+      char esc[8];
+      std::snprintf(esc, sizeof esc, "\\x%02x", c);
+      out += esc;
+    } else {
+      out += ch;
+    }
+  }
+  if (quote) out += '"';
+}
+
+std::string text_line(std::string_view time, LogLevel level, std::string_view message,
+                      const std::vector<LogField>& fields, std::string_view request_id) {
+  char head[48];
+  std::snprintf(head, sizeof head, "%.*s %-5s ", int(time.size()), time.data(), level_name(level));
+  std::string out = head;
+  append_text(out, message, false);
+  for (const LogField& f : fields) {
+    out += ' ';
+    out.append(f.key);
+    out += '=';
+    append_text(out, f.value, !f.number);
+  }
+  if (!request_id.empty()) {
+    out += " request_id=";
+    append_text(out, request_id, true);
+  }
+  return out;
+}
+
+std::string now_utc() {
   const auto now = std::chrono::system_clock::now();
   const std::time_t t = std::chrono::system_clock::to_time_t(now);
   const int ms = int(std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000);
@@ -44,9 +137,66 @@ void log(LogLevel level, std::string_view message) {
   gmtime_r(&t, &tm);
   char stamp[32];
   std::strftime(stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%S", &tm);
-  std::lock_guard<std::mutex> lock(g_mutex);
-  std::fprintf(stderr, "%s.%03dZ %-5s %.*s\n", stamp, ms, level_name(level), int(message.size()),
-               message.data());
+  char out[40];
+  std::snprintf(out, sizeof out, "%s.%03dZ", stamp, ms);
+  return out;
 }
+
+}  // namespace
+
+LogField log_number(std::string_view key, double value) {
+  if (!std::isfinite(value)) return {key, std::isnan(value) ? "nan" : "inf", false};
+  char buf[32];
+  if (value == std::floor(value) && std::abs(value) < 1e15) {
+    std::snprintf(buf, sizeof buf, "%.0f", value);
+  } else {
+    std::snprintf(buf, sizeof buf, "%.6g", value);
+  }
+  return {key, buf, true};
+}
+
+std::string log_json_line(std::string_view time, LogLevel level, std::string_view message,
+                          const std::vector<LogField>& fields, std::string_view request_id) {
+  std::string out = "{\"time\":";
+  append_json_string(out, time);
+  out += ",\"level\":";
+  append_json_string(out, level_name(level));
+  out += ",\"message\":";
+  append_json_string(out, message);
+  if (!request_id.empty()) {
+    out += ",\"request_id\":";
+    append_json_string(out, request_id);
+  }
+  for (const LogField& f : fields) {
+    out += ',';
+    append_json_string(out, f.key);
+    out += ':';
+    if (f.number) {
+      out += f.value;
+    } else {
+      append_json_string(out, f.value);
+    }
+  }
+  out += '}';
+  return out;
+}
+
+void log(LogLevel level, std::string_view message) { log(level, message, {}); }
+
+void log(LogLevel level, std::string_view message, const std::vector<LogField>& fields) {
+  if (level < g_level.load()) return;
+  const std::string time = now_utc();
+  const std::string line = g_format.load() == LogFormat::json
+                               ? log_json_line(time, level, message, fields, tl_request_id)
+                               : text_line(time, level, message, fields, tl_request_id);
+  std::lock_guard<std::mutex> lock(g_mutex);
+  std::fprintf(stderr, "%s\n", line.c_str());
+  std::fflush(stderr);
+}
+
+void set_log_format(LogFormat format) { g_format = format; }
+LogFormat log_format() { return g_format.load(); }
+void set_log_request_id(std::string_view id) { tl_request_id.assign(id); }
+const std::string& log_request_id() { return tl_request_id; }
 
 }  // namespace arealight

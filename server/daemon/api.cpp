@@ -15,6 +15,24 @@ json error_json(const std::string& code, const std::string& message, const std::
   return {{"error", e}};
 }
 
+ApiError http_error(const StoreError& e) {
+  using Kind = StoreError::Kind;
+  switch (e.kind) {
+    case Kind::not_found: return ApiError(404, "not_found", e.message, e.field);
+    case Kind::evicted: return ApiError(404, "evicted", e.message, e.field);
+    case Kind::conflict: return ApiError(409, "conflict", e.message, e.field);
+    case Kind::stale: return ApiError(412, "precondition_failed", e.message, e.field);
+    case Kind::over_budget: return ApiError(413, "payload_too_large", e.message, e.field);
+    case Kind::too_many_lights: return ApiError(429, "too_many_lights", e.message, e.field);
+    case Kind::too_many_paths: return ApiError(429, "too_many_paths", e.message, e.field);
+    case Kind::too_many_sessions: return ApiError(429, "too_many_sessions", e.message, e.field);
+    case Kind::invalid_id: return ApiError(400, "invalid_argument", e.message, e.field);
+    case Kind::store_full: return ApiError(507, "insufficient_storage", e.message, e.field);
+    case Kind::failed: break;
+  }
+  return ApiError(500, "store_failed", e.message, e.field);
+}
+
 void send_json(httplib::Response& res, const json& body, int status) {
   res.status = status;
   // Replace invalid UTF-8 (a client's own bytes echoed back) instead of throwing.

@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "server/daemon/store_error.h"
+
 namespace httplib {
 struct Request;
 struct Response;
@@ -40,6 +42,9 @@ struct ApiError : std::runtime_error {
 [[noreturn]] inline void bad_request(const std::string& field, const std::string& message) {
   throw ApiError(400, "invalid_argument", message, field);
 }
+
+// The answer to what the store refused: each kind's status and code.
+ApiError http_error(const StoreError& e);
 
 json error_json(const std::string& code, const std::string& message, const std::string& field);
 void send_error(httplib::Response& res, const ApiError& e);

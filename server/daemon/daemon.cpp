@@ -4,11 +4,12 @@
 #include <openssl/evp.h>
 #include <unistd.h>
 
-#include <cstdio>
-#include <ctime>
-#include <iostream>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
 #include <regex>
 
+#include "renderer/log.h"
 #include "renderer/scene/demo.h"
 #include "server/daemon/api.h"
 #include "server/daemon/connection.h"
@@ -65,15 +66,6 @@ std::string token_id(const std::string& token) {
   return out;
 }
 
-std::string utc_now() {
-  char buf[32];
-  std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
-
 // Percent-decoding a path segment (ids may be any of [A-Za-z0-9._-] but clients may escape).
 std::string decode_segment(const std::string& s) {
   std::string out;
@@ -116,6 +108,18 @@ std::string lower(std::string s) {
 std::string host_name(const std::string& host) {
   if (!host.empty() && host[0] == '[') return lower(host.substr(0, host.find(']') + 1));
   return lower(host.substr(0, host.find(':')));
+}
+
+// A client's X-Request-Id is kept when it is 1-128 of A-Z a-z 0-9 and . _ ~ : / + = @ -: nothing
+// that could break a log line or a header. Else (or without one) a fresh id.
+std::string request_id(const httplib::Request& req) {
+  constexpr std::size_t kMaxRequestId = 128;
+  const std::string given = req.get_header_value("X-Request-Id");
+  const bool sane = !given.empty() && given.size() <= kMaxRequestId &&
+                    std::all_of(given.begin(), given.end(), [](unsigned char c) {
+                      return std::isalnum(c) || std::strchr("._~:/+=@-", c) != nullptr;
+                    });
+  return sane ? given : random_id();
 }
 
 bool is_stream_get(const httplib::Request& req) {
@@ -262,7 +266,7 @@ void Daemon::add_cors_headers(const httplib::Request& req, httplib::Response& re
   res.set_header("Vary", "Origin");
   res.set_header("Access-Control-Expose-Headers",
                  "Server-Timing, Location, Retry-After, X-Frame-Index, X-Frame-Count, "
-                 "X-Scene-Time, X-Quality-Step, ETag, X-Arealight-Replica");
+                 "X-Scene-Time, X-Quality-Step, ETag, X-Arealight-Replica, X-Request-Id");
   res.set_header("Timing-Allow-Origin", origin);
 }
 
@@ -274,164 +278,187 @@ void Daemon::install_routes() {
   svr.set_tcp_nodelay(true);
   // Keep-alive, read and whole-request timeouts are GuardedServer's (guarded_server.h).
   svr.set_write_timeout(10);
+  svr.set_pre_routing_handler(
+      [this](const httplib::Request& req, httplib::Response& res) {
+        return pre_route(req, res) ? httplib::Server::HandlerResponse::Handled
+                                   : httplib::Server::HandlerResponse::Unhandled;
+      });
+  install_error_handler();
+  svr.set_exception_handler(
+      [](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
+        send_error(res, ApiError(500, "internal", "internal error"));
+      });
+  svr.set_logger(
+      [this](const httplib::Request& req, const httplib::Response& res) { log_request(req, res); });
+  for (const Route& r : route_table()) register_route(r);
+}
 
-  svr.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
-    tl_start = Clock::now();
-    tl_route = nullptr;
-    SceneStore::set_principal("");
-    add_cors_headers(req, res);
-    // Which replica answered, behind a balancer (the store makes any of them able to).
-    if (!options_.replica.empty()) res.set_header("X-Arealight-Replica", options_.replica);
-    if (req.method == "OPTIONS" && !options_.cors.empty()) {
-      res.status = 204;
-      res.set_header("Access-Control-Allow-Methods", "GET, POST, PUT, PATCH, DELETE, OPTIONS");
-      res.set_header("Access-Control-Allow-Headers",
-                     "Authorization, Content-Type, Accept, If-Match");
-      res.set_header("Access-Control-Max-Age", "600");
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    if (!host_allowed(req)) {
-      res.set_header("Connection", "close");
-      send_error(res, ApiError(421, "misdirected_request",
-                               "Host '" + req.get_header_value("Host") +
-                                   "' is not one this daemon answers to (--allow-host)",
-                               "Host"));
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    // Inflated bodies escape every size limit the library applies: they are refused unread.
-    if (req.has_header("Content-Encoding") &&
-        lower(req.get_header_value("Content-Encoding")) != "identity") {
-      res.set_header("Connection", "close");
-      send_error(res, ApiError(415, "unsupported_media_type",
-                               "request bodies may not be compressed (Content-Encoding)",
-                               "Content-Encoding"));
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    // Chunked bodies are not held to --max-upload-mb by cpp-httplib 0.11: a length is required.
-    if (req.has_header("Transfer-Encoding")) {
-      res.set_header("Connection", "close");
-      send_error(res, ApiError(411, "length_required",
-                               "request bodies need a Content-Length (no Transfer-Encoding)",
-                               "Transfer-Encoding"));
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    if (!public_path(req.path) && !authorized(req)) {
-      res.set_header("WWW-Authenticate", "Bearer");
-      res.set_header("Connection", "close");  // the body, if any, is left unread
-      send_error(res, ApiError(401, "unauthenticated", "a valid bearer token is required"));
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    return httplib::Server::HandlerResponse::Unhandled;
-  });
+bool Daemon::pre_route(const httplib::Request& req, httplib::Response& res) {
+  tl_start = Clock::now();
+  tl_route = nullptr;
+  SceneStore::set_principal("");
+  // Every line logged for this request, and its answer, carry its id.
+  const std::string id = request_id(req);
+  set_log_request_id(id);
+  res.set_header("X-Request-Id", id);
+  add_cors_headers(req, res);
+  // Which replica answered, behind a balancer (the store makes any of them able to).
+  if (!options_.replica.empty()) res.set_header("X-Arealight-Replica", options_.replica);
+  if (req.method == "OPTIONS" && !options_.cors.empty()) {
+    res.status = 204;
+    res.set_header("Access-Control-Allow-Methods", "GET, POST, PUT, PATCH, DELETE, OPTIONS");
+    res.set_header("Access-Control-Allow-Headers",
+                   "Authorization, Content-Type, Accept, If-Match, X-Request-Id");
+    res.set_header("Access-Control-Max-Age", "600");
+    return true;
+  }
+  // Refused before any route: the body, if any, is left unread, so the connection closes.
+  auto refuse = [&](const ApiError& e) {
+    res.set_header("Connection", "close");
+    send_error(res, e);
+    return true;
+  };
+  if (!host_allowed(req)) {
+    return refuse(ApiError(421, "misdirected_request",
+                           "Host '" + req.get_header_value("Host") +
+                               "' is not one this daemon answers to (--allow-host)",
+                           "Host"));
+  }
+  // Inflated bodies escape every size limit the library applies: they are refused unread.
+  if (req.has_header("Content-Encoding") &&
+      lower(req.get_header_value("Content-Encoding")) != "identity") {
+    return refuse(ApiError(415, "unsupported_media_type",
+                           "request bodies may not be compressed (Content-Encoding)",
+                           "Content-Encoding"));
+  }
+  // Chunked bodies are not held to --max-upload-mb by cpp-httplib 0.11: a length is required.
+  if (req.has_header("Transfer-Encoding")) {
+    return refuse(ApiError(411, "length_required",
+                           "request bodies need a Content-Length (no Transfer-Encoding)",
+                           "Transfer-Encoding"));
+  }
+  if (!public_path(req.path) && !authorized(req)) {
+    res.set_header("WWW-Authenticate", "Bearer");
+    return refuse(ApiError(401, "unauthenticated", "a valid bearer token is required"));
+  }
+  return false;
+}
 
+void Daemon::install_error_handler() {
   // A known path asked with a method it does not have: 405 naming the ones it has.
   auto known = std::make_shared<std::vector<std::pair<std::regex, std::string>>>();
   for (const Route& r : route_table()) {
     std::vector<std::string> names;
     known->emplace_back(std::regex(route_regex(r.path, names)), r.method);
   }
-  svr.set_error_handler(httplib::Server::HandlerWithResponse(
+  server_->set_error_handler(httplib::Server::HandlerWithResponse(
       [this, known](const httplib::Request& req, httplib::Response& res) {
         if (!res.body.empty() || res.content_provider_)
           return httplib::Server::HandlerResponse::Unhandled;
-        if (res.status == 404) {
-          std::string allow;
-          for (const auto& [re, method] : *known) {
-            if (std::regex_match(req.path, re) && allow.find(method) == std::string::npos)
-              allow += (allow.empty() ? "" : ", ") + method;
-          }
-          if (!allow.empty()) {
-            res.set_header("Allow", allow);
-            send_json(res,
-                      error_json("method_not_allowed",
-                                 req.method + " is not allowed on " + req.path + "; use " + allow,
-                                 "method"),
-                      405);
-            return httplib::Server::HandlerResponse::Handled;
-          }
+        std::string allow;
+        for (const auto& [re, method] : *known) {
+          if (res.status == 404 && std::regex_match(req.path, re) &&
+              allow.find(method) == std::string::npos)
+            allow += (allow.empty() ? "" : ", ") + method;
         }
-        std::string message;
-        switch (res.status) {
-          case 404:
-            message = "no route " + req.method + " " + req.path;
-            break;
-          case 413:
-            message = "the body exceeds this daemon's --max-upload-mb " +
-                      std::to_string(options_.max_upload_mb) + " MB";
-            break;
-          case 400:
-            message = "malformed request";
-            break;
-          default:
-            message = "error " + std::to_string(res.status);
+        if (!allow.empty()) {
+          res.set_header("Allow", allow);
+          send_json(res,
+                    error_json("method_not_allowed",
+                               req.method + " is not allowed on " + req.path + "; use " + allow,
+                               "method"),
+                    405);
+          return httplib::Server::HandlerResponse::Handled;
+        }
+        std::string message = "error " + std::to_string(res.status);
+        if (res.status == 404) message = "no route " + req.method + " " + req.path;
+        if (res.status == 400) message = "malformed request";
+        if (res.status == 413) {
+          message = "the body exceeds this daemon's --max-upload-mb " +
+                    std::to_string(options_.max_upload_mb) + " MB";
         }
         send_json(res, error_json(default_error_code(res.status), message, ""), res.status);
         return httplib::Server::HandlerResponse::Handled;
       }));
+}
 
-  svr.set_exception_handler(
-      [](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
-        send_error(res, ApiError(500, "internal", "internal error"));
-      });
+void Daemon::log_request(const httplib::Request& req, const httplib::Response& res) {
+  const double seconds = tl_start == Clock::time_point{}
+                             ? 0.0
+                             : std::chrono::duration<double>(Clock::now() - tl_start).count();
+  const char* route = tl_route ? tl_route : "unmatched";
+  metrics_.observe_request(req.method, route, res.status, seconds);
+  if (!options_.quiet) {
+    // Refused by the library before routing (a malformed request): no id was given out.
+    if (log_request_id().empty()) set_log_request_id(random_id());
+    log(LogLevel::info, "request",
+        {{"method", req.method.substr(0, 16)},
+         {"path", req.path.substr(0, 200)},
+         log_number("status", res.status),
+         log_number("bytes", double(res.body.size())),
+         log_number("ms", std::round(seconds * 10000.0) / 10.0),
+         {"remote", req.remote_addr + ":" + std::to_string(req.remote_port)}});
+  }
+  set_log_request_id("");
+  tl_start = {};
+  tl_route = nullptr;
+}
 
-  svr.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
-    const double seconds = tl_start == Clock::time_point{}
-                               ? 0.0
-                               : std::chrono::duration<double>(Clock::now() - tl_start).count();
-    const char* route = tl_route ? tl_route : "unmatched";
-    metrics_.observe_request(req.method, route, res.status, seconds);
-    if (!options_.quiet) {
-      char line[512];
-      std::snprintf(line, sizeof line, "%s %s:%d \"%s %.200s\" %d %zu %.1fms\n", utc_now().c_str(),
-                    req.remote_addr.c_str(), req.remote_port, req.method.c_str(), req.path.c_str(),
-                    res.status, res.body.size(), seconds * 1000.0);
-      std::cerr << line << std::flush;
-    }
-    tl_start = {};
-    tl_route = nullptr;
-  });
-
-  for (const Route& r : route_table()) {
-    auto names = std::make_shared<std::vector<std::string>>();
-    const std::string pattern = route_regex(r.path, *names);
-    const char* path = r.path;
-    auto handler_fn = r.handler;
-    auto handler = [this, names, path, handler_fn](const httplib::Request& req,
-                                                   httplib::Response& res) {
-      tl_route = path;
-      try {
-        PathParams params;
-        for (std::size_t i = 0; i < names->size() && i + 1 < req.matches.size(); ++i) {
-          params[(*names)[i]] = decode_segment(req.matches[i + 1].str());
-        }
-        (this->*handler_fn)(req, res, params);
-      } catch (const ApiError& e) {
-        if (e.status == 429) {
-          res.set_header("Retry-After", "1");
-          metrics_.queue_rejected();
-        }
-        send_error(res, e);
-      } catch (const json::exception& e) {
-        send_error(res,
-                   ApiError(400, "invalid_argument", std::string("bad JSON value: ") + e.what()));
-      } catch (const std::bad_alloc&) {
-        send_error(
-            res, ApiError(413, "payload_too_large", "the request needs more memory than allowed"));
-      } catch (const std::exception& e) {
-        send_error(res, ApiError(500, "internal", e.what()));
+void Daemon::register_route(const Route& r) {
+  auto names = std::make_shared<std::vector<std::string>>();
+  const std::string pattern = route_regex(r.path, *names);
+  const char* path = r.path;
+  auto handler_fn = r.handler;
+  auto handler = [this, names, path, handler_fn](const httplib::Request& req,
+                                                 httplib::Response& res) {
+    tl_route = path;
+    try {
+      PathParams params;
+      for (std::size_t i = 0; i < names->size() && i + 1 < req.matches.size(); ++i) {
+        params[(*names)[i]] = decode_segment(req.matches[i + 1].str());
       }
-    };
-    const std::string m = r.method;
-    if (m == "GET")
-      svr.Get(pattern, handler);
-    else if (m == "POST")
-      svr.Post(pattern, handler);
-    else if (m == "PUT")
-      svr.Put(pattern, handler);
-    else if (m == "PATCH")
-      svr.Patch(pattern, handler);
-    else if (m == "DELETE")
-      svr.Delete(pattern, handler);
+      (this->*handler_fn)(req, res, params);
+    } catch (...) {
+      send_failure(res, std::current_exception());
+    }
+  };
+  httplib::Server& svr = *server_;
+  const std::string m = r.method;
+  if (m == "GET")
+    svr.Get(pattern, handler);
+  else if (m == "POST")
+    svr.Post(pattern, handler);
+  else if (m == "PUT")
+    svr.Put(pattern, handler);
+  else if (m == "PATCH")
+    svr.Patch(pattern, handler);
+  else if (m == "DELETE")
+    svr.Delete(pattern, handler);
+}
+
+void Daemon::send_failure(httplib::Response& res, std::exception_ptr failure) {
+  // The one place a handler's failure becomes an HTTP answer.
+  auto answer = [&](const ApiError& e) {
+    if (e.status == 429) {
+      res.set_header("Retry-After", "1");
+      metrics_.queue_rejected();
+    }
+    send_error(res, e);
+  };
+  try {
+    std::rethrow_exception(failure);
+  } catch (const ApiError& e) {
+    answer(e);
+  } catch (const StoreError& e) {
+    answer(http_error(e));
+  } catch (const json::exception& e) {
+    send_error(res, ApiError(400, "invalid_argument", std::string("bad JSON value: ") + e.what()));
+  } catch (const std::bad_alloc&) {
+    send_error(res,
+               ApiError(413, "payload_too_large", "the request needs more memory than allowed"));
+  } catch (const std::exception& e) {
+    log_error(std::string("internal error: ") + e.what());
+    send_error(res, ApiError(500, "internal", e.what()));
   }
 }
 

@@ -19,6 +19,7 @@
 #include "server/daemon/scene_store.h"
 
 namespace httplib {
+class DataSink;
 class Server;
 struct Request;
 struct Response;
@@ -90,6 +91,17 @@ class Daemon {
 
  private:
   void install_routes();
+  // Before any route: the request id, CORS, and the refusals of a bad Host, a compressed or
+  // chunked body, a missing token.
+  // True when it answered the request itself.
+  bool pre_route(const httplib::Request& req, httplib::Response& res);
+  // 404 and 405 of paths no route takes, and the library's own refusals, as JSON errors.
+  void install_error_handler();
+  // After each answer: the metrics and the request's log line.
+  void log_request(const httplib::Request& req, const httplib::Response& res);
+  void register_route(const Route& route);
+  // A handler's exception as its JSON error answer (the status each kind of failure gets).
+  void send_failure(httplib::Response& res, std::exception_ptr failure);
   bool authorized(const httplib::Request& req) const;
   bool host_allowed(const httplib::Request& req) const;
   // Counts an open stream of `client`; throws 429 past --max-streams or --max-client-streams.
@@ -105,22 +117,25 @@ class Daemon {
   std::shared_ptr<SceneEntry> import_upload(const std::string& id, const Upload& upload);
   // --store: the upload and its edits replayed in order.
   std::shared_ptr<SceneEntry> load_stored(const StoredMeta& meta);
-  // Records an edit made to `e` (its `mu` held): a new ETag, and with --store the edit on disk.
+  // Records an edit made to `e` (from the edit's `then`, its lock held): a new ETag, and with
+  // --store the edit on disk.
   void persist_op(const std::shared_ptr<SceneEntry>& e, StoredOp op, const std::string& content,
                   const std::optional<std::string>& if_match);
-  // A POST .../lights body (parse_light) added to a scene: `s` is `e`'s scene as edited under its
-  // `mu`, held exclusively.
-  std::size_t add_parsed_light(SceneEntry& e, Scene& s, LightRequest light);
-  // A light texture body decoded (an image, or a video opened with its first frame); then set on
-  // light `index` of `e`'s edited scene `s` (its `mu` held exclusively).
-  struct LightTexture {
-    std::optional<Image> image;
-    VideoTexture video;
-    Image first;  // a video's first frame, on the texture until a frame asks for another
-  };
+  // One edit kept in --store, made again on a scene loaded from it.
+  void replay_op(SceneEntry& e, const StoredOp& op);
+  // A light texture body decoded (an image, or a video opened with its first frame), within the
+  // room `e` has left in the budget.
   LightTexture read_light_texture(const SceneEntry& e, const std::string& type,
                                   const std::string& body) const;
-  void install_light_texture(SceneEntry& e, Scene& s, std::size_t index, LightTexture texture);
+  // An open stream of a camera path or a live session (streams.cpp), and its next part written
+  // to `sink`: false ends the stream.
+  struct PathStream;
+  struct SessionStream;
+  bool next_path_part(PathStream& st, httplib::DataSink& sink);
+  bool next_session_part(SessionStream& st, httplib::DataSink& sink);
+  // Waits until a live session has something new to show (a change, or a quality step left).
+  enum class StreamStep { show, end, gone };
+  StreamStep await_session_change(SessionStream& st);
   // Throws ApiError 503 while stopping or without a GL context: what rendering needs.
   void check_can_render() const;
   // Queues one frame. Throws ApiError 429 (queue full, unless `blocking`: then waits for room),

@@ -10,10 +10,14 @@
 #include <cstring>
 #include <set>
 
-#include "server/daemon/api.h"
+#include <nlohmann/json.hpp>
+
 #include "server/daemon/scene_store.h"
+#include "server/daemon/store_error.h"
 
 namespace arealight::daemon {
+
+using nlohmann::json;
 
 namespace {
 
@@ -23,11 +27,11 @@ constexpr std::size_t kMaxMetaBytes = 64 << 20;
 
 [[noreturn]] void io_error(const std::string& what) {
   if (errno == ENOSPC || errno == EDQUOT) {
-    throw ApiError(507, "insufficient_storage",
-                   "the scene store is full: " + what + ": " + std::strerror(errno));
+    throw StoreError(StoreError::Kind::store_full,
+                     "the scene store is full: " + what + ": " + std::strerror(errno));
   }
-  throw ApiError(500, "store_failed",
-                 "the scene store failed: " + what + ": " + std::strerror(errno));
+  throw StoreError(StoreError::Kind::failed,
+                   "the scene store failed: " + what + ": " + std::strerror(errno));
 }
 
 bool safe_name(const std::string& s) {
@@ -170,11 +174,7 @@ void check_if_match(const std::optional<std::string>& if_match,
                     const std::optional<StoredMeta>& current) {
   if (if_match &&
       !if_match_holds(*if_match, current ? std::optional(current->etag) : std::nullopt)) {
-    throw ApiError(
-        412, "precondition_failed",
-        current ? "the scene changed since that version (its ETag is now \"" + current->etag + "\")"
-                : "there is no such scene to match",
-        "If-Match");
+    throw stale_version(current ? std::optional(current->etag) : std::nullopt);
   }
 }
 
@@ -205,7 +205,8 @@ DiskStore::~DiskStore() {
 
 std::string DiskStore::scene_dir(const std::string& id) const {
   if (!safe_name(id))
-    bad_request("id", "a stored scene id is 1-64 of A-Z a-z 0-9 . _ - (no leading .)");
+    throw StoreError(StoreError::Kind::invalid_id,
+                     "a stored scene id is 1-64 of A-Z a-z 0-9 . _ - (no leading .)", "id");
   return dir_ + "/scenes/" + id;
 }
 
@@ -235,7 +236,7 @@ bool DiskStore::open(std::string& error) {
       }
       sweep(*m);
     }
-  } catch (const ApiError& e) {
+  } catch (const StoreError& e) {
     error = e.message;
     return false;
   }
@@ -260,11 +261,11 @@ std::vector<StoredMeta> DiskStore::list() const {
 }
 
 std::string DiskStore::read(const std::string& id, const std::string& file) const {
-  if (!safe_name(file)) throw ApiError(500, "store_failed", "the scene store names a bad file");
+  if (!safe_name(file)) throw StoreError(StoreError::Kind::failed, "the scene store names a bad file");
   std::string out;
   if (!read_whole(scene_dir(id) + "/" + file, out, std::size_t(1) << 40)) {
-    throw ApiError(500, "store_failed",
-                   "the scene store lacks " + id + "/" + file + ": " + std::strerror(errno));
+    throw StoreError(StoreError::Kind::failed,
+                     "the scene store lacks " + id + "/" + file + ": " + std::strerror(errno));
   }
   return out;
 }
@@ -287,8 +288,8 @@ void DiskStore::check_room(std::size_t incoming) const {
   if (max_bytes_ == 0) return;
   const std::size_t held = bytes();
   if (held + incoming > max_bytes_) {
-    throw ApiError(507, "insufficient_storage",
-                   "the scene store holds " + std::to_string(held >> 20) + " MB; " +
+    throw StoreError(StoreError::Kind::store_full,
+                     "the scene store holds " + std::to_string(held >> 20) + " MB; " +
                        std::to_string((incoming + (1 << 20) - 1) >> 20) +
                        " MB more would pass its --max-store-mb " +
                        std::to_string(max_bytes_ >> 20));
@@ -303,7 +304,7 @@ StoredMeta DiskStore::write_scene(const std::string& id, const std::string& owne
   const std::optional<StoredMeta> current = meta(id);
   replaced = current.has_value();
   if (current && !current->owner.empty() && current->owner != owner) {
-    throw ApiError(409, "conflict", "the scene id '" + id + "' is taken", "id");
+    throw StoreError(StoreError::Kind::conflict, "the scene id '" + id + "' is taken", "id");
   }
   check_if_match(if_match, current);
   std::size_t incoming = 0;
@@ -343,7 +344,7 @@ StoredMeta DiskStore::append_op(const std::string& id, StoredOp op, const std::s
   const std::string sd = scene_dir(id);
   WriteLock lock(mu_, lock_fd_);
   std::optional<StoredMeta> current = meta(id);
-  if (!current) throw ApiError(404, "not_found", "no scene '" + id + "'", "id");
+  if (!current) throw StoreError(StoreError::Kind::not_found, "no scene '" + id + "'", "id");
   check_if_match(if_match, current);
   check_room(content.size());
   behind = current->etag != base;

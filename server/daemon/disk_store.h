@@ -79,18 +79,20 @@ class DiskStore {
   // A file of the scene (an upload part or an op), whole.
   std::string read(const std::string& id, const std::string& file) const;
 
-  // Writes (or replaces) a scene. `if_match`: the If-Match header, if given (412 when it fails).
-  // Throws ApiError 409 when the id is another owner's. `replaced`: the id existed.
+  // Writes (or replaces) a scene. `if_match`: the If-Match header, if given (StoreError stale
+  // when it fails). Throws StoreError conflict when the id is another owner's. `replaced`: the
+  // id existed. Every method throws StoreError (failed, store_full, invalid_id) on what the disk
+  // refuses.
   StoredMeta write_scene(const std::string& id, const std::string& owner, const Upload& upload,
                          const std::optional<std::string>& if_match, const nlohmann::json& summary,
                          bool& replaced);
-  // Appends an edit; a texture edit replaces an earlier one of the same light. Throws 404 when
-  // the scene is gone, 412 when `if_match` fails. `base`: the version the edit was made on;
+  // Appends an edit; a texture edit replaces an earlier one of the same light. Throws not_found
+  // when the scene is gone, stale when `if_match` fails. `base`: the version the edit was made on;
   // `behind` tells whether the disk had moved past it (another replica's edit came first).
   StoredMeta append_op(const std::string& id, StoredOp op, const std::string& content,
                        const std::optional<std::string>& if_match, const nlohmann::json& summary,
                        const std::string& base, bool& behind);
-  // False when there is no such scene; throws 412 when `if_match` fails.
+  // False when there is no such scene; throws stale when `if_match` fails.
   bool remove(const std::string& id, const std::optional<std::string>& if_match);
 
   // Scenes and bytes on disk (every replica's: the directory is shared).
@@ -102,7 +104,7 @@ class DiskStore {
   void write_meta(const StoredMeta& m) const;
   // Removes files of the scene that `m` does not name.
   void sweep(const StoredMeta& m) const;
-  // Throws 507 when `incoming` more bytes would pass max_bytes_.
+  // Throws store_full when `incoming` more bytes would pass max_bytes_.
   void check_room(std::size_t incoming) const;
   std::string dir_;
   std::size_t max_bytes_;

@@ -464,4 +464,11 @@ bool base64_decode(const std::string& in, std::string& out) {
   return true;
 }
 
+Camera request_camera(const SceneEntry& e, const FrameRequest& r) {
+  return e.read([&](const SceneEntry& x) {
+    return resolve_request_camera(*x.scene, r.camera,
+                                  float(r.settings.width) / float(r.settings.height));
+  });
+}
+
 }  // namespace arealight::daemon

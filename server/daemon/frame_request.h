@@ -34,6 +34,8 @@ void check_scene_vpls(const RenderSettings& s, const Scene& scene, const Options
 // resolve_camera (renderer/scene/camera_spec.h) with its errors as a 400 naming the field
 // ("camera" for an unknown name, "target" for eye equal to target).
 Camera resolve_request_camera(const Scene& scene, const CameraSpec& spec, float aspect);
+// The same for a frame request on `e`'s scene, at the request's aspect.
+Camera request_camera(const SceneEntry& e, const FrameRequest& r);
 
 json camera_json(const Camera& c);
 json settings_json(const RenderSettings& s);
@@ -46,18 +48,7 @@ std::string server_timing(const Frame& f, double queue_ms, double encode_ms);
 // Keyframes or an animation name; throws 400 naming the field.
 PathEntry parse_path(const json& body, const Scene& scene);
 
-// A rectangular area light to add (POST /v1/scenes/{id}/lights), validated; its texture decoded.
-struct LightRequest {
-  std::optional<std::string> name;
-  glm::vec3 position{0.0f};
-  glm::vec3 normal{0.0f, -1.0f, 0.0f};
-  glm::vec3 up{0.0f, 0.0f, -1.0f};  // within the light's plane, unit length
-  glm::vec2 size{1.0f};
-  glm::vec3 color{1.0f};
-  float strength = 1.0f;
-  std::optional<Image> texture;
-};
-// Throws 400 naming the field.
+// A POST .../lights body as a LightRequest (scene_store.h). Throws 400 naming the field.
 LightRequest parse_light(const json& body);
 
 // A light texture image (PNG, JPEG, EXR) within the daemon's decode limits; 400 naming `field`.

@@ -8,6 +8,7 @@
 #include <iostream>
 #include <thread>
 
+#include "renderer/log.h"
 #include "server/daemon/daemon.h"
 
 int main(int argc, char** argv) {
@@ -16,13 +17,17 @@ int main(int argc, char** argv) {
   std::string error;
   bool help = false;
   if (!parse_options(argc, argv, options, error, help)) {
-    std::cerr << "arealightd: " << error << "\n" << usage();
+    // As far as the options were read: --log-format json keeps stderr to JSON lines.
+    arealight::set_log_format(options.log_format);
+    arealight::log_error("arealightd: " + error);
+    if (options.log_format == arealight::LogFormat::text) std::cerr << usage();
     return 2;
   }
   if (help) {
     std::cout << usage();
     return 0;
   }
+  arealight::set_log_format(options.log_format);
   // Signals go to one thread that waits for them; every other thread (created below) blocks them.
   signal(SIGPIPE, SIG_IGN);
   sigset_t set;
@@ -34,7 +39,7 @@ int main(int argc, char** argv) {
   Daemon daemon(options);
   const int port = daemon.start(error);
   if (port < 0) {
-    std::cerr << "arealightd: " << error << std::endl;
+    arealight::log_error("arealightd: " + error);
     return 1;
   }
   std::atomic<bool> signalled{false};
@@ -42,7 +47,7 @@ int main(int argc, char** argv) {
     int sig = 0;
     sigwait(&set, &sig);
     signalled = true;
-    std::cerr << "arealightd: signal " << sig << ", stopping" << std::endl;
+    arealight::log_info("arealightd: signal " + std::to_string(sig) + ", stopping");
     daemon.stop();
   });
   std::cout << "arealightd listening on http://" << options.host << ":" << port << std::endl;
@@ -53,12 +58,12 @@ int main(int argc, char** argv) {
   if (!joined) {
     // A frame is still drawing: GL cannot be interrupted, so the process ends without it (the
     // render thread still owns the context; no destructor may run under it).
-    std::cerr << "arealightd: a frame still ran "
-              << Daemon::kShutdownGrace.count() / 1000 << " s after the stop; exiting without it"
-              << std::endl;
+    arealight::log_warn("arealightd: a frame still ran " +
+                        std::to_string(Daemon::kShutdownGrace.count() / 1000) +
+                        " s after the stop; exiting without it");
     std::cout << std::flush;
     std::_Exit(0);
   }
-  std::cerr << "arealightd: stopped" << std::endl;
+  arealight::log_info("arealightd: stopped");
   return 0;
 }

@@ -98,18 +98,6 @@ std::optional<std::string> if_match_header(const httplib::Request& req) {
 
 }  // namespace
 
-std::size_t find_node(const Scene& scene, const std::string& key) {
-  if (!key.empty() && key.size() < 10 &&
-      std::all_of(key.begin(), key.end(), [](unsigned char c) { return std::isdigit(c); })) {
-    const std::size_t i = std::stoul(key);
-    if (i < scene.nodes.size()) return i;
-  }
-  for (std::size_t i = 0; i < scene.nodes.size(); ++i) {
-    if (scene.nodes[i].name == key) return i;
-  }
-  throw ApiError(404, "not_found", "the scene has no node '" + key + "'", "node");
-}
-
 std::optional<NodeTransform> parse_node_placement(const json& body, const Scene& scene,
                                                   std::size_t index) {
   reject_unknown(body, {"translation", "rotation", "scale", "matrix", "reset"});
@@ -177,13 +165,17 @@ json stored_placement(std::size_t index, const std::optional<NodeTransform>& pla
   return j;
 }
 
-void apply_stored_placement(Scene& scene, const json& stored) {
+void replay_placement(SceneEntry& e, const json& stored, std::size_t budget) {
   const auto index = opt_integer(stored, "node", "node");
-  if (!index || *index < 0 || std::size_t(*index) >= scene.nodes.size())
-    throw ApiError(500, "store_failed", "a stored node placement names a missing node");
+  const std::size_t nodes = e.read([](const SceneEntry& x) { return x.scene->nodes.size(); });
+  if (!index || *index < 0 || std::size_t(*index) >= nodes)
+    throw StoreError(StoreError::Kind::failed, "a stored node placement names a missing node");
   json body = stored;
   body.erase("node");
-  scene.nodes[std::size_t(*index)].placed = parse_node_placement(body, scene, std::size_t(*index));
+  e.place_node(
+      std::to_string(*index),
+      [&](const Scene& scene, std::size_t node) { return parse_node_placement(body, scene, node); },
+      budget, nullptr);
 }
 
 json node_json(const Scene& scene, std::size_t index) {
@@ -203,38 +195,28 @@ json nodes_json(const Scene& scene) {
 
 void Daemon::list_nodes(const httplib::Request&, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  json list;
-  {
-    std::shared_lock lock(e->mu);
-    list = nodes_json(*e->scene);
-  }
+  const json list = e->read([](const SceneEntry& x) { return nodes_json(*x.scene); });
   send_json(res, {{"nodes", list}});
 }
 
 void Daemon::patch_node(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
   const std::optional<std::string> match = if_match_header(req);
-  if (match && !if_match_holds(*match, store_.etag(*e))) {
-    throw ApiError(
-        412, "precondition_failed",
-        "the scene changed since that version (its ETag is now \"" + store_.etag(*e) + "\")",
-        "If-Match");
-  }
+  if (match && !if_match_holds(*match, store_.etag(*e))) throw stale_version(store_.etag(*e));
   const json body = parse_json_body(req);
   json out;
-  {
-    std::unique_lock lock(e->mu);
-    // Found and checked before the scene is copied for the edit.
-    const std::size_t index = find_node(*e->scene, p.at("node"));
-    const std::optional<NodeTransform> placed = parse_node_placement(body, *e->scene, index);
-    Scene& s = e->edit(lock, store_.room(*e));
-    s.nodes[index].placed = placed;
-    ++e->content_version;  // live sessions render again
-    StoredOp op{"node", -1, "", "", ""};
-    op.node = int(index);
-    persist_op(e, op, stored_placement(index, placed).dump(), match);
-    out = node_json(s, index);
-  }
+  e->place_node(
+      p.at("node"),
+      [&](const Scene& scene, std::size_t index) {
+        return parse_node_placement(body, scene, index);
+      },
+      store_.budget(),
+      [&](const SceneEntry& x, std::size_t index) {
+        StoredOp op{"node", -1, "", "", ""};
+        op.node = int(index);
+        persist_op(e, op, stored_placement(index, x.scene->nodes[index].placed).dump(), match);
+        out = node_json(*x.scene, index);
+      });
   store_.enforce_budget(e->id);
   std::string tag(1, '"');  // built by appends: GCC 12 misreads "\"" + string as overlapping
   tag += store_.etag(*e);

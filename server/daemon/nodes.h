@@ -8,11 +8,9 @@
 
 #include "renderer/scene/scene.h"
 #include "server/daemon/api.h"
+#include "server/daemon/scene_store.h"
 
 namespace arealight::daemon {
-
-// An index ("0") or a node's name (the first node of that name). Throws ApiError 404.
-std::size_t find_node(const Scene& scene, const std::string& key);
 
 // The placement a PATCH body asks for on node `index`: translation, rotation and scale (those not
 // given keep the node's current ones) or a matrix; nullopt for {"reset": true} (back to the
@@ -23,8 +21,9 @@ std::optional<NodeTransform> parse_node_placement(const json& body, const Scene&
 // A placement as --store keeps it: {"node": index, ...} with the whole transform (or "reset"), so
 // that only a node's last one need be replayed.
 json stored_placement(std::size_t index, const std::optional<NodeTransform>& placed);
-// Replays a stored placement on `scene`. Throws ApiError when it does not fit the scene.
-void apply_stored_placement(Scene& scene, const json& stored);
+// Replays a stored placement on `e` (SceneEntry::place_node, within `budget`). Throws
+// StoreError failed when it does not fit the scene.
+void replay_placement(SceneEntry& e, const json& stored, std::size_t budget);
 
 // One node's JSON: its transform now (placed, else the file's), whether it is placed or animated,
 // the primitives it carries and its world matrix (placements applied, animations not).

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <variant>
 
 namespace arealight::daemon {
 
@@ -52,6 +53,9 @@ std::string usage() {
          "  --insecure            allow no token on a non-loopback --host\n"
          "  --cors ORIGIN...      allow these browser origins (\"*\" for any)\n"
          "  --quiet               no per-request log lines\n"
+         "  --log-format F        text (default) or json: one JSON object per line on stderr,\n"
+         "                        with time, level, message, request_id and the fields of each\n"
+         "                        line (docs/logging.md)\n"
          "  --web DIR             the viewer's static files, served at / (default: web/ of the "
          "source tree)\n"
          "  --store DIR           keep every scene, light texture and video on disk (atomic\n"
@@ -89,7 +93,8 @@ const char* const kValueOptions[] = {"--host",
                                      "--web",
                                      "--store",
                                      "--max-store-mb",
-                                     "--replica"};
+                                     "--replica",
+                                     "--log-format"};
 const char* const kListOptions[] = {"--allow-host", "--cors"};
 const char* const kSwitches[] = {"--insecure", "--quiet"};
 
@@ -157,137 +162,147 @@ bool parse_options(int argc, char** argv, Options& out, std::string& error, bool
 
 namespace {
 
-bool parse_args(const std::vector<std::string>& args, const std::vector<std::string>& names,
-                Options& out, std::string& error, bool& help) {
-  help = false;
-  const int argc = int(args.size());
-  // A list given on the command line replaces the environment's.
-  std::vector<std::string> lists_seen;
-  for (int i = 0; i < argc; ++i) {
-    const std::string& arg = args[std::size_t(i)];
-    const std::string& shown = names[std::size_t(i)];
+// The options that take one integer in a range, as one table: flag, field, minimum, maximum.
+struct NumberOption {
+  const char* flag;
+  std::variant<int Options::*, std::size_t Options::*, long long Options::*> field;
+  long long lo, hi;
+};
+const NumberOption kNumberOptions[] = {
+    {"--port", &Options::port, 0, 65535},
+    {"--gpu", &Options::gpu, -1, 64},
+    {"--max-upload-mb", &Options::max_upload_mb, 1, 1 << 16},
+    {"--max-pixels", &Options::max_pixels, 1, 8192LL * 8192LL},
+    {"--max-vpls", &Options::max_vpls, 1, 1 << 16},
+    {"--max-scenes-mb", &Options::max_scenes_mb, 1, 1 << 20},
+    {"--queue", &Options::queue, 1, 1 << 16},
+    {"--threads", &Options::threads, 4, 4096},
+    {"--max-frame-cost", &Options::max_frame_cost, 1, 1LL << 50},
+    {"--max-paths", &Options::max_paths, 1, 1 << 16},
+    {"--max-sessions", &Options::max_sessions, 1, 1 << 16},
+    {"--max-streams", &Options::max_streams, 1, 1 << 16},
+    {"--max-client-streams", &Options::max_client_streams, 1, 1 << 16},
+    {"--request-timeout", &Options::request_timeout, 1, 3600},
+    {"--max-header-kb", &Options::max_header_kb, 1, 1024},
+    {"--max-store-mb", &Options::max_store_mb, 0, 1 << 30},
+};
 
-    auto value = [&](std::string& v) {
-      if (i + 1 >= argc) {
-        error = shown + " needs a value";
-        return false;
-      }
-      v = args[std::size_t(++i)];
-      return true;
-    };
-    std::string v;
-    // Every following argument that is not an option goes into `list`, which must get one.
-    auto rest = [&](std::vector<std::string>& list, const char* what) {
-      const std::string source = shown.rfind("--", 0) == 0 ? "argv" : "env";
-      if (std::find(lists_seen.begin(), lists_seen.end(), source + arg) == lists_seen.end()) {
-        list.clear();
-        lists_seen.push_back(source + arg);
-      }
-      while (i + 1 < argc && args[std::size_t(i + 1)].rfind("--", 0) != 0)
-        list.push_back(args[std::size_t(++i)]);
-      if (list.empty()) error = shown + " needs at least one " + what;
-      return !list.empty();
-    };
-    // A token file's line, without the line end or trailing blanks.
-    auto trim_end = [](std::string& line) {
-      while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
-    };
-    auto number = [&](auto& field, auto lo, auto hi) {
-      using T = std::remove_reference_t<decltype(field)>;
-      if (!value(v)) return false;
-      if (!parse_number<T>(v, field, T(lo), T(hi))) {
-        error = shown + ": '" + v + "' is not a number in [" + std::to_string(lo) + ", " +
-                std::to_string(hi) + "]";
-        return false;
-      }
-      return true;
-    };
-    if (arg == "--help" || arg == "-h") {
-      help = true;
-      return true;
-    } else if (arg == "--host") {
-      if (!value(out.host)) return false;
-    } else if (arg == "--port") {
-      if (!number(out.port, 0, 65535)) return false;
-    } else if (arg == "--gpu") {
-      if (!number(out.gpu, -1, 64)) return false;
-    } else if (arg == "--max-upload-mb") {
-      if (!number(out.max_upload_mb, 1, 1 << 16)) return false;
-    } else if (arg == "--max-pixels") {
-      if (!number(out.max_pixels, 1LL, 8192LL * 8192LL)) return false;
-    } else if (arg == "--max-vpls") {
-      if (!number(out.max_vpls, 1, 1 << 16)) return false;
-    } else if (arg == "--max-scenes-mb") {
-      if (!number(out.max_scenes_mb, 1, 1 << 20)) return false;
-    } else if (arg == "--queue") {
-      if (!number(out.queue, 1, 1 << 16)) return false;
-    } else if (arg == "--threads") {
-      if (!number(out.threads, 4, 4096)) return false;
-    } else if (arg == "--max-frame-cost") {
-      if (!number(out.max_frame_cost, 1LL, 1LL << 50)) return false;
-    } else if (arg == "--max-paths") {
-      if (!number(out.max_paths, 1, 1 << 16)) return false;
-    } else if (arg == "--max-sessions") {
-      if (!number(out.max_sessions, 1, 1 << 16)) return false;
-    } else if (arg == "--max-streams") {
-      if (!number(out.max_streams, 1, 1 << 16)) return false;
-    } else if (arg == "--max-client-streams") {
-      if (!number(out.max_client_streams, 1, 1 << 16)) return false;
-    } else if (arg == "--request-timeout") {
-      if (!number(out.request_timeout, 1, 3600)) return false;
-    } else if (arg == "--max-header-kb") {
-      if (!number(out.max_header_kb, 1, 1024)) return false;
-    } else if (arg == "--allow-host") {
-      if (!rest(out.hosts, "host")) return false;
-    } else if (arg == "--insecure") {
-      out.insecure = true;
-    } else if (arg == "--token-file") {
-      if (!value(v)) return false;
-      std::ifstream in(v);
-      if (!in || !std::getline(in, out.token) || out.token.empty()) {
-        error = shown + ": cannot read a token from '" + v + "'";
-        return false;
-      }
-      trim_end(out.token);
-    } else if (arg == "--tokens") {
-      if (!value(v)) return false;
-      std::ifstream in(v);
-      std::string line;
-      while (in && std::getline(in, line)) {
-        trim_end(line);
-        if (!line.empty() && line[0] != '#') out.tokens.push_back(line);
-      }
-      if (out.tokens.empty()) {
-        error = shown + ": no token in '" + v + "'";
-        return false;
-      }
-    } else if (arg == "--token") {
-      if (!value(out.token)) return false;
-      if (out.token.empty()) {
-        error = shown + " must not be empty";
-        return false;
-      }
-    } else if (arg == "--cors") {
-      if (!rest(out.cors, "origin")) return false;
-    } else if (arg == "--quiet") {
-      out.quiet = true;
-    } else if (arg == "--web") {
-      if (!value(out.web_dir)) return false;
-    } else if (arg == "--store") {
-      if (!value(out.store)) return false;
-      if (out.store.empty()) {
-        error = shown + " needs a directory";
-        return false;
-      }
-    } else if (arg == "--max-store-mb") {
-      if (!number(out.max_store_mb, 0, 1 << 30)) return false;
-    } else if (arg == "--replica") {
-      if (!value(out.replica)) return false;
-    } else {
-      error = "unknown option " + arg;
+// Walks the arguments; each parse step reads the current one and any values it takes.
+struct ArgParser {
+  const std::vector<std::string>& args;
+  const std::vector<std::string>& names;  // how each argument is shown in errors (flag or variable)
+  Options& out;
+  std::string& error;
+  std::size_t i = 0;
+  std::vector<std::string> lists_seen;  // a list given on the command line replaces the env's
+
+  const std::string& arg() const { return args[i]; }
+  const std::string& shown() const { return names[i]; }
+  bool value(std::string& v) {
+    if (i + 1 >= args.size()) {
+      error = shown() + " needs a value";
       return false;
     }
+    v = args[++i];
+    return true;
   }
+  // Every following argument that is not an option goes into `list`, which must get one.
+  bool rest(std::vector<std::string>& list, const char* what) {
+    const std::string source = shown().rfind("--", 0) == 0 ? "argv" : "env";
+    const std::string& flag = arg();
+    if (std::find(lists_seen.begin(), lists_seen.end(), source + flag) == lists_seen.end()) {
+      list.clear();
+      lists_seen.push_back(source + flag);
+    }
+    while (i + 1 < args.size() && args[i + 1].rfind("--", 0) != 0) list.push_back(args[++i]);
+    if (list.empty()) error = names[i] + " needs at least one " + what;
+    return !list.empty();
+  }
+  bool number(const NumberOption& o) {
+    std::string v;
+    if (!value(v)) return false;
+    const bool ok = std::visit(
+        [&](auto field) {
+          using T = std::remove_reference_t<decltype(out.*field)>;
+          return parse_number<T>(v, out.*field, T(o.lo), T(o.hi));
+        },
+        o.field);
+    if (!ok) {
+      error = names[i - 1] + ": '" + v + "' is not a number in [" + std::to_string(o.lo) + ", " +
+              std::to_string(o.hi) + "]";
+    }
+    return ok;
+  }
+};
+
+// A token file's line, without the line end or trailing blanks.
+void trim_end(std::string& line) {
+  while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+}
+
+// The options about tokens; false (with `p.error` set) on a bad one.
+bool parse_token_option(ArgParser& p) {
+  std::string v;
+  if (p.arg() == "--token") {
+    if (!p.value(p.out.token)) return false;
+    if (p.out.token.empty()) p.error = p.names[p.i - 1] + " must not be empty";
+    return !p.out.token.empty();
+  }
+  if (!p.value(v)) return false;
+  const std::string& shown = p.names[p.i - 1];
+  std::ifstream in(v);
+  if (p.args[p.i - 1] == "--token-file") {
+    if (!in || !std::getline(in, p.out.token) || p.out.token.empty()) {
+      p.error = shown + ": cannot read a token from '" + v + "'";
+      return false;
+    }
+    trim_end(p.out.token);
+    return true;
+  }
+  std::string line;
+  while (in && std::getline(in, line)) {
+    trim_end(line);
+    if (!line.empty() && line[0] != '#') p.out.tokens.push_back(line);
+  }
+  if (p.out.tokens.empty()) p.error = shown + ": no token in '" + v + "'";
+  return !p.out.tokens.empty();
+}
+
+// Every option but the numbers; false (with `p.error` set) on a bad or unknown one.
+bool parse_other_option(ArgParser& p) {
+  const std::string arg = p.arg();
+  Options& out = p.out;
+  if (arg == "--host") return p.value(out.host);
+  if (arg == "--allow-host") return p.rest(out.hosts, "host");
+  if (arg == "--cors") return p.rest(out.cors, "origin");
+  if (arg == "--token" || arg == "--token-file" || arg == "--tokens") return parse_token_option(p);
+  if (arg == "--web") return p.value(out.web_dir);
+  if (arg == "--replica") return p.value(out.replica);
+  if (arg == "--insecure" || arg == "--quiet") {
+    (arg == "--quiet" ? out.quiet : out.insecure) = true;
+    return true;
+  }
+  if (arg == "--store") {
+    if (!p.value(out.store)) return false;
+    if (out.store.empty()) p.error = p.names[p.i - 1] + " needs a directory";
+    return !out.store.empty();
+  }
+  if (arg == "--log-format") {
+    std::string v;
+    if (!p.value(v)) return false;
+    if (v != "text" && v != "json") {
+      p.error = p.names[p.i - 1] + ": '" + v + "' is not text or json";
+      return false;
+    }
+    out.log_format = v == "json" ? LogFormat::json : LogFormat::text;
+    return true;
+  }
+  p.error = "unknown option " + arg;
+  return false;
+}
+
+// The rules between options, once all are read.
+bool check_options(Options& out, std::string& error) {
   if (out.max_streams == 0) out.max_streams = std::max(1, out.threads / 2);
   if (out.max_streams >= out.threads) {
     error = "--max-streams must be below --threads, so requests still find a worker";
@@ -300,6 +315,24 @@ bool parse_args(const std::vector<std::string>& args, const std::vector<std::str
     return false;
   }
   return true;
+}
+
+bool parse_args(const std::vector<std::string>& args, const std::vector<std::string>& names,
+                Options& out, std::string& error, bool& help) {
+  help = false;
+  ArgParser p{args, names, out, error};
+  for (; p.i < args.size(); ++p.i) {
+    const std::string& arg = p.arg();
+    if (arg == "--help" || arg == "-h") {
+      help = true;
+      return true;
+    }
+    const NumberOption* number = nullptr;
+    for (const NumberOption& o : kNumberOptions)
+      if (arg == o.flag) number = &o;
+    if (!(number ? p.number(*number) : parse_other_option(p))) return false;
+  }
+  return check_options(out, error);
 }
 
 }  // namespace

@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "renderer/log.h"
+
 namespace arealight::daemon {
 
 struct Options {
@@ -33,6 +35,7 @@ struct Options {
                       // AREALIGHT_TOKEN)
   std::vector<std::string> cors;  // allowed origins ("*" for any); empty: CORS off
   bool quiet = false;             // no per-request log lines
+  LogFormat log_format = LogFormat::text;  // --log-format json: one JSON object per line
   std::string web_dir;            // the viewer's static files; empty: the source tree's web/
   std::string store;              // --store DIR: scenes kept on disk; empty: in memory only
   std::size_t max_store_mb = 0;   // the most --store may hold; 0: the file system's room

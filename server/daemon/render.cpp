@@ -26,12 +26,7 @@ void Daemon::render(const httplib::Request& req, httplib::Response& res, const P
   ImageFormat format = ImageFormat::png;
   const FrameRequest request =
       parse_frame_request(parse_json_body(req), FrameRequest{}, options_, &format);
-  Camera camera;
-  {
-    std::shared_lock lock(entry->mu);
-    camera = resolve_request_camera(*entry->scene, request.camera,
-                                    float(request.settings.width) / float(request.settings.height));
-  }
+  const Camera camera = request_camera(*entry, request);
   check_workers();
   const int fd = connection_socket(req);
   auto job = submit_frame(entry, camera, request.settings, request.time, fd, false);

@@ -2,11 +2,11 @@
 #include "server/daemon/render_queue.h"
 
 #include <cmath>
-#include <iostream>
 #include <map>
 #include <stdexcept>
 
 #include "renderer/gl/context.h"
+#include "renderer/log.h"
 #include "renderer/scene/pose.h"
 
 namespace arealight::daemon {
@@ -154,7 +154,7 @@ void RenderQueue::run() {
   } catch (const std::exception& e) {
     gl_.ok = false;
     gl_.error = e.what();
-    std::cerr << "arealightd: no GL context: " << e.what() << std::endl;
+    log_error(std::string("arealightd: no GL context: ") + e.what());
   }
   {
     std::lock_guard lock(mu_);
@@ -216,48 +216,17 @@ void RenderQueue::render(RenderJob& job) {
   SceneEntry& entry = *job.scene;
   // A video on a light texture shows the frame of the job's scene time: decoded here, one frame
   // per video that moved on, with no lock held; then swapped into the scene, briefly exclusive.
-  struct Due {
-    int texture;
-    std::shared_ptr<VideoDecoder> decoder;
-    int frame;
-  };
-  std::vector<Due> due;
-  {
-    std::shared_lock lock(entry.mu);
-    for (const auto& [texture, video] : entry.videos) {
-      if (video.frames() <= 0 || texture < 0 || texture >= int(entry.scene->textures.size())) {
-        continue;
-      }
-      const int frame = video.frame_at(job.time);
-      if (frame != video.shown) due.push_back({texture, video.decoder, frame});
-    }
-  }
-  for (Due& d : due) {
+  for (const SceneEntry::DueFrame& due : entry.due_video_frames(job.time)) {
     Image image;
     std::string error;
-    if (!d.decoder->frame(d.frame, image, error)) continue;  // a damaged frame: keep the last
-    std::unique_lock lock(entry.mu);
-    auto v = entry.videos.find(d.texture);
-    // Replaced or removed meanwhile: this frame is of a video no longer shown.
-    if (v == entry.videos.end() || v->second.decoder != d.decoder) continue;
-    // No frame holds the scene now (frames are drawn one at a time, here): no copy is made.
-    if (entry.scene.use_count() > 1) continue;
-    Scene& scene = entry.edit(lock, 0);
-    if (d.texture >= int(scene.textures.size())) continue;
-    Texture& tex = scene.textures[std::size_t(d.texture)];
-    tex.image = std::move(image);
-    ++tex.version;
-    v->second.shown = d.frame;
+    if (!due.decoder->frame(due.frame, image, error)) continue;  // a damaged frame: keep the last
+    entry.show_video_frame(due, std::move(image));
   }
   // The frame draws from a snapshot of the scene, with no lock held: an edit meanwhile copies
   // the scene (copy-on-write) rather than waiting for the frame.
-  std::shared_ptr<const Scene> scene;
-  std::uint64_t geometry_version = 0;
-  {
-    std::shared_lock lock(entry.mu);
-    scene = entry.share();
-    geometry_version = entry.geometry_version;
-  }
+  SceneEntry::Snapshot snapshot = entry.snapshot();
+  std::shared_ptr<const Scene>& scene = snapshot.scene;
+  const std::uint64_t geometry_version = snapshot.geometry_version;
   struct Release {
     SceneEntry& entry;
     std::shared_ptr<const Scene>& scene;

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "server/daemon/api.h"
+#include "server/daemon/store_error.h"
 
 namespace arealight::daemon {
 
@@ -42,44 +42,14 @@ int VideoTexture::frame_at(double t) const {
   return int(std::fmod(std::floor(std::max(0.0, t) * fps()), double(frames())));
 }
 
-Scene& SceneEntry::edit(std::unique_lock<std::shared_mutex>& lock, std::size_t room) {
-  // Only the render thread shares the scene, one frame at a time.
-  while (scene.use_count() > 1) {
-    const std::size_t bytes = scene->byte_size();
-    if (bytes <= room && frame_copy_bytes == 0) {
-      frame_copy_bytes = bytes;
-      scene = std::make_shared<Scene>(*scene);
-      break;
-    }
-    frame_done.wait(lock);
-  }
-  return *scene;
-}
-
-void SceneEntry::release(std::shared_ptr<const Scene>& snapshot) {
-  {
-    std::unique_lock lock(mu);
-    snapshot.reset();  // the last holder of a copied-away scene frees it here
-    if (scene.use_count() == 1) frame_copy_bytes = 0;
-  }
-  frame_done.notify_all();
-}
-
-void SceneEntry::recount_locked() {
-  std::size_t n = scene->byte_size();
-  for (const auto& [index, video] : videos) n += video.bytes();
-  for (const auto& [pid, path] : paths) {
-    n += sizeof(PathEntry) + pid.size();
-    if (path.keys) n += path.keys->keys().size() * sizeof(CameraKeyframe);
-  }
-  n += sessions.size() * (sizeof(Session) + 64);
-  cpu_bytes = n;
-}
-
 namespace {
 thread_local std::string tl_principal;
 
 bool visible(const SceneEntry& e) { return e.owner.empty() || e.owner == tl_principal; }
+
+StoreError no_scene(const std::string& id) {
+  return StoreError(StoreError::Kind::not_found, "no scene '" + id + "'", "id");
+}
 }  // namespace
 
 void SceneStore::set_principal(const std::string& owner) { tl_principal = owner; }
@@ -93,10 +63,9 @@ std::shared_ptr<SceneEntry> SceneStore::make_entry(const std::string& id, Scene 
   entry->scene = std::make_shared<Scene>(std::move(scene));
   entry->recount_locked();
   if (entry->cpu_bytes > budget_) {
-    throw ApiError(413, "payload_too_large",
-                   "the scene needs " + std::to_string(entry->cpu_bytes / (1024 * 1024)) +
-                       " MB, more than the daemon's --max-scenes-mb budget",
-                   "");
+    throw StoreError(StoreError::Kind::over_budget,
+                     "the scene needs " + std::to_string(entry->cpu_bytes / (1024 * 1024)) +
+                         " MB, more than the daemon's --max-scenes-mb budget");
   }
   return entry;
 }
@@ -108,15 +77,11 @@ void SceneStore::insert(const std::shared_ptr<SceneEntry>& entry, bool& replaced
   auto it = scenes_.find(id);
   const bool present = it != scenes_.end();
   if (present && !visible(*it->second)) {
-    throw ApiError(409, "conflict", "the scene id '" + id + "' is taken", "id");
+    throw StoreError(StoreError::Kind::conflict, "the scene id '" + id + "' is taken", "id");
   }
   if (if_match && !entry->persisted &&
       !if_match_holds(*if_match, present ? std::optional(it->second->etag) : std::nullopt)) {
-    throw ApiError(412, "precondition_failed",
-                   present ? "the scene changed since that version (its ETag is now \"" +
-                                 it->second->etag + "\")"
-                           : "there is no such scene to match",
-                   "If-Match");
+    throw stale_version(present ? std::optional(it->second->etag) : std::nullopt);
   }
   replaced = replaced || present;  // with --store, the disk may have said so already
   entry->uid = next_uid_++;
@@ -157,7 +122,7 @@ std::shared_ptr<SceneEntry> SceneStore::get(const std::string& id) {
     // --store: the disk says which version is current (another replica may have written it).
     try {
       stored = disk_->meta(id);
-    } catch (const ApiError&) {
+    } catch (const StoreError&) {
       stored.reset();  // not a name the store can hold: no such scene there
     }
   }
@@ -169,13 +134,13 @@ std::shared_ptr<SceneEntry> SceneStore::get(const std::string& id) {
     if (!disk_ || memory_only) {
       if (it == scenes_.end() || !visible(*it->second)) {
         if (it == scenes_.end() && evicted_.count(id)) {
-          throw ApiError(404, "evicted",
-                         "scene '" + id +
-                             "' was evicted to keep within the daemon's memory budget; upload it "
-                             "again",
-                         "id");
+          throw StoreError(StoreError::Kind::evicted,
+                           "scene '" + id +
+                               "' was evicted to keep within the daemon's memory budget; upload "
+                               "it again",
+                           "id");
         }
-        throw ApiError(404, "not_found", "no scene '" + id + "'", "id");
+        throw no_scene(id);
       }
       it->second->last_used = ++clock_;
       return it->second;
@@ -188,7 +153,7 @@ std::shared_ptr<SceneEntry> SceneStore::get(const std::string& id) {
       it->second->dropped = true;
       scenes_.erase(it);
     }
-    throw ApiError(404, "not_found", "no scene '" + id + "'", "id");
+    throw no_scene(id);
   }
   {
     std::lock_guard lock(mu_);
@@ -229,10 +194,7 @@ bool SceneStore::remove(const std::string& id, const std::optional<std::string>&
   if (!disk_ || memory_only) {
     if (it == scenes_.end()) return false;
     if (if_match && !if_match_holds(*if_match, it->second->etag)) {
-      throw ApiError(
-          412, "precondition_failed",
-          "the scene changed since that version (its ETag is now \"" + it->second->etag + "\")",
-          "If-Match");
+      throw stale_version(it->second->etag);
     }
     it->second->dropped = true;
     scenes_.erase(it);
@@ -242,7 +204,7 @@ bool SceneStore::remove(const std::string& id, const std::optional<std::string>&
   std::optional<StoredMeta> stored;
   try {
     stored = disk_->meta(id);
-  } catch (const ApiError&) {
+  } catch (const StoreError&) {
     return false;
   }
   if (!stored || (!stored->owner.empty() && stored->owner != tl_principal)) return false;
@@ -333,17 +295,6 @@ void SceneStore::evict_locked(const std::string& keep) {
 std::size_t SceneStore::room(const SceneEntry& e) const {
   const std::size_t held = e.cpu_bytes + e.gpu_bytes + e.frame_copy_bytes;
   return budget_ > held ? budget_ - held : 0;
-}
-
-void SceneStore::check_fits(const SceneEntry& e, std::size_t extra) const {
-  const std::size_t need = e.cpu_bytes + e.gpu_bytes + e.frame_copy_bytes + extra;
-  if (need > budget_) {
-    throw ApiError(413, "payload_too_large",
-                   "the scene would need " + std::to_string(need >> 20) +
-                       " MB, more than the daemon's --max-scenes-mb budget of " +
-                       std::to_string(budget_ >> 20) + " MB",
-                   "");
-  }
 }
 
 std::size_t SceneStore::bytes_held() const {

@@ -1,5 +1,6 @@
 // Scenes held by the daemon, with the camera paths, live sessions and light videos that hang off
 // each, under one memory budget (scene bytes + GPU bytes), least recently used evicted first.
+// What it refuses it throws as StoreError; the HTTP layer answers for it (http_error).
 #pragma once
 
 #include <atomic>
@@ -22,6 +23,7 @@
 #include "renderer/scene/scene.h"
 #include "renderer/settings.h"
 #include "server/daemon/disk_store.h"
+#include "server/daemon/store_error.h"
 #include "server/daemon/video.h"
 
 namespace arealight::daemon {
@@ -70,21 +72,42 @@ struct Session {
   std::atomic<bool> closed{false};
 };
 
+// A rectangular area light to add (POST /v1/scenes/{id}/lights), validated; its texture decoded.
+struct LightRequest {
+  std::optional<std::string> name;
+  glm::vec3 position{0.0f};
+  glm::vec3 normal{0.0f, -1.0f, 0.0f};
+  glm::vec3 up{0.0f, 0.0f, -1.0f};  // within the light's plane, unit length
+  glm::vec2 size{1.0f};
+  glm::vec3 color{1.0f};
+  float strength = 1.0f;
+  std::optional<Image> texture;
+};
+
+// A light texture decoded: an image, or a video opened with its first frame (on the texture
+// until a frame asks for another).
+struct LightTexture {
+  std::optional<Image> image;
+  VideoTexture video;
+  Image first;
+};
+
 struct SceneEntry {
   std::string id;
   std::string owner;      // the token that created it (--tokens); empty: everyone's
   std::uint64_t uid = 0;  // unique for the process' life: keys the render thread's GPU copies
   // Guards the scene pointer and the maps below: edits hold it exclusively, metadata answers
   // shared, each for as long as it reads or writes; a frame only while it takes its snapshot.
-  std::shared_mutex mu;
-  // Copy-on-write: the render thread draws from a snapshot (share()) without the lock, so edits
-  // and metadata requests do not wait for a frame. Read with `mu` held; change only through
-  // edit(), with `mu` held exclusively.
+  // Only this entry's methods (and SceneStore's) lock it.
+  mutable std::shared_mutex mu;
+  // Copy-on-write: the render thread draws from a snapshot() without the lock, so edits and
+  // metadata requests do not wait for a frame. Read with `mu` held (read()); change only through
+  // the edit methods.
   std::shared_ptr<Scene> scene = std::make_shared<Scene>();
   // Bytes of the snapshot a frame still draws from after an edit copied the scene (counted in the
   // budget until the frame lets go of it).
   std::atomic<std::size_t> frame_copy_bytes{0};
-  std::condition_variable_any frame_done;  // the render thread let go of its snapshot
+  mutable std::condition_variable_any frame_done;  // the render thread let go of its snapshot
   // Bumped when geometry or materials change (the GPU copy is rebuilt).
   std::uint64_t geometry_version = 1;
   std::map<int, VideoTexture> videos;  // by texture index
@@ -107,13 +130,69 @@ struct SceneEntry {
 
   // Recounts cpu_bytes from the scene and videos; call with `mu` held.
   void recount_locked();
+
+  // Reads: `f(*this)` with `mu` held shared, for as long as it runs (metadata answers).
+  template <typename F>
+  auto read(F&& f) const {
+    std::shared_lock lock(mu);
+    return f(*this);
+  }
+  // What a frame draws: a snapshot of the scene (release() it with `mu` not held) and the
+  // geometry version it has.
+  struct Snapshot {
+    std::shared_ptr<const Scene> scene;
+    std::uint64_t geometry_version = 0;
+  };
+  Snapshot snapshot() const;
+  void release(std::shared_ptr<const Scene>& snapshot);
+
+  // Edits of the scene. Each takes `mu` exclusively; copies the scene first when a frame draws
+  // from it (if the copy fits in `budget`, else waits for the frame); moves the versions a frame
+  // and the GPU copy go by; recounts the bytes; then calls `then` (the edit's record in --store,
+  // the answer) with `mu` still held. The index is the light's or node's. Throws StoreError.
+  using Then = std::function<void(const SceneEntry&, std::size_t index)>;
+  // Throws too_many_lights at `max_lights`, over_budget past `budget`.
+  void add_light(LightRequest light, int max_lights, std::size_t budget, const Then& then);
+  // Light `key` (an index or a name) shows `texture`. Throws not_found, conflict (a light with no
+  // material to texture), over_budget.
+  void set_light_texture(const std::string& key, LightTexture texture, std::size_t budget,
+                         const Then& then);
+  // Node `key` (an index or a name) gets what `placement` reads against the scene as it is
+  // (nullopt: its file's transform again). Throws not_found.
+  using Placement = std::function<std::optional<NodeTransform>(const Scene&, std::size_t node)>;
+  void place_node(const std::string& key, const Placement& placement, std::size_t budget,
+                  const Then& then);
+  // The index of light `key`, as set_light_texture finds it. Throws not_found.
+  std::size_t light_index(const std::string& key) const;
+
+  // Paths and sessions are the entry's, not the scene's: they edit it without a copy.
+  // `parse` reads the path against the scene; it gets `id` (empty: a fresh one). Throws
+  // too_many_paths.
+  void add_path(const std::function<PathEntry(const Scene&)>& parse, int max_paths,
+                const std::function<void(const PathEntry&)>& then, const std::string& id = {});
+  PathEntry path(const std::string& id) const;  // throws not_found
+  // Gives `s` a fresh id. Throws too_many_sessions.
+  void add_session(const std::shared_ptr<Session>& s, int max_sessions);
+  std::shared_ptr<Session> session(const std::string& id) const;  // throws not_found
+  void remove_session(const std::string& id);
+
+  // Light videos (the render thread): the frames due at scene time `t`, each decoded with no
+  // lock held, then shown (unless the video was replaced meanwhile or a frame holds the scene).
+  struct DueFrame {
+    int texture;
+    std::shared_ptr<VideoDecoder> decoder;
+    int frame;
+  };
+  std::vector<DueFrame> due_video_frames(double t) const;
+  void show_video_frame(const DueFrame& due, Image image);
+
+ private:
   // The scene to change, with `lock` (on `mu`) held exclusively. When a frame is drawing from it,
   // it is copied first if the copy fits in `room` bytes; else this waits (releasing `lock`) for
   // the frame to let go of it.
   Scene& edit(std::unique_lock<std::shared_mutex>& lock, std::size_t room);
-  // A snapshot for a frame: call with `mu` held; release() it with `mu` not held.
-  std::shared_ptr<const Scene> share() const { return scene; }
-  void release(std::shared_ptr<const Scene>& snapshot);
+  // Throws over_budget when `extra` more bytes would take the entry past `budget`.
+  void check_fits_locked(std::size_t extra, std::size_t budget) const;
 };
 
 // 22 URL-safe characters from 16 random bytes (getrandom): scene, path and session ids.
@@ -128,12 +207,12 @@ class SceneStore {
 
   explicit SceneStore(std::size_t budget_bytes) : budget_(budget_bytes) {}
 
-  // Builds a scene to store: the calling client owns it, a fresh ETag. Throws ApiError 413 when
-  // the scene alone exceeds the budget.
+  // Builds a scene to store: the calling client owns it, a fresh ETag. Throws StoreError
+  // over_budget when the scene alone exceeds the budget.
   std::shared_ptr<SceneEntry> make_entry(const std::string& id, Scene scene) const;
   // Adds or replaces `e->id`; sets `replaced` when it was in memory (leaves it set otherwise).
-  // Without --store, `if_match` (an If-Match header) is checked here (412); with it, DiskStore
-  // checked it. Throws 409 when the id is another client's.
+  // Without --store, `if_match` (an If-Match header) is checked here (stale); with it, DiskStore
+  // checked it. Throws conflict when the id is another client's.
   void insert(const std::shared_ptr<SceneEntry>& e, bool& replaced,
               const std::optional<std::string>& if_match = std::nullopt);
   // make_entry + insert.
@@ -145,9 +224,9 @@ class SceneStore {
   DiskStore* disk() const { return disk_; }
   // A fresh id the server picks.
   std::string new_id();
-  // Throws ApiError 404 (saying so when it was evicted). Marks it used.
+  // Throws StoreError not_found (evicted when it was). Marks it used.
   std::shared_ptr<SceneEntry> get(const std::string& id);
-  // Throws 412 when `if_match` fails.
+  // Throws stale when `if_match` fails.
   bool remove(const std::string& id, const std::optional<std::string>& if_match = std::nullopt);
   // Drops `e` from memory only (a write to the store failed: the next use reloads it).
   void forget(const std::shared_ptr<SceneEntry>& e);
@@ -165,8 +244,6 @@ class SceneStore {
   // Evicts least recently used scenes (never `keep`) until the budget holds.
   void enforce_budget(const std::string& keep);
 
-  // Throws ApiError 413 when `e` with `extra` more bytes would exceed the budget on its own.
-  void check_fits(const SceneEntry& e, std::size_t extra) const;
   // The bytes `e` may still grow by within the budget on its own.
   std::size_t room(const SceneEntry& e) const;
   std::size_t budget() const { return budget_; }

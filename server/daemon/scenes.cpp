@@ -112,10 +112,7 @@ json scene_json_locked(const SceneEntry& e) {
           {"gpu_bytes", e.gpu_bytes.load()}};
 }
 
-json scene_json(SceneEntry& e) {
-  std::shared_lock lock(e.mu);
-  return scene_json_locked(e);
-}
+json scene_json(const SceneEntry& e) { return e.read(scene_json_locked); }
 
 // The If-Match header, if the request has one.
 std::optional<std::string> if_match(const httplib::Request& req) {
@@ -129,71 +126,7 @@ void set_etag(httplib::Response& res, const std::string& etag) {
 
 // 412 before any work when the version the client names is not the one held.
 void precheck_if_match(const std::optional<std::string>& header, const std::string& current) {
-  if (header && !if_match_holds(*header, current)) {
-    throw ApiError(412, "precondition_failed",
-                   "the scene changed since that version (its ETag is now \"" + current + "\")",
-                   "If-Match");
-  }
-}
-
-// An index ("0") or a light's name.
-std::size_t find_light(const Scene& scene, const std::string& key) {
-  if (!key.empty() &&
-      std::all_of(key.begin(), key.end(), [](unsigned char c) { return std::isdigit(c); }) &&
-      key.size() < 9) {
-    const std::size_t i = std::stoul(key);
-    if (i < scene.lights.size()) return i;
-  }
-  for (std::size_t i = 0; i < scene.lights.size(); ++i) {
-    if (scene.lights[i].name == key) return i;
-  }
-  throw ApiError(404, "not_found", "the scene has no light '" + key + "'", "light");
-}
-
-std::size_t image_bytes(const Image& im) {
-  return im.rgba8.size() + im.rgba32f.size() * sizeof(float);
-}
-
-// The bytes light `index`'s emissive texture (and its video) holds now.
-std::size_t light_texture_bytes(const SceneEntry& e, std::size_t index) {
-  const Scene& s = *e.scene;
-  const AreaLight& l = s.lights[index];
-  if (l.primitive < 0 || l.primitive >= int(s.primitives.size())) return 0;
-  const int mi = s.primitives[std::size_t(l.primitive)].material;
-  if (mi < 0 || mi >= int(s.materials.size())) return 0;
-  const int t = s.materials[std::size_t(mi)].emissive_texture;
-  if (t < 0 || t >= int(s.textures.size())) return 0;
-  std::size_t n = image_bytes(s.textures[std::size_t(t)].image);
-  if (auto v = e.videos.find(t); v != e.videos.end()) n += v->second.bytes();
-  return n;
-}
-
-// Sets `image` as the emissive texture of light `index`'s material; returns the texture index.
-int set_light_texture(SceneEntry& e, Scene& s, std::size_t index, Image image) {
-  const AreaLight& l = s.lights[index];
-  if (l.primitive < 0 || l.primitive >= int(s.primitives.size())) {
-    throw ApiError(409, "conflict", "the light has no primitive to texture", "light");
-  }
-  Primitive& prim = s.primitives[std::size_t(l.primitive)];
-  if (prim.material < 0 || prim.material >= int(s.materials.size())) {
-    throw ApiError(409, "conflict", "the light has no material to texture", "light");
-  }
-  Material& m = s.materials[std::size_t(prim.material)];
-  if (m.emissive_texture >= 0 && m.emissive_texture < int(s.textures.size())) {
-    Texture& t = s.textures[std::size_t(m.emissive_texture)];
-    t.image = std::move(image);
-    t.srgb = true;
-    ++t.version;  // the pipeline refreshes its copy and the VPLs for the next frame
-    return m.emissive_texture;
-  }
-  Texture t;
-  t.name = l.name + "/dynamic";
-  t.image = std::move(image);
-  t.wrap_s = t.wrap_t = Wrap::clamp;  // a screen's edge must not filter in colour from the opposite edge
-  s.textures.push_back(std::move(t));
-  m.emissive_texture = int(s.textures.size()) - 1;
-  ++e.geometry_version;  // a material gained a texture: rebuild the GPU copy
-  return m.emissive_texture;
+  if (header && !if_match_holds(*header, current)) throw stale_version(current);
 }
 
 }  // namespace
@@ -272,17 +205,11 @@ std::shared_ptr<SceneEntry> Daemon::store_scene(const std::string& id, const htt
     } else {
       try {
         current = store_.etag(*store_.get(id));
-      } catch (const ApiError& e) {
-        if (e.status != 404) throw;
+      } catch (const StoreError& e) {
+        if (e.kind != StoreError::Kind::not_found && e.kind != StoreError::Kind::evicted) throw;
       }
     }
-    if (!if_match_holds(*match, current)) {
-      throw ApiError(
-          412, "precondition_failed",
-          current ? "the scene changed since that version (its ETag is now \"" + *current + "\")"
-                  : "there is no such scene to match",
-          "If-Match");
-    }
+    if (!if_match_holds(*match, current)) throw stale_version(current);
   }
   const Upload up = read_upload(req);
   auto entry = import_upload(id, up);
@@ -304,28 +231,32 @@ std::shared_ptr<SceneEntry> Daemon::load_stored(const StoredMeta& m) {
     up.parts.push_back({p.name, p.filename, disk_->read(m.id, p.file)});
   auto e = import_upload(m.id, up);
   up = {};
-  std::lock_guard lock(e->mu);
-  // The entry is new: no frame holds its scene yet, so it is edited in place.
-  Scene& s = *e->scene;
-  for (const StoredOp& op : m.ops) {
-    const std::string content = disk_->read(m.id, op.file);
-    if (op.kind == "light") {
-      add_parsed_light(*e, s, parse_light(parse_json_object(content)));
-    } else if (op.kind == "texture") {
-      if (op.light < 0 || std::size_t(op.light) >= s.lights.size())
-        throw ApiError(500, "store_failed",
-                       "the stored scene '" + m.id + "' names a missing light");
-      install_light_texture(*e, s, std::size_t(op.light), read_light_texture(*e, op.type, content));
-    } else if (op.kind == "node") {
-      apply_stored_placement(s, parse_json_object(content));
-    } else if (op.kind == "path" && int(e->paths.size()) < options_.max_paths) {
-      PathEntry path = parse_path(parse_json_object(content), s);
-      path.id = op.path;
-      e->paths[path.id] = std::move(path);
-    }
-  }
-  e->recount_locked();
+  // The entry is new: no frame holds its scene yet, so each edit is made in place.
+  for (const StoredOp& op : m.ops) replay_op(*e, op);
   return e;
+}
+
+void Daemon::replay_op(SceneEntry& e, const StoredOp& op) {
+  const std::string content = disk_->read(e.id, op.file);
+  const std::size_t budget = store_.budget();
+  if (op.kind == "light") {
+    e.add_light(parse_light(parse_json_object(content)), options_.max_vpls, budget, nullptr);
+  } else if (op.kind == "texture") {
+    const std::size_t lights = e.read([](const SceneEntry& x) { return x.scene->lights.size(); });
+    if (op.light < 0 || std::size_t(op.light) >= lights) {
+      throw StoreError(StoreError::Kind::failed,
+                       "the stored scene '" + e.id + "' names a missing light");
+    }
+    e.set_light_texture(std::to_string(op.light), read_light_texture(e, op.type, content), budget,
+                        nullptr);
+  } else if (op.kind == "node") {
+    replay_placement(e, parse_json_object(content), budget);
+  } else if (op.kind == "path" &&
+             e.read([](const SceneEntry& x) { return int(x.paths.size()); }) < options_.max_paths) {
+    const json body = parse_json_object(content);
+    e.add_path([&](const Scene& s) { return parse_path(body, s); }, options_.max_paths, nullptr,
+               op.path);
+  }
 }
 
 void Daemon::persist_op(const std::shared_ptr<SceneEntry>& e, StoredOp op,
@@ -400,37 +331,13 @@ void Daemon::delete_scene(const httplib::Request& req, httplib::Response& res,
 
 void Daemon::list_lights(const httplib::Request&, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  std::shared_lock lock(e->mu);
-  json lights = json::array();
-  for (std::size_t i = 0; i < e->scene->lights.size(); ++i)
-    lights.push_back(light_json(*e->scene, e->videos, i));
+  json lights = e->read([](const SceneEntry& x) {
+    json list = json::array();
+    for (std::size_t i = 0; i < x.scene->lights.size(); ++i)
+      list.push_back(light_json(*x.scene, x.videos, i));
+    return list;
+  });
   send_json(res, {{"lights", lights}});
-}
-
-std::size_t Daemon::add_parsed_light(SceneEntry& e, Scene& s, LightRequest l) {
-  // Every light takes at least one VPL of a frame: more lights than --max-vpls never render.
-  if (int(s.lights.size()) >= options_.max_vpls) {
-    throw ApiError(429, "too_many_lights",
-                   "the scene has " + std::to_string(s.lights.size()) +
-                       " lights; each needs a VPL and this daemon's --max-vpls is " +
-                       std::to_string(options_.max_vpls),
-                   "");
-  }
-  store_.check_fits(e, l.texture ? image_bytes(*l.texture) + sizeof(AreaLight) : sizeof(AreaLight));
-  const std::string name = l.name.value_or("light" + std::to_string(s.lights.size()));
-  int tex = -1;
-  if (l.texture) {
-    Texture t;
-    t.name = name + "/texture";
-    t.image = std::move(*l.texture);
-    s.textures.push_back(std::move(t));
-    tex = int(s.textures.size()) - 1;
-  }
-  const int index = s.add_rect_light(name, l.position, l.normal, l.up, l.size, l.color, l.strength, tex);
-  ++e.geometry_version;
-  ++e.content_version;
-  e.recount_locked();
-  return std::size_t(index);
 }
 
 void Daemon::add_light(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
@@ -438,22 +345,19 @@ void Daemon::add_light(const httplib::Request& req, httplib::Response& res, cons
   const std::optional<std::string> match = if_match(req);
   precheck_if_match(match, store_.etag(*e));
   const json body = parse_json_body(req);
-  LightRequest light = parse_light(body);
   json out;
-  {
-    std::unique_lock lock(e->mu);
-    Scene& s = e->edit(lock, store_.room(*e));
-    const std::size_t index = add_parsed_light(*e, s, std::move(light));
-    persist_op(e, {"light", -1, "", "", ""}, body.dump(), match);
-    out = light_json(s, e->videos, index);
-  }
+  e->add_light(parse_light(body), options_.max_vpls, store_.budget(),
+               [&](const SceneEntry& x, std::size_t index) {
+                 persist_op(e, {"light", -1, "", "", ""}, body.dump(), match);
+                 out = light_json(*x.scene, x.videos, index);
+               });
   store_.enforce_budget(e->id);
   set_etag(res, store_.etag(*e));
   send_json(res, out, 201);
 }
 
-Daemon::LightTexture Daemon::read_light_texture(const SceneEntry& e, const std::string& type,
-                                                const std::string& body) const {
+LightTexture Daemon::read_light_texture(const SceneEntry& e, const std::string& type,
+                                        const std::string& body) const {
   const auto* data = reinterpret_cast<const std::uint8_t*>(body.data());
   if (body.empty()) bad_request("body", "the body is empty");
   LightTexture t;
@@ -483,42 +387,19 @@ Daemon::LightTexture Daemon::read_light_texture(const SceneEntry& e, const std::
   return t;
 }
 
-void Daemon::install_light_texture(SceneEntry& e, Scene& s, std::size_t index, LightTexture t) {
-  // The edited scene alone may not outgrow the budget: what this texture replaces is freed.
-  const std::size_t incoming = t.image ? image_bytes(*t.image) : image_bytes(t.first) + t.video.bytes();
-  const std::size_t replaced = light_texture_bytes(e, index);
-  if (incoming > replaced) store_.check_fits(e, incoming - replaced);
-  const int tex = set_light_texture(e, s, index, t.image ? std::move(*t.image) : std::move(t.first));
-  if (t.image) {
-    e.videos.erase(tex);
-  } else {
-    t.video.shown = 0;
-    e.videos[tex] = std::move(t.video);
-  }
-  ++e.content_version;
-  e.recount_locked();
-}
-
 void Daemon::put_light_texture(const httplib::Request& req, httplib::Response& res,
                                const PathParams& p) {
   auto e = store_.get(p.at("id"));
   const std::optional<std::string> match = if_match(req);
   precheck_if_match(match, store_.etag(*e));
-  {
-    std::shared_lock lock(e->mu);
-    find_light(*e->scene, p.at("light"));  // 404 before decoding anything
-  }
+  e->light_index(p.at("light"));  // 404 before decoding anything
   const std::string type = media_type(req);
-  LightTexture texture = read_light_texture(*e, type, req.body);
   json out;
-  {
-    std::unique_lock lock(e->mu);
-    Scene& s = e->edit(lock, store_.room(*e));
-    const std::size_t index = find_light(s, p.at("light"));
-    install_light_texture(*e, s, index, std::move(texture));
-    persist_op(e, {"texture", int(index), type, "", ""}, req.body, match);
-    out = light_json(s, e->videos, index);
-  }
+  e->set_light_texture(p.at("light"), read_light_texture(*e, type, req.body), store_.budget(),
+                       [&](const SceneEntry& x, std::size_t index) {
+                         persist_op(e, {"texture", int(index), type, "", ""}, req.body, match);
+                         out = light_json(*x.scene, x.videos, index);
+                       });
   store_.enforce_budget(e->id);
   set_etag(res, store_.etag(*e));
   send_json(res, out);

@@ -57,12 +57,27 @@ double query_number(const httplib::Request& req, const char* key, double def, do
   return v;
 }
 
-std::shared_ptr<Session> find_session(SceneEntry& e, const std::string& id) {
-  std::shared_lock lock(e.mu);
-  auto it = e.sessions.find(id);
-  if (it == e.sessions.end())
-    throw ApiError(404, "not_found", "no session '" + id + "'", "session");
-  return it->second;
+// How a stream is sent: multipart JPEG parts, or JSON lines (with the JPEG when `images`).
+struct StreamFormat {
+  bool ndjson = false;
+  bool images = false;
+  int quality = 90;
+  std::string content_type() const {
+    return ndjson ? "application/x-ndjson"
+                  : std::string("multipart/x-mixed-replace; boundary=") + kBoundary;
+  }
+};
+
+StreamFormat stream_format(const httplib::Request& req) {
+  StreamFormat f;
+  f.quality = int(query_number(req, "quality", 90, 1, 100));
+  const std::string format = req.has_param("format") ? req.get_param_value("format") : "mjpeg";
+  if (format != "mjpeg" && format != "ndjson")
+    bad_request("format", "format must be mjpeg or ndjson");
+  f.ndjson = format == "ndjson";
+  const std::string images = req.get_param_value("images");
+  f.images = images == "1" || images == "true";
+  return f;
 }
 
 // A quality step of a live session: step 1 is the interactive frame, `steps` the full settings.
@@ -95,14 +110,15 @@ double seconds_since(Clock::time_point t) {
 }
 
 // Changes whenever any light video of the scene reaches its next frame at scene time `t`.
-std::uint64_t video_tick(SceneEntry& e, double t) {
-  std::shared_lock lock(e.mu);
-  std::uint64_t tick = 0;
-  for (const auto& [texture, video] : e.videos) {
-    if (video.frames() <= 0) continue;
-    tick = tick * 1000003u + std::uint64_t(video.frame_at(t));
-  }
-  return tick;
+std::uint64_t video_tick(const SceneEntry& e, double t) {
+  return e.read([t](const SceneEntry& x) {
+    std::uint64_t tick = 0;
+    for (const auto& [texture, video] : x.videos) {
+      if (video.frames() <= 0) continue;
+      tick = tick * 1000003u + std::uint64_t(video.frame_at(t));
+    }
+    return tick;
+  });
 }
 
 // The most frames a second a live session renders for animations alone.
@@ -110,9 +126,8 @@ constexpr double kAnimationFps = 30.0;
 
 // Changes whenever an animation of the scene moves geometry on by a frame at scene time `t`
 // (never for a scene whose animations move no primitive or light: it holds still).
-std::uint64_t animation_tick(SceneEntry& e, double t) {
-  std::shared_lock lock(e.mu);
-  if (!animates_geometry(*e.scene)) return 0;
+std::uint64_t animation_tick(const SceneEntry& e, double t) {
+  if (!e.read([](const SceneEntry& x) { return animates_geometry(*x.scene); })) return 0;
   return std::uint64_t(std::floor(std::max(0.0, t) * kAnimationFps)) + 1;
 }
 
@@ -130,6 +145,28 @@ Encoded encode_jpeg(const Frame& f, int quality) {
   }
   e.ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   return e;
+}
+
+// The frames of a path's stream: its own length at `fps` unless frames= says, at most 100000.
+int path_frame_count(const httplib::Request& req, const PathEntry& path, double fps) {
+  // Computed in double so a path ending at 1e30 cannot overflow; held to the cap of frames=.
+  constexpr double kMaxFrames = 100000;
+  const double natural = std::floor(double(path.duration) * fps + 1e-6) + 1.0;
+  if (!(natural <= kMaxFrames) && !req.has_param("frames")) {
+    bad_request("frames", "the path lasts " + std::to_string(natural) + " frames at this fps, " +
+                              "more than 100000: ask for fewer with frames= or a lower fps");
+  }
+  return int(query_number(req, "frames", std::min(natural, kMaxFrames), 1, kMaxFrames));
+}
+
+// The camera of a path at scene time `t`: its keyframes, or the animation of a scene camera.
+Camera path_camera(const SceneEntry& e, const PathEntry& path, double t) {
+  if (path.keys) return path.keys->evaluate(float(t), path.up);
+  return e.read([&](const SceneEntry& x) {
+    const Scene& s = *x.scene;
+    return evaluate_camera_animation(s, s.animations[std::size_t(path.animation)], path.camera,
+                                     float(t));
+  });
 }
 
 // Reads and removes the session-only field from a session body; the rest is a frame request.
@@ -189,6 +226,13 @@ std::string format_frame(const Frame& f, const std::vector<std::uint8_t>& jpeg, 
   return out;
 }
 
+// One rendered frame as its part or JSON line; `enc` gets the JPEG made for it.
+std::string frame_part(const RenderJob& job, const StreamFormat& f, int index, double t, Quality q,
+                       Encoded& enc) {
+  if (!f.ndjson || f.images) enc = encode_jpeg(job.frame, f.quality);
+  return format_frame(job.frame, enc.jpeg, f.ndjson, f.images, index, t, job.queue_ms, enc.ms, q);
+}
+
 json session_json(const SceneEntry& e, Session& s, const Camera& cam) {
   return {{"id", s.id},
           {"scene", e.id},
@@ -232,26 +276,41 @@ void Daemon::close_stream(const std::string& client) {
   --open_streams_;
 }
 
+struct Daemon::PathStream {
+  std::shared_ptr<SceneEntry> entry;
+  PathEntry path;
+  RenderSettings settings;
+  StreamFormat format;
+  double fps = 30.0;
+  int count = 0, index = 0, fd = -1;
+  std::shared_ptr<RenderJob> pending;  // the next frame renders while this one is encoded
+};
+
+struct Daemon::SessionStream {
+  std::shared_ptr<SceneEntry> entry;
+  std::shared_ptr<Session> session;
+  StreamFormat format;
+  int fd = -1, max_frames = 0;
+  int index = 0;
+  int steps_shown = 0;  // quality steps sent since the last change
+  std::uint64_t shown_session = 0, shown_content = 0, shown_video = 0;
+  Clock::time_point opened = Clock::now();
+  // The session and scene versions as last read: what the next part shows.
+  FrameRequest request;
+  int interactive = 0;
+  bool animate = true;
+  std::uint64_t session_version = 0, content_version = 0;
+};
+
 void Daemon::create_path(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
   const json body = parse_json_body(req);
   json out;
-  {
-    std::lock_guard lock(e->mu);  // paths are the entry's, not the scene's: no copy
-    if (int(e->paths.size()) >= options_.max_paths) {
-      throw ApiError(429, "too_many_paths",
-                     "the scene has " + std::to_string(e->paths.size()) +
-                         " camera paths, this daemon's --max-paths",
-                     "");
-    }
-    PathEntry path = parse_path(body, *e->scene);
-    path.id = random_id();
-    out = path_json(*e, path);
-    const std::string id = path.id;
-    e->paths[id] = std::move(path);
-    e->recount_locked();
-    persist_op(e, {"path", -1, "", "", id}, body.dump(), std::nullopt);  // --store keeps it
-  }
+  e->add_path([&](const Scene& s) { return parse_path(body, s); }, options_.max_paths,
+              [&](const PathEntry& path) {
+                out = path_json(*e, path);
+                persist_op(e, {"path", -1, "", "", path.id}, body.dump(), std::nullopt);
+              });
   store_.enforce_budget(e->id);
   res.set_header("Location", out["stream"].get<std::string>());
   send_json(res, out, 201);
@@ -259,118 +318,43 @@ void Daemon::create_path(const httplib::Request& req, httplib::Response& res, co
 
 void Daemon::list_paths(const httplib::Request&, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  json list = json::array();
-  std::shared_lock lock(e->mu);
-  for (const auto& [id, path] : e->paths) list.push_back(path_json(*e, path));
+  const json list = e->read([](const SceneEntry& x) {
+    json l = json::array();
+    for (const auto& [id, path] : x.paths) l.push_back(path_json(x, path));
+    return l;
+  });
   send_json(res, {{"paths", list}});
 }
 
 void Daemon::get_path(const httplib::Request&, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  std::shared_lock lock(e->mu);
-  auto it = e->paths.find(p.at("path"));
-  if (it == e->paths.end())
-    throw ApiError(404, "not_found", "no camera path '" + p.at("path") + "'", "path");
-  send_json(res, path_json(*e, it->second));
+  const PathEntry path = e->path(p.at("path"));
+  send_json(res, e->read([&](const SceneEntry& x) { return path_json(x, path); }));
 }
 
 void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  PathEntry path;
-  {
-    std::shared_lock lock(e->mu);
-    auto it = e->paths.find(p.at("path"));
-    if (it == e->paths.end())
-      throw ApiError(404, "not_found", "no camera path '" + p.at("path") + "'", "path");
-    path = it->second;
-  }
-  const double fps = query_number(req, "fps", 30.0, 0.001, 240.0);
-  // The path's own length at this rate, computed in double so a path ending at 1e30 cannot
-  // overflow; it is held to the same cap as frames= itself.
-  constexpr double kMaxFrames = 100000;
-  const double natural = std::floor(double(path.duration) * fps + 1e-6) + 1.0;
-  if (!(natural <= kMaxFrames) && !req.has_param("frames")) {
-    bad_request("frames", "the path lasts " + std::to_string(natural) + " frames at this fps, " +
-                              "more than 100000: ask for fewer with frames= or a lower fps");
-  }
-  const int count = int(query_number(req, "frames", std::min(natural, kMaxFrames), 1, kMaxFrames));
-  const int quality = int(query_number(req, "quality", 90, 1, 100));
-  const std::string format = req.has_param("format") ? req.get_param_value("format") : "mjpeg";
-  if (format != "mjpeg" && format != "ndjson")
-    bad_request("format", "format must be mjpeg or ndjson");
-  const std::string images = req.get_param_value("images");
-  const bool ndjson_images = images == "1" || images == "true";
+  auto st = std::make_shared<PathStream>();
+  st->entry = e;
+  st->path = e->path(p.at("path"));
+  st->fps = query_number(req, "fps", 30.0, 0.001, 240.0);
+  st->count = path_frame_count(req, st->path, st->fps);
+  st->format = stream_format(req);
   FrameRequest base;
   base.settings.width = base.settings.height = 256;
-  const FrameRequest request = parse_frame_query(req, base, options_);
+  st->settings = parse_frame_query(req, base, options_).settings;
   check_can_render();
   if (int(queue_.depth()) >= queue_.capacity()) {
     throw ApiError(429, "queue_full", "the render queue is full; retry later");
   }
-  struct State {
-    std::shared_ptr<SceneEntry> entry;
-    PathEntry path;
-    RenderSettings settings;
-    double fps;
-    int count, quality, index = 0, fd;
-    bool ndjson, images;
-    std::shared_ptr<RenderJob> pending;  // the next frame renders while this one is encoded
-  };
-  {
-    std::shared_lock lock(e->mu);
-    check_scene_vpls(request.settings, *e->scene, options_);
-  }
+  e->read([&](const SceneEntry& x) { check_scene_vpls(st->settings, *x.scene, options_); });
   open_stream(req.remote_addr);
-  auto st = std::make_shared<State>(State{e, path, request.settings, fps, count, quality, 0,
-                                          connection_socket(req), format == "ndjson", ndjson_images,
-                                          nullptr});
-  auto camera_at = [st](double t) {
-    std::shared_lock lock(st->entry->mu);
-    if (st->path.keys) return st->path.keys->evaluate(float(t), st->path.up);
-    const Scene& s = *st->entry->scene;
-    return evaluate_camera_animation(s, s.animations[std::size_t(st->path.animation)],
-                                     st->path.camera, float(t));
-  };
-  auto submit = [this, st, camera_at](int index) {
-    const double t = st->path.start + index / st->fps;
-    return submit_frame(st->entry, camera_at(t), st->settings, t, st->fd, true);
-  };
+  st->fd = connection_socket(req);
   res.set_header("Cache-Control", "no-cache, no-store");
-  res.set_header("X-Frame-Count", std::to_string(count));
-  const std::string type = st->ndjson
-                               ? "application/x-ndjson"
-                               : std::string("multipart/x-mixed-replace; boundary=") + kBoundary;
+  res.set_header("X-Frame-Count", std::to_string(st->count));
   res.set_chunked_content_provider(
-      type,
-      [this, st, submit](std::size_t, httplib::DataSink& sink) {
-        try {
-          // A deleted, replaced or evicted scene ends its streams: nothing renders outside the
-          // budget.
-          if (st->index >= st->count || stopping_ || st->entry->dropped) {
-            // After the last frame the close delimiter is already out.
-            if (!st->ndjson && st->index < st->count) sink.os << close_after(st->index);
-            sink.done();
-            return true;
-          }
-          auto job = st->pending ? st->pending : submit(st->index);
-          st->pending.reset();
-          if (!job || !await_frame(*job, st->fd)) return false;
-          if (st->index + 1 < st->count && !st->entry->dropped)
-            st->pending = submit(st->index + 1);
-          const double t = st->path.start + st->index / st->fps;
-          Encoded enc;
-          if (!st->ndjson || st->images) enc = encode_jpeg(job->frame, st->quality);
-          record_frame(*job, enc.ms);
-          std::string out = st->ndjson || st->index > 0 ? std::string() : kOpen;
-          out += format_frame(job->frame, enc.jpeg, st->ndjson, st->images, st->index, t,
-                              job->queue_ms, enc.ms, Quality{});
-          if (!st->ndjson) out += st->index + 1 < st->count ? kNext : kClose;
-          ++st->index;
-          return sink.write(out.data(), out.size());
-        } catch (const std::exception&) {
-          return false;  // headers are gone: all that is left is to end the stream
-        }
-      },
+      st->format.content_type(),
+      [this, st](std::size_t, httplib::DataSink& sink) { return next_path_part(*st, sink); },
       [this, st, client = req.remote_addr](bool) {
         if (st->pending) {
           st->pending->cancel = true;
@@ -378,6 +362,37 @@ void Daemon::stream_path(const httplib::Request& req, httplib::Response& res, co
         }
         close_stream(client);
       });
+}
+
+bool Daemon::next_path_part(PathStream& st, httplib::DataSink& sink) {
+  try {
+    // A deleted, replaced or evicted scene ends its streams: nothing renders outside the budget.
+    if (st.index >= st.count || stopping_ || st.entry->dropped) {
+      // After the last frame the close delimiter is already out.
+      if (!st.format.ndjson && st.index < st.count) sink.os << close_after(st.index);
+      sink.done();
+      return true;
+    }
+    auto submit = [&](int index) {
+      const double t = st.path.start + index / st.fps;
+      return submit_frame(st.entry, path_camera(*st.entry, st.path, t), st.settings, t, st.fd,
+                          true);
+    };
+    auto job = st.pending ? st.pending : submit(st.index);
+    st.pending.reset();
+    if (!job || !await_frame(*job, st.fd)) return false;
+    if (st.index + 1 < st.count && !st.entry->dropped) st.pending = submit(st.index + 1);
+    const double t = st.path.start + st.index / st.fps;
+    Encoded enc;
+    std::string out = st.format.ndjson || st.index > 0 ? std::string() : kOpen;
+    out += frame_part(*job, st.format, st.index, t, Quality{}, enc);
+    record_frame(*job, enc.ms);
+    if (!st.format.ndjson) out += st.index + 1 < st.count ? kNext : kClose;
+    ++st.index;
+    return sink.write(out.data(), out.size());
+  } catch (const std::exception&) {
+    return false;  // headers are gone: all that is left is to end the stream
+  }
 }
 
 void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
@@ -393,21 +408,9 @@ void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
   s->request = request;
   s->interactive_vpls = interactive;
   s->animate = animate;
-  json out;
-  {
-    std::lock_guard lock(e->mu);  // sessions are the entry's, not the scene's: no copy
-    const Camera cam = resolve_request_camera(
-        *e->scene, request.camera, float(request.settings.width) / float(request.settings.height));
-    if (int(e->sessions.size()) >= options_.max_sessions) {
-      throw ApiError(429, "too_many_sessions",
-                     "the scene has " + std::to_string(e->sessions.size()) +
-                         " sessions, this daemon's --max-sessions");
-    }
-    s->id = random_id();
-    e->sessions[s->id] = s;
-    e->recount_locked();
-    out = session_json(*e, *s, cam);
-  }
+  const Camera cam = request_camera(*e, request);
+  e->add_session(s, options_.max_sessions);
+  const json out = session_json(*e, *s, cam);
   res.set_header("Location", out["stream"].get<std::string>());
   send_json(res, out, 201);
 }
@@ -415,7 +418,7 @@ void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
 void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& res,
                                 const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  auto s = find_session(*e, p.at("session"));
+  auto s = e->session(p.at("session"));
   json body = parse_json_body(req);
   FrameRequest current;
   int interactive = 0;
@@ -429,12 +432,7 @@ void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& 
   interactive = take_interactive_vpls(body, interactive, options_);
   animate = take_animate(body, animate);
   const FrameRequest next = parse_frame_request(body, current, options_, nullptr);
-  Camera cam;
-  {
-    std::shared_lock lock(e->mu);
-    cam = resolve_request_camera(*e->scene, next.camera,
-                                 float(next.settings.width) / float(next.settings.height));
-  }
+  const Camera cam = request_camera(*e, next);
   json out;
   {
     std::lock_guard lock(s->mu);
@@ -449,138 +447,114 @@ void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& 
 
 void Daemon::get_session(const httplib::Request&, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  auto s = find_session(*e, p.at("session"));
+  auto s = e->session(p.at("session"));
   FrameRequest request;
   {
     std::lock_guard lock(s->mu);
     request = s->request;
   }
-  Camera cam;
-  {
-    std::shared_lock lock(e->mu);
-    cam = resolve_request_camera(*e->scene, request.camera,
-                                 float(request.settings.width) / float(request.settings.height));
-  }
+  const Camera cam = request_camera(*e, request);
   std::lock_guard lock(s->mu);
   send_json(res, session_json(*e, *s, cam));
 }
 
 void Daemon::delete_session(const httplib::Request&, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  auto s = find_session(*e, p.at("session"));
+  auto s = e->session(p.at("session"));
   s->closed = true;
-  std::lock_guard lock(e->mu);
-  e->sessions.erase(s->id);
+  e->remove_session(s->id);
   res.status = 204;
 }
 
 void Daemon::stream_session(const httplib::Request& req, httplib::Response& res,
                             const PathParams& p) {
   auto e = store_.get(p.at("id"));
-  auto s = find_session(*e, p.at("session"));
-  const int max_frames = int(query_number(req, "max_frames", 0, 0, 1e9));
-  const int quality = int(query_number(req, "quality", 90, 1, 100));
-  const std::string format = req.has_param("format") ? req.get_param_value("format") : "mjpeg";
-  if (format != "mjpeg" && format != "ndjson")
-    bad_request("format", "format must be mjpeg or ndjson");
-  const std::string images = req.get_param_value("images");
+  auto st = std::make_shared<SessionStream>();
+  st->entry = e;
+  st->session = e->session(p.at("session"));
+  st->max_frames = int(query_number(req, "max_frames", 0, 0, 1e9));
+  st->format = stream_format(req);
   check_can_render();
-  struct State {
-    std::shared_ptr<SceneEntry> entry;
-    std::shared_ptr<Session> session;
-    int fd, max_frames, quality;
-    bool ndjson, images;
-    int index = 0;
-    int steps_shown = 0;  // quality steps sent since the last change
-    std::uint64_t shown_session = 0, shown_content = 0, shown_video = 0;
-    Clock::time_point opened = Clock::now();
-  };
   open_stream(req.remote_addr);
-  auto st = std::make_shared<State>(State{e, s, connection_socket(req), max_frames, quality,
-                                          format == "ndjson", images == "1" || images == "true"});
+  st->fd = connection_socket(req);
   res.set_header("Cache-Control", "no-cache, no-store");
-  const std::string type = st->ndjson
-                               ? "application/x-ndjson"
-                               : std::string("multipart/x-mixed-replace; boundary=") + kBoundary;
   res.set_chunked_content_provider(
-      type,
-      [this, st](std::size_t, httplib::DataSink& sink) {
-        try {
-          auto end = [&] {
-            if (!st->ndjson && !(st->max_frames > 0 && st->index >= st->max_frames))
-              sink.os << close_after(st->index);
-            sink.done();
-            return true;
-          };
-          if ((st->max_frames > 0 && st->index >= st->max_frames)) return end();
-          // Wait for a change (the session's camera or settings, or the scene's content), or
-          // refine a still view by its next quality step.
-          FrameRequest request;
-          int interactive = 0;
-          bool animate = true;
-          std::uint64_t sv = 0, cv = 0;
-          for (;;) {
-            if (stopping_ || st->session->closed || st->entry->dropped) return end();
-            {
-              std::lock_guard lock(st->session->mu);
-              sv = st->session->version;
-              request = st->session->request;
-              interactive = st->session->interactive_vpls;
-              animate = st->session->animate;
-            }
-            cv = st->entry->content_version;
-            // A light video and animations advance by wall time: their next frame is a change.
-            const double now = request.time + seconds_since(st->opened);
-            const std::uint64_t vt = video_tick(*st->entry, now) * 1000003u +
-                                     (animate ? animation_tick(*st->entry, now) : 0);
-            if (st->index == 0 || sv != st->shown_session || cv != st->shown_content ||
-                vt != st->shown_video) {
-              st->shown_video = vt;
-              st->steps_shown = 0;
-              break;
-            }
-            if (st->steps_shown < int(vpl_ladder(request.settings.vpls, interactive).size())) break;
-            if (peer_closed(st->fd)) return false;
-            std::this_thread::sleep_for(std::chrono::milliseconds(10));
-          }
-          const std::vector<int> ladder = vpl_ladder(request.settings.vpls, interactive);
-          const Quality q{st->steps_shown + 1, int(ladder.size())};
-          RenderSettings settings = request.settings;
-          settings.vpls = ladder[std::size_t(st->steps_shown)];
-          // Anti-aliasing only in the last step: the ones before it are quick previews.
-          if (q.step < q.steps) settings.samples = 1;
-          Camera cam;
-          {
-            std::shared_lock lock(st->entry->mu);
-            check_scene_vpls(request.settings, *st->entry->scene, options_);
-            cam = resolve_request_camera(
-                *st->entry->scene, request.camera,
-                float(request.settings.width) / float(request.settings.height));
-          }
-          const double t = request.time + seconds_since(st->opened);
-          auto job = submit_frame(st->entry, cam, settings, t, st->fd, true,
-                                  animate ? std::nullopt : std::optional<double>(request.time));
-          if (!job || !await_frame(*job, st->fd)) return false;
-          Encoded enc;
-          if (!st->ndjson || st->images) enc = encode_jpeg(job->frame, st->quality);
-          record_frame(*job, enc.ms);
-          std::string out = st->ndjson ? std::string() : st->index == 0 ? kOpen : kNext;
-          out += format_frame(job->frame, enc.jpeg, st->ndjson, st->images, st->index, t,
-                              job->queue_ms, enc.ms, q);
-          if (!st->ndjson) {
-            const bool last = st->max_frames > 0 && st->index + 1 >= st->max_frames;
-            out += last ? kClose : repeat_part(enc.jpeg, st->index);
-          }
-          st->shown_session = sv;
-          st->shown_content = cv;
-          ++st->steps_shown;
-          ++st->index;
-          return sink.write(out.data(), out.size());
-        } catch (const std::exception&) {
-          return false;
-        }
-      },
+      st->format.content_type(),
+      [this, st](std::size_t, httplib::DataSink& sink) { return next_session_part(*st, sink); },
       [this, client = req.remote_addr](bool) { close_stream(client); });
+}
+
+Daemon::StreamStep Daemon::await_session_change(SessionStream& st) {
+  // Wait for a change (the session's camera or settings, or the scene's content), or refine a
+  // still view by its next quality step.
+  for (;;) {
+    if (stopping_ || st.session->closed || st.entry->dropped) return StreamStep::end;
+    {
+      std::lock_guard lock(st.session->mu);
+      st.session_version = st.session->version;
+      st.request = st.session->request;
+      st.interactive = st.session->interactive_vpls;
+      st.animate = st.session->animate;
+    }
+    st.content_version = st.entry->content_version;
+    // A light video and animations advance by wall time: their next frame is a change.
+    const double now = st.request.time + seconds_since(st.opened);
+    const std::uint64_t vt = video_tick(*st.entry, now) * 1000003u +
+                             (st.animate ? animation_tick(*st.entry, now) : 0);
+    if (st.index == 0 || st.session_version != st.shown_session ||
+        st.content_version != st.shown_content || vt != st.shown_video) {
+      st.shown_video = vt;
+      st.steps_shown = 0;
+      return StreamStep::show;
+    }
+    if (st.steps_shown < int(vpl_ladder(st.request.settings.vpls, st.interactive).size()))
+      return StreamStep::show;
+    if (peer_closed(st.fd)) return StreamStep::gone;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+bool Daemon::next_session_part(SessionStream& st, httplib::DataSink& sink) {
+  try {
+    auto end = [&] {
+      if (!st.format.ndjson && !(st.max_frames > 0 && st.index >= st.max_frames))
+        sink.os << close_after(st.index);
+      sink.done();
+      return true;
+    };
+    if (st.max_frames > 0 && st.index >= st.max_frames) return end();
+    const StreamStep step = await_session_change(st);
+    if (step == StreamStep::end) return end();
+    if (step == StreamStep::gone) return false;
+    const std::vector<int> ladder = vpl_ladder(st.request.settings.vpls, st.interactive);
+    const Quality q{st.steps_shown + 1, int(ladder.size())};
+    RenderSettings settings = st.request.settings;
+    settings.vpls = ladder[std::size_t(st.steps_shown)];
+    // Anti-aliasing only in the last step: the ones before it are quick previews.
+    if (q.step < q.steps) settings.samples = 1;
+    st.entry->read(
+        [&](const SceneEntry& x) { check_scene_vpls(st.request.settings, *x.scene, options_); });
+    const Camera cam = request_camera(*st.entry, st.request);
+    const double t = st.request.time + seconds_since(st.opened);
+    auto job = submit_frame(st.entry, cam, settings, t, st.fd, true,
+                            st.animate ? std::nullopt : std::optional<double>(st.request.time));
+    if (!job || !await_frame(*job, st.fd)) return false;
+    Encoded enc;
+    std::string out = st.format.ndjson ? std::string() : st.index == 0 ? kOpen : kNext;
+    out += frame_part(*job, st.format, st.index, t, q, enc);
+    record_frame(*job, enc.ms);
+    if (!st.format.ndjson) {
+      const bool last = st.max_frames > 0 && st.index + 1 >= st.max_frames;
+      out += last ? kClose : repeat_part(enc.jpeg, st.index);
+    }
+    st.shown_session = st.session_version;
+    st.shown_content = st.content_version;
+    ++st.steps_shown;
+    ++st.index;
+    return sink.write(out.data(), out.size());
+  } catch (const std::exception&) {
+    return false;
+  }
 }
 
 }  // namespace arealight::daemon
