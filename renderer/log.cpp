@@ -1,5 +1,7 @@
 #include "renderer/log.h"
 
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -8,6 +10,8 @@
 #include <cstring>
 #include <ctime>
 #include <mutex>
+#include <string>
+#include <thread>
 
 namespace arealight {
 namespace {
@@ -24,6 +28,7 @@ LogLevel initial_level() {
 std::atomic<LogLevel> g_level{initial_level()};
 std::atomic<LogFormat> g_format{LogFormat::text};
 std::mutex g_mutex;
+FILE* g_out = nullptr;  // the real stderr once capture_stderr() took fd 2; else stderr
 thread_local std::string tl_request_id;
 
 const char* level_name(LogLevel l) {
@@ -190,8 +195,44 @@ void log(LogLevel level, std::string_view message, const std::vector<LogField>& 
                                ? log_json_line(time, level, message, fields, tl_request_id)
                                : text_line(time, level, message, fields, tl_request_id);
   std::lock_guard<std::mutex> lock(g_mutex);
-  std::fprintf(stderr, "%s\n", line.c_str());
+  FILE* out = g_out ? g_out : stderr;
+  std::fprintf(out, "%s\n", line.c_str());
+  std::fflush(out);
+}
+
+bool capture_stderr() {
+  std::lock_guard<std::mutex> lock(g_mutex);
+  if (g_out) return true;
+  int p[2];
+  if (pipe(p) != 0) return false;
+  const int real = dup(STDERR_FILENO);
+  FILE* out = real >= 0 ? fdopen(real, "w") : nullptr;
+  if (!out || dup2(p[1], STDERR_FILENO) < 0) {
+    if (out) std::fclose(out);
+    close(p[0]);
+    close(p[1]);
+    return false;
+  }
+  close(p[1]);
   std::fflush(stderr);
+  g_out = out;
+  // Lives as long as the process: a line is logged once its newline arrives (bounded at 4 KB).
+  std::thread([fd = p[0]] {
+    std::string line;
+    char buf[4096];
+    for (;;) {
+      const ssize_t n = read(fd, buf, sizeof buf);
+      if (n <= 0) break;
+      for (ssize_t i = 0; i < n; ++i) {
+        if (buf[i] != '\n' && line.size() < 4096) line += buf[i];
+        if (buf[i] == '\n' || line.size() >= 4096) {
+          if (!line.empty()) log(LogLevel::warn, line, {{"source", "stderr"}});
+          line.clear();
+        }
+      }
+    }
+  }).detach();
+  return true;
 }
 
 void set_log_format(LogFormat format) { g_format = format; }

@@ -34,6 +34,11 @@ LogFormat log_format();
 void set_log_request_id(std::string_view id);
 const std::string& log_request_id();
 
+// From now on, what other code writes to stderr itself (libpng, ffmpeg, Mesa print there) is read
+// back line by line and logged as a warn line with `source=stderr`, so that with JSON every line
+// on stderr is JSON. The log keeps the real stderr. False (nothing changed) when it cannot.
+bool capture_stderr();
+
 // The JSON object of one line, without its newline (what the JSON format writes).
 std::string log_json_line(std::string_view time, LogLevel level, std::string_view message,
                           const std::vector<LogField>& fields, std::string_view request_id);

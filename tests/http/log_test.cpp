@@ -89,12 +89,18 @@ TEST(HttpLog, JsonFormatWritesOnlyJsonLinesWithTheDocumentedFields) {
                      "application/json");
   ASSERT_TRUE(bad);
   EXPECT_EQ(bad->status, 400);
+  // libpng prints its own error for this PNG (width out of range) straight to stderr.
+  std::string png = solid_png(4, 4, 255, 0, 0);
+  png.replace(16, 4, std::string("\x80\0\0\0", 4));
+  auto broken = c->Put("/v1/scenes/demo/lights/0/texture", png, "image/png");
+  ASSERT_TRUE(broken);
+  EXPECT_EQ(broken->status, 400);
   ASSERT_EQ(d.terminate(), 0);
 
   const std::vector<std::string> lines = log_lines(d);
   ASSERT_GE(lines.size(), 4u);
   std::map<std::string, json> by_id;
-  bool stopped = false;
+  bool stopped = false, foreign = false;
   for (const std::string& l : lines) {
     const json j = json::parse(l, nullptr, false);
     ASSERT_TRUE(j.is_object()) << "not a JSON line: " << l;
@@ -105,8 +111,11 @@ TEST(HttpLog, JsonFormatWritesOnlyJsonLinesWithTheDocumentedFields) {
     ASSERT_TRUE(j["message"].is_string()) << l;
     if (j.contains("request_id") && j["message"] == "request") by_id[j["request_id"]] = j;
     stopped = stopped || j["message"] == "arealightd: stopped";
+    foreign = foreign || (j.value("source", "") == "stderr" &&
+                          j["message"].get<std::string>().find("libpng") != std::string::npos);
   }
   EXPECT_TRUE(stopped) << "the daemon's own lines are JSON too";
+  EXPECT_TRUE(foreign) << "a library's own stderr line comes back as a JSON line";
   ASSERT_TRUE(by_id.count("json-render-1"));
   const json& render = by_id["json-render-1"];
   EXPECT_EQ(render["method"], "POST");
