@@ -17,6 +17,7 @@
 #include "renderer/gl/gpu_scene.h"
 #include "renderer/gl/program.h"
 #include "renderer/passes/light_samples.h"
+#include "renderer/passes/light_samples_pass.h"
 #include "renderer/scene/build.h"
 
 namespace {
@@ -83,12 +84,12 @@ int main(int argc, char** argv) {
     for (const int n : vpls) {
       LightSampling sampling = place_vpls(scene, n);
       LightSamplesPass pass;
-      for (int w = 0; w < 2; ++w) pass.run(programs, scene, gpu, sampling);  // compile, allocate
+      for (int w = 0; w < 2; ++w) pass.run(programs, {scene, gpu, sampling});  // compile, allocate
       glFinish();
       auto t0 = std::chrono::steady_clock::now();
       for (int f = 0; f < frames; ++f) {
         pass.invalidate();  // the pass itself, not the frames it skips
-        pass.run(programs, scene, gpu, sampling);
+        pass.run(programs, {scene, gpu, sampling});
       }
       glFinish();
       const double gpu_ms = ms_since(t0) / frames;

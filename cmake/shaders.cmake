@@ -4,6 +4,20 @@
 # arealight_add_shaders(TARGET <lib> SOURCES <stage files> INCLUDES <include files>)
 function(arealight_add_shaders)
   cmake_parse_arguments(ARG "" "TARGET" "SOURCES;INCLUDES" ${ARGN})
+  # The binding points of renderer/passes/bindings.h, defined as the program cache defines them
+  # (glslangValidator takes -D only when it links: -l).
+  set(bindings ${PROJECT_SOURCE_DIR}/renderer/passes/bindings.h)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${bindings})
+  file(READ ${bindings} bindings_text)
+  string(REGEX MATCHALL "X\\([A-Z0-9_]+, [0-9]+\\)" entries "${bindings_text}")
+  set(binding_flags)
+  foreach(entry IN LISTS entries)
+    string(REGEX REPLACE "X\\(([A-Z0-9_]+), ([0-9]+)\\)" "-D\\1=\\2" flag "${entry}")
+    list(APPEND binding_flags ${flag})
+  endforeach()
+  if(NOT binding_flags)
+    message(FATAL_ERROR "no binding points read from ${bindings}")
+  endif()
   set(out_dir ${CMAKE_CURRENT_BINARY_DIR}/resolved)
   set(resolved_files)
   set(stamps)
@@ -15,9 +29,9 @@ function(arealight_add_shaders)
       OUTPUT ${out} ${stamp}
       COMMAND ${CMAKE_COMMAND} -DIN=${in} -DOUT=${out} -DINCLUDE_DIR=${CMAKE_CURRENT_SOURCE_DIR}
               -P ${PROJECT_SOURCE_DIR}/cmake/resolve_includes.cmake
-      COMMAND ${GLSLANG_VALIDATOR} --quiet ${out}
+      COMMAND ${GLSLANG_VALIDATOR} --quiet -l ${binding_flags} ${out}
       COMMAND ${CMAKE_COMMAND} -E touch ${stamp}
-      DEPENDS ${in} ${ARG_INCLUDES} ${PROJECT_SOURCE_DIR}/cmake/resolve_includes.cmake
+      DEPENDS ${in} ${ARG_INCLUDES} ${bindings} ${PROJECT_SOURCE_DIR}/cmake/resolve_includes.cmake
       COMMENT "Checking shader ${src}"
       VERBATIM)
     list(APPEND resolved_files ${out})

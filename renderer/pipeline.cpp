@@ -16,12 +16,14 @@
 #include "renderer/passes/discontinuity.h"
 #include "renderer/passes/gather.h"
 #include "renderer/passes/gbuffer.h"
-#include "renderer/passes/light_samples.h"
+#include "renderer/passes/light_samples_pass.h"
 #include "renderer/passes/multires.h"
 #include "renderer/passes/refine.h"
 #include "renderer/passes/upsample.h"
+#include "renderer/passes/view.h"
 #include "renderer/passes/voxelize.h"
 #include "renderer/scene/demo.h"
+#include "renderer/stages.h"
 
 namespace arealight {
 
@@ -33,22 +35,31 @@ double Frame::total_ms() const {
 
 std::size_t gpu_bytes(const GpuScene& gpu) { return gpu.bytes(); }
 
+namespace {
+
+// The GL pipeline's passes, each keeping its outputs from frame to frame.
+struct Passes {
+  LightSamplesPass light_samples;
+  GBufferPass gbuffer;
+  VoxelizePass voxelize;
+  DiscontinuityPass discontinuity;
+  RefinePass refine;
+  GatherPass gather;
+  UpsamplePass upsample;
+  ComposePass compose;
+  AccumulatePass accumulate;  // anti-aliasing
+  ViewPass view;              // debug views
+};
+
+}  // namespace
+
 struct Pipeline::Impl {
   explicit Impl(bool software) : timers(software) {}
   gl::ProgramCache programs;
   gl::StageTimers timers;
-  GBuffer gbuffer;
-  LightingTargets full_lighting;
-  DiscontinuityPyramid pyramid;
-  LightingTargets gathered;   // flattened multiresolution buffer, with the refinement stencil
-  LightingTargets upsampled;  // flattened, filled coarsest to finest
-  ComposeTargets composed;
-  ComposeTargets refinement;  // the refinement view (flattened size)
-  ComposeTargets accumulated;  // anti-aliasing: the sum of the samples' radiance
-  VoxelGrid voxels;
+  Passes passes;
   bool reuse_world_voxels = true;
-  LightSamplesPass light_samples;
-  VplCache vpl_cache;  // what light_samples' buffer holds
+  VplCache vpl_cache;                                   // what the light samples' buffer holds
   gl::VertexArray empty_vao = gl::make_vertex_array();  // core profile draws need a bound VAO
 };
 
@@ -59,7 +70,7 @@ Pipeline::~Pipeline() = default;
 
 void Pipeline::reuse_world_voxels(bool on) { impl_->reuse_world_voxels = on; }
 
-int Pipeline::voxel_builds() const { return impl_->voxels.builds; }
+int Pipeline::voxel_builds() const { return impl_->passes.voxelize.grid.builds; }
 
 std::shared_ptr<GpuScene> Pipeline::upload(const Scene& scene) {
   return std::make_shared<GpuScene>(scene);
@@ -172,6 +183,223 @@ std::vector<StageTiming> merge_by_name(const std::vector<StageTiming>& in) {
   return out;
 }
 
+// What one frame's stages share: the settings resolved for it, the VPLs, the layout, the current
+// anti-aliasing sample's camera, and the named outputs the passes wrote for that sample.
+class FrameRun {
+ public:
+  struct Context {
+    Passes& passes;
+    gl::ProgramCache& programs;
+    gl::StageTimers& timers;
+    GLuint empty_vao = 0;
+    bool software = false;
+    bool reuse_world_voxels = true;
+  };
+  FrameRun(const Context& c, GpuScene& gpu, const Scene& scene, const Camera& camera,
+           const RenderSettings& settings)
+      : c_(c),
+        p_(c.passes),
+        gpu_(gpu),
+        scene_(scene),
+        settings_(settings),
+        w_(settings.width),
+        h_(settings.height),
+        base_cam_(camera_matrices(camera, scene.bounds, float(w_) / float(h_))),
+        multires_(settings.mode == RenderMode::multires),
+        voxels_(settings.visibility == Visibility::voxel),
+        // Anti-aliasing averages the final image's radiance; the debug views show one sample.
+        samples_(settings.view == View::final ? settings.samples : 1),
+        // A full-resolution frame has no refinement to show: that view shows the final image.
+        view_(!multires_ && settings.view == View::refinement ? View::final : settings.view) {}
+
+  bool multires() const { return multires_; }
+  bool voxels() const { return voxels_; }
+  int samples() const { return samples_; }
+
+  void light_samples(VplCache& cache);
+  void begin_sample(int k);
+  void gbuffer();
+  void voxelize();
+  void discontinuity();
+  void refine();
+  void gather();
+  void upsample();
+  void compose();
+  Frame finish();
+
+ private:
+  // Runs `pass` timed by its name; its named outputs join the sample's.
+  template <class P>
+  void run(P& pass, const typename P::Inputs& in) {
+    gl::StageTimers::Scope t(c_.timers, P::name);
+    pass.run(c_.programs, in);
+    for (const NamedOutput& o : pass.outputs()) outputs_.push_back(o);
+  }
+  const VoxelGrid* grid() const { return voxels_ ? &p_.voxelize.grid : nullptr; }
+  const GBuffer& gb() const { return p_.gbuffer.gbuffer; }
+  void read_level_stats();
+
+  Context c_;
+  Passes& p_;
+  GpuScene& gpu_;
+  const Scene& scene_;
+  const RenderSettings& settings_;
+  const int w_, h_;
+  const CameraMatrices base_cam_;
+  const bool multires_, voxels_;
+  const int samples_;
+  const View view_;  // what compose shows
+  Frame frame_;
+  const LightSampling* sampling_ = nullptr;
+  MultiresLayout layout_;
+  // Per frame, not per anti-aliasing sample: the VPLs the visibility refinement compares, and the
+  // VPL runs of the gather (set once the grid is built).
+  std::vector<int> subset_;
+  std::vector<std::pair<int, int>> runs_;
+  std::vector<gl::Query> gather_queries_;  // multires: texels gathered per level (first sample)
+  int k_ = 0;                              // the anti-aliasing sample
+  CameraMatrices cam_;
+  NamedOutputs outputs_;
+  const ComposeTargets* shown_ = nullptr;
+};
+
+void FrameRun::light_samples(VplCache& cache) {
+  {
+    // The VPL buffer (placement and the GPU's radiance pass) is rebuilt only when the lights,
+    // their textures or the geometry changed (VplCache's key).
+    gl::StageTimers::Scope t(c_.timers, LightSamplesPass::name);
+    sampling_ = &cache.get(
+        gpu_.identity(), scene_, settings_.vpls, voxels_ ? settings_.visibility_samples : 0,
+        [&](LightSampling& ls) {
+          p_.light_samples.run(c_.programs, {scene_, gpu_, ls});
+        },
+        frame_.stats.vpls_reused);
+  }
+  frame_.stats.vpl_count = int(sampling_->vpls.size());
+  layout_ = make_multires_layout(w_, h_, settings_.levels, settings_.coarsest_texels);
+  if (multires_ && voxels_) subset_ = refinement_subset(*sampling_);
+}
+
+void FrameRun::begin_sample(int k) {
+  k_ = k;
+  cam_ = jittered(base_cam_, sample_offset(k, samples_), w_, h_);
+  outputs_.clear();
+}
+
+void FrameRun::gbuffer() {
+  run(p_.gbuffer, {scene_, gpu_, cam_, w_, h_, multires_});
+  glBindVertexArray(c_.empty_vao);
+}
+
+void FrameRun::voxelize() {
+  run(p_.voxelize, {scene_, gpu_, base_cam_, float(w_) / float(h_), gb().position.id(),
+                    vpl_depths(*sampling_, base_cam_.view), settings_.voxels, settings_.voxel_res,
+                    c_.reuse_world_voxels});
+  glBindVertexArray(c_.empty_vao);
+}
+
+void FrameRun::discontinuity() {
+  VisibilityRefinement vis;
+  if (voxels_) {
+    // A visibility level past the coarsest compares visibility at the coarsest level.
+    vis = {grid(),
+           settings_.march,
+           settings_.march_samples,
+           p_.light_samples.buffer(),
+           subset_,
+           std::min(settings_.visibility_level, layout_.levels() - 1),
+           settings_.visibility_threshold};
+  }
+  run(p_.discontinuity,
+      {gb(), layout_.levels(), {settings_.depth_threshold, settings_.normal_threshold}, vis});
+}
+
+void FrameRun::refine() {
+  run(p_.refine, {layout_, p_.discontinuity.pyramid, settings_.normal_spread});
+}
+
+void FrameRun::gather() {
+  // A GPU gathers every VPL in one draw; llvmpipe in draws within its loop limit.
+  if (k_ == 0) {
+    runs_ = vpl_runs(*sampling_, c_.software ? kLlvmpipeLoopLimit - 64 : (1ll << 60),
+                     march_bound(grid(), settings_.march, settings_.march_samples));
+  }
+  GatherPass::Inputs in{gb(), p_.light_samples.buffer(), frame_.stats.vpl_count, cam_.eye};
+  if (voxels_) {
+    in.voxels = grid();
+    in.march = settings_.march;
+    in.march_samples = settings_.march_samples;
+  }
+  in.runs = runs_;
+  if (multires_) {
+    in.layout = &layout_;
+    in.stencil = p_.refine.stencil.id();
+  }
+  run(p_.gather, in);
+  if (multires_ && k_ == 0) gather_queries_ = std::move(p_.gather.queries);
+  if (!multires_) {
+    frame_.stats.marked_fraction = 1.0;
+    frame_.stats.level_fraction = {1.0};
+  }
+}
+
+void FrameRun::upsample() {
+  run(p_.upsample,
+      {{layout_, p_.discontinuity.pyramid, settings_.normal_spread}, p_.gather.lighting});
+}
+
+void FrameRun::compose() {
+  if (view_ != View::final) {
+    run(p_.view,
+        {view_, outputs_, w_, h_, settings_.exposure, cam_.zfar, multires_ ? &layout_ : nullptr});
+    shown_ = &p_.view.shown;
+    return;
+  }
+  const NamedOutput* irradiance = find_output(outputs_, "irradiance");
+  const NamedOutput* specular = find_output(outputs_, "specular");
+  run(p_.compose, {gb(), irradiance->texture, specular->texture, settings_.exposure});
+  shown_ = &p_.compose.composed;
+  if (samples_ > 1) {
+    const bool last = k_ == samples_ - 1;
+    run(p_.accumulate, {p_.compose.composed, k_ == 0, 1.0f / float(samples_),
+                        last ? &p_.compose.composed : nullptr, settings_.exposure});
+  }
+}
+
+void FrameRun::read_level_stats() {
+  if (gather_queries_.empty()) return;
+  const std::vector<std::uint64_t> counts = gathered_counts(gather_queries_);
+  double marked = 0.0, pixels = 0.0;
+  for (std::size_t L = 0; L < counts.size(); ++L) {
+    marked += double(counts[L]);
+    pixels += double(counts[L]) * double(1ull << (2 * L));
+  }
+  frame_.stats.marked_fraction = marked / (double(w_) * double(h_));
+  for (std::size_t L = 0; L < counts.size(); ++L) {
+    frame_.stats.level_fraction.push_back(
+        pixels > 0.0 ? double(counts[L]) * double(1ull << (2 * L)) / pixels : 0.0);
+  }
+}
+
+Frame FrameRun::finish() {
+  {
+    gl::StageTimers::Scope t(c_.timers, stage::readback);
+    frame_.image = read_u8(shown_->display.id(), shown_->width, shown_->height);
+    const View v = settings_.view;
+    if (v == View::final || v == View::irradiance || v == View::visibility) {
+      frame_.radiance = read_f32(shown_->radiance.id(), shown_->width, shown_->height);
+    }
+  }
+  read_level_stats();
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  frame_.timings = merge_by_name(c_.timers.collect());
+  const GLenum err = glGetError();
+  if (err != GL_NO_ERROR) {
+    throw std::runtime_error("GL error " + std::to_string(err) + " during the frame");
+  }
+  return std::move(frame_);
+}
+
 }  // namespace
 
 Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
@@ -180,158 +408,27 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
     return render_cpu(scene, camera, settings, &gpu.ray_scene());
   }
   Impl& s = *impl_;
-  Frame frame;
-  const int w = settings.width, h = settings.height;
   gpu.sync(scene);
-  const CameraMatrices base_cam = camera_matrices(camera, scene.bounds, float(w) / float(h));
-  const bool multires = settings.mode == RenderMode::multires;
-  // Anti-aliasing averages the final image's radiance; the debug views show one sample.
-  const int samples = settings.view == View::final ? settings.samples : 1;
-
   glBindVertexArray(s.empty_vao.id());
-  const LightSampling* placed = nullptr;
-  {
-    // The VPL buffer (placement and the GPU's radiance pass) is rebuilt only when the lights,
-    // their textures or the geometry changed (VplCache's key).
-    gl::StageTimers::Scope t(s.timers, "light_samples");
-    placed = &s.vpl_cache.get(
-        gpu.identity(), scene, settings.vpls, settings.visibility == Visibility::voxel ? settings.visibility_samples : 0,
-        [&](LightSampling& ls) { s.light_samples.run(s.programs, scene, gpu, ls); }, frame.stats.vpls_reused);
-  }
-  const LightSampling& sampling = *placed;
-  frame.stats.vpl_count = int(sampling.vpls.size());
-  const MultiresLayout layout = make_multires_layout(w, h, settings.levels, settings.coarsest_texels);
-  const bool refinement_view = multires && settings.view == View::refinement;
-  std::vector<gl::Query> gather_queries;  // multires: texels gathered per level, read at the end
-  // Per frame, not per anti-aliasing sample: the VPL runs of the gather (set once the grid is
-  // built) and the VPLs the visibility refinement compares.
-  std::vector<std::pair<int, int>> runs;
-  const std::vector<int> subset = multires && settings.visibility == Visibility::voxel
-                                      ? refinement_subset(sampling)
-                                      : std::vector<int>{};
-  for (int k = 0; k < samples; ++k) {
-    const CameraMatrices cam = jittered(base_cam, sample_offset(k, samples), w, h);
-    {
-      gl::StageTimers::Scope t(s.timers, "gbuffer");
-      s.gbuffer.resize(w, h);
-      run_gbuffer(s.programs, scene, gpu, cam, s.gbuffer);
-      if (multires) build_gbuffer_mips(s.gbuffer);
-    }
-    glBindVertexArray(s.empty_vao.id());
-    GatherInputs gather_in{&s.gbuffer, s.light_samples.buffer(), frame.stats.vpl_count, cam.eye};
-    if (settings.visibility == Visibility::voxel) {
-      // One grid serves every sample: sub-pixel offsets do not move the voxels.
-      if (k == 0) {
-        gl::StageTimers::Scope t(s.timers, "voxelize");
-        run_voxelize(s.programs, scene, gpu, base_cam, float(w) / float(h), s.gbuffer.position.id(),
-                     vpl_depths(sampling, base_cam.view), settings.voxels, settings.voxel_res, s.voxels,
-                     s.reuse_world_voxels);
-        glBindVertexArray(s.empty_vao.id());
-      }
-      gather_in.voxels = &s.voxels;
-      gather_in.march = settings.march;
-      gather_in.march_samples = settings.march_samples;
-    }
-    // A GPU gathers every VPL in one draw; llvmpipe in draws within its loop limit.
-    if (k == 0) {
-      runs = vpl_runs(sampling, context_.info().software ? kLlvmpipeLoopLimit - 64 : (1ll << 60),
-                      march_bound(gather_in.voxels, settings.march, settings.march_samples));
-    }
-    gather_in.runs = runs;
-
-    ComposeInputs compose_in;
-    compose_in.gbuffer = &s.gbuffer;
-    compose_in.view = settings.view;
-    compose_in.exposure = settings.exposure;
-    compose_in.max_depth = cam.zfar;
-    if (multires) {
-      {
-        gl::StageTimers::Scope t(s.timers, "discontinuity");
-        s.pyramid.resize(w, h, layout.levels());
-        VisibilityRefinement vis;
-        if (gather_in.voxels != nullptr) {
-          // A visibility level past the coarsest compares visibility at the coarsest level.
-          vis = {gather_in.voxels, settings.march, settings.march_samples, gather_in.vpl_buffer, subset,
-                 std::min(settings.visibility_level, layout.levels() - 1), settings.visibility_threshold};
-        }
-        run_discontinuity(s.programs, s.gbuffer, {settings.depth_threshold, settings.normal_threshold},
-                          vis, s.pyramid);
-      }
-      {
-        gl::StageTimers::Scope t(s.timers, "refine");
-        s.gathered.resize(layout.width, layout.height, true);
-        run_refine(s.programs, layout, s.pyramid, settings.normal_spread, s.gathered);
-      }
-      {
-        gl::StageTimers::Scope t(s.timers, "gather");
-        std::vector<gl::Query> q = run_gather_multires(s.programs, gather_in, layout, s.gathered);
-        if (k == 0) gather_queries = std::move(q);
-      }
-      {
-        gl::StageTimers::Scope t(s.timers, "upsample");
-        s.upsampled.resize(layout.width, layout.height, false);
-        run_upsample(s.programs, layout, s.pyramid, settings.normal_spread, s.gathered, s.upsampled);
-      }
-      compose_in.irradiance = s.upsampled.irradiance.id();
-      compose_in.specular = s.upsampled.specular.id();
-      compose_in.layout = &layout;
-      compose_in.aux = settings.view == View::discontinuities ? s.pyramid.marks.id() : s.gathered.irradiance.id();
+  FrameRun frame({s.passes, s.programs, s.timers, s.empty_vao.id(), context_.info().software,
+                  s.reuse_world_voxels},
+                 gpu, scene, camera, settings);
+  frame.light_samples(s.vpl_cache);
+  for (int k = 0; k < frame.samples(); ++k) {
+    frame.begin_sample(k);
+    frame.gbuffer();
+    if (frame.voxels() && k == 0) frame.voxelize();  // one grid serves every sample
+    if (frame.multires()) {
+      frame.discontinuity();
+      frame.refine();
+      frame.gather();
+      frame.upsample();
     } else {
-      {
-        gl::StageTimers::Scope t(s.timers, "gather");
-        s.full_lighting.resize(w, h, false);
-        run_gather_full(s.programs, gather_in, s.full_lighting);
-      }
-      compose_in.irradiance = s.full_lighting.irradiance.id();
-      compose_in.specular = s.full_lighting.specular.id();
-      frame.stats.marked_fraction = 1.0;
-      frame.stats.level_fraction = {1.0};
+      frame.gather();
     }
-    {
-      gl::StageTimers::Scope t(s.timers, "compose");
-      if (refinement_view) {
-        s.refinement.resize(layout.width, layout.height);
-        run_refinement_view(s.programs, s.gathered.irradiance.id(), settings.exposure, s.refinement);
-      } else {
-        s.composed.resize(w, h);
-        run_compose(s.programs, compose_in, s.composed);
-        if (samples > 1) {
-          s.accumulated.resize(w, h);
-          run_accumulate(s.programs, s.composed, k == 0, 1.0f / float(samples), s.accumulated);
-          if (k == samples - 1) run_resolve(s.programs, s.accumulated, settings.exposure, s.composed);
-        }
-      }
-    }
+    frame.compose();
   }
-  {
-    gl::StageTimers::Scope t(s.timers, "readback");
-    const ComposeTargets& out = refinement_view ? s.refinement : s.composed;
-    frame.image = read_u8(out.display.id(), out.width, out.height);
-    if (settings.view == View::final || settings.view == View::irradiance ||
-        settings.view == View::visibility) {
-      frame.radiance = read_f32(out.radiance.id(), out.width, out.height);
-    }
-  }
-  if (!gather_queries.empty()) {
-    const std::vector<std::uint64_t> counts = gathered_counts(gather_queries);
-    double marked = 0.0, pixels = 0.0;
-    for (std::size_t L = 0; L < counts.size(); ++L) {
-      marked += double(counts[L]);
-      pixels += double(counts[L]) * double(1ull << (2 * L));
-    }
-    frame.stats.marked_fraction = marked / (double(w) * double(h));
-    for (std::size_t L = 0; L < counts.size(); ++L) {
-      frame.stats.level_fraction.push_back(
-          pixels > 0.0 ? double(counts[L]) * double(1ull << (2 * L)) / pixels : 0.0);
-    }
-  }
-  glBindFramebuffer(GL_FRAMEBUFFER, 0);
-  frame.timings = merge_by_name(s.timers.collect());
-  const GLenum err = glGetError();
-  if (err != GL_NO_ERROR) {
-    throw std::runtime_error("GL error " + std::to_string(err) + " during the frame");
-  }
-  return frame;
+  return frame.finish();
 }
 
 void Pipeline::warm_up() {

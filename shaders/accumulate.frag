@@ -3,7 +3,7 @@
 // accumulation target (additive blending); RESOLVE then tone maps the sum for display, as compose
 // does for a single sample.
 #include "tonemap.glsl"
-layout(binding = 0) uniform sampler2D u_radiance;
+layout(binding = TEX_RADIANCE) uniform sampler2D u_radiance;
 uniform float u_weight;
 uniform float u_exposure;
 

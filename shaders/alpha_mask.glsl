@@ -6,7 +6,7 @@ uniform vec4 u_base_color;
 uniform bool u_has_base_tex;
 uniform mat3 u_uv_transform[5];
 uniform int u_uv_set[5];
-layout(binding = 0) uniform sampler2D u_base_tex;
+layout(binding = TEX_BASE_COLOR) uniform sampler2D u_base_tex;
 
 bool alpha_masked(vec2 uv0, vec2 uv1, float vertex_alpha) {
   if (!u_alpha_mask) return false;

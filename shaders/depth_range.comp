@@ -3,8 +3,8 @@
 // into a buffer that the CPU filled with the lights' depth range (positive floats order as their
 // bits do, so atomicMin/atomicMax on the bits reduce them).
 layout(local_size_x = 16, local_size_y = 16) in;
-layout(binding = 0) uniform sampler2D u_position;  // world xyz, linear depth (0: background)
-layout(std430, binding = 7) buffer SliceRange { uint slice_range_bits[2]; };
+layout(binding = TEX_POSITION) uniform sampler2D u_position;  // world xyz, linear depth (0: background)
+layout(std430, binding = SSBO_SLICE_RANGE) buffer SliceRange { uint slice_range_bits[2]; };
 shared uint s_min, s_max;
 
 void main() {

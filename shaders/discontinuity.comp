@@ -3,11 +3,11 @@
 // neighbour's (relative to its depth), where its normal turns sharply, or where coverage changes
 // (a silhouette against the background).
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(binding = 0) uniform sampler2D u_position;
-layout(binding = 1) uniform sampler2D u_normal;
-layout(rgba8, binding = 0) writeonly uniform image2D u_marks_out;
-layout(rgba16f, binding = 1) writeonly uniform image2D u_nmin_out;
-layout(rgba16f, binding = 2) writeonly uniform image2D u_nmax_out;
+layout(binding = TEX_POSITION) uniform sampler2D u_position;
+layout(binding = TEX_NORMAL) uniform sampler2D u_normal;
+layout(rgba8, binding = IMG_MARKS_OUT) writeonly uniform image2D u_marks_out;
+layout(rgba16f, binding = IMG_NORMAL_MIN_OUT) writeonly uniform image2D u_nmin_out;
+layout(rgba16f, binding = IMG_NORMAL_MAX_OUT) writeonly uniform image2D u_nmax_out;
 uniform float u_depth_threshold;
 uniform float u_normal_threshold;
 

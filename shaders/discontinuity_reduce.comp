@@ -2,12 +2,12 @@
 // One level of the discontinuity pyramid from the level below: marks by max (any discontinuity
 // or coverage in the footprint), normals by per-component min and max.
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(rgba8, binding = 0) readonly uniform image2D u_marks_in;
-layout(rgba16f, binding = 1) readonly uniform image2D u_nmin_in;
-layout(rgba16f, binding = 2) readonly uniform image2D u_nmax_in;
-layout(rgba8, binding = 3) writeonly uniform image2D u_marks_out;
-layout(rgba16f, binding = 4) writeonly uniform image2D u_nmin_out;
-layout(rgba16f, binding = 5) writeonly uniform image2D u_nmax_out;
+layout(rgba8, binding = IMG_MARKS_IN) readonly uniform image2D u_marks_in;
+layout(rgba16f, binding = IMG_NORMAL_MIN_IN) readonly uniform image2D u_nmin_in;
+layout(rgba16f, binding = IMG_NORMAL_MAX_IN) readonly uniform image2D u_nmax_in;
+layout(rgba8, binding = IMG_MARKS_OUT) writeonly uniform image2D u_marks_out;
+layout(rgba16f, binding = IMG_NORMAL_MIN_OUT) writeonly uniform image2D u_nmin_out;
+layout(rgba16f, binding = IMG_NORMAL_MAX_OUT) writeonly uniform image2D u_nmax_out;
 
 void main() {
   ivec2 out_size = imageSize(u_marks_out);

@@ -13,11 +13,11 @@
 #include "voxel.glsl"
 #endif
 
-layout(std430, binding = 0) readonly buffer Vpls { Vpl vpls[]; };
-layout(binding = 0) uniform sampler2D u_position;  // world xyz, linear depth (0: background)
-layout(binding = 1) uniform sampler2D u_normal;    // normal, roughness
-layout(binding = 2) uniform sampler2D u_albedo;    // base colour, metallic
-layout(binding = 3) uniform sampler2D u_emission;  // emission, dielectric F0
+layout(std430, binding = SSBO_VPLS) readonly buffer Vpls { Vpl vpls[]; };
+layout(binding = TEX_POSITION) uniform sampler2D u_position;  // world xyz, linear depth (0: background)
+layout(binding = TEX_NORMAL) uniform sampler2D u_normal;    // normal, roughness
+layout(binding = TEX_ALBEDO) uniform sampler2D u_albedo;    // base colour, metallic
+layout(binding = TEX_EMISSION) uniform sampler2D u_emission;  // emission, dielectric F0
 uniform int u_vpl_first;
 uniform int u_vpl_count;
 uniform vec3 u_eye;

@@ -28,11 +28,11 @@ uniform float u_alpha_cutoff;
 // its KHR_texture_transform matrix.
 uniform mat3 u_uv_transform[5];
 uniform int u_uv_set[5];
-layout(binding = 0) uniform sampler2D u_base_tex;
-layout(binding = 1) uniform sampler2D u_mr_tex;
-layout(binding = 2) uniform sampler2D u_emissive_tex;
-layout(binding = 3) uniform sampler2D u_normal_tex;
-layout(binding = 4) uniform sampler2D u_occlusion_tex;
+layout(binding = TEX_BASE_COLOR) uniform sampler2D u_base_tex;
+layout(binding = TEX_METALLIC_ROUGHNESS) uniform sampler2D u_mr_tex;
+layout(binding = TEX_EMISSIVE) uniform sampler2D u_emissive_tex;
+layout(binding = TEX_NORMAL_MAP) uniform sampler2D u_normal_tex;
+layout(binding = TEX_OCCLUSION) uniform sampler2D u_occlusion_tex;
 
 layout(location = 0) out vec4 out_position;
 layout(location = 1) out vec4 out_normal;

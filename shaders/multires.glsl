@@ -5,9 +5,9 @@ uniform ivec4 u_level_rect[9];
 
 // Discontinuity pyramid (renderer/passes/discontinuity.cpp): marks = (depth edge, normal edge,
 // coverage, visibility edge), per-component min and max of the normals in each texel's footprint.
-layout(binding = 3) uniform sampler2D u_marks;
-layout(binding = 4) uniform sampler2D u_normal_min;
-layout(binding = 5) uniform sampler2D u_normal_max;
+layout(binding = TEX_MARKS) uniform sampler2D u_marks;
+layout(binding = TEX_NORMAL_MIN) uniform sampler2D u_normal_min;
+layout(binding = TEX_NORMAL_MAX) uniform sampler2D u_normal_max;
 uniform float u_normal_spread;  // a footprint whose normals span more than this is refined
 
 ivec2 level_texel(ivec2 t, int level) {

@@ -1,7 +1,7 @@
 // The frustum grid's depth slices: logarithmic in view depth between the near and far depths the
 // frame needs, which shaders/depth_range.comp reduces on the GPU from the G-buffer (and the
 // lights) into this buffer, as float bits. The includer declares u_voxel_res.
-layout(std430, binding = 7) readonly buffer SliceRange { uint slice_range_bits[2]; };
+layout(std430, binding = SSBO_SLICE_RANGE) readonly buffer SliceRange { uint slice_range_bits[2]; };
 
 vec2 slice_range() {
   float n = uintBitsToFloat(slice_range_bits[0]);

@@ -4,10 +4,10 @@
 // coarser texels that hold a value, weights renormalised; a texel resolved by finer levels holds
 // none (alpha 0). Reads the level above from the same targets (a texture barrier separates draws).
 #include "multires.glsl"
-layout(binding = 0) uniform sampler2D u_gathered_irradiance;
-layout(binding = 1) uniform sampler2D u_gathered_specular;
-layout(binding = 6) uniform sampler2D u_up_irradiance;
-layout(binding = 7) uniform sampler2D u_up_specular;
+layout(binding = TEX_GATHERED_IRRADIANCE) uniform sampler2D u_gathered_irradiance;
+layout(binding = TEX_GATHERED_SPECULAR) uniform sampler2D u_gathered_specular;
+layout(binding = TEX_UPSAMPLED_IRRADIANCE) uniform sampler2D u_up_irradiance;
+layout(binding = TEX_UPSAMPLED_SPECULAR) uniform sampler2D u_up_specular;
 uniform int u_level;
 
 layout(location = 0) out vec4 out_irradiance;

@@ -3,8 +3,8 @@
 // neighbour's in more than u_min_bits VPLs gets a mark (alpha of the discontinuity marks), so the
 // refinement splits it and shadow edges get resolution.
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(r32ui, binding = 0) readonly uniform uimage2D u_bits;
-layout(rgba8, binding = 1) uniform image2D u_marks;
+layout(r32ui, binding = IMG_VISIBILITY_BITS) readonly uniform uimage2D u_bits;
+layout(rgba8, binding = IMG_MARKS) uniform image2D u_marks;
 uniform int u_min_bits;
 
 void main() {

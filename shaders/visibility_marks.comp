@@ -5,10 +5,10 @@
 #include "common.glsl"
 #include "voxel.glsl"
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(std430, binding = 0) readonly buffer Vpls { Vpl vpls[]; };
-layout(binding = 0) uniform sampler2D u_position;
-layout(binding = 1) uniform sampler2D u_normal;
-layout(r32ui, binding = 0) writeonly uniform uimage2D u_bits;
+layout(std430, binding = SSBO_VPLS) readonly buffer Vpls { Vpl vpls[]; };
+layout(binding = TEX_POSITION) uniform sampler2D u_position;
+layout(binding = TEX_NORMAL) uniform sampler2D u_normal;
+layout(r32ui, binding = IMG_VISIBILITY_BITS) writeonly uniform uimage2D u_bits;
 uniform int u_level;
 uniform int u_subset[32];
 uniform int u_subset_count;

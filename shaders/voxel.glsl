@@ -13,13 +13,13 @@
 uniform int u_voxel_res;
 uniform int u_march_samples;
 #ifdef VOXEL_WORLD
-layout(binding = 8) uniform usampler3D u_voxels;
-layout(binding = 9) uniform usampler3D u_occupancy;  // mip m: cells of 2^(m+1) voxels, 1 if any is set
+layout(binding = TEX_VOXELS) uniform usampler3D u_voxels;
+layout(binding = TEX_OCCUPANCY) uniform usampler3D u_occupancy;  // mip m: cells of 2^(m+1) voxels, 1 if any is set
 uniform int u_occupancy_levels;
 uniform vec3 u_grid_min;
 uniform vec3 u_grid_size;  // world extent of the grid
 #else
-layout(binding = 8) uniform usampler2DArray u_voxels;
+layout(binding = TEX_VOXELS) uniform usampler2DArray u_voxels;
 uniform mat4 u_voxel_view;
 uniform mat4 u_voxel_view_proj;
 uniform float u_voxel_tan_half_fov;  // the larger of the horizontal and vertical half-angle tangents

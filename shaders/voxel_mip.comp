@@ -4,11 +4,11 @@
 // texel); each further level ORs the 8 cells below it. The march skips empty cells whole.
 layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
 #ifdef FROM_BITS
-layout(r32ui, binding = 0) readonly uniform uimage3D u_below;
+layout(r32ui, binding = IMG_OCCUPANCY_BELOW) readonly uniform uimage3D u_below;
 #else
-layout(r8ui, binding = 0) readonly uniform uimage3D u_below;
+layout(r8ui, binding = IMG_OCCUPANCY_BELOW) readonly uniform uimage3D u_below;
 #endif
-layout(r8ui, binding = 1) writeonly uniform uimage3D u_level;
+layout(r8ui, binding = IMG_OCCUPANCY_LEVEL) writeonly uniform uimage3D u_level;
 
 void main() {
   ivec3 c = ivec3(gl_GlobalInvocationID);

@@ -5,7 +5,7 @@ in float g_alpha;
 flat in int g_axis;
 uniform int u_voxel_res;
 #include "alpha_mask.glsl"
-layout(r32ui, binding = 0) uniform coherent uimage3D u_grid;
+layout(r32ui, binding = IMG_VOXEL_GRID) uniform coherent uimage3D u_grid;
 
 void set_voxel(ivec3 v) {
   if (any(lessThan(v, ivec3(0))) || any(greaterThanEqual(v, ivec3(u_voxel_res)))) return;

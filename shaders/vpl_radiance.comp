@@ -8,8 +8,8 @@
 #include "common.glsl"
 layout(local_size_x = 64) in;
 
-layout(std430, binding = 0) buffer Vpls { Vpl vpls[]; };
-layout(binding = 0) uniform sampler2D u_emissive_tex;
+layout(std430, binding = SSBO_VPLS) buffer Vpls { Vpl vpls[]; };
+layout(binding = TEX_LIGHT) uniform sampler2D u_emissive_tex;
 uniform bool u_has_texture;
 uniform bool u_grid;      // a grid light: u_cell_s and u_cell_t hold its cell's uv edges
 uniform vec2 u_cell_s;

@@ -1,14 +1,15 @@
-// Compose: irradiance x albedo / pi + specular + emission, tone mapped and sRGB-encoded; or one
-// of the per-pixel debug views.
+// Compose: irradiance x albedo / pi + specular + emission, tone mapped and sRGB-encoded; and the
+// anti-aliasing's sum of samples. The debug views are passes/view.h.
 #pragma once
 
 #include "renderer/gl/objects.h"
+#include "renderer/passes/pass.h"
 #include "renderer/settings.h"
+#include "renderer/stages.h"
 
 namespace arealight {
 
 struct GBuffer;
-struct MultiresLayout;
 namespace gl {
 class ProgramCache;
 }
@@ -21,32 +22,42 @@ struct ComposeTargets {
   void resize(int w, int h);
 };
 
-struct ComposeInputs {
-  const GBuffer* gbuffer = nullptr;
-  unsigned irradiance = 0;  // full-resolution lighting (gathered or upsampled)
-  unsigned specular = 0;
-  unsigned aux = 0;  // levels view: the gathered flattened buffer; discontinuities view: marks
-  const MultiresLayout* layout = nullptr;  // levels view
-  View view = View::final;
-  float exposure = 1.0f;
-  float max_depth = 1.0f;
-};
-
 // Colours of the levels view, level 0 first (so tests and docs can read the view back).
 inline constexpr float kLevelPalette[9][3] = {
     {1.0f, 0.1f, 0.1f}, {1.0f, 0.6f, 0.0f}, {1.0f, 1.0f, 0.1f}, {0.2f, 0.9f, 0.2f}, {0.1f, 0.8f, 0.9f},
     {0.2f, 0.3f, 1.0f}, {0.7f, 0.2f, 0.9f}, {1.0f, 1.0f, 1.0f}, {0.5f, 0.5f, 0.5f}};
 
-void run_compose(gl::ProgramCache& programs, const ComposeInputs& in, ComposeTargets& out);
+// The final image: the full-resolution lighting shaded with the G-buffer, tone mapped.
+struct ComposePass {
+  static constexpr const char* name = stage::compose;
+  struct Inputs {
+    const GBuffer& gbuffer;
+    unsigned irradiance = 0;  // full-resolution lighting (gathered or upsampled)
+    unsigned specular = 0;
+    float exposure = 1.0f;
+  };
+  ComposeTargets composed;  // outputs: radiance, display
 
-// Anti-aliasing: adds `weight` x the radiance of `sample` into `sum`'s radiance (cleared first
-// when `first`); run_resolve writes the sum's radiance and its display encoding into `out`.
-void run_accumulate(gl::ProgramCache& programs, const ComposeTargets& sample, bool first, float weight,
-                    ComposeTargets& sum);
-void run_resolve(gl::ProgramCache& programs, const ComposeTargets& sum, float exposure, ComposeTargets& out);
+  void run(gl::ProgramCache& programs, const Inputs& in);
+  NamedOutputs outputs() const;
+};
 
-// The refinement view: `out` sized like the flattened buffer.
-void run_refinement_view(gl::ProgramCache& programs, unsigned gathered_irradiance, float exposure,
-                         ComposeTargets& out);
+// Anti-aliasing, part of composing: adds `weight` x the radiance of `sample` into the sum (cleared
+// first when `first`); with `resolve_into`, then writes the sum's radiance and its display encoding
+// there.
+struct AccumulatePass {
+  static constexpr const char* name = stage::compose;
+  struct Inputs {
+    const ComposeTargets& sample;
+    bool first = false;
+    float weight = 1.0f;
+    ComposeTargets* resolve_into = nullptr;
+    float exposure = 1.0f;
+  };
+  ComposeTargets sum;
+
+  void run(gl::ProgramCache& programs, const Inputs& in);
+  NamedOutputs outputs() const { return {}; }  // resolved into the composed image
+};
 
 }  // namespace arealight

@@ -6,7 +6,9 @@
 #include <vector>
 
 #include "renderer/gl/objects.h"
+#include "renderer/passes/pass.h"
 #include "renderer/settings.h"
+#include "renderer/stages.h"
 
 namespace arealight {
 
@@ -44,7 +46,20 @@ struct VisibilityRefinement {
   float threshold = RenderSettings{}.visibility_threshold;  // share of the 32 sampled VPLs that must differ
 };
 
-void run_discontinuity(gl::ProgramCache& programs, const GBuffer& gb, const DiscontinuitySettings& s,
-                       const VisibilityRefinement& visibility, DiscontinuityPyramid& out);
+// Marks the G-buffer's discontinuities into `pyramid`, `levels` levels deep, and the visibility
+// edges at the visibility level.
+struct DiscontinuityPass {
+  static constexpr const char* name = stage::discontinuity;
+  struct Inputs {
+    const GBuffer& gbuffer;
+    int levels = 1;
+    DiscontinuitySettings thresholds;
+    VisibilityRefinement visibility;
+  };
+  DiscontinuityPyramid pyramid;  // outputs: marks, normal_min, normal_max
+
+  void run(gl::ProgramCache& programs, const Inputs& in);
+  NamedOutputs outputs() const;
+};
 
 }  // namespace arealight

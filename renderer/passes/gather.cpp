@@ -4,25 +4,31 @@
 #include <string>
 
 #include "renderer/gl/program.h"
+#include "renderer/passes/bindings.h"
 #include "renderer/passes/gbuffer.h"
 #include "renderer/passes/multires.h"
 #include "renderer/passes/voxelize.h"
 
 namespace arealight {
 
-void LightingTargets::resize(int w, int h, bool with_stencil) {
-  if (w == width && h == height && fbo && (bool(depth_stencil) == with_stencil)) return;
+void LightingTargets::resize(int w, int h, unsigned depth_stencil) {
+  if (w == width && h == height && fbo && depth_stencil == stencil) return;
   width = w;
   height = h;
+  stencil = depth_stencil;
   irradiance = gl::make_texture_2d(GL_RGBA32F, w, h, 1);
   specular = gl::make_texture_2d(GL_RGBA32F, w, h, 1);
-  depth_stencil = with_stencil ? gl::make_texture_2d(GL_DEPTH24_STENCIL8, w, h, 1) : gl::Texture();
-  fbo = gl::make_framebuffer({irradiance.id(), specular.id()}, depth_stencil.id());
+  fbo = gl::make_framebuffer({irradiance.id(), specular.id()}, depth_stencil);
+}
+
+NamedOutputs LightingTargets::named(const char* irradiance_name, const char* specular_name) const {
+  return {{irradiance_name, irradiance.id(), width, height},
+          {specular_name, specular.id(), width, height}};
 }
 
 namespace {
 
-gl::Program& bind_gather(gl::ProgramCache& programs, const GatherInputs& in, bool multires) {
+gl::Program& bind_gather(gl::ProgramCache& programs, const GatherPass::Inputs& in, bool multires) {
   std::vector<std::string> defines;
   if (multires) defines.push_back("MULTIRES");
   if (in.voxels != nullptr) {
@@ -32,18 +38,19 @@ gl::Program& bind_gather(gl::ProgramCache& programs, const GatherInputs& in, boo
   gl::Program& prog = programs.get({"fullscreen.vert", "gather.frag"}, defines);
   prog.use();
   if (in.voxels != nullptr) bind_voxel_grid(prog.id(), *in.voxels, in.march_samples);
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.vpl_buffer);
-  glBindTextureUnit(0, in.gbuffer->position.id());
-  glBindTextureUnit(1, in.gbuffer->normal.id());
-  glBindTextureUnit(2, in.gbuffer->albedo.id());
-  glBindTextureUnit(3, in.gbuffer->emission.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VPLS, in.vpl_buffer);
+  glBindTextureUnit(bind::TEX_POSITION, in.gbuffer.position.id());
+  glBindTextureUnit(bind::TEX_NORMAL, in.gbuffer.normal.id());
+  glBindTextureUnit(bind::TEX_ALBEDO, in.gbuffer.albedo.id());
+  glBindTextureUnit(bind::TEX_EMISSION, in.gbuffer.emission.id());
   glUniform3f(prog.uniform("u_eye"), in.eye.x, in.eye.y, in.eye.z);
   return prog;
 }
 
 // Draws the bound gather once per VPL run, adding them up. A non-zero `samples_query` counts the
 // texels of the first run (every run shades the same ones).
-void draw_vpl_runs(const gl::Program& prog, const GatherInputs& in, GLuint samples_query = 0) {
+void draw_vpl_runs(const gl::Program& prog, const GatherPass::Inputs& in,
+                   GLuint samples_query = 0) {
   std::vector<std::pair<int, int>> runs = in.runs;
   if (runs.empty()) runs.push_back({0, in.vpl_count});
   glEnablei(GL_BLEND, 0);
@@ -76,25 +83,27 @@ int march_bound(const VoxelGrid* voxels, March march, int march_samples) {
   return voxels->space == VoxelSpace::world ? 4 * voxels->res + 16 : (2 * voxels->res + 2) * (1 + voxels->layers());
 }
 
-void run_gather_full(gl::ProgramCache& programs, const GatherInputs& in, LightingTargets& out) {
-  glBindFramebuffer(GL_FRAMEBUFFER, out.fbo.id());
-  glViewport(0, 0, out.width, out.height);
+void GatherPass::run(gl::ProgramCache& programs, const Inputs& in) {
+  multires = in.layout != nullptr;
+  queries.clear();
+  if (multires) {
+    lighting.resize(in.layout->width, in.layout->height, in.stencil);
+  } else {
+    lighting.resize(in.gbuffer.width, in.gbuffer.height);
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, lighting.fbo.id());
+  glViewport(0, 0, lighting.width, lighting.height);
   clear_lighting();
-  const gl::Program& prog = bind_gather(programs, in, false);
-  draw_vpl_runs(prog, in);
-}
-
-std::vector<gl::Query> run_gather_multires(gl::ProgramCache& programs, const GatherInputs& in,
-                                           const MultiresLayout& layout, LightingTargets& out) {
-  glBindFramebuffer(GL_FRAMEBUFFER, out.fbo.id());
-  glViewport(0, 0, out.width, out.height);
-  clear_lighting();
-  gl::Program& prog = bind_gather(programs, in, true);
+  gl::Program& prog = bind_gather(programs, in, multires);
+  if (!multires) {
+    draw_vpl_runs(prog, in);
+    return;
+  }
+  const MultiresLayout& layout = *in.layout;
   set_layout_uniforms(prog.id(), layout);
   glEnable(GL_STENCIL_TEST);
   glStencilFunc(GL_EQUAL, 1, 0xFF);
   glStencilOp(GL_KEEP, GL_KEEP, GL_KEEP);
-  std::vector<gl::Query> queries;
   for (int L = 0; L < layout.levels(); ++L) {
     const glm::ivec4 r = layout.rects[std::size_t(L)];
     glViewport(r.x, r.y, r.z, r.w);
@@ -105,7 +114,11 @@ std::vector<gl::Query> run_gather_multires(gl::ProgramCache& programs, const Gat
     draw_vpl_runs(prog, in, q);
   }
   glDisable(GL_STENCIL_TEST);
-  return queries;
+}
+
+NamedOutputs GatherPass::outputs() const {
+  return multires ? lighting.named("gathered_irradiance", "gathered_specular")
+                  : lighting.named("irradiance", "specular");
 }
 
 std::vector<std::uint64_t> gathered_counts(const std::vector<gl::Query>& queries) {

@@ -4,12 +4,14 @@
 #pragma once
 
 #include <cstdint>
-#include <utility>
 #include <glm/glm.hpp>
+#include <utility>
 #include <vector>
 
 #include "renderer/gl/objects.h"
+#include "renderer/passes/pass.h"
 #include "renderer/settings.h"
+#include "renderer/stages.h"
 
 namespace arealight {
 
@@ -20,27 +22,17 @@ namespace gl {
 class ProgramCache;
 }
 
-// A pair of RGBA32F lighting targets (irradiance, specular) with an optional stencil.
+// A pair of RGBA32F lighting targets (irradiance, specular), drawn with an optional stencil that
+// another pass owns (the refinement's).
 struct LightingTargets {
   int width = 0, height = 0;
   gl::Texture irradiance;
   gl::Texture specular;
-  gl::Texture depth_stencil;  // only where `with_stencil`
+  unsigned stencil = 0;  // attached DEPTH24_STENCIL8, not owned; 0: none
   gl::Framebuffer fbo;
-  void resize(int w, int h, bool with_stencil);
-};
-
-struct GatherInputs {
-  const GBuffer* gbuffer = nullptr;
-  unsigned vpl_buffer = 0;
-  int vpl_count = 0;
-  glm::vec3 eye{0.0f};
-  const VoxelGrid* voxels = nullptr;  // null: no visibility
-  March march = March::dda;
-  int march_samples = 8;
-  // The VPL runs (first, count) drawn one after the other and added up: one run of all of them,
-  // or, on a software renderer, runs within llvmpipe's loop limit (vpl_runs).
-  std::vector<std::pair<int, int>> runs;
+  void resize(int w, int h, unsigned depth_stencil = 0);
+  // Both textures as named outputs.
+  NamedOutputs named(const char* irradiance_name, const char* specular_name) const;
 };
 
 // llvmpipe ends every loop of a shader invocation once a loop nest has run 65535 iterations in
@@ -51,13 +43,35 @@ inline constexpr long long kLlvmpipeLoopLimit = 65535;
 // The most loop iterations one visibility test takes (march_bound in shaders/voxel.glsl).
 int march_bound(const VoxelGrid* voxels, March march, int march_samples);
 
-// Full resolution: every pixel of `out` (sized like the G-buffer).
-void run_gather_full(gl::ProgramCache& programs, const GatherInputs& in, LightingTargets& out);
-// Multiresolution: texels of `out` (the flattened buffer) whose stencil equals 1, one draw per
-// level. Returns one occlusion query per level: read them (gathered_counts) after the frame, so
-// the GPU is not stalled mid-frame.
-std::vector<gl::Query> run_gather_multires(gl::ProgramCache& programs, const GatherInputs& in,
-                                           const MultiresLayout& layout, LightingTargets& out);
+// Full resolution (no layout): every pixel, into a target sized like the G-buffer. Multiresolution:
+// the texels of the flattened buffer whose stencil (the refinement's) equals 1, one draw per level,
+// each counted by an occlusion query: read them (gathered_counts) after the frame, so the GPU is
+// not stalled mid-frame.
+struct GatherPass {
+  static constexpr const char* name = stage::gather;
+  struct Inputs {
+    const GBuffer& gbuffer;
+    unsigned vpl_buffer = 0;
+    int vpl_count = 0;
+    glm::vec3 eye{0.0f};
+    const VoxelGrid* voxels = nullptr;  // null: no visibility
+    March march = March::dda;
+    int march_samples = 8;
+    // The VPL runs (first, count) drawn one after the other and added up: one run of all of them,
+    // or, on a software renderer, runs within llvmpipe's loop limit (vpl_runs).
+    std::vector<std::pair<int, int>> runs;
+    const MultiresLayout* layout = nullptr;  // multiresolution: the flattened buffer
+    unsigned stencil = 0;                    // multiresolution: the refinement's stencil
+  };
+  // Outputs: irradiance and specular (full resolution), or gathered_irradiance and
+  // gathered_specular (the flattened buffer).
+  LightingTargets lighting;
+  bool multires = false;
+  std::vector<gl::Query> queries;  // multiresolution: texels gathered per level, this run
+
+  void run(gl::ProgramCache& programs, const Inputs& in);
+  NamedOutputs outputs() const;
+};
 // The number of texels gathered at each level.
 std::vector<std::uint64_t> gathered_counts(const std::vector<gl::Query>& queries);
 

@@ -7,6 +7,7 @@
 
 #include "renderer/gl/gpu_scene.h"
 #include "renderer/gl/program.h"
+#include "renderer/passes/bindings.h"
 
 namespace arealight {
 
@@ -64,8 +65,48 @@ void set_uv_uniforms(unsigned program, const Material& m) {
   glUniform1f(glGetUniformLocation(program, "u_alpha_cutoff"), m.alpha_cutoff);
 }
 
-void run_gbuffer(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
-                 const CameraMatrices& cam, GBuffer& gb) {
+namespace {
+
+// One primitive's material: its factors, textures and uv sets on `prog`, textures bound.
+void set_material(const gl::Program& prog, const GpuScene& gpu, const Material& m) {
+  if (m.double_sided) {
+    glDisable(GL_CULL_FACE);
+  } else {
+    glEnable(GL_CULL_FACE);
+    glCullFace(GL_BACK);
+  }
+  glUniform4fv(prog.uniform("u_base_color"), 1, glm::value_ptr(m.base_color_factor));
+  glUniform1f(prog.uniform("u_metallic"), m.metallic);
+  glUniform1f(prog.uniform("u_roughness"), m.roughness);
+  glUniform1f(prog.uniform("u_dielectric_f0"), m.dielectric_f0);
+  const glm::vec3 e = m.emissive_factor * m.emissive_strength;
+  glUniform3f(prog.uniform("u_emission"), e.r, e.g, e.b);
+  glUniform1i(prog.uniform("u_double_sided"), m.double_sided);
+  const GLuint base = gpu.texture(m.base_color_texture);
+  const GLuint mr = gpu.texture(m.metallic_roughness_texture);
+  const GLuint em = gpu.texture(m.emissive_texture);
+  const GLuint nt = gpu.texture(m.normal_texture);
+  const GLuint occ = gpu.texture(m.occlusion_texture);
+  glUniform1i(prog.uniform("u_has_base_tex"), base != 0);
+  glUniform1i(prog.uniform("u_has_mr_tex"), mr != 0);
+  glUniform1i(prog.uniform("u_has_emissive_tex"), em != 0);
+  glUniform1i(prog.uniform("u_has_normal_tex"), nt != 0);
+  glUniform1i(prog.uniform("u_has_occlusion_tex"), occ != 0);
+  glUniform1f(prog.uniform("u_normal_scale"), m.normal_scale);
+  glUniform1f(prog.uniform("u_occlusion_strength"), m.occlusion_strength);
+  set_uv_uniforms(prog.id(), m);
+  glBindTextureUnit(bind::TEX_BASE_COLOR, base);
+  glBindTextureUnit(bind::TEX_METALLIC_ROUGHNESS, mr);
+  glBindTextureUnit(bind::TEX_EMISSIVE, em);
+  glBindTextureUnit(bind::TEX_NORMAL_MAP, nt);
+  glBindTextureUnit(bind::TEX_OCCLUSION, occ);
+}
+
+}  // namespace
+
+void GBufferPass::run(gl::ProgramCache& programs, const Inputs& in) {
+  GBuffer& gb = gbuffer;
+  gb.resize(in.width, in.height);
   glBindFramebuffer(GL_FRAMEBUFFER, gb.fbo.id());
   glViewport(0, 0, gb.width, gb.height);
   const float zero[4] = {0, 0, 0, 0};
@@ -75,59 +116,34 @@ void run_gbuffer(gl::ProgramCache& programs, const Scene& scene, const GpuScene&
   glDepthFunc(GL_LESS);
   gl::Program& prog = programs.get({"gbuffer.vert", "gbuffer.frag"});
   prog.use();
-  glUniformMatrix4fv(prog.uniform("u_view_proj"), 1, GL_FALSE, glm::value_ptr(cam.view_proj));
-  glUniformMatrix4fv(prog.uniform("u_view"), 1, GL_FALSE, glm::value_ptr(cam.view));
-  glBindVertexArray(gpu.vertex_array());
+  glUniformMatrix4fv(prog.uniform("u_view_proj"), 1, GL_FALSE, glm::value_ptr(in.cam.view_proj));
+  glUniformMatrix4fv(prog.uniform("u_view"), 1, GL_FALSE, glm::value_ptr(in.cam.view));
+  glBindVertexArray(in.gpu.vertex_array());
   const Material kDefault{};
-  for (const Primitive& p : scene.primitives) {
+  for (const Primitive& p : in.scene.primitives) {
     if (p.index_count == 0) continue;
-    const Material& m = (p.material >= 0 && std::size_t(p.material) < scene.materials.size())
-                            ? scene.materials[std::size_t(p.material)]
+    const Material& m = (p.material >= 0 && std::size_t(p.material) < in.scene.materials.size())
+                            ? in.scene.materials[std::size_t(p.material)]
                             : kDefault;
-    if (m.double_sided) {
-      glDisable(GL_CULL_FACE);
-    } else {
-      glEnable(GL_CULL_FACE);
-      glCullFace(GL_BACK);
-    }
-    glUniform4fv(prog.uniform("u_base_color"), 1, glm::value_ptr(m.base_color_factor));
-    glUniform1f(prog.uniform("u_metallic"), m.metallic);
-    glUniform1f(prog.uniform("u_roughness"), m.roughness);
-    glUniform1f(prog.uniform("u_dielectric_f0"), m.dielectric_f0);
-    const glm::vec3 e = m.emissive_factor * m.emissive_strength;
-    glUniform3f(prog.uniform("u_emission"), e.r, e.g, e.b);
-    glUniform1i(prog.uniform("u_double_sided"), m.double_sided);
-    const GLuint base = gpu.texture(m.base_color_texture);
-    const GLuint mr = gpu.texture(m.metallic_roughness_texture);
-    const GLuint em = gpu.texture(m.emissive_texture);
-    const GLuint nt = gpu.texture(m.normal_texture);
-    const GLuint occ = gpu.texture(m.occlusion_texture);
-    glUniform1i(prog.uniform("u_has_base_tex"), base != 0);
-    glUniform1i(prog.uniform("u_has_mr_tex"), mr != 0);
-    glUniform1i(prog.uniform("u_has_emissive_tex"), em != 0);
-    glUniform1i(prog.uniform("u_has_normal_tex"), nt != 0);
-    glUniform1i(prog.uniform("u_has_occlusion_tex"), occ != 0);
-    glUniform1f(prog.uniform("u_normal_scale"), m.normal_scale);
-    glUniform1f(prog.uniform("u_occlusion_strength"), m.occlusion_strength);
-    set_uv_uniforms(prog.id(), m);
-    glBindTextureUnit(0, base);
-    glBindTextureUnit(1, mr);
-    glBindTextureUnit(2, em);
-    glBindTextureUnit(3, nt);
-    glBindTextureUnit(4, occ);
+    set_material(prog, in.gpu, m);
     glDrawElements(GL_TRIANGLES, GLsizei(p.index_count), GL_UNSIGNED_INT,
                    reinterpret_cast<const void*>(std::uintptr_t(p.first_index) * 4));
   }
   glDisable(GL_CULL_FACE);
   glDisable(GL_DEPTH_TEST);
   glBindVertexArray(0);
+  if (in.mips) {
+    for (GLuint t : {gb.position.id(), gb.normal.id(), gb.albedo.id(), gb.emission.id()})
+      glGenerateTextureMipmap(t);
+  }
 }
 
-void build_gbuffer_mips(GBuffer& gb) {
-  glGenerateTextureMipmap(gb.position.id());
-  glGenerateTextureMipmap(gb.normal.id());
-  glGenerateTextureMipmap(gb.albedo.id());
-  glGenerateTextureMipmap(gb.emission.id());
+NamedOutputs GBufferPass::outputs() const {
+  const GBuffer& gb = gbuffer;
+  return {{"position", gb.position.id(), gb.width, gb.height},
+          {"normal", gb.normal.id(), gb.width, gb.height},
+          {"albedo", gb.albedo.id(), gb.width, gb.height},
+          {"emission", gb.emission.id(), gb.width, gb.height}};
 }
 
 }  // namespace arealight

@@ -6,7 +6,9 @@
 #include <glm/glm.hpp>
 
 #include "renderer/gl/objects.h"
+#include "renderer/passes/pass.h"
 #include "renderer/scene/scene.h"
+#include "renderer/stages.h"
 
 namespace arealight {
 
@@ -43,10 +45,21 @@ CameraMatrices camera_matrices(const Camera& camera, const Bounds& bounds, float
 // u_alpha_cutoff) on the bound program. The voxelization reads the same uniforms.
 void set_uv_uniforms(unsigned program, const Material& m);
 
-void run_gbuffer(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
-                 const CameraMatrices& cam, GBuffer& gb);
+// Rasterises the scene from the camera into `gbuffer` (sized to the frame); with `mips`, also
+// downsamples it into its mips (for the coarse levels of the multiresolution buffer).
+struct GBufferPass {
+  static constexpr const char* name = stage::gbuffer;
+  struct Inputs {
+    const Scene& scene;
+    const GpuScene& gpu;
+    const CameraMatrices& cam;
+    int width = 0, height = 0;
+    bool mips = false;
+  };
+  GBuffer gbuffer;  // outputs: position, normal, albedo, emission
 
-// Downsamples the G-buffer into its mips (for the coarse levels of the multiresolution buffer).
-void build_gbuffer_mips(GBuffer& gb);
+  void run(gl::ProgramCache& programs, const Inputs& in);
+  NamedOutputs outputs() const;
+};
 
 }  // namespace arealight

@@ -1,28 +1,34 @@
 #include "renderer/passes/refine.h"
 
 #include "renderer/gl/program.h"
+#include "renderer/passes/bindings.h"
 #include "renderer/passes/discontinuity.h"
-#include "renderer/passes/gather.h"
 #include "renderer/passes/multires.h"
 
 namespace arealight {
 
-void bind_pyramid(const DiscontinuityPyramid& pyramid) {
-  glBindTextureUnit(3, pyramid.marks.id());
-  glBindTextureUnit(4, pyramid.normal_min.id());
-  glBindTextureUnit(5, pyramid.normal_max.id());
+void bind_pyramid(const gl::Program& program, const PyramidInputs& in) {
+  set_layout_uniforms(program.id(), in.layout);
+  glUniform1f(program.uniform("u_normal_spread"), in.normal_spread);
+  glBindTextureUnit(bind::TEX_MARKS, in.pyramid.marks.id());
+  glBindTextureUnit(bind::TEX_NORMAL_MIN, in.pyramid.normal_min.id());
+  glBindTextureUnit(bind::TEX_NORMAL_MAX, in.pyramid.normal_max.id());
 }
 
-void run_refine(gl::ProgramCache& programs, const MultiresLayout& layout,
-                const DiscontinuityPyramid& pyramid, float normal_spread, LightingTargets& target) {
-  glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
-  glViewport(0, 0, target.width, target.height);
+void RefinePass::run(gl::ProgramCache& programs, const Inputs& in) {
+  const MultiresLayout& layout = in.layout;
+  if (layout.width != width || layout.height != height || !fbo) {
+    width = layout.width;
+    height = layout.height;
+    stencil = gl::make_texture_2d(GL_DEPTH24_STENCIL8, width, height, 1);
+    fbo = gl::make_framebuffer({}, stencil.id());
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo.id());
+  glViewport(0, 0, width, height);
   glClearBufferfi(GL_DEPTH_STENCIL, 0, 1.0f, 0);
   gl::Program& prog = programs.get({"fullscreen.vert", "refine.frag"});
   prog.use();
-  set_layout_uniforms(prog.id(), layout);
-  glUniform1f(prog.uniform("u_normal_spread"), normal_spread);
-  bind_pyramid(pyramid);
+  bind_pyramid(prog, in);
   glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
   glEnable(GL_STENCIL_TEST);
   glStencilFunc(GL_ALWAYS, 1, 0xFF);

@@ -2,21 +2,42 @@
 // lighting will be gathered.
 #pragma once
 
+#include "renderer/gl/objects.h"
+#include "renderer/passes/pass.h"
+#include "renderer/stages.h"
+
 namespace arealight {
 
 struct DiscontinuityPyramid;
-struct LightingTargets;
 struct MultiresLayout;
 namespace gl {
+class Program;
 class ProgramCache;
 }
 
-// Binds the pyramid at the texture units shaders/multires.glsl expects (3, 4, 5).
-void bind_pyramid(const DiscontinuityPyramid& pyramid);
+// What the refinement and the upsampling read of the hierarchy: the flattened buffer's layout, the
+// discontinuity pyramid, and the normal spread that refines a footprint (see RenderSettings).
+struct PyramidInputs {
+  const MultiresLayout& layout;
+  const DiscontinuityPyramid& pyramid;
+  float normal_spread = 0.0f;
+};
 
-// Clears `target`'s stencil and sets it to 1 at every used texel. `normal_spread`: see
-// RenderSettings.
-void run_refine(gl::ProgramCache& programs, const MultiresLayout& layout,
-                const DiscontinuityPyramid& pyramid, float normal_spread, LightingTargets& target);
+// Sets them on `program` (the layout and spread uniforms of shaders/multires.glsl) and binds the
+// pyramid at TEX_MARKS, TEX_NORMAL_MIN and TEX_NORMAL_MAX.
+void bind_pyramid(const gl::Program& program, const PyramidInputs& in);
+
+// Clears the stencil of the flattened buffer and sets it to 1 at every used texel; the gather's
+// target draws with it (GatherPass::Inputs::stencil).
+struct RefinePass {
+  static constexpr const char* name = stage::refine;
+  using Inputs = PyramidInputs;
+  int width = 0, height = 0;
+  gl::Texture stencil;  // output: DEPTH24_STENCIL8, the flattened buffer's size
+  gl::Framebuffer fbo;
+
+  void run(gl::ProgramCache& programs, const Inputs& in);
+  NamedOutputs outputs() const { return {}; }  // a stencil: the refinement view shows its effect
+};
 
 }  // namespace arealight

@@ -1,14 +1,15 @@
 #include "renderer/passes/voxelize.h"
 
 #include <algorithm>
-#include <cstring>
 #include <cmath>
+#include <cstring>
 #include <glm/gtc/type_ptr.hpp>
 #include <string>
 #include <vector>
 
 #include "renderer/gl/gpu_scene.h"
 #include "renderer/gl/program.h"
+#include "renderer/passes/bindings.h"
 #include "renderer/passes/gbuffer.h"
 
 namespace arealight {
@@ -62,11 +63,14 @@ void build_occupancy(gl::ProgramCache& programs, const VoxelGrid& grid) {
                                                                  : std::vector<std::string>{});
     prog.use();
     if (m == 0) {
-      glBindImageTexture(0, grid.texture.id(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_R32UI);
+      glBindImageTexture(bind::IMG_OCCUPANCY_BELOW, grid.texture.id(), 0, GL_TRUE, 0, GL_READ_ONLY,
+                         GL_R32UI);
     } else {
-      glBindImageTexture(0, grid.occupancy.id(), m - 1, GL_TRUE, 0, GL_READ_ONLY, GL_R8UI);
+      glBindImageTexture(bind::IMG_OCCUPANCY_BELOW, grid.occupancy.id(), m - 1, GL_TRUE, 0,
+                         GL_READ_ONLY, GL_R8UI);
     }
-    glBindImageTexture(1, grid.occupancy.id(), m, GL_TRUE, 0, GL_WRITE_ONLY, GL_R8UI);
+    glBindImageTexture(bind::IMG_OCCUPANCY_LEVEL, grid.occupancy.id(), m, GL_TRUE, 0, GL_WRITE_ONLY,
+                       GL_R8UI);
     const GLuint n = GLuint(std::max(1, grid.res >> (m + 1)));
     glDispatchCompute((n + 3) / 4, (n + 3) / 4, (n + 3) / 4);
     glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
@@ -93,11 +97,11 @@ void draw_scene(unsigned program, const Scene& scene, const GpuScene& gpu) {
     const GLuint base = m.alpha_mask ? gpu.texture(m.base_color_texture) : 0;
     glUniform4fv(glGetUniformLocation(program, "u_base_color"), 1, glm::value_ptr(m.base_color_factor));
     glUniform1i(glGetUniformLocation(program, "u_has_base_tex"), base != 0);
-    glBindTextureUnit(0, base);
+    glBindTextureUnit(bind::TEX_BASE_COLOR, base);
     glDrawElements(GL_TRIANGLES, GLsizei(p.index_count), GL_UNSIGNED_INT,
                    reinterpret_cast<const void*>(std::uintptr_t(p.first_index) * 4));
   }
-  glBindTextureUnit(0, 0);
+  glBindTextureUnit(bind::TEX_BASE_COLOR, 0);
 }
 
 // Folds the versions of the textures that cut alpha-masked materials (their holes leave the grid).
@@ -121,90 +125,114 @@ std::vector<std::string> voxel_defines(const VoxelGrid& grid, March march) {
   return d;
 }
 
-void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
-                  const CameraMatrices& cam, float aspect, unsigned position, DepthRange lights,
-                  VoxelSpace space, int res, VoxelGrid& grid, bool reuse_world) {
-  allocate(grid, space, res);
-  if (space == VoxelSpace::world) {
-    const std::uint64_t masks = mask_versions(scene);
-    if (reuse_world && grid.built_scene == gpu.uid() && grid.built_geometry == gpu.geometry_version() &&
-        grid.built_masks == masks) {
-      return;
+namespace {
+
+// The frustum grid: its slices span the depths the frame needs, the surfaces seen (reduced on the
+// GPU, so nothing waits for a readback) and the VPLs in front of the camera, where visibility
+// segments end.
+void reduce_depth_range(gl::ProgramCache& programs, const VoxelizePass::Inputs& in,
+                        VoxelGrid& grid) {
+  if (!grid.slice_range) grid.slice_range = gl::make_buffer(8, nullptr, GL_DYNAMIC_STORAGE_BIT);
+  const float light_near = std::max(in.lights.near, in.cam.znear);
+  const float light_far = in.lights.far >= in.cam.znear ? in.lights.far : 0.0f;
+  GLuint init[2];
+  std::memcpy(&init[0], light_far > 0.0f ? &light_near : &kNoDepth, 4);
+  std::memcpy(&init[1], &light_far, 4);
+  glNamedBufferSubData(grid.slice_range.id(), 0, 8, init);
+  gl::Program& range = programs.get({"depth_range.comp"});
+  range.use();
+  glBindTextureUnit(bind::TEX_POSITION, in.position);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_SLICE_RANGE, grid.slice_range.id());
+  GLint pw = 0, ph = 0;
+  glGetTextureLevelParameteriv(in.position, 0, GL_TEXTURE_WIDTH, &pw);
+  glGetTextureLevelParameteriv(in.position, 0, GL_TEXTURE_HEIGHT, &ph);
+  glDispatchCompute(GLuint(pw + 15) / 16, GLuint(ph + 15) / 16, 1);
+  glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+}
+
+void build_frustum(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, VoxelGrid& grid) {
+  grid.view = in.cam.view;
+  grid.view_proj = in.cam.view_proj;
+  const float tan_y = 1.0f / in.cam.proj[1][1];
+  grid.tan_half_fov = std::max(tan_y, tan_y * in.aspect);
+  reduce_depth_range(programs, in, grid);
+  const GLuint zero[4] = {0, 0, 0, 0};
+  for (int k = 0; k < grid.layers(); ++k) glClearBufferuiv(GL_COLOR, k, zero);
+  // Two draws into the same slices: XOR of far-going masks fills the inside of closed surfaces
+  // (so a few jittered samples along a segment find an occluder, not only its one-voxel shell),
+  // then OR adds every surface, open ones included.
+  glEnable(GL_COLOR_LOGIC_OP);
+  const std::string targets = "VOXEL_TARGETS " + std::to_string(grid.layers());
+  for (const bool solid : {true, false}) {
+    gl::Program& prog = programs.get(
+        {"voxelize_frustum.vert", "voxelize_frustum.frag"},
+        solid ? std::vector<std::string>{targets, "SOLID"} : std::vector<std::string>{targets});
+    prog.use();
+    glUniformMatrix4fv(prog.uniform("u_voxel_view_proj"), 1, GL_FALSE,
+                       glm::value_ptr(grid.view_proj));
+    glUniformMatrix4fv(prog.uniform("u_voxel_view"), 1, GL_FALSE, glm::value_ptr(grid.view));
+    glUniform1i(prog.uniform("u_voxel_res"), in.res);
+    glLogicOp(solid ? GL_XOR : GL_OR);
+    if (solid) {
+      glBindVertexArray(in.gpu.solid_vertex_array());
+      glDrawElements(GL_TRIANGLES, in.gpu.solid_index_count(), GL_UNSIGNED_INT, nullptr);
+    } else {
+      draw_scene(prog.id(), in.scene, in.gpu);
     }
-    grid.built_scene = gpu.uid();
-    grid.built_geometry = gpu.geometry_version();
-    grid.built_masks = masks;
   }
+  glDisable(GL_COLOR_LOGIC_OP);
+}
+
+void build_world(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, VoxelGrid& grid) {
+  // A margin of one voxel keeps surfaces on the bounds inside the grid.
+  const glm::vec3 ext = glm::max(in.scene.bounds.extent(), glm::vec3(1e-3f));
+  const glm::vec3 margin = ext / float(in.res);
+  grid.grid_min = in.scene.bounds.min - margin;
+  grid.grid_size = ext + 2.0f * margin;
+  const GLuint zero = 0;
+  glClearTexImage(grid.texture.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
+  gl::Program& prog =
+      programs.get({"voxelize_world.vert", "voxelize_world.geom", "voxelize_world.frag"});
+  prog.use();
+  glUniform3fv(prog.uniform("u_grid_min"), 1, glm::value_ptr(grid.grid_min));
+  glUniform3fv(prog.uniform("u_grid_size"), 1, glm::value_ptr(grid.grid_size));
+  glUniform1i(prog.uniform("u_voxel_res"), in.res);
+  glBindImageTexture(bind::IMG_VOXEL_GRID, grid.texture.id(), 0, GL_TRUE, 0, GL_READ_WRITE,
+                     GL_R32UI);
+  draw_scene(prog.id(), in.scene, in.gpu);
+  glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+  build_occupancy(programs, grid);
+  glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
+}
+
+// Whether the world grid already holds this scene's current geometry; if not, records that it
+// will.
+bool world_is_current(const VoxelizePass::Inputs& in, VoxelGrid& grid) {
+  const std::uint64_t masks = mask_versions(in.scene);
+  if (in.reuse_world && grid.built_scene == in.gpu.uid() &&
+      grid.built_geometry == in.gpu.geometry_version() && grid.built_masks == masks) {
+    return true;
+  }
+  grid.built_scene = in.gpu.uid();
+  grid.built_geometry = in.gpu.geometry_version();
+  grid.built_masks = masks;
+  return false;
+}
+
+}  // namespace
+
+void VoxelizePass::run(gl::ProgramCache& programs, const Inputs& in) {
+  allocate(grid, in.space, in.res);
+  if (in.space == VoxelSpace::world && world_is_current(in, grid)) return;
   ++grid.builds;
   glBindFramebuffer(GL_FRAMEBUFFER, grid.fbo.id());
-  glViewport(0, 0, res, res);
+  glViewport(0, 0, in.res, in.res);
   glDisable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE);
-  if (space == VoxelSpace::frustum) {
-    grid.view = cam.view;
-    grid.view_proj = cam.view_proj;
-    const float tan_y = 1.0f / cam.proj[1][1];
-    grid.tan_half_fov = std::max(tan_y, tan_y * aspect);
-    // Slices span the depths the frame needs: the surfaces seen (reduced on the GPU, so nothing
-    // waits for a readback) and the VPLs in front of the camera, where visibility segments end.
-    if (!grid.slice_range) grid.slice_range = gl::make_buffer(8, nullptr, GL_DYNAMIC_STORAGE_BIT);
-    const float light_near = std::max(lights.near, cam.znear);
-    const float light_far = lights.far >= cam.znear ? lights.far : 0.0f;
-    GLuint init[2];
-    std::memcpy(&init[0], light_far > 0.0f ? &light_near : &kNoDepth, 4);
-    std::memcpy(&init[1], &light_far, 4);
-    glNamedBufferSubData(grid.slice_range.id(), 0, 8, init);
-    gl::Program& range = programs.get({"depth_range.comp"});
-    range.use();
-    glBindTextureUnit(0, position);
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 7, grid.slice_range.id());
-    GLint pw = 0, ph = 0;
-    glGetTextureLevelParameteriv(position, 0, GL_TEXTURE_WIDTH, &pw);
-    glGetTextureLevelParameteriv(position, 0, GL_TEXTURE_HEIGHT, &ph);
-    glDispatchCompute(GLuint(pw + 15) / 16, GLuint(ph + 15) / 16, 1);
-    glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
-    const GLuint zero[4] = {0, 0, 0, 0};
-    for (int k = 0; k < grid.layers(); ++k) glClearBufferuiv(GL_COLOR, k, zero);
-    // Two draws into the same slices: XOR of far-going masks fills the inside of closed surfaces
-    // (so a few jittered samples along a segment find an occluder, not only its one-voxel shell),
-    // then OR adds every surface, open ones included.
-    glEnable(GL_COLOR_LOGIC_OP);
-    const std::string targets = "VOXEL_TARGETS " + std::to_string(grid.layers());
-    for (const bool solid : {true, false}) {
-      gl::Program& prog = programs.get({"voxelize_frustum.vert", "voxelize_frustum.frag"},
-                                       solid ? std::vector<std::string>{targets, "SOLID"}
-                                             : std::vector<std::string>{targets});
-      prog.use();
-      glUniformMatrix4fv(prog.uniform("u_voxel_view_proj"), 1, GL_FALSE, glm::value_ptr(grid.view_proj));
-      glUniformMatrix4fv(prog.uniform("u_voxel_view"), 1, GL_FALSE, glm::value_ptr(grid.view));
-      glUniform1i(prog.uniform("u_voxel_res"), res);
-      glLogicOp(solid ? GL_XOR : GL_OR);
-      if (solid) {
-        glBindVertexArray(gpu.solid_vertex_array());
-        glDrawElements(GL_TRIANGLES, gpu.solid_index_count(), GL_UNSIGNED_INT, nullptr);
-      } else {
-        draw_scene(prog.id(), scene, gpu);
-      }
-    }
-    glDisable(GL_COLOR_LOGIC_OP);
+  if (in.space == VoxelSpace::frustum) {
+    build_frustum(programs, in, grid);
   } else {
-    // A margin of one voxel keeps surfaces on the bounds inside the grid.
-    const glm::vec3 ext = glm::max(scene.bounds.extent(), glm::vec3(1e-3f));
-    const glm::vec3 margin = ext / float(res);
-    grid.grid_min = scene.bounds.min - margin;
-    grid.grid_size = ext + 2.0f * margin;
-    const GLuint zero = 0;
-    glClearTexImage(grid.texture.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
-    gl::Program& prog = programs.get({"voxelize_world.vert", "voxelize_world.geom", "voxelize_world.frag"});
-    prog.use();
-    glUniform3fv(prog.uniform("u_grid_min"), 1, glm::value_ptr(grid.grid_min));
-    glUniform3fv(prog.uniform("u_grid_size"), 1, glm::value_ptr(grid.grid_size));
-    glUniform1i(prog.uniform("u_voxel_res"), res);
-    glBindImageTexture(0, grid.texture.id(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_R32UI);
-    draw_scene(prog.id(), scene, gpu);
-    glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
-    build_occupancy(programs, grid);
-    glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
+    build_world(programs, in, grid);
   }
 }
 
@@ -215,15 +243,15 @@ void bind_voxel_grid(unsigned program, const VoxelGrid& grid, int march_samples)
     glUniform3fv(glGetUniformLocation(program, "u_grid_min"), 1, glm::value_ptr(grid.grid_min));
     glUniform3fv(glGetUniformLocation(program, "u_grid_size"), 1, glm::value_ptr(grid.grid_size));
     glUniform1i(glGetUniformLocation(program, "u_occupancy_levels"), grid.occupancy_levels);
-    glBindTextureUnit(9, grid.occupancy.id());
+    glBindTextureUnit(bind::TEX_OCCUPANCY, grid.occupancy.id());
   } else {
     glUniformMatrix4fv(glGetUniformLocation(program, "u_voxel_view"), 1, GL_FALSE, glm::value_ptr(grid.view));
     glUniformMatrix4fv(glGetUniformLocation(program, "u_voxel_view_proj"), 1, GL_FALSE,
                        glm::value_ptr(grid.view_proj));
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 7, grid.slice_range.id());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_SLICE_RANGE, grid.slice_range.id());
     glUniform1f(glGetUniformLocation(program, "u_voxel_tan_half_fov"), grid.tan_half_fov);
   }
-  glBindTextureUnit(8, grid.texture.id());
+  glBindTextureUnit(bind::TEX_VOXELS, grid.texture.id());
 }
 
 }  // namespace arealight

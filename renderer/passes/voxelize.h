@@ -9,8 +9,10 @@
 #include <glm/glm.hpp>
 
 #include "renderer/gl/objects.h"
+#include "renderer/passes/pass.h"
 #include "renderer/scene/scene.h"
 #include "renderer/settings.h"
+#include "renderer/stages.h"
 
 namespace arealight {
 
@@ -26,7 +28,7 @@ struct VoxelGrid {
   gl::Texture texture;  // frustum: 2D array RGBA32UI (res/128 layers); world: 3D R32UI
   gl::Framebuffer fbo;
   // Frustum grid. Its depth range (near, far view depth: shaders/slices.glsl) is reduced on the
-  // GPU into `slice_range`, two floats as bits, bound at shader storage binding 7.
+  // GPU into `slice_range`, two floats as bits, bound at SSBO_SLICE_RANGE.
   glm::mat4 view{1.0f}, view_proj{1.0f};
   gl::Buffer slice_range;
   float tan_half_fov = 1.0f;
@@ -53,15 +55,30 @@ struct DepthRange {
   }
 };
 
-// `position` is the G-buffer's position texture (linear depth in alpha), for the frustum grid's
-// depth range. A world grid already built from this scene's current geometry is kept unless
-// `reuse_world` is false.
-void run_voxelize(gl::ProgramCache& programs, const Scene& scene, const GpuScene& gpu,
-                  const CameraMatrices& cam, float aspect, unsigned position, DepthRange lights,
-                  VoxelSpace space, int res, VoxelGrid& grid, bool reuse_world = true);
+// Builds the frame's voxel grid. `position` is the G-buffer's position texture (linear depth in
+// alpha), for the frustum grid's depth range. A world grid already built from this scene's current
+// geometry is kept unless `reuse_world` is false.
+struct VoxelizePass {
+  static constexpr const char* name = stage::voxelize;
+  struct Inputs {
+    const Scene& scene;
+    const GpuScene& gpu;
+    const CameraMatrices& cam;
+    float aspect = 1.0f;
+    unsigned position = 0;
+    DepthRange lights;
+    VoxelSpace space = VoxelSpace::world;
+    int res = 0;
+    bool reuse_world = true;
+  };
+  VoxelGrid grid;  // the output: read through bind_voxel_grid (a 3D grid: no view shows it)
 
-// Sets the uniforms of shaders/voxel.glsl on `program` and binds the grid at unit 8 (and the
-// frustum grid's depth range at storage binding 7).
+  void run(gl::ProgramCache& programs, const Inputs& in);
+  NamedOutputs outputs() const { return {}; }
+};
+
+// Sets the uniforms of shaders/voxel.glsl on `program` and binds the grid at TEX_VOXELS (and
+// TEX_OCCUPANCY, or the frustum grid's depth range at SSBO_SLICE_RANGE).
 void bind_voxel_grid(unsigned program, const VoxelGrid& grid, int march_samples);
 
 // The defines a program including voxel.glsl needs for this grid and march.

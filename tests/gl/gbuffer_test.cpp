@@ -45,9 +45,9 @@ TEST_F(GBufferTest, KnownPixelsOfAFloorAndAnEmissivePanel) {
   const CameraMatrices m = camera_matrices(cam, s.bounds, 1.0f);
   GpuScene gpu(s);
   gl::ProgramCache programs;
-  GBuffer gb;
-  gb.resize(w, h);
-  run_gbuffer(programs, s, gpu, m, gb);
+  GBufferPass pass;
+  pass.run(programs, {s, gpu, m, w, h});
+  const GBuffer& gb = pass.gbuffer;
   const auto pos = read_rgba32f(gb.position.id(), w, h);
   const auto nrm = read_rgba32f(gb.normal.id(), w, h);
   const auto alb = read_rgba32f(gb.albedo.id(), w, h);

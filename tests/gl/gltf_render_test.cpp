@@ -14,6 +14,7 @@
 #include "renderer/gl/program.h"
 #include "renderer/passes/gbuffer.h"
 #include "renderer/passes/light_samples.h"
+#include "renderer/passes/light_samples_pass.h"
 #include "renderer/reference/reference.h"
 #include "renderer/scene/gltf.h"
 #include "unit/compressed_builder.h"
@@ -531,7 +532,7 @@ TEST_F(GltfRenderTest, AreaLightVplsReadTheEmissiveTextureThroughItsTransform) {
   GpuScene gpu(s);
   gl::ProgramCache programs;
   LightSamplesPass pass;
-  pass.run(programs, s, gpu, sampling);
+  pass.run(programs, {s, gpu, sampling});
   const std::vector<VplRecord> vpls = read_vpls(pass, sampling.vpls.size());
   for (std::size_t i = 0; i < vpls.size(); ++i) {
     // Untransformed, half the VPLs would be pure red.
@@ -599,7 +600,7 @@ TEST_F(GltfRenderTest, AreaLightVplsTakeTheExactCellMeansAcrossASharpEdge) {
     GpuScene gpu(s);
     gl::ProgramCache programs;
     LightSamplesPass pass;
-    pass.run(programs, s, gpu, sampling);
+    pass.run(programs, {s, gpu, sampling});
     const std::vector<VplRecord> vpls = read_vpls(pass, sampling.vpls.size());
     int straddling = 0;
     for (std::size_t i = 0; i < vpls.size(); ++i) {
@@ -640,7 +641,7 @@ TEST_F(GltfRenderTest, AreaLightVplsTakeTheExactCellMeansAcrossASharpEdge) {
     GpuScene gpu(s);
     gl::ProgramCache programs;
     LightSamplesPass pass;
-    pass.run(programs, s, gpu, sampling);
+    pass.run(programs, {s, gpu, sampling});
     const std::vector<VplRecord> vpls = read_vpls(pass, sampling.vpls.size());
     // KHR_texture_transform: uv' = offset + R(angle) S uv, R = [cos sin; -sin cos].
     const glm::dvec2 axis_u = scale / 4 * glm::dvec2(std::cos(angle), -std::sin(angle));
@@ -679,13 +680,13 @@ TEST_F(GltfRenderTest, LightSamplesPassRecomputesWhenItsInputsChangeAndOnlyThen)
   gl::ProgramCache programs;
   LightSamplesPass pass;
   auto first = [&] { return read_vpls(pass, sampling.vpls.size())[0].radiance; };
-  pass.run(programs, s, *gpu, sampling);
+  pass.run(programs, {s, *gpu, sampling});
   EXPECT_NEAR(first().r, 1.0f, 1e-3f);
   EXPECT_NEAR(first().b, 0.0f, 1e-3f);
   // The same inputs again: the buffer is left as it is (a marker written into it stays).
   const VplRecord marker{glm::vec4(0.0f), glm::vec4(0.0f), glm::vec4(-7.0f), glm::vec4(0.0f)};
   glNamedBufferSubData(pass.buffer(), 0, sizeof(VplRecord), &marker);
-  pass.run(programs, s, *gpu, sampling);
+  pass.run(programs, {s, *gpu, sampling});
   EXPECT_EQ(first().r, -7.0f);
   // The texture replaced (a new version, uploaded by sync): recomputed.
   for (std::size_t i = 0; i < s.textures[0].image.rgba8.size(); i += 4) {
@@ -694,18 +695,18 @@ TEST_F(GltfRenderTest, LightSamplesPassRecomputesWhenItsInputsChangeAndOnlyThen)
   }
   ++s.textures[0].version;
   gpu->sync(s);
-  pass.run(programs, s, *gpu, sampling);
+  pass.run(programs, {s, *gpu, sampling});
   EXPECT_NEAR(first().r, 0.0f, 1e-3f);
   EXPECT_NEAR(first().b, 1.0f, 1e-3f);
   // Its emission changed: recomputed.
   s.materials[std::size_t(s.primitives[std::size_t(s.lights[0].primitive)].material)].emissive_strength = 3.0f;
-  pass.run(programs, s, *gpu, sampling);
+  pass.run(programs, {s, *gpu, sampling});
   EXPECT_NEAR(first().b, 3.0f, 3e-3f);
   // Another GpuScene of the same scene (its texture uploaded again, perhaps under the same GL
   // name): recomputed, so a texture that replaced another is never mistaken for it.
   glNamedBufferSubData(pass.buffer(), 0, sizeof(VplRecord), &marker);
   gpu = std::make_unique<GpuScene>(s);
-  pass.run(programs, s, *gpu, sampling);
+  pass.run(programs, {s, *gpu, sampling});
   EXPECT_NEAR(first().b, 3.0f, 3e-3f);
 }
 

@@ -9,6 +9,7 @@
 #include "renderer/gl/program.h"
 #include "renderer/passes/gbuffer.h"
 #include "renderer/passes/light_samples.h"
+#include "renderer/passes/light_samples_pass.h"
 #include "renderer/scene/demo.h"
 
 namespace arealight {
@@ -97,7 +98,7 @@ TEST_F(LightingTest, VplPowerEqualsTextureMeanTimesAreaTimesStrength) {
   GpuScene gpu(s);
   gl::ProgramCache programs;
   LightSamplesPass pass;
-  pass.run(programs, s, gpu, sampling);
+  pass.run(programs, {s, gpu, sampling});
   const std::vector<VplRecord> vpls = read_vpls(pass, sampling.vpls.size());
   glm::dvec3 power(0.0), area(0.0);
   for (const VplRecord& v : vpls) {
