@@ -41,6 +41,7 @@
 #include "renderer/scene/demo.h"
 #include "renderer/scene/gltf.h"
 #include "renderer/scene/pose.h"
+#include "renderer/stages.h"
 
 namespace arealight {
 namespace {
@@ -500,7 +501,7 @@ int main(int argc, char** argv) {
     for (int levels = 0; levels <= 6; ++levels) {
       rs.levels = levels;
       const Run r = measure(pipeline, *gpu, scene, cam, rs, warmup, std::max(3, frames / 2));
-      const double g = r.stage_ms.at("gather");
+      const double g = r.stage_ms.at(stage::gather);
       std::printf("%-7d %9.1f%% %10.2f %14.3f\n", levels, 100.0 * r.marked, g, g / std::max(100.0 * r.marked, 1e-9));
       out["stencil"].push_back({{"levels", levels}, {"marked_fraction", r.marked}, {"gather_ms", g}});
     }
@@ -578,7 +579,7 @@ int main(int argc, char** argv) {
         pipeline.reuse_world_voxels(kept);
         const Run r = measure(pipeline, *field_gpu, field, field.cameras[0], rs, warmup, std::max(3, frames / 2));
         pipeline.reuse_world_voxels(true);
-        const double vox = r.stage_ms.count("voxelize") ? r.stage_ms.at("voxelize") : 0.0;
+        const double vox = r.stage_ms.count(stage::voxelize) ? r.stage_ms.at(stage::voxelize) : 0.0;
         const std::string grid =
             std::string(to_string(space)) + (space == VoxelSpace::world ? (kept ? "-kept" : "-rebuilt") : "");
         std::printf("%-10zu %-14s %9d %12.2f %10.2f %8.1f%%\n", field.triangle_count(), grid.c_str(), rs.voxel_res,

@@ -287,12 +287,12 @@ void FrameRun::begin_sample(int k) {
 }
 
 void FrameRun::gbuffer() {
-  run(p_.gbuffer, {scene_, gpu_, cam_, w_, h_, multires_});
+  run(p_.gbuffer, {{scene_, gpu_, cam_}, w_, h_, multires_});
   glBindVertexArray(c_.empty_vao);
 }
 
 void FrameRun::voxelize() {
-  run(p_.voxelize, {scene_, gpu_, base_cam_, float(w_) / float(h_), gb().position.id(),
+  run(p_.voxelize, {{scene_, gpu_, base_cam_}, float(w_) / float(h_), gb().position.id(),
                     vpl_depths(*sampling_, base_cam_.view), settings_.voxels, settings_.voxel_res,
                     c_.reuse_world_voxels});
   glBindVertexArray(c_.empty_vao);

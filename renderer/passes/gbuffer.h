@@ -45,14 +45,19 @@ CameraMatrices camera_matrices(const Camera& camera, const Bounds& bounds, float
 // u_alpha_cutoff) on the bound program. The voxelization reads the same uniforms.
 void set_uv_uniforms(unsigned program, const Material& m);
 
+// What a pass that rasterises the scene draws: the scene, its GPU copy, and the camera.
+struct SceneDraw {
+  const Scene& scene;
+  const GpuScene& gpu;
+  const CameraMatrices& cam;
+};
+
 // Rasterises the scene from the camera into `gbuffer` (sized to the frame); with `mips`, also
 // downsamples it into its mips (for the coarse levels of the multiresolution buffer).
 struct GBufferPass {
   static constexpr const char* name = stage::gbuffer;
   struct Inputs {
-    const Scene& scene;
-    const GpuScene& gpu;
-    const CameraMatrices& cam;
+    SceneDraw draw;
     int width = 0, height = 0;
     bool mips = false;
   };

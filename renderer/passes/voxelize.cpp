@@ -133,8 +133,8 @@ namespace {
 void reduce_depth_range(gl::ProgramCache& programs, const VoxelizePass::Inputs& in,
                         VoxelGrid& grid) {
   if (!grid.slice_range) grid.slice_range = gl::make_buffer(8, nullptr, GL_DYNAMIC_STORAGE_BIT);
-  const float light_near = std::max(in.lights.near, in.cam.znear);
-  const float light_far = in.lights.far >= in.cam.znear ? in.lights.far : 0.0f;
+  const float light_near = std::max(in.lights.near, in.draw.cam.znear);
+  const float light_far = in.lights.far >= in.draw.cam.znear ? in.lights.far : 0.0f;
   GLuint init[2];
   std::memcpy(&init[0], light_far > 0.0f ? &light_near : &kNoDepth, 4);
   std::memcpy(&init[1], &light_far, 4);
@@ -151,9 +151,9 @@ void reduce_depth_range(gl::ProgramCache& programs, const VoxelizePass::Inputs& 
 }
 
 void build_frustum(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, VoxelGrid& grid) {
-  grid.view = in.cam.view;
-  grid.view_proj = in.cam.view_proj;
-  const float tan_y = 1.0f / in.cam.proj[1][1];
+  grid.view = in.draw.cam.view;
+  grid.view_proj = in.draw.cam.view_proj;
+  const float tan_y = 1.0f / in.draw.cam.proj[1][1];
   grid.tan_half_fov = std::max(tan_y, tan_y * in.aspect);
   reduce_depth_range(programs, in, grid);
   const GLuint zero[4] = {0, 0, 0, 0};
@@ -174,10 +174,10 @@ void build_frustum(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, V
     glUniform1i(prog.uniform("u_voxel_res"), in.res);
     glLogicOp(solid ? GL_XOR : GL_OR);
     if (solid) {
-      glBindVertexArray(in.gpu.solid_vertex_array());
-      glDrawElements(GL_TRIANGLES, in.gpu.solid_index_count(), GL_UNSIGNED_INT, nullptr);
+      glBindVertexArray(in.draw.gpu.solid_vertex_array());
+      glDrawElements(GL_TRIANGLES, in.draw.gpu.solid_index_count(), GL_UNSIGNED_INT, nullptr);
     } else {
-      draw_scene(prog.id(), in.scene, in.gpu);
+      draw_scene(prog.id(), in.draw.scene, in.draw.gpu);
     }
   }
   glDisable(GL_COLOR_LOGIC_OP);
@@ -185,9 +185,9 @@ void build_frustum(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, V
 
 void build_world(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, VoxelGrid& grid) {
   // A margin of one voxel keeps surfaces on the bounds inside the grid.
-  const glm::vec3 ext = glm::max(in.scene.bounds.extent(), glm::vec3(1e-3f));
+  const glm::vec3 ext = glm::max(in.draw.scene.bounds.extent(), glm::vec3(1e-3f));
   const glm::vec3 margin = ext / float(in.res);
-  grid.grid_min = in.scene.bounds.min - margin;
+  grid.grid_min = in.draw.scene.bounds.min - margin;
   grid.grid_size = ext + 2.0f * margin;
   const GLuint zero = 0;
   glClearTexImage(grid.texture.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
@@ -199,7 +199,7 @@ void build_world(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, Vox
   glUniform1i(prog.uniform("u_voxel_res"), in.res);
   glBindImageTexture(bind::IMG_VOXEL_GRID, grid.texture.id(), 0, GL_TRUE, 0, GL_READ_WRITE,
                      GL_R32UI);
-  draw_scene(prog.id(), in.scene, in.gpu);
+  draw_scene(prog.id(), in.draw.scene, in.draw.gpu);
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
   build_occupancy(programs, grid);
   glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
@@ -208,13 +208,13 @@ void build_world(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, Vox
 // Whether the world grid already holds this scene's current geometry; if not, records that it
 // will.
 bool world_is_current(const VoxelizePass::Inputs& in, VoxelGrid& grid) {
-  const std::uint64_t masks = mask_versions(in.scene);
-  if (in.reuse_world && grid.built_scene == in.gpu.uid() &&
-      grid.built_geometry == in.gpu.geometry_version() && grid.built_masks == masks) {
+  const std::uint64_t masks = mask_versions(in.draw.scene);
+  if (in.reuse_world && grid.built_scene == in.draw.gpu.uid() &&
+      grid.built_geometry == in.draw.gpu.geometry_version() && grid.built_masks == masks) {
     return true;
   }
-  grid.built_scene = in.gpu.uid();
-  grid.built_geometry = in.gpu.geometry_version();
+  grid.built_scene = in.draw.gpu.uid();
+  grid.built_geometry = in.draw.gpu.geometry_version();
   grid.built_masks = masks;
   return false;
 }

@@ -9,6 +9,7 @@
 #include <glm/glm.hpp>
 
 #include "renderer/gl/objects.h"
+#include "renderer/passes/gbuffer.h"
 #include "renderer/passes/pass.h"
 #include "renderer/scene/scene.h"
 #include "renderer/settings.h"
@@ -61,9 +62,7 @@ struct DepthRange {
 struct VoxelizePass {
   static constexpr const char* name = stage::voxelize;
   struct Inputs {
-    const Scene& scene;
-    const GpuScene& gpu;
-    const CameraMatrices& cam;
+    SceneDraw draw;
     float aspect = 1.0f;
     unsigned position = 0;
     DepthRange lights;

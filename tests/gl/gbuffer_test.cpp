@@ -46,7 +46,7 @@ TEST_F(GBufferTest, KnownPixelsOfAFloorAndAnEmissivePanel) {
   GpuScene gpu(s);
   gl::ProgramCache programs;
   GBufferPass pass;
-  pass.run(programs, {s, gpu, m, w, h});
+  pass.run(programs, {{s, gpu, m}, w, h});
   const GBuffer& gb = pass.gbuffer;
   const auto pos = read_rgba32f(gb.position.id(), w, h);
   const auto nrm = read_rgba32f(gb.normal.id(), w, h);
