@@ -292,8 +292,12 @@ void FrameRun::gbuffer() {
 }
 
 void FrameRun::voxelize() {
-  run(p_.voxelize, {{scene_, gpu_, base_cam_}, float(w_) / float(h_), gb().position.id(),
-                    vpl_depths(*sampling_, base_cam_.view), settings_.voxels, settings_.voxel_res,
+  run(p_.voxelize, {{scene_, gpu_, base_cam_},
+                    float(w_) / float(h_),
+                    gb().position.id(),
+                    vpl_depths(*sampling_, base_cam_.view),
+                    settings_.voxels,
+                    settings_.voxel_res,
                     c_.reuse_world_voxels});
   glBindVertexArray(c_.empty_vao);
 }

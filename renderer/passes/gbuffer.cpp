@@ -116,15 +116,17 @@ void GBufferPass::run(gl::ProgramCache& programs, const Inputs& in) {
   glDepthFunc(GL_LESS);
   gl::Program& prog = programs.get({"gbuffer.vert", "gbuffer.frag"});
   prog.use();
-  glUniformMatrix4fv(prog.uniform("u_view_proj"), 1, GL_FALSE, glm::value_ptr(in.draw.cam.view_proj));
+  glUniformMatrix4fv(prog.uniform("u_view_proj"), 1, GL_FALSE,
+                     glm::value_ptr(in.draw.cam.view_proj));
   glUniformMatrix4fv(prog.uniform("u_view"), 1, GL_FALSE, glm::value_ptr(in.draw.cam.view));
   glBindVertexArray(in.draw.gpu.vertex_array());
   const Material kDefault{};
   for (const Primitive& p : in.draw.scene.primitives) {
     if (p.index_count == 0) continue;
-    const Material& m = (p.material >= 0 && std::size_t(p.material) < in.draw.scene.materials.size())
-                            ? in.draw.scene.materials[std::size_t(p.material)]
-                            : kDefault;
+    const Material& m =
+        (p.material >= 0 && std::size_t(p.material) < in.draw.scene.materials.size())
+            ? in.draw.scene.materials[std::size_t(p.material)]
+            : kDefault;
     set_material(prog, in.draw.gpu, m);
     glDrawElements(GL_TRIANGLES, GLsizei(p.index_count), GL_UNSIGNED_INT,
                    reinterpret_cast<const void*>(std::uintptr_t(p.first_index) * 4));
