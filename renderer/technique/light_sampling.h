@@ -1,7 +1,7 @@
 // Light samples: N virtual point lights spread over the scene's area lights in proportion to their
 // power, stratified over each light. Placement is geometry only; the radiance of each VPL is its
 // cell's mean over the light texture, computed here on the CPU (fill_vpl_radiance_cpu) or on the
-// GPU (renderer/passes/light_samples.h, shaders/vpl_radiance.comp).
+// GPU (renderer/passes/light_samples_pass.h, shaders/vpl_radiance.comp).
 #pragma once
 
 #include <cstdint>

@@ -7,7 +7,7 @@
 
 #include "gl/gl_fixture.h"
 #include "renderer/cpu/cpu_pipeline.h"
-#include "renderer/passes/light_samples.h"
+#include "renderer/technique/light_sampling.h"
 #include "renderer/reference/raycast.h"
 #include "renderer/reference/reference.h"
 #include "renderer/scene/demo.h"

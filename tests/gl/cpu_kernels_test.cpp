@@ -11,7 +11,7 @@
 
 #include "renderer/cpu/kernels.h"
 #include "renderer/image/image.h"
-#include "renderer/passes/light_samples.h"
+#include "renderer/technique/light_sampling.h"
 #include "renderer/reference/brdf.h"
 #include "renderer/reference/raycast.h"
 #include "renderer/scene/build.h"

@@ -10,7 +10,7 @@
 #include "gl/gl_fixture.h"
 #include "renderer/image/image.h"
 #include "renderer/passes/gbuffer.h"
-#include "renderer/passes/light_samples.h"
+#include "renderer/technique/light_sampling.h"
 #include "renderer/scene/demo.h"
 
 namespace arealight {

@@ -6,7 +6,7 @@
 #include <memory>
 
 #include "renderer/gl/context.h"
-#include "renderer/passes/compose.h"
+#include "renderer/technique/multires_layout.h"
 #include "renderer/pipeline.h"
 #include "renderer/scene/build.h"
 #include "renderer/scene/scene.h"
