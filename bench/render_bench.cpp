@@ -26,6 +26,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -239,20 +240,29 @@ int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, 
   return 0;
 }
 
+namespace arealight {
+namespace {
+
 // "name=ms name=ms ..." in the run's stage order.
-std::string stage_list(const arealight::Run& r) {
+std::string stage_list(const Run& r) {
   std::ostringstream out;
   out.precision(1);
   for (const std::string& n : r.stage_order) out << n << "=" << std::fixed << r.stage_ms.at(n) << " ";
   return out.str();
 }
 
-int main(int argc, char** argv) {
-  using namespace arealight;
+// The stages' medians as a JSON object.
+nlohmann::json stage_json(const Run& r) {
+  nlohmann::json st = nlohmann::json::object();
+  for (const std::string& n : r.stage_order) st[n] = r.stage_ms.at(n);
+  return st;
+}
+
+struct Options {
   std::string scene_path, json_path = "render_bench.json", chart_path = "render_bench.png";
-  std::string visibility_arg = "none";
   std::vector<Size> sizes = {{256, 256}, {512, 512}};
   std::vector<int> vpl_counts = {64, 128, 256, 512, 1024};
+  std::vector<Visibility> visibilities = {Visibility::none};
   int frames = 10, warmup = 2;
   double max_seconds = 30.0;
   int reference_size = 128;
@@ -262,378 +272,418 @@ int main(int argc, char** argv) {
   bool compare_backends = false;
   bool stencil_study = true;
   RenderSettings base;  // --march, --voxels and --samples change the defaults every row starts from
+};
+
+// The options that set one of `o.base`'s settings; false if `a` is none of them.
+bool parse_base_setting(const std::string& a, const std::function<std::string()>& value, Options& o) {
+  RenderSettings& base = o.base;
+  if (a == "--march") return parse(value(), base.march);
+  if (a == "--voxels") return parse(value(), base.voxels);
+  if (a == "--backend") return parse(value(), base.backend);
+  if (a == "--voxel-res") base.voxel_res = std::atoi(value().c_str());
+  else if (a == "--visibility-level") base.visibility_level = std::atoi(value().c_str());
+  else if (a == "--visibility-samples") base.visibility_samples = std::atoi(value().c_str());
+  else if (a == "--samples") base.samples = std::max(1, std::atoi(value().c_str()));
+  else if (a == "--coarsest-texels") base.coarsest_texels = std::atoi(value().c_str());
+  else return false;
+  return true;
+}
+
+// False, with a message on stderr, for an unknown option or a bad --visibility.
+bool parse_options(int argc, char** argv, Options& o) {
+  std::string visibility_arg = "none";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto value = [&]() -> std::string {
+    const std::function<std::string()> value = [&]() -> std::string {
       if (i + 1 >= argc) {
         std::cerr << "render_bench: " << a << " needs a value\n";
         std::exit(2);
       }
       return argv[++i];
     };
-    if (a == "--scene") scene_path = value();
-    else if (a == "--sizes") sizes = parse_sizes(value());
-    else if (a == "--vpls") vpl_counts = parse_list(value());
-    else if (a == "--frames") frames = std::max(1, std::atoi(value().c_str()));
-    else if (a == "--warmup") warmup = std::max(0, std::atoi(value().c_str()));
+    if (a == "--scene") o.scene_path = value();
+    else if (a == "--sizes") o.sizes = parse_sizes(value());
+    else if (a == "--vpls") o.vpl_counts = parse_list(value());
+    else if (a == "--frames") o.frames = std::max(1, std::atoi(value().c_str()));
+    else if (a == "--warmup") o.warmup = std::max(0, std::atoi(value().c_str()));
     else if (a == "--visibility") visibility_arg = value();
-    else if (a == "--json") json_path = value();
-    else if (a == "--chart") chart_path = value();
-    else if (a == "--max-seconds") max_seconds = std::atof(value().c_str());
-    else if (a == "--reference-size") reference_size = std::atoi(value().c_str());
-    else if (a == "--voxel-scaling") voxel_scaling = parse_list(value());
-    else if (a == "--moving") moving = parse_list(value());
-    else if (a == "--march" && parse(value(), base.march)) continue;
-    else if (a == "--voxels" && parse(value(), base.voxels)) continue;
-    else if (a == "--no-full") no_full = true;
-    else if (a == "--no-stencil") stencil_study = false;
-    else if (a == "--compare-backends") compare_backends = true;
-    else if (a == "--backend" && parse(value(), base.backend)) continue;
-    else if (a == "--voxel-res") base.voxel_res = std::atoi(value().c_str());
-    else if (a == "--visibility-level") base.visibility_level = std::atoi(value().c_str());
-    else if (a == "--visibility-samples") base.visibility_samples = std::atoi(value().c_str());
-    else if (a == "--samples") base.samples = std::max(1, std::atoi(value().c_str()));
-    else if (a == "--coarsest-texels") base.coarsest_texels = std::atoi(value().c_str());
-    else {
+    else if (a == "--json") o.json_path = value();
+    else if (a == "--chart") o.chart_path = value();
+    else if (a == "--max-seconds") o.max_seconds = std::atof(value().c_str());
+    else if (a == "--reference-size") o.reference_size = std::atoi(value().c_str());
+    else if (a == "--voxel-scaling") o.voxel_scaling = parse_list(value());
+    else if (a == "--moving") o.moving = parse_list(value());
+    else if (a == "--no-full") o.no_full = true;
+    else if (a == "--no-stencil") o.stencil_study = false;
+    else if (a == "--compare-backends") o.compare_backends = true;
+    else if (!parse_base_setting(a, value, o)) {
       std::cerr << "render_bench: unknown option " << a << "\n";
-      return 2;
+      return false;
     }
   }
-  std::vector<Visibility> visibilities;
-  if (visibility_arg == "both") visibilities = {Visibility::none, Visibility::voxel};
-  else {
-    Visibility v;
-    if (!parse(visibility_arg, v)) {
-      std::cerr << "render_bench: --visibility none|voxel|both\n";
-      return 2;
-    }
-    visibilities = {v};
+  if (visibility_arg == "both") {
+    o.visibilities = {Visibility::none, Visibility::voxel};
+    return true;
   }
+  Visibility v;
+  if (!parse(visibility_arg, v)) {
+    std::cerr << "render_bench: --visibility none|voxel|both\n";
+    return false;
+  }
+  o.visibilities = {v};
+  return true;
+}
 
-  Scene scene;
-  std::string scene_name = "demo";
-  if (scene_path.empty()) {
-    scene = make_demo_scene();
-  } else {
-    const GltfResult r = load_gltf_file(scene_path, scene);
-    if (!r.ok) {
-      std::cerr << "render_bench: " << scene_path << ": " << r.error << "\n";
-      return 1;
+Camera bench_camera(const Scene& scene) {
+  return scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
+}
+
+// The same frames on both backends, their frames alternated so that load from other work on the
+// machine falls on both: runs[0] gl, runs[1] cpu.
+void measure_alternated(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const Camera& cam,
+                        RenderSettings rs, int warmup, int frames, Run runs[2]) {
+  const Backend backends[2] = {Backend::gl, Backend::cpu};
+  std::map<std::string, std::vector<double>> samples[2];
+  std::vector<double> totals[2];
+  for (int i = 0; i < warmup + frames; ++i) {
+    for (int b = 0; b < 2; ++b) {
+      rs.backend = backends[b];
+      Frame f = pipeline.render(gpu, scene, cam, rs);
+      if (i < warmup) continue;
+      for (const StageTiming& t : f.timings) {
+        if (!samples[b].count(t.name)) runs[b].stage_order.push_back(t.name);
+        samples[b][t.name].push_back(t.ms);
+      }
+      totals[b].push_back(f.total_ms());
+      runs[b].marked = f.stats.marked_fraction;
+      runs[b].last = std::move(f);
     }
-    scene_name = scene_path.substr(scene_path.find_last_of('/') + 1);
   }
+  for (int b = 0; b < 2; ++b) {
+    for (auto& [name, v] : samples[b]) runs[b].stage_ms[name] = median(v);
+    runs[b].frame_ms = median(totals[b]);
+  }
+}
+
+// --compare-backends: gl against cpu on the same frames, error against the exact reference on
+// the lit surfaces.
+void bench_backends(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const Options& o,
+                    nlohmann::json& out) {
+  std::printf("backends on the same frames (multires), frames alternated; error against the exact reference\n");
+  std::printf("%-6s %-5s %-10s %-8s %9s %8s %8s %7s %12s %9s  %s\n", "size", "vpls", "visibility", "backend",
+              "frame_ms", "fps", "gl/cpu", "marked", "lit_exact_db", "exact_db", "stages (ms)");
+  out["backends"] = nlohmann::json::array();
+  const Camera cam = bench_camera(scene);
+  for (Visibility vis : o.visibilities) {
+    for (const Size& size : o.sizes) {
+      for (int vpls : o.vpl_counts) {
+        RenderSettings rs = row_settings(o.base, size, vpls, vis);
+        rs.mode = RenderMode::multires;
+        ReferenceOptions ro;
+        ro.visibility = vis == Visibility::voxel;
+        const ReferenceImage exact = render_reference(scene, cam, rs, ro);
+        RenderSettings ev = rs;
+        ev.view = View::emission;
+        ev.backend = Backend::gl;
+        const std::vector<bool> keep = away_from_emitters(pipeline.render(gpu, scene, cam, ev).image);
+        const double peak = std::max(max_rgb(exact.radiance), 1e-6);
+        Run runs[2];
+        measure_alternated(pipeline, gpu, scene, cam, rs, o.warmup, o.frames, runs);
+        for (int b = 0; b < 2; ++b) {
+          const Run& r = runs[b];
+          const double lit = psnr_kept(r.last.radiance, exact.radiance, keep);
+          const double all = psnr_rgb(r.last.radiance, exact.radiance, peak);
+          const double ratio = b == 1 ? runs[0].frame_ms / std::max(r.frame_ms, 1e-6) : 1.0;
+          const char* backend = b == 0 ? "gl" : "cpu";
+          char marked[16];
+          std::snprintf(marked, sizeof marked, "%.1f%%", 100.0 * r.marked);
+          std::printf("%-6s %-5d %-10s %-8s %9.2f %8.2f %8.2f %7s %12.2f %9.2f  %s\n", size.label().c_str(), vpls,
+                      to_string(vis), backend, r.frame_ms, 1000.0 / std::max(r.frame_ms, 1e-6), ratio, marked, lit,
+                      all, stage_list(r).c_str());
+          std::fflush(stdout);
+          out["backends"].push_back({{"size", size.w}, {"height", size.h}, {"vpls", vpls}, {"visibility", to_string(vis)},
+                                     {"backend", backend}, {"frame_ms", r.frame_ms},
+                                     {"speedup_vs_gl", ratio}, {"marked_fraction", r.marked},
+                                     {"psnr_lit_exact_db", lit}, {"psnr_exact_db", all},
+                                     {"exact_ms", exact.ms}, {"stages_ms", stage_json(r)}});
+        }
+      }
+    }
+  }
+}
+
+// One row of the main table: `r` (multires when `full` is given) with its speedup and error
+// against `full`.
+void print_row(const Size& size, int vpls, Visibility vis, const Run& r, const Run* full, nlohmann::json& out) {
+  const bool is_multi = full != nullptr && full != &r;
+  const double fps = 1000.0 / std::max(r.frame_ms, 1e-6);
+  const double speedup = is_multi ? full->frame_ms / std::max(r.frame_ms, 1e-6) : 1.0;
+  double psnr_lin = 0.0, psnr_img = 0.0;
+  if (is_multi) {
+    psnr_lin = psnr_rgb(r.last.radiance, full->last.radiance, std::max(max_rgb(full->last.radiance), 1e-6));
+    psnr_img = psnr_rgb(r.last.image, full->last.image, 1.0);
+  }
+  const bool multires = full == nullptr || is_multi;
+  char marked[16], speed[16] = "-";
+  std::snprintf(marked, sizeof marked, "%.1f%%", 100.0 * r.marked);
+  if (full) std::snprintf(speed, sizeof speed, "%.2f", speedup);
+  std::printf("%-6s %-5d %-10s %-8s %9.2f %8.2f %8s %7s %9s %9s  %s\n", size.label().c_str(), vpls, to_string(vis),
+              multires ? "multires" : "full", r.frame_ms, fps, speed, marked,
+              is_multi ? std::to_string(psnr_lin).substr(0, 5).c_str() : "-",
+              is_multi ? std::to_string(psnr_img).substr(0, 5).c_str() : "-", stage_list(r).c_str());
+  std::fflush(stdout);
+  nlohmann::json row = {{"size", size.w}, {"height", size.h}, {"vpls", vpls}, {"visibility", to_string(vis)},
+                        {"mode", multires ? "multires" : "full"}, {"frame_ms", r.frame_ms}, {"wall_ms", r.wall_ms},
+                        {"fps", fps}, {"marked_fraction", r.marked}, {"stages_ms", stage_json(r)}};
+  if (full) row["speedup_vs_full"] = speedup;
+  if (is_multi) {
+    row["psnr_linear_db"] = psnr_lin;
+    row["psnr_image_db"] = psnr_img;
+  }
+  out["rows"].push_back(row);
+}
+
+// The main table: per visibility, size and VPL count, full resolution then multires.
+void bench_rows(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const Options& o, nlohmann::json& out) {
+  std::printf("%-6s %-5s %-10s %-8s %9s %8s %8s %7s %9s %9s  %s\n", "size", "vpls", "visibility", "mode",
+              "frame_ms", "fps", "speedup", "marked", "psnr_lin", "psnr_img", "stages (ms)");
+  std::fflush(stdout);
+  const Camera cam = bench_camera(scene);
+  for (Visibility vis : o.visibilities) {
+    for (const Size& size : o.sizes) {
+      for (int vpls : o.vpl_counts) {
+        RenderSettings rs = row_settings(o.base, size, vpls, vis);
+        if (o.no_full) {
+          rs.mode = RenderMode::multires;
+          print_row(size, vpls, vis, measure(pipeline, gpu, scene, cam, rs, o.warmup, o.frames), nullptr, out);
+          continue;
+        }
+        rs.mode = RenderMode::full;
+        const auto t0 = std::chrono::steady_clock::now();
+        pipeline.render(gpu, scene, cam, rs);
+        const double first_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (first_s > o.max_seconds) {
+          std::printf("%-6s %-5d %-10s skipped: a full frame took %.1f s (> --max-seconds %.0f)\n",
+                      size.label().c_str(), vpls, to_string(vis), first_s, o.max_seconds);
+          continue;
+        }
+        const Run full = measure(pipeline, gpu, scene, cam, rs, o.warmup, o.frames);
+        rs.mode = RenderMode::multires;
+        const Run multi = measure(pipeline, gpu, scene, cam, rs, o.warmup, o.frames);
+        print_row(size, vpls, vis, full, &full, out);
+        print_row(size, vpls, vis, multi, &full, out);
+      }
+    }
+  }
+}
+
+// The stencil is what skips the work: the gather's time against the share of marked texels, the
+// share set by the coarsest level (levels 0: every pixel marked at level 0).
+void bench_stencil(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const Options& o, nlohmann::json& out) {
+  RenderSettings rs;
+  rs.width = o.sizes.empty() ? 256 : o.sizes.back().w;
+  rs.height = o.sizes.empty() ? 256 : o.sizes.back().h;
+  rs.coarsest_texels = 1;  // the level count alone sets the coarsest level
+  rs.vpls = 256;
+  rs.visibility = Visibility::none;
+  rs.backend = Backend::gl;  // the stencil is the GL pipeline's
+  const Camera cam = bench_camera(scene);
+  std::printf("\ngather time against marked texels (%dx%d, 256 VPLs, no visibility)\n", rs.width, rs.height);
+  std::printf("%-7s %10s %10s %14s\n", "levels", "marked", "gather_ms", "ms_per_marked%");
+  out["stencil"] = nlohmann::json::array();
+  for (int levels = 0; levels <= 6; ++levels) {
+    rs.levels = levels;
+    const Run r = measure(pipeline, gpu, scene, cam, rs, o.warmup, std::max(3, o.frames / 2));
+    const double g = r.stage_ms.at("gather");
+    std::printf("%-7d %9.1f%% %10.2f %14.3f\n", levels, 100.0 * r.marked, g, g / std::max(100.0 * r.marked, 1e-9));
+    out["stencil"].push_back({{"levels", levels}, {"marked_fraction", r.marked}, {"gather_ms", g}});
+  }
+  std::fflush(stdout);
+}
+
+// Error of the GPU images against the CPU references (same VPLs with exact visibility; and a
+// converged 64x64 VPLs per light), at a size the CPU renders in seconds.
+void bench_reference(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, int size, nlohmann::json& out) {
+  RenderSettings rs;
+  rs.width = rs.height = size;
+  rs.vpls = 256;
+  rs.backend = Backend::gl;  // the march variants are the GL pipeline's
+  const Camera cam = bench_camera(scene);
+  ReferenceOptions exact_opts, converged_opts;
+  converged_opts.mode = ReferenceMode::converged;
+  const ReferenceImage exact = render_reference(scene, cam, rs, exact_opts);
+  const ReferenceImage converged = render_reference(scene, cam, rs, converged_opts);
+  std::printf("\nerror against the CPU references at %dx%d, 256 VPLs (exact: %.0f ms, converged with %d VPLs: %.0f ms)\n",
+              size, size, exact.ms, converged.vpl_count, converged.ms);
+  rs.view = View::emission;
+  const std::vector<bool> keep = away_from_emitters(pipeline.render(gpu, scene, cam, rs).image);
+  rs.view = View::final;
+  std::printf("psnr over every pixel, and over the lit surfaces only (two pixels away from seen emitters)\n");
+  std::printf("%-8s %-10s %-7s %14s %18s %12s %16s\n", "mode", "visibility", "march", "psnr_exact_db",
+              "psnr_converged_db", "lit_exact_db", "lit_converged_db");
+  out["reference"] = {{"size", size}, {"vpls", 256}, {"exact_ms", exact.ms},
+                      {"converged_vpls", converged.vpl_count}, {"converged_ms", converged.ms},
+                      {"rows", nlohmann::json::array()}};
+  const double peak_exact = std::max(max_rgb(exact.radiance), 1e-6);
+  const double peak_conv = std::max(max_rgb(converged.radiance), 1e-6);
+  for (RenderMode mode : {RenderMode::multires, RenderMode::full}) {
+    for (Visibility vis : {Visibility::voxel, Visibility::none}) {
+      for (March march : {March::jitter, March::dda}) {
+        if (vis == Visibility::none && march == March::dda) continue;
+        rs.mode = mode;
+        rs.visibility = vis;
+        rs.march = march;
+        const Frame f = pipeline.render(gpu, scene, cam, rs);
+        const double pe = psnr_rgb(f.radiance, exact.radiance, peak_exact);
+        const double pc = psnr_rgb(f.radiance, converged.radiance, peak_conv);
+        const double le = psnr_kept(f.radiance, exact.radiance, keep);
+        const double lc = psnr_kept(f.radiance, converged.radiance, keep);
+        const char* march_name = vis == Visibility::none ? "-" : to_string(march);
+        std::printf("%-8s %-10s %-7s %14.2f %18.2f %12.2f %16.2f\n", to_string(mode), to_string(vis), march_name,
+                    pe, pc, le, lc);
+        out["reference"]["rows"].push_back({{"mode", to_string(mode)}, {"visibility", to_string(vis)},
+                                            {"march", march_name}, {"psnr_exact_db", pe},
+                                            {"psnr_converged_db", pc}, {"psnr_lit_exact_db", le},
+                                            {"psnr_lit_converged_db", lc}});
+      }
+    }
+  }
+  std::fflush(stdout);
+}
+
+// Voxelization against triangle count: the demo room with fields of tessellated spheres.
+void bench_voxel_scaling(Pipeline& pipeline, const Options& o, nlohmann::json& out) {
+  std::printf("\nvoxelization against triangle count (256x256, 256 VPLs, multires, jittered march)\n");
+  std::printf("%-10s %-14s %9s %12s %10s %9s\n", "triangles", "grid", "voxel_res", "voxelize_ms", "frame_ms", "share");
+  out["voxel_scaling"] = nlohmann::json::array();
+  for (int target : o.voxel_scaling) {
+    const Scene field = make_sphere_field(target);
+    std::shared_ptr<GpuScene> field_gpu = pipeline.upload(field);
+    // The world grid twice: rebuilt every frame (geometry that moves) and kept while the
+    // geometry is unchanged (the default for static scenes).
+    const std::pair<VoxelSpace, bool> grids[] = {
+        {VoxelSpace::frustum, false}, {VoxelSpace::world, false}, {VoxelSpace::world, true}};
+    for (const auto& [space, kept] : grids) {
+      RenderSettings rs;
+      rs.width = rs.height = 256;
+      rs.vpls = 256;
+      rs.voxels = space;
+      rs.backend = Backend::gl;  // voxelization is the GL pipeline's
+      pipeline.reuse_world_voxels(kept);
+      const Run r = measure(pipeline, *field_gpu, field, field.cameras[0], rs, o.warmup, std::max(3, o.frames / 2));
+      pipeline.reuse_world_voxels(true);
+      const double vox = r.stage_ms.count("voxelize") ? r.stage_ms.at("voxelize") : 0.0;
+      const std::string grid =
+          std::string(to_string(space)) + (space == VoxelSpace::world ? (kept ? "-kept" : "-rebuilt") : "");
+      std::printf("%-10zu %-14s %9d %12.2f %10.2f %8.1f%%\n", field.triangle_count(), grid.c_str(), rs.voxel_res,
+                  vox, r.frame_ms, 100.0 * vox / std::max(r.frame_ms, 1e-9));
+      std::fflush(stdout);
+      out["voxel_scaling"].push_back({{"triangles", field.triangle_count()}, {"grid", to_string(space)},
+                                      {"kept", kept}, {"voxel_res", rs.voxel_res}, {"voxelize_ms", vox},
+                                      {"frame_ms", r.frame_ms}});
+    }
+  }
+}
+
+// The paper's plot: frames per second against VPL count, one line per size and mode.
+void draw_chart(const Options& o, const nlohmann::json& out, const std::string& renderer) {
+  const std::string dat = o.chart_path + ".dat";
+  std::ofstream d(dat);
+  std::vector<std::string> series;
+  for (Visibility vis : o.visibilities) {
+    for (const Size& size : o.sizes) {
+      for (const char* mode : {"multires", "full"}) {
+        bool any = false;
+        std::ostringstream block;
+        for (const auto& row : out["rows"]) {
+          if (row["size"] == size.w && row["height"] == size.h && row["mode"] == mode && row["visibility"] == to_string(vis)) {
+            block << row["vpls"].get<int>() << " " << row["fps"].get<double>() << "\n";
+            any = true;
+          }
+        }
+        if (!any) continue;
+        d << block.str() << "\n\n";
+        series.push_back(std::string(mode) + " " + (size.w == size.h ? size.label() + "^2" : size.label()) +
+                         (o.visibilities.size() > 1 ? std::string(", ") + to_string(vis) : ""));
+      }
+    }
+  }
+  d.close();
+  std::ostringstream gp;
+  gp << "set terminal pngcairo size 900,600; set output '" << o.chart_path << "';"
+     << "set title 'arealight: frames per second against VPL count (" << renderer << ")';"
+     << "set xlabel 'VPLs'; set ylabel 'frames per second'; set logscale xy; set grid;"
+     << "set key outside right; plot ";
+  for (std::size_t i = 0; i < series.size(); ++i) {
+    gp << (i ? ", " : "") << "'" << dat << "' index " << i << " with linespoints lw 2 title '"
+       << series[i] << "'";
+  }
+  const std::string cmd = "gnuplot -e \"" + gp.str() + "\" 2>&1";
+  if (series.empty() || std::system(cmd.c_str()) != 0) {
+    std::printf("chart not drawn (is gnuplot installed?)\n");
+  } else {
+    std::remove(dat.c_str());
+    std::printf("wrote %s\n", o.chart_path.c_str());
+  }
+}
+
+// The scene of --scene, or the demo; false (with a message) if the file does not load.
+bool load_scene(const Options& o, Scene& scene, std::string& name) {
+  name = "demo";
+  if (o.scene_path.empty()) {
+    scene = make_demo_scene();
+    return true;
+  }
+  const GltfResult r = load_gltf_file(o.scene_path, scene);
+  if (!r.ok) {
+    std::cerr << "render_bench: " << o.scene_path << ": " << r.error << "\n";
+    return false;
+  }
+  name = o.scene_path.substr(o.scene_path.find_last_of('/') + 1);
+  return true;
+}
+
+void write_json(const nlohmann::json& out, const std::string& path) {
+  std::ofstream(path) << out.dump(2) << "\n";
+  std::printf("\nwrote %s\n", path.c_str());
+}
+
+}  // namespace
+}  // namespace arealight
+
+int main(int argc, char** argv) {
+  using namespace arealight;
+  Options o;
+  if (!parse_options(argc, argv, o)) return 2;
+  Scene scene;
+  std::string scene_name;
+  if (!load_scene(o, scene, scene_name)) return 1;
   std::unique_ptr<gl::Context> ctx = gl::Context::create();
   Pipeline pipeline(*ctx);
   std::shared_ptr<GpuScene> gpu = pipeline.upload(scene);
   const gl::ContextInfo& info = ctx->info();
-  if (!moving.empty()) return bench_moving(pipeline, moving, warmup, frames, json_path);
+  if (!o.moving.empty()) return bench_moving(pipeline, o.moving, o.warmup, o.frames, o.json_path);
 
   nlohmann::json out;
   out["device"] = {{"vendor", info.vendor}, {"renderer", info.renderer}, {"version", info.version},
                    {"platform", info.platform}};
   out["scene"] = scene_name;
   out["triangles"] = scene.triangle_count();
-  out["frames"] = frames;
+  out["frames"] = o.frames;
   out["rows"] = nlohmann::json::array();
-
   std::printf("device: %s (%s)\nscene: %s, %zu triangles; median of %d frames after %d warm-up\n\n",
               info.renderer.c_str(), info.version.c_str(), scene_name.c_str(), scene.triangle_count(),
-              frames, warmup);
-  if (compare_backends) {
-    // The same frames on both backends, their frames alternated so that load from other work on
-    // the machine falls on both; error against the exact reference on the lit surfaces.
-    std::printf("backends on the same frames (multires), frames alternated; error against the exact reference\n");
-    std::printf("%-6s %-5s %-10s %-8s %9s %8s %8s %7s %12s %9s  %s\n", "size", "vpls", "visibility", "backend",
-                "frame_ms", "fps", "gl/cpu", "marked", "lit_exact_db", "exact_db", "stages (ms)");
-    out["backends"] = nlohmann::json::array();
-    const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
-    for (Visibility vis : visibilities) {
-      for (const Size& size : sizes) {
-        for (int vpls : vpl_counts) {
-          RenderSettings rs = row_settings(base, size, vpls, vis);
-          rs.mode = RenderMode::multires;
-          ReferenceOptions ro;
-          ro.visibility = vis == Visibility::voxel;
-          const ReferenceImage exact = render_reference(scene, cam, rs, ro);
-          RenderSettings ev = rs;
-          ev.view = View::emission;
-          ev.backend = Backend::gl;
-          const std::vector<bool> keep = away_from_emitters(pipeline.render(*gpu, scene, cam, ev).image);
-          const double peak = std::max(max_rgb(exact.radiance), 1e-6);
-          const Backend backends[2] = {Backend::gl, Backend::cpu};
-          Run runs[2];
-          std::map<std::string, std::vector<double>> samples[2];
-          std::vector<double> totals[2];
-          for (int i = 0; i < warmup + frames; ++i) {
-            for (int b = 0; b < 2; ++b) {
-              rs.backend = backends[b];
-              Frame f = pipeline.render(*gpu, scene, cam, rs);
-              if (i < warmup) continue;
-              for (const StageTiming& t : f.timings) {
-                if (!samples[b].count(t.name)) runs[b].stage_order.push_back(t.name);
-                samples[b][t.name].push_back(t.ms);
-              }
-              totals[b].push_back(f.total_ms());
-              runs[b].marked = f.stats.marked_fraction;
-              runs[b].last = std::move(f);
-            }
-          }
-          for (int b = 0; b < 2; ++b) {
-            for (auto& [name, v] : samples[b]) runs[b].stage_ms[name] = median(v);
-            runs[b].frame_ms = median(totals[b]);
-          }
-          for (int b = 0; b < 2; ++b) {
-            const Run& r = runs[b];
-            const double lit = psnr_kept(r.last.radiance, exact.radiance, keep);
-            const double all = psnr_rgb(r.last.radiance, exact.radiance, peak);
-            const double ratio = b == 1 ? runs[0].frame_ms / std::max(r.frame_ms, 1e-6) : 1.0;
-            char marked[16];
-            std::snprintf(marked, sizeof marked, "%.1f%%", 100.0 * r.marked);
-            std::printf("%-6s %-5d %-10s %-8s %9.2f %8.2f %8.2f %7s %12.2f %9.2f  %s\n", size.label().c_str(), vpls, to_string(vis),
-                        to_string(backends[b]), r.frame_ms, 1000.0 / std::max(r.frame_ms, 1e-6), ratio, marked, lit,
-                        all, stage_list(r).c_str());
-            std::fflush(stdout);
-            nlohmann::json st = nlohmann::json::object();
-            for (const std::string& n : r.stage_order) st[n] = r.stage_ms.at(n);
-            out["backends"].push_back({{"size", size.w}, {"height", size.h}, {"vpls", vpls}, {"visibility", to_string(vis)},
-                                       {"backend", to_string(backends[b])}, {"frame_ms", r.frame_ms},
-                                       {"speedup_vs_gl", ratio}, {"marked_fraction", r.marked},
-                                       {"psnr_lit_exact_db", lit}, {"psnr_exact_db", all},
-                                       {"exact_ms", exact.ms}, {"stages_ms", st}});
-          }
-        }
-      }
-    }
-    std::ofstream(json_path) << out.dump(2) << "\n";
-    std::printf("\nwrote %s\n", json_path.c_str());
+              o.frames, o.warmup);
+  if (o.compare_backends) {
+    bench_backends(pipeline, *gpu, scene, o, out);
+    write_json(out, o.json_path);
     return 0;
   }
-  std::printf("%-6s %-5s %-10s %-8s %9s %8s %8s %7s %9s %9s  %s\n", "size", "vpls", "visibility", "mode",
-              "frame_ms", "fps", "speedup", "marked", "psnr_lin", "psnr_img", "stages (ms)");
-  std::fflush(stdout);
-  for (Visibility vis : visibilities) {
-    for (const Size& size : sizes) {
-      const std::string label = size.label();
-      for (int vpls : vpl_counts) {
-        RenderSettings rs = row_settings(base, size, vpls, vis);
-        const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
-        if (no_full) {
-          rs.mode = RenderMode::multires;
-          const Run multi = measure(pipeline, *gpu, scene, cam, rs, warmup, frames);
-          std::printf("%-6s %-5d %-10s %-8s %9.2f %8.2f %8s %6.1f%% %9s %9s  %s\n", label.c_str(), vpls,
-                      to_string(vis), "multires", multi.frame_ms, 1000.0 / std::max(multi.frame_ms, 1e-6), "-",
-                      100.0 * multi.marked, "-", "-", stage_list(multi).c_str());
-          out["rows"].push_back({{"size", size.w}, {"height", size.h}, {"vpls", vpls}, {"visibility", to_string(vis)},
-                                 {"mode", "multires"}, {"frame_ms", multi.frame_ms}, {"wall_ms", multi.wall_ms},
-                                 {"fps", 1000.0 / std::max(multi.frame_ms, 1e-6)}, {"marked_fraction", multi.marked},
-                                 {"stages_ms", multi.stage_ms}});
-          continue;
-        }
-        rs.mode = RenderMode::full;
-        const auto t0 = std::chrono::steady_clock::now();
-        pipeline.render(*gpu, scene, cam, rs);
-        const double first_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        if (first_s > max_seconds) {
-          std::printf("%-6s %-5d %-10s skipped: a full frame took %.1f s (> --max-seconds %.0f)\n", label.c_str(),
-                      vpls, to_string(vis), first_s, max_seconds);
-          continue;
-        }
-        const Run full = measure(pipeline, *gpu, scene, cam, rs, warmup, frames);
-        rs.mode = RenderMode::multires;
-        const Run multi = measure(pipeline, *gpu, scene, cam, rs, warmup, frames);
-        const double peak = std::max(max_rgb(full.last.radiance), 1e-6);
-        const double psnr_lin = psnr_rgb(multi.last.radiance, full.last.radiance, peak);
-        const double psnr_img = psnr_rgb(multi.last.image, full.last.image, 1.0);
-        for (const Run* r : {&full, &multi}) {
-          const bool is_multi = r == &multi;
-          std::ostringstream stages;
-          nlohmann::json st = nlohmann::json::object();
-          for (const std::string& n : r->stage_order) {
-            stages << n << "=" << std::fixed;
-            stages.precision(1);
-            stages << r->stage_ms.at(n) << " ";
-            st[n] = r->stage_ms.at(n);
-          }
-          const double fps = 1000.0 / std::max(r->frame_ms, 1e-6);
-          const double speedup = is_multi ? full.frame_ms / std::max(multi.frame_ms, 1e-6) : 1.0;
-          char marked[16];
-          std::snprintf(marked, sizeof marked, "%.1f%%", 100.0 * r->marked);
-          std::printf("%-6s %-5d %-10s %-8s %9.2f %8.2f %8.2f %7s %9s %9s  %s\n", label.c_str(), vpls, to_string(vis),
-                      is_multi ? "multires" : "full", r->frame_ms, fps, speedup, marked,
-                      is_multi ? std::to_string(psnr_lin).substr(0, 5).c_str() : "-",
-                      is_multi ? std::to_string(psnr_img).substr(0, 5).c_str() : "-", stages.str().c_str());
-          std::fflush(stdout);
-          nlohmann::json row = {{"size", size.w},
-                                {"height", size.h},
-                                {"vpls", vpls},
-                                {"visibility", to_string(vis)},
-                                {"mode", is_multi ? "multires" : "full"},
-                                {"frame_ms", r->frame_ms},
-                                {"wall_ms", r->wall_ms},
-                                {"fps", fps},
-                                {"speedup_vs_full", speedup},
-                                {"marked_fraction", r->marked},
-                                {"stages_ms", st}};
-          if (is_multi) {
-            row["psnr_linear_db"] = psnr_lin;
-            row["psnr_image_db"] = psnr_img;
-          }
-          out["rows"].push_back(row);
-        }
-      }
-    }
-  }
-  // The stencil is what skips the work: the gather's time against the share of marked texels, the
-  // share set by the coarsest level (levels 0: every pixel marked at level 0).
-  if (stencil_study) {
-    RenderSettings rs;
-    rs.width = sizes.empty() ? 256 : sizes.back().w;
-    rs.height = sizes.empty() ? 256 : sizes.back().h;
-    rs.coarsest_texels = 1;  // the level count alone sets the coarsest level
-    rs.vpls = 256;
-    rs.visibility = Visibility::none;
-    rs.backend = Backend::gl;  // the stencil is the GL pipeline's
-    const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
-    std::printf("\ngather time against marked texels (%dx%d, 256 VPLs, no visibility)\n", rs.width, rs.height);
-    std::printf("%-7s %10s %10s %14s\n", "levels", "marked", "gather_ms", "ms_per_marked%");
-    out["stencil"] = nlohmann::json::array();
-    for (int levels = 0; levels <= 6; ++levels) {
-      rs.levels = levels;
-      const Run r = measure(pipeline, *gpu, scene, cam, rs, warmup, std::max(3, frames / 2));
-      const double g = r.stage_ms.at("gather");
-      std::printf("%-7d %9.1f%% %10.2f %14.3f\n", levels, 100.0 * r.marked, g, g / std::max(100.0 * r.marked, 1e-9));
-      out["stencil"].push_back({{"levels", levels}, {"marked_fraction", r.marked}, {"gather_ms", g}});
-    }
-    std::fflush(stdout);
-  }
-
-  // Error of the GPU images against the CPU references (same VPLs with exact visibility; and a
-  // converged 64x64 VPLs per light), at a size the CPU renders in seconds.
-  if (reference_size > 0) {
-    RenderSettings rs;
-    rs.width = rs.height = reference_size;
-    rs.vpls = 256;
-    rs.backend = Backend::gl;  // the march variants are the GL pipeline's
-    const Camera cam = scene.cameras.empty() ? frame_bounds(scene.bounds) : scene.cameras[0];
-    ReferenceOptions exact_opts, converged_opts;
-    converged_opts.mode = ReferenceMode::converged;
-    const ReferenceImage exact = render_reference(scene, cam, rs, exact_opts);
-    const ReferenceImage converged = render_reference(scene, cam, rs, converged_opts);
-    std::printf("\nerror against the CPU references at %dx%d, 256 VPLs (exact: %.0f ms, converged with %d VPLs: %.0f ms)\n",
-                reference_size, reference_size, exact.ms, converged.vpl_count, converged.ms);
-    rs.view = View::emission;
-    const std::vector<bool> keep = away_from_emitters(pipeline.render(*gpu, scene, cam, rs).image);
-    rs.view = View::final;
-    std::printf("psnr over every pixel, and over the lit surfaces only (two pixels away from seen emitters)\n");
-    std::printf("%-8s %-10s %-7s %14s %18s %12s %16s\n", "mode", "visibility", "march", "psnr_exact_db",
-                "psnr_converged_db", "lit_exact_db", "lit_converged_db");
-    out["reference"] = {{"size", reference_size}, {"vpls", 256}, {"exact_ms", exact.ms},
-                        {"converged_vpls", converged.vpl_count}, {"converged_ms", converged.ms},
-                        {"rows", nlohmann::json::array()}};
-    const double peak_exact = std::max(max_rgb(exact.radiance), 1e-6);
-    const double peak_conv = std::max(max_rgb(converged.radiance), 1e-6);
-    for (RenderMode mode : {RenderMode::multires, RenderMode::full}) {
-      for (Visibility vis : {Visibility::voxel, Visibility::none}) {
-        for (March march : {March::jitter, March::dda}) {
-          if (vis == Visibility::none && march == March::dda) continue;
-          rs.mode = mode;
-          rs.visibility = vis;
-          rs.march = march;
-          const Frame f = pipeline.render(*gpu, scene, cam, rs);
-          const double pe = psnr_rgb(f.radiance, exact.radiance, peak_exact);
-          const double pc = psnr_rgb(f.radiance, converged.radiance, peak_conv);
-          const double le = psnr_kept(f.radiance, exact.radiance, keep);
-          const double lc = psnr_kept(f.radiance, converged.radiance, keep);
-          const char* march_name = vis == Visibility::none ? "-" : to_string(march);
-          std::printf("%-8s %-10s %-7s %14.2f %18.2f %12.2f %16.2f\n", to_string(mode), to_string(vis), march_name,
-                      pe, pc, le, lc);
-          out["reference"]["rows"].push_back({{"mode", to_string(mode)}, {"visibility", to_string(vis)},
-                                              {"march", march_name}, {"psnr_exact_db", pe},
-                                              {"psnr_converged_db", pc}, {"psnr_lit_exact_db", le},
-                                              {"psnr_lit_converged_db", lc}});
-        }
-      }
-    }
-    std::fflush(stdout);
-  }
-
-  // Voxelization against triangle count: the demo room with fields of tessellated spheres.
-  if (!voxel_scaling.empty()) {
-    std::printf("\nvoxelization against triangle count (256x256, 256 VPLs, multires, jittered march)\n");
-    std::printf("%-10s %-14s %9s %12s %10s %9s\n", "triangles", "grid", "voxel_res", "voxelize_ms", "frame_ms", "share");
-    out["voxel_scaling"] = nlohmann::json::array();
-    for (int target : voxel_scaling) {
-      const Scene field = make_sphere_field(target);
-      std::shared_ptr<GpuScene> field_gpu = pipeline.upload(field);
-      // The world grid twice: rebuilt every frame (geometry that moves) and kept while the
-      // geometry is unchanged (the default for static scenes).
-      const std::pair<VoxelSpace, bool> grids[] = {
-          {VoxelSpace::frustum, false}, {VoxelSpace::world, false}, {VoxelSpace::world, true}};
-      for (const auto& [space, kept] : grids) {
-        RenderSettings rs;
-        rs.width = rs.height = 256;
-        rs.vpls = 256;
-        rs.voxels = space;
-        rs.backend = Backend::gl;  // voxelization is the GL pipeline's
-        pipeline.reuse_world_voxels(kept);
-        const Run r = measure(pipeline, *field_gpu, field, field.cameras[0], rs, warmup, std::max(3, frames / 2));
-        pipeline.reuse_world_voxels(true);
-        const double vox = r.stage_ms.count("voxelize") ? r.stage_ms.at("voxelize") : 0.0;
-        const std::string grid =
-            std::string(to_string(space)) + (space == VoxelSpace::world ? (kept ? "-kept" : "-rebuilt") : "");
-        std::printf("%-10zu %-14s %9d %12.2f %10.2f %8.1f%%\n", field.triangle_count(), grid.c_str(), rs.voxel_res,
-                    vox, r.frame_ms, 100.0 * vox / std::max(r.frame_ms, 1e-9));
-        std::fflush(stdout);
-        out["voxel_scaling"].push_back({{"triangles", field.triangle_count()}, {"grid", to_string(space)},
-                                        {"kept", kept}, {"voxel_res", rs.voxel_res}, {"voxelize_ms", vox},
-                                        {"frame_ms", r.frame_ms}});
-      }
-    }
-  }
-
-  std::ofstream(json_path) << out.dump(2) << "\n";
-  std::printf("\nwrote %s\n", json_path.c_str());
-
-  // The paper's plot: frames per second against VPL count, one line per size and mode.
-  if (!chart_path.empty()) {
-    const std::string dat = chart_path + ".dat";
-    std::ofstream d(dat);
-    std::vector<std::string> series;
-    for (Visibility vis : visibilities) {
-      for (const Size& size : sizes) {
-        for (const char* mode : {"multires", "full"}) {
-          bool any = false;
-          std::ostringstream block;
-          for (const auto& row : out["rows"]) {
-            if (row["size"] == size.w && row["height"] == size.h && row["mode"] == mode && row["visibility"] == to_string(vis)) {
-              block << row["vpls"].get<int>() << " " << row["fps"].get<double>() << "\n";
-              any = true;
-            }
-          }
-          if (!any) continue;
-          d << block.str() << "\n\n";
-          series.push_back(std::string(mode) + " " + (size.w == size.h ? size.label() + "^2" : size.label()) +
-                           (visibilities.size() > 1 ? std::string(", ") + to_string(vis) : ""));
-        }
-      }
-    }
-    d.close();
-    std::ostringstream gp;
-    gp << "set terminal pngcairo size 900,600; set output '" << chart_path << "';"
-       << "set title 'arealight: frames per second against VPL count (" << info.renderer << ")';"
-       << "set xlabel 'VPLs'; set ylabel 'frames per second'; set logscale xy; set grid;"
-       << "set key outside right; plot ";
-    for (std::size_t i = 0; i < series.size(); ++i) {
-      gp << (i ? ", " : "") << "'" << dat << "' index " << i << " with linespoints lw 2 title '"
-         << series[i] << "'";
-    }
-    const std::string cmd = "gnuplot -e \"" + gp.str() + "\" 2>&1";
-    if (series.empty() || std::system(cmd.c_str()) != 0) {
-      std::printf("chart not drawn (is gnuplot installed?)\n");
-    } else {
-      std::remove(dat.c_str());
-      std::printf("wrote %s\n", chart_path.c_str());
-    }
-  }
+  bench_rows(pipeline, *gpu, scene, o, out);
+  if (o.stencil_study) bench_stencil(pipeline, *gpu, scene, o, out);
+  if (o.reference_size > 0) bench_reference(pipeline, *gpu, scene, o.reference_size, out);
+  if (!o.voxel_scaling.empty()) bench_voxel_scaling(pipeline, o, out);
+  write_json(out, o.json_path);
+  if (!o.chart_path.empty()) draw_chart(o, out, info.renderer);
   return 0;
 }
