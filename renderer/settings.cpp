@@ -37,6 +37,7 @@ constexpr Named<Visibility> kVisibilities[] = {{Visibility::none, "none"},
 constexpr Named<VoxelSpace> kVoxelSpaces[] = {{VoxelSpace::frustum, "frustum"},
                                               {VoxelSpace::world, "world"}};
 constexpr Named<March> kMarches[] = {{March::jitter, "jitter"}, {March::dda, "dda"}};
+constexpr Named<bool> kOnOff[] = {{false, "off"}, {true, "on"}};
 constexpr Named<Backend> kBackends[] = {
     {Backend::automatic, "auto"}, {Backend::gl, "gl"}, {Backend::cpu, "cpu"}};
 
@@ -146,6 +147,9 @@ std::vector<SettingInfo> make_table() {
       choice_row("backend", "--backend", &S::backend, kBackends,
                  "gl: the GL pipeline; cpu: the same hierarchy on the CPU with Embree shadow rays (samples 1); "
                  "auto: cpu on software GL with voxel visibility and one sample, else gl"),
+      choice_row("temporal", "--temporal", &S::temporal, kOnOff,
+                 "on: the CPU backend reuses the previous frame's lighting where its depth and normal agree, "
+                 "and gathers only the rest"),
   };
 }
 

@@ -82,10 +82,13 @@ void frame_stats(const FrameState& f, Frame& frame, CpuFrameInfo* info) {
     frame.stats.marked_fraction = 1.0;
     frame.stats.level_fraction = {1.0};
   }
+  frame.stats.texels_reused = f.reused;
   if (info) {
     info->marked = f.marked;
     info->gathered = f.gathered;
     info->shadow_rays = f.rays_cast;
+    info->reused = f.reused;
+    if (info->keep_levels) keep_levels(f, *info);
   }
 }
 
@@ -112,6 +115,7 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
     place_light_samples(f, cache ? *cache : local, frame);
   }
   frame_geometry(f, camera);
+  begin_temporal(f, frame.stats.vpls_reused);
   {
     StageTimer st{t, "gbuffer"};
     trace_gbuffer(f);
@@ -127,9 +131,13 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
     mark_every_pixel(f);
   }
   clear_lighting_planes(f);
+  if (settings.temporal) {
+    StageTimer st{t, "reproject"};
+    reproject(f);
+  }
   {
     StageTimer st{t, "gather"};
-    gather(f);
+    gather(f, settings.temporal ? ws.fresh : ws.texels);
   }
   if (f.multires) {
     StageTimer st{t, "upsample"};
@@ -139,6 +147,7 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
     StageTimer st{t, "compose"};
     compose(f, frame);
   }
+  end_temporal(f);
   frame_stats(f, frame, info);
   return frame;
 }

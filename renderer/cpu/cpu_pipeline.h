@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <glm/glm.hpp>
 #include <memory>
 #include <vector>
 
@@ -15,11 +16,39 @@ namespace arealight {
 
 class RayScene;
 
+// Temporal reuse (settings.temporal): a marked texel of level L, at world position p with normal
+// n and view depth d, takes the previous frame's lighting from the level-L texel that p projects
+// to through the previous camera when all of these hold (else it is gathered afresh):
+// - that texel was lit in the previous frame (gathered, or reused in turn);
+// - depth: p's view depth in the previous camera is within kTemporalDepth x (that texel's depth);
+// - normal: 1 - dot(n, that texel's normal) <= kTemporalNormal;
+// - reach: p is within kTemporalReach texel footprints (2^L pixels at depth d) of the point where
+//   the reused value was gathered, so chains of reuse cannot drift;
+// - view: the direction to the eye turned by at most acos(kTemporalView) since it was gathered
+//   (the specular term depends on it);
+// and the frame's lights, textures, materials, geometry and settings (all but exposure and view)
+// are those of the previous frame.
+inline constexpr float kTemporalDepth = 0.01f;
+inline constexpr float kTemporalNormal = 0.01f;
+inline constexpr float kTemporalReach = 1.0f;
+inline constexpr float kTemporalView = 0.999f;
+
 // What the CPU pipeline did, for tests and benchmarks.
 struct CpuFrameInfo {
   std::vector<std::uint64_t> marked;  // texels the refinement marked, per level
   std::uint64_t gathered = 0;         // texels the gather shaded
   std::uint64_t shadow_rays = 0;      // Embree occlusion rays, gather and visibility refinement
+  std::uint64_t reused = 0;           // marked texels whose lighting the previous frame gave
+  // Set before the call, the per-level G-buffer and reuse state below are filled (tests).
+  bool keep_levels = false;
+  struct Level {
+    int w = 0, h = 0;  // rows bottom to top, as GL's textures
+    std::vector<glm::vec4> position;  // world xyz, view depth (0: background)
+    std::vector<glm::vec4> normal;    // xyz
+    std::vector<std::uint8_t> state;  // kNotMarked, kGathered or kReused
+  };
+  static constexpr std::uint8_t kNotMarked = 0, kGathered = 1, kReused = 2;
+  std::vector<Level> levels;
 };
 
 // Renders `scene` from `camera` like Pipeline::render (settings must have passed validate();

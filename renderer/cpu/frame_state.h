@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <glm/glm.hpp>
 #include <vector>
 
@@ -63,14 +64,31 @@ struct Texel {
   int level, x, y;
 };
 
+// The previous frame, for temporal reuse: its planes are swapped with the frame's (no copies),
+// so each holds what its own frame wrote.
+struct History {
+  bool valid = false;                   // the last frame rendered with temporal on
+  std::weak_ptr<const void> owner;      // its scene copy (RayScene)
+  std::vector<std::uint64_t> key;       // what its lighting depends on beyond the VPLs
+  CameraMatrices cam;
+  std::vector<GLevel> gb;
+  std::vector<Plane> irr, spec, origin, eye_dir;
+  std::vector<Texel> texels;  // the texels of irr and spec it set
+};
+
 // The frame's planes, kept from frame to frame on the thread that renders: fresh allocations of
 // this size (tens of MB at 512^2) are page-faulted in every frame, which cost as much as the gather.
 struct Workspace {
   std::vector<GLevel> gb;
   std::vector<DLevel> pyr;
   std::vector<Plane> irr, spec, up_irr, up_spec;
+  // Temporal reuse: per level, where each lit texel's value was gathered (xyz) and the unit
+  // direction to the eye there (xyz).
+  std::vector<Plane> origin, eye_dir;
   std::vector<Texel> texels;
   std::vector<Texel> last_texels;  // what the last frame gathered (the texels of irr and spec set)
+  std::vector<Texel> fresh;        // with temporal reuse: the marked texels to gather
+  History history;
   VplArrays arrays;
   VplCache vpl_cache;
 };
@@ -93,6 +111,8 @@ struct FrameState {
   std::vector<std::uint64_t> marked;  // per level
   std::atomic<std::uint64_t> rays_cast{0};
   std::atomic<std::uint64_t> gathered{0};
+  std::uint64_t reused = 0;
+  bool reuse = false;  // temporal reuse from ws.history this frame
 
   const std::vector<VplRecord>& vpls() const { return sampling->vpls; }
   // One visibility test of a VPL cluster (towards its centre) or of a single VPL from receiver
@@ -128,8 +148,17 @@ void find_discontinuities(FrameState& f);   // the pyramid of marks, visibility 
 void refine(FrameState& f);                 // the marked texels of every level, into ws.texels
 void mark_every_pixel(FrameState& f);       // full resolution: every level-0 texel
 void clear_lighting_planes(FrameState& f);  // irr and spec zero but where this frame gathers
-void gather(FrameState& f);                 // irradiance and specular at ws.texels
+void gather(FrameState& f, const std::vector<Texel>& texels);  // irradiance and specular there
 void upsample(FrameState& f);               // coarsest to finest, into up_irr and up_spec
 void compose(FrameState& f, Frame& frame);  // the requested view into frame.image (and radiance)
+
+// Temporal reuse (renderer/cpu/temporal.cpp). begin_temporal, before the G-buffer: swaps the
+// previous frame's planes into ws.history and decides whether it may be reused (f.reuse).
+// reproject, after clear_lighting_planes: the marked texels the history lights are written, the
+// others listed in ws.fresh. end_temporal, after the frame: keeps its camera and key.
+void begin_temporal(FrameState& f, bool vpls_reused);
+void reproject(FrameState& f);
+void end_temporal(FrameState& f);
+void keep_levels(const FrameState& f, CpuFrameInfo& info);
 
 }  // namespace arealight::cpu

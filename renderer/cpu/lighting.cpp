@@ -165,11 +165,10 @@ void clear_lighting_planes(FrameState& f) {
   f.ws.last_texels = f.ws.texels;
 }
 
-void gather(FrameState& f) {
+void gather(FrameState& f, const std::vector<Texel>& texels) {
   const std::vector<VplRecord>& vpls = f.vpls();
   const Clusters clusters = find_clusters(vpls, f.visibility);
   f.ws.arrays.build(vpls);
-  const std::vector<Texel>& texels = f.ws.texels;
   parallel_for(int(texels.size()), f.threads, 64, [&](int b, int e) {
     GatherScratch s;
     s.ray_of.assign(clusters.first.size(), -1);

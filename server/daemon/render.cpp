@@ -69,7 +69,8 @@ void Daemon::render(const httplib::Request& req, httplib::Response& res, const P
                  {"stats",
                   {{"vpl_count", st.vpl_count},
                    {"marked_fraction", st.marked_fraction},
-                   {"level_fraction", st.level_fraction}}},
+                   {"level_fraction", st.level_fraction},
+                   {"texels_reused", st.texels_reused}}},
                  {"camera", camera_json(camera)},
                  {"settings", settings_json(request.settings)},
                  {"view", to_string(request.settings.view)}};

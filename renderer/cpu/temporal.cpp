@@ -1,0 +1,165 @@
+// Temporal reuse on the CPU backend: the marked texels whose surface the previous frame saw at
+// the same depth and normal take its lighting (cpu_pipeline.h states the rule); the gather shades
+// the others.
+#include <bit>
+#include <cmath>
+#include <functional>
+
+#include "renderer/cpu/frame_state.h"
+
+namespace arealight::cpu {
+
+namespace {
+
+// What a texel's lighting depends on beyond its G-buffer, its view and the VPL set (VplCache's
+// key: lights, light textures, geometry, VPL count): every texture's version, the materials'
+// factors, the size, and every setting but exposure.
+std::vector<std::uint64_t> history_key(const FrameState& f) {
+  std::vector<std::uint64_t> k;
+  auto add = [&](float v) { k.push_back(std::bit_cast<std::uint32_t>(v)); };
+  k.push_back(f.scene.geometry_version);
+  k.push_back(std::uint64_t(f.w) << 32 | std::uint64_t(f.h));
+  k.push_back(f.scene.textures.size());
+  for (const Texture& t : f.scene.textures) k.push_back(t.version);
+  k.push_back(f.scene.materials.size());
+  for (const Material& m : f.scene.materials) {
+    for (int c = 0; c < 4; ++c) add(m.base_color_factor[c]);
+    for (float v : {m.metallic, m.roughness, m.dielectric_f0, m.normal_scale, m.occlusion_strength,
+                    m.alpha_cutoff})
+      add(v);
+    for (int t : {m.base_color_texture, m.metallic_roughness_texture, m.normal_texture,
+                  m.occlusion_texture, m.alpha_mask ? 1 : 0})
+      k.push_back(std::uint64_t(std::int64_t(t)));
+  }
+  for (const SettingInfo& i : setting_table()) {
+    if (i.name == "exposure") continue;
+    if (i.type == SettingInfo::Type::choice)
+      k.push_back(std::hash<std::string>{}(i.choice(f.settings)));
+    else
+      k.push_back(std::bit_cast<std::uint64_t>(i.number(f.settings)));
+  }
+  return k;
+}
+
+void shape_levels(std::vector<Plane>& planes, const FrameState& f) {
+  planes.resize(std::size_t(f.levels));
+  for (int L = 0; L < f.levels; ++L)
+    planes[std::size_t(L)].reshape(std::max(1, f.w >> L), std::max(1, f.h >> L));
+}
+
+// The level-L texel of the previous frame that world point p projects to; false off its image.
+bool previous_texel(const History& h, const Plane& level, int w, int hh, int L, glm::vec3 p,
+                    int& qx, int& qy) {
+  const glm::vec4 clip = h.cam.view_proj * glm::vec4(p, 1.0f);
+  if (clip.w <= 0.0f) return false;
+  const float sx = (clip.x / clip.w * 0.5f + 0.5f) * float(w);
+  const float sy = (clip.y / clip.w * 0.5f + 0.5f) * float(hh);
+  if (!(sx >= 0.0f && sy >= 0.0f && sx < float(w) && sy < float(hh))) return false;
+  qx = std::min(int(sx) >> L, level.w - 1);
+  qy = std::min(int(sy) >> L, level.h - 1);
+  return true;
+}
+
+// Whether texel (L, x, y) may take the previous frame's value at (qx, qy): cpu_pipeline.h's rule.
+bool agrees(const FrameState& f, int L, int x, int y, int& qx, int& qy) {
+  const History& h = f.ws.history;
+  const GLevel& g = f.ws.gb[std::size_t(L)];
+  const glm::vec4 pos = g.position.at(x, y);
+  if (pos.w <= 0.0f) return false;
+  const glm::vec3 p = rgb(pos);
+  if (!previous_texel(h, h.irr[std::size_t(L)], f.w, f.h, L, p, qx, qy)) return false;
+  if (h.irr[std::size_t(L)].at(qx, qy).a <= 0.0f) return false;
+  const glm::vec4 prev = h.gb[std::size_t(L)].position.at(qx, qy);
+  const float depth = -(h.cam.view * glm::vec4(p, 1.0f)).z;
+  if (prev.w <= 0.0f || std::abs(depth - prev.w) > kTemporalDepth * prev.w) return false;
+  const glm::vec3 n = glm::normalize(rgb(g.normal.at(x, y)));
+  const glm::vec3 pn = glm::normalize(rgb(h.gb[std::size_t(L)].normal.at(qx, qy)));
+  if (1.0f - glm::dot(n, pn) > kTemporalNormal) return false;
+  const float footprint = f.pixel_per_depth * pos.w * float(1 << L);
+  if (glm::length(p - rgb(h.origin[std::size_t(L)].at(qx, qy))) > kTemporalReach * footprint)
+    return false;
+  const glm::vec3 v = glm::normalize(f.cam.eye - p);
+  return glm::dot(v, rgb(h.eye_dir[std::size_t(L)].at(qx, qy))) >= kTemporalView;
+}
+
+}  // namespace
+
+void begin_temporal(FrameState& f, bool vpls_reused) {
+  Workspace& ws = f.ws;
+  History& h = ws.history;
+  if (!f.settings.temporal) {
+    h.valid = false;
+    return;
+  }
+  // This frame writes into the planes of the frame before last; the last frame's become history.
+  std::swap(ws.gb, h.gb);
+  std::swap(ws.irr, h.irr);
+  std::swap(ws.spec, h.spec);
+  std::swap(ws.origin, h.origin);
+  std::swap(ws.eye_dir, h.eye_dir);
+  std::swap(ws.last_texels, h.texels);
+  std::vector<std::uint64_t> key = history_key(f);
+  // The VPL set reused means the same scene copy as the last frame, its lights and geometry.
+  f.reuse = h.valid && vpls_reused && key == h.key && h.irr.size() == std::size_t(f.levels) &&
+            h.gb.size() == std::size_t(f.levels);
+  for (int L = 0; f.reuse && L < f.levels; ++L) {
+    f.reuse = h.irr[std::size_t(L)].w == std::max(1, f.w >> L) &&
+              h.irr[std::size_t(L)].h == std::max(1, f.h >> L);
+  }
+  h.key = std::move(key);
+  ws.gb.resize(std::size_t(f.levels));
+}
+
+void reproject(FrameState& f) {
+  Workspace& ws = f.ws;
+  shape_levels(ws.origin, f);
+  shape_levels(ws.eye_dir, f);
+  ws.fresh.clear();
+  for (const Texel& t : ws.texels) {
+    const std::size_t L = std::size_t(t.level);
+    int qx = 0, qy = 0;
+    if (f.reuse && agrees(f, t.level, t.x, t.y, qx, qy)) {
+      const History& h = ws.history;
+      ws.irr[L].at(t.x, t.y) = h.irr[L].at(qx, qy);
+      ws.spec[L].at(t.x, t.y) = h.spec[L].at(qx, qy);
+      ws.origin[L].at(t.x, t.y) = h.origin[L].at(qx, qy);
+      ws.eye_dir[L].at(t.x, t.y) = h.eye_dir[L].at(qx, qy);
+      ++f.reused;
+      continue;
+    }
+    const glm::vec3 p = rgb(ws.gb[L].position.at(t.x, t.y));
+    ws.origin[L].at(t.x, t.y) = glm::vec4(p, 0.0f);
+    ws.eye_dir[L].at(t.x, t.y) = glm::vec4(glm::normalize(f.cam.eye - p), 0.0f);
+    ws.fresh.push_back(t);
+  }
+}
+
+void end_temporal(FrameState& f) {
+  History& h = f.ws.history;
+  h.valid = f.settings.temporal;
+  h.cam = f.cam;
+}
+
+void keep_levels(const FrameState& f, CpuFrameInfo& info) {
+  info.levels.assign(std::size_t(f.levels), {});
+  for (int L = 0; L < f.levels; ++L) {
+    const GLevel& g = f.ws.gb[std::size_t(L)];
+    CpuFrameInfo::Level& out = info.levels[std::size_t(L)];
+    out.w = g.position.w;
+    out.h = g.position.h;
+    out.position = g.position.px;
+    out.normal = g.normal.px;
+    out.state.assign(out.position.size(), CpuFrameInfo::kNotMarked);
+  }
+  for (const Texel& t : f.ws.texels) {
+    CpuFrameInfo::Level& out = info.levels[std::size_t(t.level)];
+    out.state[std::size_t(t.y) * std::size_t(out.w) + std::size_t(t.x)] = CpuFrameInfo::kReused;
+  }
+  const std::vector<Texel>& gathered = f.settings.temporal ? f.ws.fresh : f.ws.texels;
+  for (const Texel& t : gathered) {
+    CpuFrameInfo::Level& out = info.levels[std::size_t(t.level)];
+    out.state[std::size_t(t.y) * std::size_t(out.w) + std::size_t(t.x)] = CpuFrameInfo::kGathered;
+  }
+}
+
+}  // namespace arealight::cpu
