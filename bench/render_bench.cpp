@@ -9,6 +9,9 @@
 //                [--voxel-scaling 10000,100000,1000000] (voxelization time against triangles;
 //                                      an empty list skips)
 //                [--no-full] (multires only) [--no-stencil] (skip the gather-against-marked study)
+//                [--temporal-path N] (fps along an N-frame camera path on the CPU backend with and
+//                                      without temporal reuse, PSNR against the fresh frames;
+//                                      default 60, 0 skips)
 //                and settings every row starts from: [--march M]
 //                [--voxels G] [--voxel-res N] [--visibility-level N] [--visibility-samples N]
 //                [--samples N] [--coarsest-texels N]
@@ -271,6 +274,7 @@ struct Options {
   bool no_full = false;  // --no-full: time multires only (no speedup or PSNR against full)
   bool compare_backends = false;
   bool stencil_study = true;
+  int temporal_frames = 60;  // --temporal-path N: frames of the camera path (0 skips)
   RenderSettings base;  // --march, --voxels and --samples change the defaults every row starts from
 };
 
@@ -315,6 +319,7 @@ bool parse_options(int argc, char** argv, Options& o) {
     else if (a == "--moving") o.moving = parse_list(value());
     else if (a == "--no-full") o.no_full = true;
     else if (a == "--no-stencil") o.stencil_study = false;
+    else if (a == "--temporal-path") o.temporal_frames = std::max(0, std::atoi(value().c_str()));
     else if (a == "--compare-backends") o.compare_backends = true;
     else if (!parse_base_setting(a, value, o)) {
       std::cerr << "render_bench: unknown option " << a << "\n";
@@ -627,6 +632,87 @@ void draw_chart(const Options& o, const nlohmann::json& out, const std::string& 
   }
 }
 
+// The camera of frame i of the temporal study's path: the bench camera's eye orbiting its target
+// about the vertical by `degrees_per_frame` a frame.
+Camera path_camera(const Camera& start, int i, float degrees_per_frame) {
+  Camera c = start;
+  const glm::vec3 d = start.eye - start.target;
+  const float a = glm::radians(degrees_per_frame * float(i));
+  c.eye = start.target + glm::vec3(std::cos(a) * d.x + std::sin(a) * d.z, d.y, -std::sin(a) * d.x + std::cos(a) * d.z);
+  return c;
+}
+
+// One pass along the path with temporal reuse off or on: frame times, texels reused, and the
+// frames' radiance (to compare with the fresh frames).
+struct PathRun {
+  std::vector<double> ms;
+  std::vector<Image> radiance;
+  double reused_share = 0.0;  // texels reused / texels marked, over the path
+};
+
+PathRun run_path(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, RenderSettings rs, int frames,
+                 float degrees_per_frame) {
+  const Camera start = bench_camera(scene);
+  RenderSettings warm = rs;
+  warm.temporal = false;  // warms the caches and leaves no history for the path's first frame
+  pipeline.render(gpu, scene, start, warm);
+  PathRun run;
+  double reused = 0.0, marked = 0.0;
+  for (int i = 0; i < frames; ++i) {
+    Frame f = pipeline.render(gpu, scene, path_camera(start, i, degrees_per_frame), rs);
+    run.ms.push_back(f.total_ms());
+    reused += double(f.stats.texels_reused);
+    marked += f.stats.marked_fraction * double(rs.width) * double(rs.height);
+    run.radiance.push_back(std::move(f.radiance));
+  }
+  run.reused_share = marked > 0.0 ? reused / marked : 0.0;
+  return run;
+}
+
+// Temporal reuse along a camera path, frame by frame against fresh frames (temporal off) of the
+// same cameras: the CPU backend, the first size, the first VPL count, shadows.
+void bench_temporal(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const Options& o, nlohmann::json& out) {
+  const Size size = o.sizes.empty() ? Size{256, 256} : o.sizes.front();
+  RenderSettings rs = row_settings(o.base, size, o.vpl_counts.empty() ? 256 : o.vpl_counts.front(), Visibility::voxel);
+  rs.backend = Backend::cpu;  // temporal reuse is the CPU backend's
+  const float step = 0.25f;   // degrees per frame: 15 over 60 frames
+  std::printf("\ntemporal reuse along a %d-frame camera path (%s, %d VPLs, cpu backend, voxel visibility, orbit %.2f deg/frame)\n",
+              o.temporal_frames, size.label().c_str(), rs.vpls, double(step));
+  std::printf("%-9s %10s %10s %8s %8s %13s %12s\n", "temporal", "mean_ms", "median_ms", "fps", "reused", "psnr_mean_db",
+              "psnr_min_db");
+  out["temporal"] = {{"size", size.w}, {"height", size.h}, {"vpls", rs.vpls}, {"frames", o.temporal_frames},
+                     {"degrees_per_frame", step}, {"rows", nlohmann::json::array()}};
+  rs.temporal = false;
+  const PathRun fresh = run_path(pipeline, gpu, scene, rs, o.temporal_frames, step);
+  rs.temporal = true;
+  const PathRun reused = run_path(pipeline, gpu, scene, rs, o.temporal_frames, step);
+  for (const PathRun* r : {&fresh, &reused}) {
+    double sum_ms = 0.0, sum_db = 0.0, min_db = std::numeric_limits<double>::infinity();
+    std::size_t finite = 0;
+    nlohmann::json db = nlohmann::json::array();
+    for (std::size_t i = 0; i < r->ms.size(); ++i) {
+      sum_ms += r->ms[i];
+      const double p = psnr_rgb(r->radiance[i], fresh.radiance[i], std::max(max_rgb(fresh.radiance[i]), 1e-6));
+      db.push_back(std::isfinite(p) ? nlohmann::json(p) : nlohmann::json("inf"));
+      min_db = std::min(min_db, p);
+      if (std::isfinite(p)) {
+        sum_db += p;
+        ++finite;
+      }
+    }
+    const double mean_ms = sum_ms / double(std::max<std::size_t>(1, r->ms.size()));
+    // The mean over the frames that differ from the fresh ones (all equal: infinite).
+    const double mean_db = finite ? sum_db / double(finite) : std::numeric_limits<double>::infinity();
+    const bool on = r == &reused;
+    std::printf("%-9s %10.2f %10.2f %8.2f %7.1f%% %13.2f %12.2f\n", on ? "on" : "off", mean_ms, median(r->ms),
+                1000.0 / std::max(mean_ms, 1e-6), 100.0 * r->reused_share, mean_db, min_db);
+    out["temporal"]["rows"].push_back({{"temporal", on ? "on" : "off"}, {"mean_ms", mean_ms}, {"median_ms", median(r->ms)},
+                                       {"fps", 1000.0 / std::max(mean_ms, 1e-6)}, {"reused_share", r->reused_share},
+                                       {"frame_ms", r->ms}, {"psnr_db", db}});
+  }
+  std::fflush(stdout);
+}
+
 // The scene of --scene, or the demo; false (with a message) if the file does not load.
 bool load_scene(const Options& o, Scene& scene, std::string& name) {
   name = "demo";
@@ -683,6 +769,7 @@ int main(int argc, char** argv) {
   if (o.stencil_study) bench_stencil(pipeline, *gpu, scene, o, out);
   if (o.reference_size > 0) bench_reference(pipeline, *gpu, scene, o.reference_size, out);
   if (!o.voxel_scaling.empty()) bench_voxel_scaling(pipeline, o, out);
+  if (o.temporal_frames > 0) bench_temporal(pipeline, *gpu, scene, o, out);
   write_json(out, o.json_path);
   if (!o.chart_path.empty()) draw_chart(o, out, info.renderer);
   return 0;
