@@ -646,6 +646,7 @@ Camera path_camera(const Camera& start, int i, float degrees_per_frame) {
 // frames' radiance (to compare with the fresh frames).
 struct PathRun {
   std::vector<double> ms;
+  Run stages;  // each stage's median over the path
   std::vector<Image> radiance;
   double reused_share = 0.0;  // texels reused / texels marked, over the path
 };
@@ -658,13 +659,19 @@ PathRun run_path(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, RenderSe
   pipeline.render(gpu, scene, start, warm);
   PathRun run;
   double reused = 0.0, marked = 0.0;
+  std::map<std::string, std::vector<double>> stage_ms;
   for (int i = 0; i < frames; ++i) {
     Frame f = pipeline.render(gpu, scene, path_camera(start, i, degrees_per_frame), rs);
     run.ms.push_back(f.total_ms());
+    for (const StageTiming& t : f.timings) {
+      if (!stage_ms.count(t.name)) run.stages.stage_order.push_back(t.name);
+      stage_ms[t.name].push_back(t.ms);
+    }
     reused += double(f.stats.texels_reused);
     marked += f.stats.marked_fraction * double(rs.width) * double(rs.height);
     run.radiance.push_back(std::move(f.radiance));
   }
+  for (auto& [name, v] : stage_ms) run.stages.stage_ms[name] = median(v);
   run.reused_share = marked > 0.0 ? reused / marked : 0.0;
   return run;
 }
@@ -678,8 +685,8 @@ void bench_temporal(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const
   const float step = 0.25f;   // degrees per frame: 15 over 60 frames
   std::printf("\ntemporal reuse along a %d-frame camera path (%s, %d VPLs, cpu backend, voxel visibility, orbit %.2f deg/frame)\n",
               o.temporal_frames, size.label().c_str(), rs.vpls, double(step));
-  std::printf("%-9s %10s %10s %8s %8s %13s %12s\n", "temporal", "mean_ms", "median_ms", "fps", "reused", "psnr_mean_db",
-              "psnr_min_db");
+  std::printf("%-9s %10s %10s %8s %8s %13s %12s  %s\n", "temporal", "mean_ms", "median_ms", "fps", "reused",
+              "psnr_mean_db", "psnr_min_db", "stages (ms, medians)");
   out["temporal"] = {{"size", size.w}, {"height", size.h}, {"vpls", rs.vpls}, {"frames", o.temporal_frames},
                      {"degrees_per_frame", step}, {"rows", nlohmann::json::array()}};
   rs.temporal = false;
@@ -704,11 +711,12 @@ void bench_temporal(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const
     // The mean over the frames that differ from the fresh ones (all equal: infinite).
     const double mean_db = finite ? sum_db / double(finite) : std::numeric_limits<double>::infinity();
     const bool on = r == &reused;
-    std::printf("%-9s %10.2f %10.2f %8.2f %7.1f%% %13.2f %12.2f\n", on ? "on" : "off", mean_ms, median(r->ms),
-                1000.0 / std::max(mean_ms, 1e-6), 100.0 * r->reused_share, mean_db, min_db);
+    std::printf("%-9s %10.2f %10.2f %8.2f %7.1f%% %13.2f %12.2f  %s\n", on ? "on" : "off", mean_ms, median(r->ms),
+                1000.0 / std::max(mean_ms, 1e-6), 100.0 * r->reused_share, mean_db, min_db,
+                stage_list(r->stages).c_str());
     out["temporal"]["rows"].push_back({{"temporal", on ? "on" : "off"}, {"mean_ms", mean_ms}, {"median_ms", median(r->ms)},
                                        {"fps", 1000.0 / std::max(mean_ms, 1e-6)}, {"reused_share", r->reused_share},
-                                       {"frame_ms", r->ms}, {"psnr_db", db}});
+                                       {"stages_ms", stage_json(r->stages)}, {"frame_ms", r->ms}, {"psnr_db", db}});
   }
   std::fflush(stdout);
 }

@@ -114,24 +114,35 @@ void reproject(FrameState& f) {
   Workspace& ws = f.ws;
   shape_levels(ws.origin, f);
   shape_levels(ws.eye_dir, f);
-  ws.fresh.clear();
-  for (const Texel& t : ws.texels) {
-    const std::size_t L = std::size_t(t.level);
-    int qx = 0, qy = 0;
-    if (f.reuse && agrees(f, t.level, t.x, t.y, qx, qy)) {
-      const History& h = ws.history;
-      ws.irr[L].at(t.x, t.y) = h.irr[L].at(qx, qy);
-      ws.spec[L].at(t.x, t.y) = h.spec[L].at(qx, qy);
-      ws.origin[L].at(t.x, t.y) = h.origin[L].at(qx, qy);
-      ws.eye_dir[L].at(t.x, t.y) = h.eye_dir[L].at(qx, qy);
-      ++f.reused;
-      continue;
+  const std::vector<Texel>& texels = ws.texels;
+  std::vector<char> fresh(texels.size(), 1);
+  std::atomic<std::uint64_t> reused{0};
+  parallel_for(int(texels.size()), f.threads, 256, [&](int b, int e) {
+    std::uint64_t n = 0;
+    for (int i = b; i < e; ++i) {
+      const Texel& t = texels[std::size_t(i)];
+      const std::size_t L = std::size_t(t.level);
+      int qx = 0, qy = 0;
+      if (f.reuse && agrees(f, t.level, t.x, t.y, qx, qy)) {
+        const History& h = ws.history;
+        ws.irr[L].at(t.x, t.y) = h.irr[L].at(qx, qy);
+        ws.spec[L].at(t.x, t.y) = h.spec[L].at(qx, qy);
+        ws.origin[L].at(t.x, t.y) = h.origin[L].at(qx, qy);
+        ws.eye_dir[L].at(t.x, t.y) = h.eye_dir[L].at(qx, qy);
+        fresh[std::size_t(i)] = 0;
+        ++n;
+        continue;
+      }
+      const glm::vec3 p = rgb(ws.gb[L].position.at(t.x, t.y));
+      ws.origin[L].at(t.x, t.y) = glm::vec4(p, 0.0f);
+      ws.eye_dir[L].at(t.x, t.y) = glm::vec4(glm::normalize(f.cam.eye - p), 0.0f);
     }
-    const glm::vec3 p = rgb(ws.gb[L].position.at(t.x, t.y));
-    ws.origin[L].at(t.x, t.y) = glm::vec4(p, 0.0f);
-    ws.eye_dir[L].at(t.x, t.y) = glm::vec4(glm::normalize(f.cam.eye - p), 0.0f);
-    ws.fresh.push_back(t);
-  }
+    reused += n;
+  });
+  f.reused = reused;
+  ws.fresh.clear();
+  for (std::size_t i = 0; i < texels.size(); ++i)
+    if (fresh[i]) ws.fresh.push_back(texels[i]);
 }
 
 void end_temporal(FrameState& f) {
