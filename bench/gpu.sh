@@ -37,7 +37,7 @@ for size in 512 1920x1080; do
     if (( $(left) < 120 )); then echo "skipped: under 120 s left"; continue; fi
     timeout "$(( $(left) - 90 ))" "$build/bench/render_bench" --sizes "$size" --vpls 256,1024 \
       --visibility "$vis" --frames "$frames" --warmup "$warmup" --max-seconds 20 --voxel-scaling '' \
-      --reference-size 0 --json "$out/render_bench_${size}_${vis}.json" --chart '' \
+      --reference-size 0 --temporal-path 0 --json "$out/render_bench_${size}_${vis}.json" --chart '' \
       2>&1 | tee "$out/render_bench_${size}_${vis}.log" || echo "render_bench $size $vis: cut off or failed"
   done
 done
