@@ -117,6 +117,34 @@ TEST(HttpRender, HealthAndEveryFrameNameTheBackend) {
   EXPECT_EQ(json::parse(aa->body)["error"]["field"], "settings.samples");
 }
 
+// Temporal reuse through the daemon: the second of two equal frames on the CPU backend takes its
+// lighting from the first, and says so in its stats; with temporal off nothing is reused.
+TEST(HttpRender, TemporalReuseIsReportedInTheFrameStats) {
+  DaemonProcess& d = shared_daemon();
+  ASSERT_TRUE(d.ok()) << d.log_path();
+  auto c = d.client();
+  std::vector<std::string> errors;
+  auto render = [&](const char* temporal) {
+    auto r = c->Post("/v1/scenes/demo/render?timings=json",
+                     std::string(R"({"width":64,"height":64,"settings":{"vpls":16,"backend":"cpu","temporal":")") +
+                         temporal + R"("}})",
+                     "application/json");
+    EXPECT_TRUE(r);
+    if (!r) return json();
+    EXPECT_EQ(r->status, 200) << r->body;
+    const json body = json::parse(r->body);
+    EXPECT_TRUE(matches_contract("POST", "/v1/scenes/{id}/render", 200, body, errors))
+        << testing::PrintToString(errors);
+    return body;
+  };
+  render("on");
+  const json again = render("on");
+  EXPECT_GT(again["stats"]["texels_reused"].get<std::uint64_t>(), 0u) << again["stats"];
+  EXPECT_EQ(again["settings"]["temporal"], "on");
+  const json off = render("off");
+  EXPECT_EQ(off["stats"]["texels_reused"].get<std::uint64_t>(), 0u);
+}
+
 TEST(HttpRender, FormatsViewsAndCameras) {
   DaemonProcess& d = shared_daemon();
   ASSERT_TRUE(d.ok());
