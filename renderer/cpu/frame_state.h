@@ -68,7 +68,6 @@ struct Texel {
 // so each holds what its own frame wrote.
 struct History {
   bool valid = false;                   // the last frame rendered with temporal on
-  std::weak_ptr<const void> owner;      // its scene copy (RayScene)
   std::vector<std::uint64_t> key;       // what its lighting depends on beyond the VPLs
   CameraMatrices cam;
   std::vector<GLevel> gb;
