@@ -88,7 +88,8 @@ void begin_temporal(FrameState& f, bool vpls_reused) {
   Workspace& ws = f.ws;
   History& h = ws.history;
   if (!f.settings.temporal) {
-    h.valid = false;
+    // The history's planes (a second G-buffer and lighting) go back while temporal is off.
+    if (h.valid || !h.gb.empty()) h = History{};
     return;
   }
   // This frame writes into the planes of the frame before last; the last frame's become history.

@@ -57,6 +57,15 @@ TEST(CpuTemporal, AnUnchangedFrameReusesItsLightingAndMatchesAFreshOne) {
   rs.temporal = false;
   render_cpu(s, cam, rs, &cache, 0, &off);
   EXPECT_EQ(off.reused, 0u) << "temporal off";
+  // On again: the first frame has no history (the off frame dropped it), the next reuses.
+  rs.temporal = true;
+  CpuFrameInfo on_again, after;
+  const Frame c = render_cpu(s, cam, rs, &cache, 0, &on_again);
+  EXPECT_EQ(on_again.reused, 0u);
+  const Frame d = render_cpu(s, cam, rs, &cache, 0, &after);
+  EXPECT_GE(double(after.reused), 0.95 * double(total(after.marked)));
+  EXPECT_EQ(c.radiance.rgba32f, a.radiance.rgba32f);
+  EXPECT_EQ(d.radiance.rgba32f, a.radiance.rgba32f);
 }
 
 // The camera turns and moves between two frames. Every texel of the second frame whose surface
