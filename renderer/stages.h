@@ -14,5 +14,7 @@ inline constexpr const char* gather = "gather";
 inline constexpr const char* upsample = "upsample";
 inline constexpr const char* compose = "compose";
 inline constexpr const char* readback = "readback";
+// The CPU backend's reuse of the previous frame's lighting (settings.temporal).
+inline constexpr const char* reproject = "reproject";
 
 }  // namespace arealight::stage

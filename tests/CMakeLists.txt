@@ -40,6 +40,10 @@ arealight_renderer=$<TARGET_PROPERTY:arealight_renderer,LINK_LIBRARIES>
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(layering_no_gl PROPERTIES LABELS unit
     ENVIRONMENT "AREALIGHT_LAYERING_LINKS=${AREALIGHT_LAYERING_LINKS}")
+  # Files in renderer/ and server/ at most 600 lines, functions at most 80 (universal-ctags).
+  add_test(NAME structure_limits COMMAND ${AREALIGHT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/structure/check_structure.py
+           ${PROJECT_SOURCE_DIR})
+  set_tests_properties(structure_limits PROPERTIES LABELS unit)
 endif()
 add_executable(reference_only layering/reference_only.cpp)
 target_compile_options(reference_only PRIVATE ${AREALIGHT_WARNINGS})
