@@ -19,11 +19,6 @@ int mip_count(int w, int h) {
 
 }  // namespace
 
-std::uint64_t GpuScene::next_uid() {
-  static std::atomic<std::uint64_t> counter{0};
-  return ++counter;
-}
-
 void GpuScene::upload_geometry(const Scene& scene) {
   // Dynamic: moving geometry rewrites the vertices in place (update_vertices).
   vertices_ = gl::make_buffer(GLsizeiptr(scene.vertices.size() * sizeof(Vertex)),

@@ -33,14 +33,13 @@ class GpuScene {
     return index >= 0 && std::size_t(index) < texture_uploads_.size() ? texture_uploads_[std::size_t(index)] : 0;
   }
   std::size_t bytes() const { return bytes_; }
-  // Unique per GpuScene in this process (caches keyed by scene use it with the versions below).
-  std::uint64_t uid() const { return uid_; }
   // The Scene::geometry_version uploaded last.
   std::uint64_t geometry_version() const { return geometry_version_; }
   // The scene's Embree copy for the CPU backend (renderer/cpu/), built by its first CPU frame.
   std::shared_ptr<RayScene>& ray_scene() { return ray_scene_; }
-  // This copy's identity for caches of what was made from it (VplCache holds it weakly, so a
-  // later copy at a freed one's address is not taken for it).
+  // This copy's identity for caches of what was made from it, with the versions above (VplCache
+  // and the world voxel grid hold it weakly, so a later copy at a freed one's address is not taken
+  // for it).
   const std::shared_ptr<const int>& identity() const { return identity_; }
 
  private:
@@ -63,9 +62,6 @@ class GpuScene {
   std::size_t geometry_bytes_ = 0;
   std::size_t bytes_ = 0;
   std::shared_ptr<RayScene> ray_scene_;
-  std::uint64_t uid_ = next_uid();
-
-  static std::uint64_t next_uid();
   std::shared_ptr<const int> identity_ = std::make_shared<const int>(0);
 };
 

@@ -19,7 +19,8 @@ const float kNoDepth = 3.0e38f;  // the reduction's starting minimum when no VPL
 
 void allocate(VoxelGrid& grid, VoxelSpace space, int res) {
   if (grid.texture && grid.space == space && grid.res == res) return;
-  grid.built_scene = grid.built_geometry = grid.built_masks = 0;
+  grid.built_scene.reset();
+  grid.built_geometry = grid.built_masks = 0;
   grid.space = space;
   grid.res = res;
   GLuint id = 0;
@@ -209,11 +210,11 @@ void build_world(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, Vox
 // will.
 bool world_is_current(const VoxelizePass::Inputs& in, VoxelGrid& grid) {
   const std::uint64_t masks = mask_versions(in.draw.scene);
-  if (in.reuse_world && grid.built_scene == in.draw.gpu.uid() &&
+  if (in.reuse_world && grid.built_scene.lock() == in.draw.gpu.identity() &&
       grid.built_geometry == in.draw.gpu.geometry_version() && grid.built_masks == masks) {
     return true;
   }
-  grid.built_scene = in.draw.gpu.uid();
+  grid.built_scene = in.draw.gpu.identity();
   grid.built_geometry = in.draw.gpu.geometry_version();
   grid.built_masks = masks;
   return false;

@@ -6,6 +6,7 @@
 // the geometry (or an alpha-masked material's texture) changed since it was built.
 #pragma once
 
+#include <memory>
 #include <glm/glm.hpp>
 
 #include "renderer/gl/objects.h"
@@ -38,9 +39,11 @@ struct VoxelGrid {
   glm::vec3 grid_min{0.0f}, grid_size{1.0f};
   gl::Texture occupancy;  // R8UI 3D
   int occupancy_levels = 0;
-  // What the world grid was built from: the GpuScene's uid, its geometry version, and the versions
-  // of the alpha-masked materials' textures. Zero: nothing (rebuild).
-  std::uint64_t built_scene = 0, built_geometry = 0, built_masks = 0;
+  // What the world grid was built from: the GpuScene (its identity, held weakly: a later copy at a
+  // freed one's address is another scene), its geometry version, and the versions of the
+  // alpha-masked materials' textures. Empty: nothing (rebuild).
+  std::weak_ptr<const int> built_scene;
+  std::uint64_t built_geometry = 0, built_masks = 0;
   int builds = 0;  // voxelizations run into this grid, either space (tests and benchmarks)
 
   int layers() const { return (res + 127) / 128; }
