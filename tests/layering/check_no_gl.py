@@ -67,6 +67,13 @@ class NoGlHeader(unittest.TestCase):
             bad = violations(ROOT, folder)
             self.assertEqual(bad, [], "\n".join(" -> ".join(c) for c in bad))
 
+    def test_the_cpu_backend_reaches_no_gl_header(self):
+        # renderer/cpu/ builds on the technique and the reference, not on the GL passes (it still
+        # lives in arealight_renderer, whose other parts link GL).
+        bad = violations(ROOT, "renderer/cpu")
+        self.assertTrue(sources(ROOT, "renderer/cpu"))
+        self.assertEqual(bad, [], "\n".join(" -> ".join(c) for c in bad))
+
     def test_the_scan_finds_gl_in_the_passes(self):
         bad = violations(ROOT, "renderer/passes")
         self.assertTrue(any(c[-1] == "<epoxy/gl.h>" or c[-1].startswith("renderer/gl/") for c in bad))
