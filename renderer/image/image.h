@@ -20,17 +20,13 @@ struct Image {
   std::size_t pixel_count() const { return std::size_t(width) * std::size_t(height); }
 
   static Image make_u8(int w, int h) {
-    Image im;
-    im.width = w;
-    im.height = h;
-    im.rgba8.assign(std::size_t(w) * std::size_t(h) * 4, 0);
+    Image im{w, h};
+    im.rgba8.assign(im.pixel_count() * 4, 0);
     return im;
   }
   static Image make_f32(int w, int h) {
-    Image im;
-    im.width = w;
-    im.height = h;
-    im.rgba32f.assign(std::size_t(w) * std::size_t(h) * 4, 0.0f);
+    Image im{w, h};
+    im.rgba32f.assign(im.pixel_count() * 4, 0.0f);
     return im;
   }
 };

@@ -105,9 +105,7 @@ void GatherPass::run(gl::ProgramCache& programs, const Inputs& in) {
   glStencilFunc(GL_EQUAL, 1, 0xFF);
   glStencilOp(GL_KEEP, GL_KEEP, GL_KEEP);
   for (int L = 0; L < layout.levels(); ++L) {
-    const glm::ivec4 r = layout.rects[std::size_t(L)];
-    glViewport(r.x, r.y, r.z, r.w);
-    glUniform1i(prog.uniform("u_level"), L);
+    select_level(prog.id(), layout, L);
     GLuint q = 0;
     glCreateQueries(GL_SAMPLES_PASSED, 1, &q);
     queries.emplace_back(q);

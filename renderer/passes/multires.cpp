@@ -8,4 +8,10 @@ void set_layout_uniforms(unsigned program, const MultiresLayout& layout) {
                &layout.rects[0].x);
 }
 
+void select_level(unsigned program, const MultiresLayout& layout, int L) {
+  const glm::ivec4 r = layout.rects[std::size_t(L)];
+  glViewport(r.x, r.y, r.z, r.w);
+  glUniform1i(glGetUniformLocation(program, "u_level"), L);
+}
+
 }  // namespace arealight

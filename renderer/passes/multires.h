@@ -10,4 +10,8 @@ namespace arealight {
 // Binds the layout uniforms of shaders/multires.glsl on the current program.
 void set_layout_uniforms(unsigned program, const MultiresLayout& layout);
 
+// Points the viewport and `program`'s u_level at level L of the flattened buffer (the per-level
+// draws of refine, gather and upsample).
+void select_level(unsigned program, const MultiresLayout& layout, int L);
+
 }  // namespace arealight

@@ -34,9 +34,7 @@ void RefinePass::run(gl::ProgramCache& programs, const Inputs& in) {
   glStencilFunc(GL_ALWAYS, 1, 0xFF);
   glStencilOp(GL_KEEP, GL_KEEP, GL_REPLACE);
   for (int L = 0; L < layout.levels(); ++L) {
-    const glm::ivec4 r = layout.rects[std::size_t(L)];
-    glViewport(r.x, r.y, r.z, r.w);
-    glUniform1i(prog.uniform("u_level"), L);
+    select_level(prog.id(), layout, L);
     glDrawArrays(GL_TRIANGLES, 0, 3);
   }
   glDisable(GL_STENCIL_TEST);

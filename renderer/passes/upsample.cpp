@@ -23,9 +23,7 @@ void UpsamplePass::run(gl::ProgramCache& programs, const Inputs& in) {
   glBindTextureUnit(bind::TEX_UPSAMPLED_IRRADIANCE, out.irradiance.id());
   glBindTextureUnit(bind::TEX_UPSAMPLED_SPECULAR, out.specular.id());
   for (int L = layout.levels() - 1; L >= 0; --L) {
-    const glm::ivec4 r = layout.rects[std::size_t(L)];
-    glViewport(r.x, r.y, r.z, r.w);
-    glUniform1i(prog.uniform("u_level"), L);
+    select_level(prog.id(), layout, L);
     glDrawArrays(GL_TRIANGLES, 0, 3);
     glTextureBarrier();
   }
