@@ -112,6 +112,46 @@ TEST_F(VisibilityTest, MultiresWithVoxelsIsWithin26dBOfTheExactReference) {
             psnr_rgb(gpu.radiance, ref.radiance, max_rgb(ref.radiance)));
 }
 
+// Mean |a - b| over the pixels `b` covers, relative to b's mean there (irradiance views).
+double relative_l1(const Image& a, const Image& b) {
+  double diff = 0.0, sum = 0.0;
+  for (std::size_t i = 0; i + 3 < b.rgba32f.size(); i += 4) {
+    if (b.rgba32f[i + 3] <= 0.0f) continue;
+    for (int c = 0; c < 3; ++c) {
+      diff += std::abs(double(a.rgba32f[i + std::size_t(c)]) - double(b.rgba32f[i + std::size_t(c)]));
+      sum += double(b.rgba32f[i + std::size_t(c)]);
+    }
+  }
+  return sum > 0.0 ? diff / sum : 1.0;
+}
+
+TEST_F(VisibilityTest, ClusteredVisibilityStaysWithinTwoPercentOfPerVplVisibility) {
+  // 1024 VPLs with visibility_samples 32 (the default): each visibility test stands for a block of
+  // 32 VPLs. Against a test per VPL the irradiance differs by at most 2% (relative L1 over the
+  // image; 1.1% measured, 2.6% with one test a light), on both backends, at full resolution so
+  // that only the visibility differs. The shadows the clusters keep are real: dropping visibility
+  // moves the image at least six times as far (ten measured, four with one test a light).
+  const Scene s = make_demo_scene();
+  for (Backend b : {Backend::gl, Backend::cpu}) {
+    RenderSettings rs = testing::small_settings(96, 1024);
+    rs.backend = b;
+    rs.mode = RenderMode::full;
+    rs.view = View::irradiance;
+    RenderSettings per_vpl = rs;
+    per_vpl.visibility_samples = 0;
+    RenderSettings open = rs;
+    open.visibility = Visibility::none;
+    const Frame clustered = pipeline().render(s, s.cameras[0], rs);
+    const Frame exact_clusters = pipeline().render(s, s.cameras[0], per_vpl);
+    const Frame unshadowed = pipeline().render(s, s.cameras[0], open);
+    const double err = relative_l1(clustered.radiance, exact_clusters.radiance);
+    const double shadows = relative_l1(unshadowed.radiance, exact_clusters.radiance);
+    EXPECT_LE(err, 0.02) << to_string(b);
+    EXPECT_GT(err, 0.0) << to_string(b) << ": the clustered frame is the per-VPL one (no clusters ran)";
+    EXPECT_GE(shadows, 6.0 * err) << to_string(b) << ": clustered " << err << ", unshadowed " << shadows;
+  }
+}
+
 TEST_F(VisibilityTest, LitUnoccludedPlaneShowsNoAcne) {
   Scene s;
   const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
