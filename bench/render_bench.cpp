@@ -54,7 +54,9 @@ std::vector<int> parse_list(const std::string& s) {
   std::vector<int> out;
   std::stringstream ss(s);
   std::string item;
-  while (std::getline(ss, item, ',')) out.push_back(std::atoi(item.c_str()));
+  // Empty entries are skipped ("--voxel-scaling ," is no study, as "" is).
+  while (std::getline(ss, item, ','))
+    if (item.find_first_not_of(" \t") != std::string::npos) out.push_back(std::atoi(item.c_str()));
   return out;
 }
 

@@ -4,9 +4,9 @@
 # arealight_add_shaders(TARGET <lib> SOURCES <stage files> INCLUDES <include files>)
 function(arealight_add_shaders)
   cmake_parse_arguments(ARG "" "TARGET" "SOURCES;INCLUDES" ${ARGN})
-  # The binding points of renderer/passes/bindings.h, defined as the program cache defines them
+  # The binding points of renderer/gl/bindings.h, defined as the program cache defines them
   # (glslangValidator takes -D only when it links: -l).
-  set(bindings ${PROJECT_SOURCE_DIR}/renderer/passes/bindings.h)
+  set(bindings ${PROJECT_SOURCE_DIR}/renderer/gl/bindings.h)
   set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${bindings})
   file(READ ${bindings} bindings_text)
   string(REGEX MATCHALL "X\\([A-Z0-9_]+, [0-9]+\\)" entries "${bindings_text}")

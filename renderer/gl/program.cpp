@@ -2,7 +2,7 @@
 
 #include <stdexcept>
 
-#include "renderer/passes/bindings.h"
+#include "renderer/gl/bindings.h"
 #include "shaders/embedded.h"
 
 namespace arealight::gl {
@@ -24,7 +24,7 @@ std::string with_defines(const std::string& text, const std::vector<std::string>
   const std::size_t eol = text.find('\n');
   if (text.rfind("#version", 0) != 0 || eol == std::string::npos) return text;
   std::string out = text.substr(0, eol + 1);
-  // The binding points of renderer/passes/bindings.h, then the program's own defines.
+  // The binding points of renderer/gl/bindings.h, then the program's own defines.
   static const std::vector<std::string> kBindings = bind::defines();
   for (const std::string& d : kBindings) out += "#define " + d + "\n";
   for (const std::string& d : defines) out += "#define " + d + "\n";

@@ -1,5 +1,5 @@
 // GLSL programs built from the sources embedded in the binary (shaders/), with #defines injected
-// after the #version line: the binding points (renderer/passes/bindings.h), then the program's
+// after the #version line: the binding points (renderer/gl/bindings.h), then the program's
 // own. Link errors name the shader files.
 #pragma once
 

@@ -1,7 +1,7 @@
 #include "renderer/passes/compose.h"
 
 #include "renderer/gl/program.h"
-#include "renderer/passes/bindings.h"
+#include "renderer/gl/bindings.h"
 #include "renderer/passes/gbuffer.h"
 
 namespace arealight {

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "renderer/gl/program.h"
-#include "renderer/passes/bindings.h"
+#include "renderer/gl/bindings.h"
 #include "renderer/passes/gbuffer.h"
 #include "renderer/passes/voxelize.h"
 

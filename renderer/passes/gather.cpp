@@ -4,7 +4,7 @@
 #include <string>
 
 #include "renderer/gl/program.h"
-#include "renderer/passes/bindings.h"
+#include "renderer/gl/bindings.h"
 #include "renderer/passes/gbuffer.h"
 #include "renderer/passes/multires.h"
 #include "renderer/passes/voxelize.h"

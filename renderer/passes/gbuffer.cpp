@@ -2,12 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/type_ptr.hpp>
 
 #include "renderer/gl/gpu_scene.h"
 #include "renderer/gl/program.h"
-#include "renderer/passes/bindings.h"
+#include "renderer/gl/bindings.h"
 
 namespace arealight {
 

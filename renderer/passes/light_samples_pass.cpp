@@ -5,7 +5,7 @@
 
 #include "renderer/gl/gpu_scene.h"
 #include "renderer/gl/program.h"
-#include "renderer/passes/bindings.h"
+#include "renderer/gl/bindings.h"
 
 namespace arealight {
 namespace {

@@ -5,7 +5,7 @@
 #include <string>
 
 #include "renderer/gl/program.h"
-#include "renderer/passes/bindings.h"
+#include "renderer/gl/bindings.h"
 #include "renderer/passes/multires.h"
 
 namespace arealight {

@@ -9,7 +9,7 @@
 
 #include "renderer/gl/gpu_scene.h"
 #include "renderer/gl/program.h"
-#include "renderer/passes/bindings.h"
+#include "renderer/gl/bindings.h"
 #include "renderer/passes/gbuffer.h"
 
 namespace arealight {

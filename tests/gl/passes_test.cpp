@@ -7,7 +7,7 @@
 
 #include "gl/gl_fixture.h"
 #include "renderer/gl/program.h"
-#include "renderer/passes/bindings.h"
+#include "renderer/gl/bindings.h"
 #include "renderer/passes/pass.h"
 #include "renderer/scene/demo.h"
 #include "renderer/stages.h"
