@@ -103,10 +103,6 @@ Image read_f32(GLuint tex, int w, int h) {
   return im;
 }
 
-}  // namespace
-
-namespace {
-
 // Sub-pixel offsets of the anti-aliasing samples, in pixels from the centre. The pixel filter is
 // a Blackman-Harris window 3 px wide: each axis maps a Halton (2, 3) point through the window's
 // inverse CDF, so the samples' plain mean is the filtered pixel. The width was measured against

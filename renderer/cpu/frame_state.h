@@ -137,9 +137,19 @@ struct StageTimer {
 
 inline glm::vec3 rgb(const glm::vec4& v) { return glm::vec3(v); }
 
+// Whether `planes` has one plane per level of this frame, each of that level's size.
+inline bool has_level_shape(const std::vector<Plane>& planes, const FrameState& f) {
+  if (planes.size() != std::size_t(f.levels)) return false;
+  for (int L = 0; L < f.levels; ++L) {
+    const Plane& p = planes[std::size_t(L)];
+    if (p.w != std::max(1, f.w >> L) || p.h != std::max(1, f.h >> L)) return false;
+  }
+  return true;
+}
+
 // shaders/multires.glsl's discontinuous(): a depth, normal or visibility mark in the footprint, or
 // a normal spread over the limit.
-bool discontinuous(const std::vector<DLevel>& d, int x, int y, int level, float normal_range);
+bool discontinuous(const std::vector<DLevel>& d, int x, int y, int level, float normal_spread);
 
 // The stages, in the order render_cpu runs them (renderer/cpu/hierarchy.cpp, lighting.cpp,
 // compose.cpp).

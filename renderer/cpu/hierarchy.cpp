@@ -166,14 +166,14 @@ void mark_visibility(FrameState& f, int L, const std::vector<int>& subset) {
 
 }  // namespace
 
-bool discontinuous(const std::vector<DLevel>& d, int x, int y, int level, float normal_range) {
+bool discontinuous(const std::vector<DLevel>& d, int x, int y, int level, float normal_spread) {
   const Plane& marks = d[std::size_t(level)].marks;
   const int cx = std::clamp(x, 0, marks.w - 1), cy = std::clamp(y, 0, marks.h - 1);
   const glm::vec4 m = marks.at(cx, cy);
   if (m.r > 0.0f || m.g > 0.0f || m.a > 0.0f) return true;
   const glm::vec4 spread =
       d[std::size_t(level)].nmax.at(cx, cy) - d[std::size_t(level)].nmin.at(cx, cy);
-  return m.b > 0.0f && std::max(spread.x, std::max(spread.y, spread.z)) > normal_range;
+  return m.b > 0.0f && std::max(spread.x, std::max(spread.y, spread.z)) > normal_spread;
 }
 
 void trace_gbuffer(FrameState& f) {

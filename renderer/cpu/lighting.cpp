@@ -144,11 +144,7 @@ void clear_lighting_planes(FrameState& f) {
   std::vector<Plane>& irr = f.ws.irr;
   std::vector<Plane>& spec = f.ws.spec;
   const int levels = f.levels, w = f.w, h = f.h;
-  bool same = irr.size() == std::size_t(levels) && spec.size() == std::size_t(levels);
-  for (int L = 0; same && L < levels; ++L) {
-    same = irr[std::size_t(L)].w == std::max(1, w >> L) && irr[std::size_t(L)].h == std::max(1, h >> L);
-  }
-  if (same) {
+  if (has_level_shape(irr, f) && spec.size() == irr.size()) {
     for (const Texel& t : f.ws.last_texels) {
       irr[std::size_t(t.level)].at(t.x, t.y) = glm::vec4(0.0f);
       spec[std::size_t(t.level)].at(t.x, t.y) = glm::vec4(0.0f);

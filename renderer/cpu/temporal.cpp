@@ -101,12 +101,8 @@ void begin_temporal(FrameState& f, bool vpls_reused) {
   std::swap(ws.last_texels, h.texels);
   std::vector<std::uint64_t> key = history_key(f);
   // The VPL set reused means the same scene copy as the last frame, its lights and geometry.
-  f.reuse = h.valid && vpls_reused && key == h.key && h.irr.size() == std::size_t(f.levels) &&
+  f.reuse = h.valid && vpls_reused && key == h.key && has_level_shape(h.irr, f) &&
             h.gb.size() == std::size_t(f.levels);
-  for (int L = 0; f.reuse && L < f.levels; ++L) {
-    f.reuse = h.irr[std::size_t(L)].w == std::max(1, f.w >> L) &&
-              h.irr[std::size_t(L)].h == std::max(1, f.h >> L);
-  }
   h.key = std::move(key);
   ws.gb.resize(std::size_t(f.levels));
 }
