@@ -44,6 +44,10 @@ arealight_renderer=$<TARGET_PROPERTY:arealight_renderer,LINK_LIBRARIES>
   add_test(NAME structure_limits COMMAND ${AREALIGHT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/structure/check_structure.py
            ${PROJECT_SOURCE_DIR})
   set_tests_properties(structure_limits PROPERTIES LABELS unit)
+  # The re-run of docs/benchmarks.md (bench/rerun.sh --quick: one frame of the headline studies).
+  add_test(NAME bench_rerun_quick COMMAND ${AREALIGHT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/bench/check_rerun.py
+           ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} ${PROJECT_BINARY_DIR}/tests/rerun-quick)
+  set_tests_properties(bench_rerun_quick PROPERTIES LABELS gl TIMEOUT 900 RUN_SERIAL TRUE)
 endif()
 add_executable(reference_only layering/reference_only.cpp)
 target_compile_options(reference_only PRIVATE ${AREALIGHT_WARNINGS})
