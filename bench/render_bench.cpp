@@ -7,7 +7,9 @@
 //                [--max-seconds S]   (skip a configuration whose first full frame is slower)
 //                [--reference-size N] (error against the CPU references at N x N; 0 skips)
 //                [--voxel-scaling 10000,100000,1000000] (voxelization time against triangles;
-//                                      an empty list skips)
+//                                      an empty list skips; the world grid rasterised alone and
+//                                      with its compute path for triangles of at most
+//                                      [--voxel-compute-pixels N] pixels, default 16)
 //                [--no-full] (multires only) [--no-stencil] (skip the gather-against-marked study)
 //                [--temporal-path N] (fps along an N-frame camera path on the CPU backend with and
 //                                      without temporal reuse, PSNR against the fresh frames;
@@ -40,6 +42,7 @@
 
 #include "renderer/gl/context.h"
 #include "renderer/pipeline.h"
+#include "renderer/passes/voxelize.h"
 #include "renderer/reference/reference.h"
 #include "renderer/scene/build.h"
 #include "renderer/scene/demo.h"
@@ -273,6 +276,7 @@ struct Options {
   double max_seconds = 30.0;
   int reference_size = 128;
   std::vector<int> voxel_scaling = {10000, 100000, 1000000};
+  int voxel_compute_pixels = kWorldComputePixels;  // --voxel-compute-pixels N: the compute path's bound
   std::vector<int> moving;
   bool no_full = false;  // --no-full: time multires only (no speedup or PSNR against full)
   bool compare_backends = false;
@@ -319,6 +323,7 @@ bool parse_options(int argc, char** argv, Options& o) {
     else if (a == "--max-seconds") o.max_seconds = std::atof(value().c_str());
     else if (a == "--reference-size") o.reference_size = std::atoi(value().c_str());
     else if (a == "--voxel-scaling") o.voxel_scaling = parse_list(value());
+    else if (a == "--voxel-compute-pixels") o.voxel_compute_pixels = std::max(0, std::atoi(value().c_str()));
     else if (a == "--moving") o.moving = parse_list(value());
     else if (a == "--no-full") o.no_full = true;
     else if (a == "--no-stencil") o.stencil_study = false;
@@ -567,27 +572,40 @@ void bench_voxel_scaling(Pipeline& pipeline, const Options& o, nlohmann::json& o
   for (int target : o.voxel_scaling) {
     const Scene field = make_sphere_field(target);
     std::shared_ptr<GpuScene> field_gpu = pipeline.upload(field);
-    // The world grid twice: rebuilt every frame (geometry that moves) and kept while the
+    // The world grid three times: rebuilt every frame (geometry that moves) by the rasteriser
+    // alone and with small triangles in the compute pass (the default), and kept while the
     // geometry is unchanged (the default for static scenes).
-    const std::pair<VoxelSpace, bool> grids[] = {
-        {VoxelSpace::frustum, false}, {VoxelSpace::world, false}, {VoxelSpace::world, true}};
-    for (const auto& [space, kept] : grids) {
+    struct Grid {
+      VoxelSpace space;
+      bool kept;
+      int compute_pixels;
+    };
+    const int bound = o.voxel_compute_pixels;
+    const Grid grids[] = {{VoxelSpace::frustum, false, bound},
+                          {VoxelSpace::world, false, 0},
+                          {VoxelSpace::world, false, bound},
+                          {VoxelSpace::world, true, bound}};
+    for (const auto& [space, kept, compute_pixels] : grids) {
       RenderSettings rs;
       rs.width = rs.height = 256;
       rs.vpls = 256;
       rs.voxels = space;
       rs.backend = Backend::gl;  // voxelization is the GL pipeline's
       pipeline.reuse_world_voxels(kept);
+      pipeline.world_voxel_compute_pixels(compute_pixels);
       const Run r = measure(pipeline, *field_gpu, field, field.cameras[0], rs, o.warmup, std::max(3, o.frames / 2));
       pipeline.reuse_world_voxels(true);
+      pipeline.world_voxel_compute_pixels(kWorldComputePixels);
       const double vox = r.stage_ms.count(stage::voxelize) ? r.stage_ms.at(stage::voxelize) : 0.0;
       const std::string grid =
-          std::string(to_string(space)) + (space == VoxelSpace::world ? (kept ? "-kept" : "-rebuilt") : "");
+          std::string(to_string(space)) +
+          (space == VoxelSpace::world ? (kept ? "-kept" : compute_pixels > 0 ? "-rebuilt" : "-raster") : "");
       std::printf("%-10zu %-14s %9d %12.2f %10.2f %8.1f%%\n", field.triangle_count(), grid.c_str(), rs.voxel_res,
                   vox, r.frame_ms, 100.0 * vox / std::max(r.frame_ms, 1e-9));
       std::fflush(stdout);
       out["voxel_scaling"].push_back({{"triangles", field.triangle_count()}, {"grid", to_string(space)},
-                                      {"kept", kept}, {"voxel_res", rs.voxel_res}, {"voxelize_ms", vox},
+                                      {"kept", kept}, {"compute_pixels", space == VoxelSpace::world ? compute_pixels : 0},
+                                      {"voxel_res", rs.voxel_res}, {"voxelize_ms", vox},
                                       {"frame_ms", r.frame_ms}});
     }
   }

@@ -54,6 +54,7 @@ struct Pipeline::Impl {
   gl::StageTimers timers;
   Passes passes;
   bool reuse_world_voxels = true;
+  int world_compute_pixels = kWorldComputePixels;
   VplCache vpl_cache;                                   // what the light samples' buffer holds
   gl::VertexArray empty_vao = gl::make_vertex_array();  // core profile draws need a bound VAO
 };
@@ -64,6 +65,8 @@ Pipeline::Pipeline(gl::Context& context)
 Pipeline::~Pipeline() = default;
 
 void Pipeline::reuse_world_voxels(bool on) { impl_->reuse_world_voxels = on; }
+
+void Pipeline::world_voxel_compute_pixels(int pixels) { impl_->world_compute_pixels = std::max(0, pixels); }
 
 int Pipeline::voxel_builds() const { return impl_->passes.voxelize.grid.builds; }
 
@@ -185,6 +188,7 @@ class FrameRun {
     GLuint empty_vao = 0;
     bool software = false;
     bool reuse_world_voxels = true;
+    int world_compute_pixels = kWorldComputePixels;
   };
   FrameRun(const Context& c, GpuScene& gpu, const Scene& scene, const Camera& camera,
            const RenderSettings& settings)
@@ -289,7 +293,8 @@ void FrameRun::voxelize() {
                     vpl_depths(*sampling_, base_cam_.view),
                     settings_.voxels,
                     settings_.voxel_res,
-                    c_.reuse_world_voxels});
+                    c_.reuse_world_voxels,
+                    c_.world_compute_pixels});
   glBindVertexArray(c_.empty_vao);
 }
 
@@ -406,7 +411,7 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
   gpu.sync(scene);
   glBindVertexArray(s.empty_vao.id());
   FrameRun frame({s.passes, s.programs, s.timers, s.empty_vao.id(), context_.info().software,
-                  s.reuse_world_voxels},
+                  s.reuse_world_voxels, s.world_compute_pixels},
                  gpu, scene, camera, settings);
   frame.light_samples(s.vpl_cache);
   for (int k = 0; k < frame.samples(); ++k) {

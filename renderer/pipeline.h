@@ -39,6 +39,10 @@ class Pipeline {
   // Whether a world voxel grid built from unchanged geometry is kept between frames (the default).
   // Off, every frame rebuilds it, as a scene whose geometry moves every frame does (benchmarks).
   void reuse_world_voxels(bool on);
+  // World grid: triangles covering at most this many pixel centres of their dominant-axis
+  // projection are voxelized by a compute pass (kWorldComputePixels); 0 rasterises every one
+  // (benchmarks compare the two).
+  void world_voxel_compute_pixels(int pixels);
   // Voxelizations run so far, either grid (tests).
   int voxel_builds() const;
 

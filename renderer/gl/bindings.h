@@ -56,6 +56,12 @@
   X(IMG_VOXEL_GRID, 0)                                                                             \
   X(IMG_OCCUPANCY_BELOW, 0)                                                                        \
   X(IMG_OCCUPANCY_LEVEL, 1)                                                                        \
+  /* Shader storage of the world voxelizer's compute path (voxelize_world.comp): the scene's     \
+     vertices and indices, the triangles it leaves to the rasteriser and their indirect draw. */ \
+  X(SSBO_VOXEL_VERTICES, 1)                                                                        \
+  X(SSBO_VOXEL_INDICES, 2)                                                                         \
+  X(SSBO_VOXEL_LARGE, 3)                                                                           \
+  X(SSBO_VOXEL_DRAW, 4)                                                                            \
   /* Shader storage: the VPLs (common.glsl's Vpl), the frustum grid's depth range. */           \
   X(SSBO_VPLS, 0)                                                                                  \
   X(SSBO_SLICE_RANGE, 7)

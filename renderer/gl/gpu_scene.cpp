@@ -19,6 +19,21 @@ int mip_count(int w, int h) {
 
 }  // namespace
 
+gl::VertexArray GpuScene::make_vertex_array(GLuint elements) const {
+  gl::VertexArray vao = gl::make_vertex_array();
+  glVertexArrayVertexBuffer(vao.id(), 0, vertices_.id(), 0, sizeof(Vertex));
+  glVertexArrayElementBuffer(vao.id(), elements);
+  const GLuint offsets[6] = {offsetof(Vertex, position), offsetof(Vertex, normal), offsetof(Vertex, uv),
+                             offsetof(Vertex, uv1),      offsetof(Vertex, color),  offsetof(Vertex, tangent)};
+  const GLint sizes[6] = {3, 3, 2, 2, 4, 4};
+  for (GLuint a = 0; a < 6; ++a) {
+    glEnableVertexArrayAttrib(vao.id(), a);
+    glVertexArrayAttribFormat(vao.id(), a, sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
+    glVertexArrayAttribBinding(vao.id(), a, 0);
+  }
+  return vao;
+}
+
 void GpuScene::upload_geometry(const Scene& scene) {
   // Dynamic: moving geometry rewrites the vertices in place (update_vertices).
   vertices_ = gl::make_buffer(GLsizeiptr(scene.vertices.size() * sizeof(Vertex)),
@@ -30,22 +45,8 @@ void GpuScene::upload_geometry(const Scene& scene) {
   const std::vector<std::uint32_t> solid = closed_surface_indices(scene);
   solid_indices_ = gl::make_buffer(GLsizeiptr(solid.size() * sizeof(std::uint32_t)), solid.data(), 0);
   solid_index_count_ = GLsizei(solid.size());
-  auto make_vao = [&](GLuint elements) {
-    gl::VertexArray vao = gl::make_vertex_array();
-    glVertexArrayVertexBuffer(vao.id(), 0, vertices_.id(), 0, sizeof(Vertex));
-    glVertexArrayElementBuffer(vao.id(), elements);
-    const GLuint offsets[6] = {offsetof(Vertex, position), offsetof(Vertex, normal), offsetof(Vertex, uv),
-                               offsetof(Vertex, uv1),      offsetof(Vertex, color),  offsetof(Vertex, tangent)};
-    const GLint sizes[6] = {3, 3, 2, 2, 4, 4};
-    for (GLuint a = 0; a < 6; ++a) {
-      glEnableVertexArrayAttrib(vao.id(), a);
-      glVertexArrayAttribFormat(vao.id(), a, sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
-      glVertexArrayAttribBinding(vao.id(), a, 0);
-    }
-    return vao;
-  };
-  vao_ = make_vao(indices_.id());
-  solid_vao_ = make_vao(solid_indices_.id());
+  vao_ = make_vertex_array(indices_.id());
+  solid_vao_ = make_vertex_array(solid_indices_.id());
   geometry_bytes_ = scene.vertices.size() * sizeof(Vertex) + (scene.indices.size() + solid.size()) * 4;
   geometry_version_ = scene.geometry_version;
 }

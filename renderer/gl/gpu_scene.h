@@ -24,6 +24,13 @@ class GpuScene {
   // The triangles of closed surfaces only (renderer/scene/topology.h), for solid voxelization.
   GLuint solid_vertex_array() const { return solid_vao_.id(); }
   GLsizei solid_index_count() const { return solid_index_count_; }
+  // The vertex buffer (Vertex records) and the index buffer of every triangle, for shaders that
+  // read them as storage (the world voxelizer), and a vertex array over the same vertices with
+  // another element buffer.
+  GLuint vertex_buffer() const { return vertices_.id(); }
+  GLuint index_buffer() const { return indices_.id(); }
+  std::size_t index_count() const { return index_count_; }
+  gl::VertexArray make_vertex_array(GLuint element_buffer) const;
   GLuint texture(int index) const {
     return index >= 0 && std::size_t(index) < textures_.size() ? textures_[std::size_t(index)].id() : 0;
   }

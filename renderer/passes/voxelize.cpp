@@ -184,6 +184,57 @@ void build_frustum(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, V
   glDisable(GL_COLOR_LOGIC_OP);
 }
 
+// The world grid's rasterising program, bound, with the grid's placement.
+gl::Program& use_world_raster(gl::ProgramCache& programs, const VoxelGrid& grid) {
+  gl::Program& prog =
+      programs.get({"voxelize_world.vert", "voxelize_world.geom", "voxelize_world.frag"});
+  prog.use();
+  glUniform3fv(prog.uniform("u_grid_min"), 1, glm::value_ptr(grid.grid_min));
+  glUniform3fv(prog.uniform("u_grid_size"), 1, glm::value_ptr(grid.grid_size));
+  glUniform1i(prog.uniform("u_voxel_res"), grid.res);
+  return prog;
+}
+
+// The compute path (shaders/voxelize_world.comp): small triangles set their voxels in a compute
+// pass; the others are appended to `large_indices` and drawn by the rasteriser with an indirect
+// draw whose count the compute pass wrote, so nothing is read back.
+void voxelize_small_triangles(gl::ProgramCache& programs, const VoxelizePass::Inputs& in,
+                              VoxelGrid& grid) {
+  const GpuScene& gpu = in.draw.gpu;
+  const std::size_t triangles = gpu.index_count() / 3;
+  if (grid.large_capacity < triangles * 3) {  // bounded by the scene's own index buffer
+    grid.large_indices = gl::make_buffer(GLsizeiptr(triangles * 3 * sizeof(std::uint32_t)), nullptr, 0);
+    grid.large_capacity = triangles * 3;
+  }
+  const GLuint command[5] = {0, 1, 0, 0, 0};  // count, instances, first index, base vertex, base instance
+  if (!grid.large_draw) grid.large_draw = gl::make_buffer(sizeof command, nullptr, GL_DYNAMIC_STORAGE_BIT);
+  glNamedBufferSubData(grid.large_draw.id(), 0, sizeof command, command);
+  gl::Program& prog = programs.get({"voxelize_world.comp"});
+  prog.use();
+  glUniform3fv(prog.uniform("u_grid_min"), 1, glm::value_ptr(grid.grid_min));
+  glUniform3fv(prog.uniform("u_grid_size"), 1, glm::value_ptr(grid.grid_size));
+  glUniform1i(prog.uniform("u_voxel_res"), grid.res);
+  glUniform1ui(prog.uniform("u_triangles"), GLuint(triangles));
+  glUniform1i(prog.uniform("u_max_pixels"), in.compute_pixels);
+  glUniform1i(prog.uniform("u_vertex_floats"), GLint(sizeof(Vertex) / sizeof(float)));
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_VERTICES, gpu.vertex_buffer());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_INDICES, gpu.index_buffer());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_LARGE, grid.large_indices.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_DRAW, grid.large_draw.id());
+  const std::size_t groups = (triangles + 63) / 64;
+  const GLuint gx = GLuint(std::min<std::size_t>(groups, 65535));
+  glDispatchCompute(gx, GLuint((groups + gx - 1) / gx), 1);
+  glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_COMMAND_BARRIER_BIT |
+                  GL_ELEMENT_ARRAY_BARRIER_BIT);
+  set_uv_uniforms(use_world_raster(programs, grid).id(), Material{});  // no alpha mask
+  const gl::VertexArray vao = gpu.make_vertex_array(grid.large_indices.id());
+  glBindVertexArray(vao.id());
+  glBindBuffer(GL_DRAW_INDIRECT_BUFFER, grid.large_draw.id());
+  glDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, nullptr);
+  glBindBuffer(GL_DRAW_INDIRECT_BUFFER, 0);
+  glBindVertexArray(0);
+}
+
 void build_world(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, VoxelGrid& grid) {
   // A margin of one voxel keeps surfaces on the bounds inside the grid.
   const glm::vec3 ext = glm::max(in.draw.scene.bounds.extent(), glm::vec3(1e-3f));
@@ -192,15 +243,13 @@ void build_world(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, Vox
   grid.grid_size = ext + 2.0f * margin;
   const GLuint zero = 0;
   glClearTexImage(grid.texture.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
-  gl::Program& prog =
-      programs.get({"voxelize_world.vert", "voxelize_world.geom", "voxelize_world.frag"});
-  prog.use();
-  glUniform3fv(prog.uniform("u_grid_min"), 1, glm::value_ptr(grid.grid_min));
-  glUniform3fv(prog.uniform("u_grid_size"), 1, glm::value_ptr(grid.grid_size));
-  glUniform1i(prog.uniform("u_voxel_res"), in.res);
   glBindImageTexture(bind::IMG_VOXEL_GRID, grid.texture.id(), 0, GL_TRUE, 0, GL_READ_WRITE,
                      GL_R32UI);
-  draw_scene(prog.id(), in.draw.scene, in.draw.gpu);
+  if (in.compute_pixels > 0 && !in.draw.scene.has_alpha_mask() && in.draw.gpu.index_count() >= 3) {
+    voxelize_small_triangles(programs, in, grid);
+  } else {
+    draw_scene(use_world_raster(programs, grid).id(), in.draw.scene, in.draw.gpu);
+  }
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
   build_occupancy(programs, grid);
   glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);

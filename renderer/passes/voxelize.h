@@ -45,6 +45,10 @@ struct VoxelGrid {
   std::weak_ptr<const int> built_scene;
   std::uint64_t built_geometry = 0, built_masks = 0;
   int builds = 0;  // voxelizations run into this grid, either space (tests and benchmarks)
+  // The world grid's compute path: the indices of the triangles it leaves to the rasteriser
+  // (room for every triangle of the scene) and their indirect draw command.
+  gl::Buffer large_indices, large_draw;
+  std::size_t large_capacity = 0;
 
   int layers() const { return (res + 127) / 128; }
 };
@@ -59,6 +63,11 @@ struct DepthRange {
   }
 };
 
+// World grid: a triangle whose dominant-axis projection covers at most this many pixel centres is
+// voxelized by a compute pass (one invocation per triangle) instead of the rasteriser, whose set-up
+// cost per triangle dominates meshes of small triangles on llvmpipe. Measured: docs/benchmarks.md.
+inline constexpr int kWorldComputePixels = 16;
+
 // Builds the frame's voxel grid. `position` is the G-buffer's position texture (linear depth in
 // alpha), for the frustum grid's depth range. A world grid already built from this scene's current
 // geometry is kept unless `reuse_world` is false.
@@ -72,6 +81,9 @@ struct VoxelizePass {
     VoxelSpace space = VoxelSpace::world;
     int res = 0;
     bool reuse_world = true;
+    // World grid, a scene without alpha masks: triangles covering at most this many pixel centres
+    // go through the compute path (0: every triangle is rasterised).
+    int compute_pixels = kWorldComputePixels;
   };
   VoxelGrid grid;  // the output: read through bind_voxel_grid (a 3D grid: no view shows it)
 

@@ -1,0 +1,160 @@
+// The world grid's compute path (shaders/voxelize_world.comp) against the rasterising path it
+// stands in for: the same voxels, up to the rasteriser's own rounding at triangle edges.
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "gl/gl_fixture.h"
+#include "renderer/gl/bindings.h"
+#include "renderer/gl/gpu_scene.h"
+#include "renderer/gl/program.h"
+#include "renderer/passes/voxelize.h"
+#include "renderer/scene/demo.h"
+#include "renderer/scene/gltf.h"
+#include "renderer/technique/camera.h"
+
+namespace arealight {
+namespace {
+
+using testing::GlTest;
+
+class VoxelizeTest : public GlTest {};
+
+struct Built {
+  std::vector<std::uint32_t> words;  // res x res x res/32, one bit a voxel
+  std::size_t rasterised = 0;        // triangles the compute path left to the rasteriser
+};
+
+Built build_world_grid(gl::ProgramCache& programs, const Scene& scene, GpuScene& gpu, int res, int compute_pixels) {
+  const CameraMatrices cam = camera_matrices(scene.cameras.empty() ? Camera{} : scene.cameras[0], scene.bounds, 1.0f);
+  VoxelizePass pass;
+  VoxelizePass::Inputs in{{scene, gpu, cam}, 1.0f, 0, {}, VoxelSpace::world, res, false, compute_pixels};
+  pass.run(programs, in);
+  glMemoryBarrier(GL_ALL_BARRIER_BITS);
+  Built b;
+  b.words.resize(std::size_t(res) * std::size_t(res) * std::size_t(res / 32));
+  glGetTextureImage(pass.grid.texture.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, GLsizei(b.words.size() * 4),
+                    b.words.data());
+  if (pass.grid.large_draw) {
+    std::uint32_t count = 0;
+    glGetNamedBufferSubData(pass.grid.large_draw.id(), 0, 4, &count);
+    b.rasterised = count / 3;
+  } else {
+    b.rasterised = scene.indices.size() / 3;
+  }
+  return b;
+}
+
+bool voxel(const Built& b, int res, int x, int y, int z) {
+  if (x < 0 || y < 0 || z < 0 || x >= res || y >= res || z >= res) return false;
+  const std::size_t w = (std::size_t(z >> 5) * std::size_t(res) + std::size_t(y)) * std::size_t(res) + std::size_t(x);
+  return (b.words[w] >> (z & 31)) & 1u;
+}
+
+std::size_t count(const Built& b) {
+  std::size_t n = 0;
+  for (std::uint32_t w : b.words) n += std::size_t(std::popcount(w));
+  return n;
+}
+
+// Voxels of `a` with no voxel of `b` in their 3x3x3 neighbourhood: holes (or strays) that the
+// rasteriser's rounding at edges cannot explain.
+std::size_t unexplained(const Built& a, const Built& b, int res) {
+  std::size_t n = 0;
+  for (int z = 0; z < res; ++z)
+    for (int y = 0; y < res; ++y)
+      for (int x = 0; x < res; ++x) {
+        if (!voxel(a, res, x, y, z)) continue;
+        bool near = false;
+        for (int dz = -1; dz <= 1 && !near; ++dz)
+          for (int dy = -1; dy <= 1 && !near; ++dy)
+            for (int dx = -1; dx <= 1 && !near; ++dx) near = voxel(b, res, x + dx, y + dy, z + dz);
+        n += near ? 0 : 1;
+      }
+  return n;
+}
+
+// The share of voxels set by one grid and not the other.
+double differing(const Built& a, const Built& b) {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < a.words.size(); ++i) n += std::size_t(std::popcount(a.words[i] ^ b.words[i]));
+  return double(n) / double(std::max<std::size_t>(1, count(a)));
+}
+
+void expect_same_voxels(gl::ProgramCache& programs, const Scene& scene, int res, const std::string& what) {
+  GpuScene gpu(scene);
+  const Built raster = build_world_grid(programs, scene, gpu, res, 0);
+  const std::size_t triangles = scene.indices.size() / 3;
+  ASSERT_GT(count(raster), 100u) << what;
+  // The default, and a bound that sends most of a room's faces through the compute path too (a
+  // 64x64-pixel face stays within llvmpipe's loop limit).
+  for (int pixels : {kWorldComputePixels, 4096}) {
+    const Built hybrid = build_world_grid(programs, scene, gpu, res, pixels);
+    SCOPED_TRACE(what + ", compute_pixels " + std::to_string(pixels));
+    if (pixels == 4096) {
+      EXPECT_LT(hybrid.rasterised, triangles / 2) << "the compute path voxelized too few";
+    }
+    // Rounding at edges moves a voxel by one at most, and rarely.
+    EXPECT_EQ(unexplained(raster, hybrid, res), 0u) << "a hole where the rasteriser set a voxel";
+    EXPECT_EQ(unexplained(hybrid, raster, res), 0u) << "a voxel where the rasteriser set none near";
+    EXPECT_LT(differing(raster, hybrid), 0.01) << count(raster) << " voxels rasterised, " << count(hybrid);
+  }
+}
+
+TEST_F(VoxelizeTest, TheComputePathSetsTheVoxelsTheRasteriserSets) {
+  gl::ProgramCache programs;
+  // Small triangles (spheres of about 100 triangles each) and the room's large walls.
+  const Scene field = make_sphere_field(10000);
+  expect_same_voxels(programs, field, 128, "sphere field");
+  GpuScene gpu(field);
+  const Built hybrid = build_world_grid(programs, field, gpu, 128, kWorldComputePixels);
+  EXPECT_LT(hybrid.rasterised, field.indices.size() / 3 / 10) << "most of the field's triangles are small";
+  EXPECT_GT(hybrid.rasterised, 0u) << "the walls are large: rasterised";
+  expect_same_voxels(programs, make_demo_scene(), 128, "demo");
+  Scene cornell;
+  const GltfResult r = load_gltf_file(
+      std::string(AREALIGHT_SHARED_SCENES) + "/cornell-box-original/CornellBox-Original.glb", cornell);
+  ASSERT_TRUE(r.ok) << r.error;
+  expect_same_voxels(programs, cornell, 128, "Cornell box");
+}
+
+// The compute path's storage blocks sit where the binding table says (renderer/gl/bindings.h).
+TEST_F(VoxelizeTest, TheComputePathBindsWhereTheTableSays) {
+  gl::ProgramCache programs;
+  const gl::Program& p = programs.get({"voxelize_world.comp"});
+  const std::pair<const char*, int> blocks[] = {{"Vertices", bind::SSBO_VOXEL_VERTICES},
+                                                {"Indices", bind::SSBO_VOXEL_INDICES},
+                                                {"Large", bind::SSBO_VOXEL_LARGE},
+                                                {"Draw", bind::SSBO_VOXEL_DRAW}};
+  for (const auto& [block, point] : blocks) {
+    const GLuint index = glGetProgramResourceIndex(p.id(), GL_SHADER_STORAGE_BLOCK, block);
+    ASSERT_NE(index, GL_INVALID_INDEX) << block;
+    const GLenum prop = GL_BUFFER_BINDING;
+    GLint binding = -1;
+    glGetProgramResourceiv(p.id(), GL_SHADER_STORAGE_BLOCK, index, 1, &prop, 1, nullptr, &binding);
+    EXPECT_EQ(binding, point) << block;
+  }
+  GLint unit = -1;
+  glGetUniformiv(p.id(), glGetUniformLocation(p.id(), "u_grid"), &unit);
+  EXPECT_EQ(unit, bind::IMG_VOXEL_GRID);
+}
+
+// An alpha-masked scene is rasterised whole: its holes need the texture per fragment.
+TEST_F(VoxelizeTest, AnAlphaMaskedSceneIsRasterised) {
+  gl::ProgramCache programs;
+  Scene s = make_sphere_field(10000);
+  ASSERT_FALSE(s.materials.empty());
+  s.materials[0].alpha_mask = true;
+  s.materials[0].alpha_cutoff = 0.5f;
+  ASSERT_TRUE(s.has_alpha_mask());
+  GpuScene gpu(s);
+  const Built b = build_world_grid(programs, s, gpu, 64, kWorldComputePixels);
+  EXPECT_EQ(b.rasterised, s.indices.size() / 3);
+}
+
+}  // namespace
+}  // namespace arealight
