@@ -43,6 +43,7 @@ inline void delete_buffer(GLuint id) { glDeleteBuffers(1, &id); }
 inline void delete_framebuffer(GLuint id) { glDeleteFramebuffers(1, &id); }
 inline void delete_vertex_array(GLuint id) { glDeleteVertexArrays(1, &id); }
 inline void delete_program(GLuint id) { glDeleteProgram(id); }
+inline void delete_shader(GLuint id) { glDeleteShader(id); }
 inline void delete_query(GLuint id) { glDeleteQueries(1, &id); }
 }  // namespace detail
 
@@ -51,6 +52,7 @@ using Buffer = Handle<detail::delete_buffer>;
 using Framebuffer = Handle<detail::delete_framebuffer>;
 using VertexArray = Handle<detail::delete_vertex_array>;
 using ProgramHandle = Handle<detail::delete_program>;
+using Shader = Handle<detail::delete_shader>;
 using Query = Handle<detail::delete_query>;
 
 inline Texture make_texture_2d(GLenum internal_format, int width, int height, int levels = 1) {

@@ -1,6 +1,8 @@
 #include "renderer/gl/program.h"
 
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 #include "renderer/gl/bindings.h"
 #include "shaders/embedded.h"
@@ -37,32 +39,29 @@ std::string with_defines(const std::string& text, const std::vector<std::string>
 
 Program::Program(const std::vector<std::string>& stages, const std::vector<std::string>& defines)
     : program_(glCreateProgram()) {
-  std::vector<GLuint> shaders;
+  // Owned, so a shader that does not compile (or a stage that is not embedded) leaks none of
+  // the ones compiled before it.
+  std::vector<Shader> shaders;
   for (const std::string& name : stages) {
     const shaders::Source* src = shaders::find(name);
     if (src == nullptr) throw std::runtime_error("shader " + name + " is not embedded");
     const std::string text = with_defines(src->text, defines);
-    const GLuint sh = glCreateShader(stage_of(name));
+    Shader sh(glCreateShader(stage_of(name)));
     const char* p = text.c_str();
-    glShaderSource(sh, 1, &p, nullptr);
-    glCompileShader(sh);
+    glShaderSource(sh.id(), 1, &p, nullptr);
+    glCompileShader(sh.id());
     GLint ok = 0;
-    glGetShaderiv(sh, GL_COMPILE_STATUS, &ok);
+    glGetShaderiv(sh.id(), GL_COMPILE_STATUS, &ok);
     if (!ok) {
       char log[4096];
-      glGetShaderInfoLog(sh, sizeof log, nullptr, log);
-      glDeleteShader(sh);
-      for (GLuint s : shaders) glDeleteShader(s);
+      glGetShaderInfoLog(sh.id(), sizeof log, nullptr, log);
       throw std::runtime_error("shader " + name + " does not compile: " + log);
     }
-    glAttachShader(program_.id(), sh);
-    shaders.push_back(sh);
+    glAttachShader(program_.id(), sh.id());
+    shaders.push_back(std::move(sh));
   }
   glLinkProgram(program_.id());
-  for (GLuint s : shaders) {
-    glDetachShader(program_.id(), s);
-    glDeleteShader(s);
-  }
+  for (const Shader& s : shaders) glDetachShader(program_.id(), s.id());
   GLint ok = 0;
   glGetProgramiv(program_.id(), GL_LINK_STATUS, &ok);
   if (!ok) {
