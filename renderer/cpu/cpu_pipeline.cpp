@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "renderer/cpu/frame_state.h"
+#include "renderer/cpu/worker_pool.h"
 #include "renderer/stages.h"
 
 namespace arealight {
@@ -11,17 +12,7 @@ namespace arealight {
 namespace cpu {
 
 void parallel_for(int n, int threads, int grain, const std::function<void(int, int)>& fn) {
-  if (n <= 0) return;
-  threads = std::max(1, std::min(threads, (n + grain - 1) / grain));
-  std::atomic<int> next{0};
-  auto work = [&] {
-    for (int b = next.fetch_add(grain); b < n; b = next.fetch_add(grain))
-      fn(b, std::min(n, b + grain));
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (std::thread& t : pool) t.join();
+  thread_pool().run(n, grain, threads, fn);
 }
 
 // The shadow ray leaves the receiver along its normal by a pixel, plus an eighth of a coarse

@@ -120,7 +120,8 @@ struct FrameState {
   RTCRay shadow_ray_to(glm::vec3 x, glm::vec3 n, float depth, int level, glm::vec3 target) const;
 };
 
-// Runs fn(b, e) over [0, n) on `threads` threads, in chunks of `grain`.
+// Runs fn(b, e) over [0, n) on `threads` threads (the calling one and its pool's workers,
+// worker_pool.h), in chunks of `grain`; returns when every chunk has ended.
 void parallel_for(int n, int threads, int grain, const std::function<void(int, int)>& fn);
 
 // Adds the time from its construction to its end to `out`, under `name`.

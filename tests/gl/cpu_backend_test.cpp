@@ -339,5 +339,42 @@ TEST_F(CpuBackendTest, CachedSceneFollowsTextureAndGeometryEdits) {
       << "the cache matches a fresh copy";
 }
 
+// The daemon may run several render threads: two rendering on the CPU backend at once (each its
+// own workspace and worker pool) give the frames each gives alone.
+TEST_F(CpuBackendTest, TwoRenderThreadsAtOnceGiveTheFramesEachGivesAlone) {
+  const Scene demo = make_demo_scene(), box = cornell_box();
+  const Camera demo_cam = first_camera(demo), box_cam = frame_bounds(box.bounds);
+  RenderSettings rs = testing::small_settings(96, 64);
+  rs.backend = Backend::cpu;
+  RenderSettings full = rs;
+  full.mode = RenderMode::full;
+  full.width = 64;
+  auto alone = [](const Scene& s, const Camera& c, const RenderSettings& r) {
+    Frame f;
+    std::thread([&] { f = render_cpu(s, c, r); }).join();
+    return f;
+  };
+  const Frame demo_ref = alone(demo, demo_cam, rs), box_ref = alone(box, box_cam, full);
+  ASSERT_NE(demo_ref.image.rgba8, box_ref.image.rgba8);
+  constexpr int kFrames = 6;
+  std::vector<Frame> a(kFrames), b(kFrames);
+  std::thread ta([&] {
+    for (Frame& f : a) f = render_cpu(demo, demo_cam, rs);
+  });
+  std::thread tb([&] {
+    for (Frame& f : b) f = render_cpu(box, box_cam, full);
+  });
+  ta.join();
+  tb.join();
+  for (int k = 0; k < kFrames; ++k) {
+    SCOPED_TRACE(k);
+    EXPECT_EQ(a[std::size_t(k)].image.rgba8, demo_ref.image.rgba8);
+    EXPECT_EQ(a[std::size_t(k)].radiance.rgba32f, demo_ref.radiance.rgba32f);
+    EXPECT_EQ(b[std::size_t(k)].image.rgba8, box_ref.image.rgba8);
+    EXPECT_EQ(b[std::size_t(k)].radiance.rgba32f, box_ref.radiance.rgba32f);
+  }
+}
+
+
 }  // namespace
 }  // namespace arealight
