@@ -1,5 +1,6 @@
 // The CPU pipeline's compose: shaders/compose.frag (and the views of view.frag), writing images top
-// to bottom, with the frame's linear radiance for the views that keep it.
+// to bottom, with the frame's linear radiance for the views that keep it; in multires mode it
+// upsamples level 0 as it goes (lighting.cpp's upsampled_texel).
 #include <cmath>
 
 #include "renderer/cpu/frame_state.h"
@@ -102,14 +103,17 @@ void view_pixel(const FrameState& f, View view, int x, int y, glm::vec4 e, glm::
 void compose_pixels(const FrameState& f, Frame& frame) {
   const int w = f.w, h = f.h;
   const View view = f.settings.view;
+  // The views that show lighting; the others show the G-buffer or the hierarchy alone.
   const bool keep_radiance =
       view == View::final || view == View::irradiance || view == View::visibility;
   frame.image = Image::make_u8(w, h);
   if (keep_radiance) frame.radiance = Image::make_f32(w, h);
   const GLevel& g = f.ws.gb[0];
-  // The lighting compose reads: upsampled, or in full mode the gather's own planes.
-  const Plane& final_irr = f.multires ? f.ws.up_irr[0] : f.ws.irr[0];
-  const Plane& final_spec = f.multires ? f.ws.up_spec[0] : f.ws.spec[0];
+  // The lighting compose reads: level 0 upsampled here, pixel by pixel (fused), or by upsample
+  // into up_irr/up_spec[0]; in full mode the gather's own planes.
+  const bool fused = f.multires && !f.upsample_level0;
+  const Plane& final_irr = f.multires ? (fused ? f.ws.irr[0] : f.ws.up_irr[0]) : f.ws.irr[0];
+  const Plane& final_spec = f.multires ? (fused ? f.ws.spec[0] : f.ws.up_spec[0]) : f.ws.spec[0];
   const Srgb8Encoder& srgb8 = srgb8_encoder();
   const float exposure = f.settings.exposure;
   std::uint8_t* image = frame.image.rgba8.data();
@@ -119,7 +123,11 @@ void compose_pixels(const FrameState& f, Frame& frame) {
       for (int x = 0; x < w; ++x) {
         const glm::vec4 alb = g.albedo.at(x, y);
         const bool covered = g.position.at(x, y).w > 0.0f;
-        const glm::vec4 e = final_irr.at(x, y), s = final_spec.at(x, y);
+        Lighting l;  // what no view shows (uncovered, or a view of no lighting) is not blended
+        if (keep_radiance && covered)
+          l = fused ? upsampled_texel(f, 0, x, y)
+                    : Lighting{final_irr.at(x, y), final_spec.at(x, y)};
+        const glm::vec4 e = l.irr, s = l.spec;
         Pixel p;
         if (covered)
           p.radiance = rgb(alb) * (1.0f - alb.a) / reference::kPi * rgb(e) + rgb(s) +

@@ -101,6 +101,7 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
   f.threads = threads > 0 ? threads : std::max(1, int(std::thread::hardware_concurrency()));
   f.multires = settings.mode == RenderMode::multires;
   f.visibility = settings.visibility == Visibility::voxel;
+  f.upsample_level0 = info && info->separate_upsample;
   std::shared_ptr<RayScene> local;
   {
     StageTimer st{t, stage::light_samples};

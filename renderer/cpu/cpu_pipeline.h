@@ -41,6 +41,9 @@ struct CpuFrameInfo {
   std::uint64_t reused = 0;           // marked texels whose lighting the previous frame gave
   // Set before the call, the per-level G-buffer and reuse state below are filled (tests).
   bool keep_levels = false;
+  // Set before the call: level 0 is upsampled into planes of its own which compose then reads,
+  // as before compose blended it pixel by pixel (tests hold the two to the same bytes).
+  bool separate_upsample = false;
   struct Level {
     int w = 0, h = 0;  // rows bottom to top, as GL's textures
     std::vector<glm::vec4> position;  // world xyz, view depth (0: background)

@@ -113,6 +113,10 @@ struct FrameState {
   std::atomic<std::uint64_t> gathered{0};
   std::uint64_t reused = 0;
   bool reuse = false;  // temporal reuse from ws.history this frame
+  // Upsample writes level 0 into ws.up_irr/up_spec[0] and compose reads them (the path the fused
+  // one replaced, kept for tests: CpuFrameInfo::separate_upsample); else compose blends each
+  // level-0 pixel from level 1 as it writes it, and level 0's upsampled planes are not touched.
+  bool upsample_level0 = false;
 
   const std::vector<VplRecord>& vpls() const { return sampling->vpls; }
   // One visibility test of a VPL cluster (towards its centre) or of a single VPL from receiver
@@ -138,6 +142,11 @@ struct StageTimer {
 
 inline glm::vec3 rgb(const glm::vec4& v) { return glm::vec3(v); }
 
+// A texel's lighting: irradiance (alpha 1 where set) and specular (alpha: unshadowed luminance).
+struct Lighting {
+  glm::vec4 irr{0.0f}, spec{0.0f};
+};
+
 // Whether `planes` has one plane per level of this frame, each of that level's size.
 inline bool has_level_shape(const std::vector<Plane>& planes, const FrameState& f) {
   if (planes.size() != std::size_t(f.levels)) return false;
@@ -161,6 +170,8 @@ void mark_every_pixel(FrameState& f);       // full resolution: every level-0 te
 void clear_lighting_planes(FrameState& f);  // irr and spec zero but where this frame gathers
 void gather(FrameState& f, const std::vector<Texel>& texels);  // irradiance and specular there
 void upsample(FrameState& f);               // coarsest to finest, into up_irr and up_spec
+// Upsampled level L at (x, y), from level L + 1's upsampled planes (lighting.cpp).
+Lighting upsampled_texel(const FrameState& f, int L, int x, int y);
 void compose(FrameState& f, Frame& frame);  // the requested view into frame.image (and radiance)
 
 // Temporal reuse (renderer/cpu/temporal.cpp). begin_temporal, before the G-buffer: swaps the

@@ -10,9 +10,9 @@ namespace arealight::cpu {
 
 namespace {
 
-void box_down(const Plane& in, Plane& out) {
-  out.reshape(std::max(1, in.w / 2), std::max(1, in.h / 2));
-  for (int y = 0; y < out.h; ++y) {
+// Rows [y0, y1) of `out`, the 2x2 box filter of `in` (out has its size already).
+void box_down_rows(const Plane& in, Plane& out, int y0, int y1) {
+  for (int y = y0; y < y1; ++y) {
     for (int x = 0; x < out.w; ++x) {
       glm::vec4 s(0.0f);
       for (int dy = 0; dy < 2; ++dy)
@@ -20,6 +20,20 @@ void box_down(const Plane& in, Plane& out) {
       out.at(x, y) = 0.25f * s;
     }
   }
+}
+
+// G-buffer level L from level L - 1, by rows on every thread.
+void mip_level(FrameState& f, int L) {
+  const GLevel& up = f.ws.gb[std::size_t(L - 1)];
+  GLevel& g = f.ws.gb[std::size_t(L)];
+  const int w = std::max(1, up.position.w / 2), h = std::max(1, up.position.h / 2);
+  for (Plane* p : {&g.position, &g.normal, &g.albedo, &g.emission}) p->reshape(w, h);
+  parallel_for(h, f.threads, 8, [&](int y0, int y1) {
+    box_down_rows(up.position, g.position, y0, y1);
+    box_down_rows(up.normal, g.normal, y0, y1);
+    box_down_rows(up.albedo, g.albedo, y0, y1);
+    box_down_rows(up.emission, g.emission, y0, y1);
+  });
 }
 
 bool covered_footprint(const std::vector<DLevel>& d, int x, int y, int level) {
@@ -67,6 +81,27 @@ void mark_edges(FrameState& f) {
   });
 }
 
+// Row y of level L's marks (`out`, sized already) from level L - 1's (`in`).
+void reduce_row(const DLevel& in, DLevel& out, int y) {
+  const int ow = out.marks.w, oh = out.marks.h;
+  for (int x = 0; x < ow; ++x) {
+    // Odd sizes: the last texel also takes the leftover row/column below it.
+    const int ex = std::min(2 * x + 2 + (x == ow - 1 ? in.marks.w - 2 * ow : 0), in.marks.w);
+    const int ey = std::min(2 * y + 2 + (y == oh - 1 ? in.marks.h - 2 * oh : 0), in.marks.h);
+    glm::vec4 m(0.0f), lo(1e4f), hi(-1e4f);
+    for (int qy = 2 * y; qy < ey; ++qy) {
+      for (int qx = 2 * x; qx < ex; ++qx) {
+        m = glm::max(m, in.marks.at(qx, qy));
+        lo = glm::min(lo, in.nmin.at(qx, qy));
+        hi = glm::max(hi, in.nmax.at(qx, qy));
+      }
+    }
+    out.marks.at(x, y) = m;
+    out.nmin.at(x, y) = lo;
+    out.nmax.at(x, y) = hi;
+  }
+}
+
 // Level L's marks from level L - 1's: the max of the marks and the range of the normals.
 void reduce_level(FrameState& f, int L) {
   const DLevel& in = f.ws.pyr[std::size_t(L - 1)];
@@ -75,24 +110,9 @@ void reduce_level(FrameState& f, int L) {
   out.marks.reshape(ow, oh);
   out.nmin.reshape(ow, oh);
   out.nmax.reshape(ow, oh);
-  for (int y = 0; y < oh; ++y) {
-    for (int x = 0; x < ow; ++x) {
-      // Odd sizes: the last texel also takes the leftover row/column below it.
-      const int ex = std::min(2 * x + 2 + (x == ow - 1 ? in.marks.w - 2 * ow : 0), in.marks.w);
-      const int ey = std::min(2 * y + 2 + (y == oh - 1 ? in.marks.h - 2 * oh : 0), in.marks.h);
-      glm::vec4 m(0.0f), lo(1e4f), hi(-1e4f);
-      for (int qy = 2 * y; qy < ey; ++qy) {
-        for (int qx = 2 * x; qx < ex; ++qx) {
-          m = glm::max(m, in.marks.at(qx, qy));
-          lo = glm::min(lo, in.nmin.at(qx, qy));
-          hi = glm::max(hi, in.nmax.at(qx, qy));
-        }
-      }
-      out.marks.at(x, y) = m;
-      out.nmin.at(x, y) = lo;
-      out.nmax.at(x, y) = hi;
-    }
-  }
+  parallel_for(oh, f.threads, 8, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y) reduce_row(in, out, y);
+  });
 }
 
 // shaders/visibility_marks.comp with shadow rays: per texel of level L, a bit per sampled VPL
@@ -171,6 +191,9 @@ bool discontinuous(const std::vector<DLevel>& d, int x, int y, int level, float 
   const int cx = std::clamp(x, 0, marks.w - 1), cy = std::clamp(y, 0, marks.h - 1);
   const glm::vec4 m = marks.at(cx, cy);
   if (m.r > 0.0f || m.g > 0.0f || m.a > 0.0f) return true;
+  // A level-0 footprint is one pixel: its normals' range is 0 (nmin and nmax both hold its
+  // normal) and the spread limit is positive, so the planes of the range need not be read.
+  if (level == 0) return false;
   const glm::vec4 spread =
       d[std::size_t(level)].nmax.at(cx, cy) - d[std::size_t(level)].nmin.at(cx, cy);
   return m.b > 0.0f && std::max(spread.x, std::max(spread.y, spread.z)) > normal_spread;
@@ -214,14 +237,7 @@ void trace_gbuffer(FrameState& f) {
       }
     }
   });
-  for (int L = 1; L < f.levels; ++L) {
-    const GLevel& up = f.ws.gb[std::size_t(L - 1)];
-    GLevel& g = f.ws.gb[std::size_t(L)];
-    box_down(up.position, g.position);
-    box_down(up.normal, g.normal);
-    box_down(up.albedo, g.albedo);
-    box_down(up.emission, g.emission);
-  }
+  for (int L = 1; L < f.levels; ++L) mip_level(f, L);
 }
 
 void find_discontinuities(FrameState& f) {

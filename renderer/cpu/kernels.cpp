@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 #include "renderer/image/image.h"
 #include "renderer/reference/brdf.h"
@@ -186,6 +187,18 @@ Srgb8Encoder::Srgb8Encoder() {
     steps_[std::size_t(k - 1)] = std::bit_cast<float>(hi);
   }
   steps_[255] = std::numeric_limits<float>::infinity();
+  // The buckets from the one holding the first step to the one below 1.
+  first_bucket_ = std::bit_cast<std::uint32_t>(steps_[0]) >> kShift;
+  const std::uint32_t last_bucket = (one - 1) >> kShift;
+  bucket_.resize(last_bucket - first_bucket_ + 1);
+  for (std::uint32_t b = first_bucket_; b <= last_bucket; ++b) {
+    const float start = std::bit_cast<float>(b << kShift);
+    const float end = std::bit_cast<float>(std::min(((b + 1) << kShift) - 1, one - 1));
+    const std::uint8_t k = by_search(start);
+    // One step at most inside a bucket, or the correction by one would not be enough.
+    if (by_search(end) > k + 1) throw std::logic_error("Srgb8Encoder: a bucket spans two steps");
+    bucket_[b - first_bucket_] = k;
+  }
 }
 
 const Srgb8Encoder& srgb8_encoder() {

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <array>
+#include <bit>
 #include <cstdint>
 #include <glm/glm.hpp>
 #include <vector>
@@ -35,12 +36,20 @@ GatherSum gather_texel_scalar(const std::vector<VplRecord>& vpls, const Receiver
                               const float* visible);
 
 // 8-bit sRGB of a linear value, exactly lround(clamp(linear_to_srgb(c), 0, 1) * 255) (what
-// compose writes), by a search over the 255 linear values where the result steps up: no pow.
+// compose writes), with no pow: the 255 linear values where the code steps up are found once, and
+// a table over the float's exponent and top mantissa bits (1/256 of an octave, narrower than any
+// step) gives the code at the start of c's bucket, which c's step then corrects by one at most.
 class Srgb8Encoder {
  public:
   Srgb8Encoder();
   std::uint8_t operator()(float c) const {
-    // Branch-free binary search: the count of thresholds <= c.
+    if (!(c >= steps_[0])) return 0;  // below the first step, negatives and NaN
+    if (c >= 1.0f) return 255;
+    const std::uint8_t k = bucket_[(std::bit_cast<std::uint32_t>(c) >> kShift) - first_bucket_];
+    return std::uint8_t(k + (c >= steps_[k] ? 1 : 0));
+  }
+  // The search over the steps the table replaced (8 dependent compares), kept for the tests.
+  std::uint8_t by_search(float c) const {
     int k = 0;
     for (int step = 128; step > 0; step >>= 1)
       k += c >= steps_[std::size_t(k + step - 1)] ? step : 0;
@@ -48,7 +57,10 @@ class Srgb8Encoder {
   }
 
  private:
-  std::array<float, 256> steps_;  // steps_[k]: the least c whose code is k + 1 (last: +inf)
+  static constexpr int kShift = 23 - 8;  // a bucket: the floats of one exponent and 8 top bits
+  std::array<float, 256> steps_;         // steps_[k]: the least c whose code is k + 1 (last: +inf)
+  std::vector<std::uint8_t> bucket_;     // per bucket from steps_[0]'s to 1's: its first code
+  std::uint32_t first_bucket_ = 0;
 };
 const Srgb8Encoder& srgb8_encoder();
 

@@ -1,5 +1,6 @@
 // The CPU pipeline's lighting: the gather at the marked texels (one shadow ray per VPL cluster,
-// cast as a stream) and the upsampling of the levels, coarsest to finest (shaders/upsample.frag).
+// cast as a stream) and the upsampling of the levels, coarsest to finest (shaders/upsample.frag;
+// level 0 is blended by compose, pixel by pixel, through upsampled_texel).
 #include <cmath>
 
 #include "renderer/cpu/frame_state.h"
@@ -95,21 +96,22 @@ void gather_one(FrameState& f, const Clusters& cl, const Texel& tx, GatherScratc
   f.ws.spec[std::size_t(tx.level)].at(tx.x, tx.y) = glm::vec4(sum.specular, sum.unshadowed);
 }
 
+void write_upsampled(const FrameState& f, int L, int x, int y) {
+  const Lighting u = upsampled_texel(f, L, x, y);
+  f.ws.up_irr[std::size_t(L)].at(x, y) = u.irr;
+  f.ws.up_spec[std::size_t(L)].at(x, y) = u.spec;
+}
+
+}  // namespace
+
 // One texel of upsampled level L: the gathered value where there is one, else (away from the
 // discontinuities) the bilinear mean of level L + 1's upsampled covered texels.
-void upsample_texel(const FrameState& f, int L, int x, int y) {
+Lighting upsampled_texel(const FrameState& f, int L, int x, int y) {
   const Plane& gi = f.ws.irr[std::size_t(L)];
-  const Plane& gs = f.ws.spec[std::size_t(L)];
-  Plane& oi = f.ws.up_irr[std::size_t(L)];
-  Plane& os = f.ws.up_spec[std::size_t(L)];
-  if (gi.at(x, y).a > 0.0f) {
-    oi.at(x, y) = gi.at(x, y);
-    os.at(x, y) = gs.at(x, y);
-    return;
-  }
-  // Every texel is written (the planes are not cleared between frames).
-  oi.at(x, y) = os.at(x, y) = glm::vec4(0.0f);
-  if (L == f.levels - 1 || discontinuous(f.ws.pyr, x, y, L, f.settings.normal_spread)) return;
+  if (gi.at(x, y).a > 0.0f) return {gi.at(x, y), f.ws.spec[std::size_t(L)].at(x, y)};
+  // Zero where nothing is blended (every texel is written: the planes are not cleared).
+  Lighting out;
+  if (L == f.levels - 1 || discontinuous(f.ws.pyr, x, y, L, f.settings.normal_spread)) return out;
   const Plane& ui = f.ws.up_irr[std::size_t(L + 1)];
   const Plane& us = f.ws.up_spec[std::size_t(L + 1)];
   const glm::vec2 c = (glm::vec2(float(x), float(y)) + 0.5f) * 0.5f - 0.5f;
@@ -129,12 +131,9 @@ void upsample_texel(const FrameState& f, int L, int x, int y) {
       wsum += wt;
     }
   }
-  if (wsum <= 0.0f) return;
-  oi.at(x, y) = glm::vec4(si / wsum, 1.0f);
-  os.at(x, y) = ss / wsum;
+  if (wsum <= 0.0f) return out;
+  return {glm::vec4(si / wsum, 1.0f), ss / wsum};
 }
-
-}  // namespace
 
 // Gathered lighting per level: irradiance (alpha 1 where gathered) and specular (alpha: the
 // unshadowed irradiance's luminance, for the visibility view). Only the gathered texels are
@@ -179,13 +178,15 @@ void gather(FrameState& f, const std::vector<Texel>& texels) {
 void upsample(FrameState& f) {
   f.ws.up_irr.resize(static_cast<std::size_t>(f.levels));
   f.ws.up_spec.resize(static_cast<std::size_t>(f.levels));
-  for (int L = f.levels - 1; L >= 0; --L) {
+  // Level 0 is blended by compose as it writes each pixel, unless asked for here.
+  const int finest = f.upsample_level0 ? 0 : 1;
+  for (int L = f.levels - 1; L >= finest; --L) {
     const Plane& gi = f.ws.irr[std::size_t(L)];
     f.ws.up_irr[std::size_t(L)].reshape(gi.w, gi.h);
     f.ws.up_spec[std::size_t(L)].reshape(gi.w, gi.h);
     parallel_for(gi.h, f.threads, 32, [&](int y0, int y1) {
       for (int y = y0; y < y1; ++y)
-        for (int x = 0; x < gi.w; ++x) upsample_texel(f, L, x, y);
+        for (int x = 0; x < gi.w; ++x) write_upsampled(f, L, x, y);
     });
   }
 }

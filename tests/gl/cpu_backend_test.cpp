@@ -339,6 +339,45 @@ TEST_F(CpuBackendTest, CachedSceneFollowsTextureAndGeometryEdits) {
       << "the cache matches a fresh copy";
 }
 
+// Compose blends level 0 of the upsampling pixel by pixel instead of reading planes upsample
+// wrote: every view gives the bytes (and radiance) of the separate passes, at an odd size whose
+// leftover rows and columns the coarse levels fold in.
+TEST_F(CpuBackendTest, FusedUpsampleAndComposeGiveTheSeparatePassesBytes) {
+  const Scene demo = make_demo_scene(), box = cornell_box();
+  for (const Scene* s : {&demo, &box}) {
+    const Camera cam = s == &box ? frame_bounds(box.bounds) : first_camera(*s);
+    RenderSettings rs = testing::small_settings(101, 64);
+    rs.height = 75;
+    rs.coarsest_texels = 8;  // levels 0 to 3
+    rs.backend = Backend::cpu;
+    for (View view : {View::final, View::irradiance, View::visibility, View::levels,
+                      View::discontinuities, View::albedo}) {
+      SCOPED_TRACE(::testing::Message() << (s == &box ? "box " : "demo ") << to_string(view));
+      rs.view = view;
+      CpuFrameInfo separate_info;
+      separate_info.separate_upsample = true;
+      // The other scene's frame first, through the separate passes, so a fused frame that read
+      // the level-0 planes would read that frame's lighting.
+      const Scene& other = s == &box ? demo : box;
+      render_cpu(other, s == &box ? first_camera(demo) : frame_bounds(box.bounds), rs, nullptr, 0,
+                 &separate_info);
+      CpuFrameInfo fused_info;
+      const Frame fused = render_cpu(*s, cam, rs, nullptr, 0, &fused_info);
+      const Frame separate = render_cpu(*s, cam, rs, nullptr, 0, &separate_info);
+      EXPECT_EQ(fused.image.rgba8, separate.image.rgba8);
+      EXPECT_EQ(fused.radiance.rgba32f, separate.radiance.rgba32f);
+      if (view != View::final) continue;
+      // Level 0 is mostly upsampled, not gathered, so the blend is what is compared.
+      ASSERT_EQ(fused_info.marked.size(), 4u);
+      std::uint64_t covered = 0;
+      for (std::size_t i = 3; i < fused.radiance.rgba32f.size(); i += 4)
+        covered += fused.radiance.rgba32f[i] > 0.0f;
+      EXPECT_LT(fused_info.marked[0] * 2, covered);
+      EXPECT_GT(max_rgb(fused.radiance), 0.0);
+    }
+  }
+}
+
 // The daemon may run several render threads: two rendering on the CPU backend at once (each its
 // own workspace and worker pool) give the frames each gives alone.
 TEST_F(CpuBackendTest, TwoRenderThreadsAtOnceGiveTheFramesEachGivesAlone) {
@@ -374,7 +413,6 @@ TEST_F(CpuBackendTest, TwoRenderThreadsAtOnceGiveTheFramesEachGivesAlone) {
     EXPECT_EQ(b[std::size_t(k)].radiance.rgba32f, box_ref.radiance.rgba32f);
   }
 }
-
 
 }  // namespace
 }  // namespace arealight

@@ -223,6 +223,28 @@ TEST(CpuKernels, Srgb8EncoderIsTheDirectEncoding) {
   }
   for (float c : {-1.0f, -0.0f, 0.0f, 1.0f, 1.5f, 1e30f, std::numeric_limits<float>::infinity()})
     EXPECT_EQ(enc(c), direct(c)) << "c = " << c;
+  // The table and the search it replaced agree: every 31st float in [0, 1], and every float
+  // within 4096 of each step and of each bucket's edges (a bucket is 2^15 floats).
+  std::uint32_t differ = 0, tried = 0;
+  auto check = [&](std::uint32_t bits) {
+    const float c = std::bit_cast<float>(bits);
+    differ += enc(c) != enc.by_search(c);
+    ++tried;
+  };
+  const std::uint32_t one = std::bit_cast<std::uint32_t>(1.0f);
+  for (std::uint32_t bits = 0; bits <= one; bits += 31) check(bits);
+  for (std::uint32_t edge = 0; edge <= one; edge += 1u << 15)
+    for (std::uint32_t b = edge > 4096 ? edge - 4096 : 0; b < std::min(edge + 4096, one); ++b)
+      check(b);
+  std::uint8_t code = 0;
+  for (std::uint32_t bits = 0; bits <= one; bits += 997) {
+    const std::uint8_t k = enc.by_search(std::bit_cast<float>(bits));
+    if (k != code)
+      for (std::uint32_t b = bits - 4096; b < bits + 4096; ++b) check(b);
+    code = k;
+  }
+  EXPECT_EQ(differ, 0u) << "of " << tried;
+  EXPECT_EQ(enc(std::numeric_limits<float>::quiet_NaN()), 0);
 }
 
 }  // namespace
