@@ -113,6 +113,10 @@ struct FrameState {
   std::atomic<std::uint64_t> gathered{0};
   std::uint64_t reused = 0;
   bool reuse = false;  // temporal reuse from ws.history this frame
+  // Upsample writes level 0 into ws.up_irr/up_spec[0] and compose reads them (the path the fused
+  // one replaced, kept for tests: CpuFrameInfo::separate_upsample); else compose blends each
+  // level-0 pixel from level 1 as it writes it, and level 0's upsampled planes are not touched.
+  bool upsample_level0 = false;
 
   const std::vector<VplRecord>& vpls() const { return sampling->vpls; }
   // One visibility test of a VPL cluster (towards its centre) or of a single VPL from receiver
@@ -120,7 +124,8 @@ struct FrameState {
   RTCRay shadow_ray_to(glm::vec3 x, glm::vec3 n, float depth, int level, glm::vec3 target) const;
 };
 
-// Runs fn(b, e) over [0, n) on `threads` threads, in chunks of `grain`.
+// Runs fn(b, e) over [0, n) on `threads` threads (the calling one and its pool's workers,
+// worker_pool.h), in chunks of `grain`; returns when every chunk has ended.
 void parallel_for(int n, int threads, int grain, const std::function<void(int, int)>& fn);
 
 // Adds the time from its construction to its end to `out`, under `name`.
@@ -136,6 +141,11 @@ struct StageTimer {
 };
 
 inline glm::vec3 rgb(const glm::vec4& v) { return glm::vec3(v); }
+
+// A texel's lighting: irradiance (alpha 1 where set) and specular (alpha: unshadowed luminance).
+struct Lighting {
+  glm::vec4 irr{0.0f}, spec{0.0f};
+};
 
 // Whether `planes` has one plane per level of this frame, each of that level's size.
 inline bool has_level_shape(const std::vector<Plane>& planes, const FrameState& f) {
@@ -160,6 +170,8 @@ void mark_every_pixel(FrameState& f);       // full resolution: every level-0 te
 void clear_lighting_planes(FrameState& f);  // irr and spec zero but where this frame gathers
 void gather(FrameState& f, const std::vector<Texel>& texels);  // irradiance and specular there
 void upsample(FrameState& f);               // coarsest to finest, into up_irr and up_spec
+// Upsampled level L at (x, y), from level L + 1's upsampled planes (lighting.cpp).
+Lighting upsampled_texel(const FrameState& f, int L, int x, int y);
 void compose(FrameState& f, Frame& frame);  // the requested view into frame.image (and radiance)
 
 // Temporal reuse (renderer/cpu/temporal.cpp). begin_temporal, before the G-buffer: swaps the
