@@ -247,8 +247,8 @@ class FrameRun {
   // VPL runs of the gather (set once the grid is built).
   std::vector<int> subset_;
   std::vector<std::pair<int, int>> runs_;
-  std::vector<gl::Query> gather_queries_;  // multires: texels gathered per level (first sample)
-  int k_ = 0;                              // the anti-aliasing sample
+  GatherCounts gather_counts_;  // multires: texels gathered per level (first sample)
+  int k_ = 0;                   // the anti-aliasing sample
   CameraMatrices cam_;
   NamedOutputs outputs_;
   const ComposeTargets* shown_ = nullptr;
@@ -329,9 +329,10 @@ void FrameRun::gather() {
   if (multires_) {
     in.layout = &layout_;
     in.stencil = p_.refine.stencil.id();
+    in.list = &p_.refine.list;
   }
   run(p_.gather, in);
-  if (multires_ && k_ == 0) gather_queries_ = std::move(p_.gather.queries);
+  if (multires_ && k_ == 0) gather_counts_ = std::move(p_.gather.counts);
   if (!multires_) {
     frame_.stats.marked_fraction = 1.0;
     frame_.stats.level_fraction = {1.0};
@@ -362,8 +363,8 @@ void FrameRun::compose() {
 }
 
 void FrameRun::read_level_stats() {
-  if (gather_queries_.empty()) return;
-  const std::vector<std::uint64_t> counts = gathered_counts(gather_queries_);
+  if (gather_counts_.empty()) return;
+  const std::vector<std::uint64_t> counts = gathered_counts(gather_counts_);
   double marked = 0.0, pixels = 0.0;
   for (std::size_t L = 0; L < counts.size(); ++L) {
     marked += double(counts[L]);

@@ -1,26 +1,9 @@
 #version 450 core
-// Gather: every shaded texel sums all VPLs: radiance * cos(surface) * cos(light) * area / d^2 (for
-// point, spot and directional lights, their own terms: vpl_irradiance in common.glsl),
-// kept as irradiance (the diffuse term, albedo applied at compose) and specular radiance.
-// MULTIRES: the fragment is a texel of the flattened multiresolution buffer; its level's
-// G-buffer mip is read. Otherwise it is a full-resolution pixel.
-// VISIBILITY: each VPL is tested against the voxel grid (shaders/voxel.glsl).
-// One draw gathers VPLs [u_vpl_first, u_vpl_first + u_vpl_count); a frame may split its VPLs over
-// several additive draws (renderer/passes/gather.cpp says why), so every output is a sum.
-#include "common.glsl"
-#include "brdf.glsl"
-#ifdef VISIBILITY
-#include "voxel.glsl"
-#endif
-
-layout(std430, binding = SSBO_VPLS) readonly buffer Vpls { Vpl vpls[]; };
-layout(binding = TEX_POSITION) uniform sampler2D u_position;  // world xyz, linear depth (0: background)
-layout(binding = TEX_NORMAL) uniform sampler2D u_normal;    // normal, roughness
-layout(binding = TEX_ALBEDO) uniform sampler2D u_albedo;    // base colour, metallic
-layout(binding = TEX_EMISSION) uniform sampler2D u_emission;  // emission, dielectric F0
-uniform int u_vpl_first;
-uniform int u_vpl_count;
-uniform vec3 u_eye;
+// Fragment gather: shades each fragment's texel (gather.glsl) into the two lighting targets.
+// MULTIRES: the fragment is a texel of the flattened multiresolution buffer that the refinement's
+// stencil marked; its level's G-buffer mip is read. Otherwise it is a full-resolution pixel.
+// One draw gathers one run of VPLs, blended additively onto the draws before it.
+#include "gather.glsl"
 #ifdef MULTIRES
 #include "multires.glsl"
 uniform int u_level;  // drawn once per level, over that level's block
@@ -28,22 +11,6 @@ uniform int u_level;  // drawn once per level, over that level's block
 
 layout(location = 0) out vec4 out_irradiance;
 layout(location = 1) out vec4 out_specular;
-
-// One VPL's light at the receiver (x, n, v, roughness, f0): the luminance of its irradiance is
-// added to `unshadowed` and, when `visible`, the irradiance and the specular radiance to theirs.
-// C++ twin: gather_vpl in renderer/technique/vpl_light.h (the CPU reference and backend).
-void gather_vpl(Vpl vpl, vec3 x, vec3 n, vec3 v, float roughness, vec3 f0, bool visible,
-                inout vec3 irradiance, inout vec3 specular, inout float unshadowed) {
-  vec3 l;
-  vec3 e = vpl_irradiance(vpl, x, n, l);
-  if (e == vec3(0.0)) return;
-  unshadowed += dot(e, vec3(0.2126, 0.7152, 0.0722));
-  if (!visible) return;
-  irradiance += e;
-  specular += e * specular_brdf(n, v, l, roughness, f0);
-}
-
-uint hash_seed(ivec2 p) { return uint(p.x) * 73856093u ^ uint(p.y) * 19349663u; }
 
 void main() {
   ivec2 p = ivec2(gl_FragCoord.xy);
@@ -53,48 +20,5 @@ void main() {
   level = u_level;
   texel = p - u_level_rect[level].xy;
 #endif
-  vec4 pos = texelFetch(u_position, texel, level);
-  if (pos.w <= 0.0) {
-    out_irradiance = vec4(0.0);
-    out_specular = vec4(0.0);
-    return;
-  }
-  vec4 nr = texelFetch(u_normal, texel, level);
-  vec4 alb = texelFetch(u_albedo, texel, level);
-  vec3 x = pos.xyz;
-  vec3 n = normalize(nr.xyz);
-  vec3 v = normalize(u_eye - x);
-  vec3 f0 = specular_f0(alb.rgb, alb.a, texelFetch(u_emission, texel, level).a);
-  vec3 irradiance = vec3(0.0);
-  vec3 specular = vec3(0.0);
-  float unshadowed = 0.0;  // luminance of the irradiance without visibility
-  uint seed = hash_seed(p);
-  bool cluster_seen = true;
-  for (int i = u_vpl_first; i < u_vpl_first + u_vpl_count; ++i) {
-    Vpl vpl = vpls[i];
-#ifdef VISIBILITY
-    int cluster = int(vpl.uv_light.w);
-    if (cluster > 0) {
-      // The cluster's visibility, towards its centre (a draw's VPLs start at a cluster start).
-      // A punctual light is a cluster of one, tested towards its target with no surface offset.
-      bool punctual = vpl_is_punctual(vpl);
-      vec3 centre = vec3(0.0);
-      if (punctual) {
-        centre = vpl_target(vpl, x);
-      } else {
-        for (int k = 0; k < cluster; ++k) centre += vpls[i + k].position_area.xyz;
-        centre /= float(cluster);
-      }
-      vec3 centre_n = punctual ? vec3(0.0) : vpl.normal_lod.xyz;
-      vec3 dc = centre - x;
-      cluster_seen = dot(n, dc) <= 0.0 || (!punctual && dot(centre_n, dc) >= 0.0) ||
-                     vpl_visible(x, n, centre, centre_n, seed + uint(i) * 0x9E3779B9u);
-    }
-#endif
-    gather_vpl(vpl, x, n, v, nr.w, f0, cluster_seen, irradiance, specular, unshadowed);
-  }
-  // Irradiance alpha marks a gathered texel (the first draw writes it). Specular alpha sums the
-  // unshadowed irradiance's luminance: the visibility view divides the shadowed one by it.
-  out_irradiance = vec4(irradiance, u_vpl_first == 0 ? 1.0 : 0.0);
-  out_specular = vec4(specular, unshadowed);
+  gather_texel(p, texel, level, out_irradiance, out_specular);
 }

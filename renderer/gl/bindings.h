@@ -56,8 +56,14 @@
   X(IMG_VOXEL_GRID, 0)                                                                             \
   X(IMG_OCCUPANCY_BELOW, 0)                                                                        \
   X(IMG_OCCUPANCY_LEVEL, 1)                                                                        \
-  /* Shader storage: the VPLs (common.glsl's Vpl), the frustum grid's depth range. */           \
+  /* Images: the compute gather's lighting targets (gather.comp). */                             \
+  X(IMG_GATHERED_IRRADIANCE, 0)                                                                    \
+  X(IMG_GATHERED_SPECULAR, 1)                                                                      \
+  /* Shader storage: the VPLs (common.glsl's Vpl), the compacted list of marked texels and its   \
+     counts (marked_list.glsl), the frustum grid's depth range. */                               \
   X(SSBO_VPLS, 0)                                                                                  \
+  X(SSBO_MARKED_TEXELS, 1)                                                                         \
+  X(SSBO_MARKED_COUNTS, 2)                                                                         \
   X(SSBO_SLICE_RANGE, 7)
 // clang-format on
 

@@ -1,5 +1,8 @@
 #include "renderer/passes/refine.h"
 
+#include <string>
+#include <vector>
+
 #include "renderer/gl/program.h"
 #include "renderer/gl/bindings.h"
 #include "renderer/passes/discontinuity.h"
@@ -26,9 +29,15 @@ void RefinePass::run(gl::ProgramCache& programs, const Inputs& in) {
   glBindFramebuffer(GL_FRAMEBUFFER, fbo.id());
   glViewport(0, 0, width, height);
   glClearBufferfi(GL_DEPTH_STENCIL, 0, 1.0f, 0);
-  gl::Program& prog = programs.get({"fullscreen.vert", "refine.frag"});
+  // The marked texels are listed too, unless the list would not fit (the gather then draws over
+  // the stencil).
+  list.valid = MarkedList::fits(layout);
+  std::vector<std::string> defines;
+  if (list.valid) defines.push_back("MARKED_LIST");
+  gl::Program& prog = programs.get({"fullscreen.vert", "refine.frag"}, defines);
   prog.use();
   bind_pyramid(prog, in);
+  if (list.valid) list.begin(layout);
   glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
   glEnable(GL_STENCIL_TEST);
   glStencilFunc(GL_ALWAYS, 1, 0xFF);
@@ -39,6 +48,7 @@ void RefinePass::run(gl::ProgramCache& programs, const Inputs& in) {
   }
   glDisable(GL_STENCIL_TEST);
   glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+  if (list.valid) list.end(programs);
 }
 
 }  // namespace arealight

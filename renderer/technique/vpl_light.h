@@ -1,5 +1,5 @@
 // One VPL's light at a receiving surface point: the step every gather repeats per VPL. Its GLSL
-// twin is gather_vpl in shaders/gather.frag, with the same terms in the same order; the CPU
+// twin is gather_vpl in shaders/gather.glsl, with the same terms in the same order; the CPU
 // backend's SIMD loop (renderer/cpu/kernels.cpp) unrolls the same for area VPLs.
 #pragma once
 
@@ -26,7 +26,7 @@ struct GatherSum {
 // Adds VPL `vpl`'s light at `r` to `sum`: the luminance of its irradiance to sum.unshadowed and,
 // where visible() says it reaches r, the irradiance and the specular radiance (irradiance x
 // specular_brdf) to theirs. visible() is asked only of a VPL that lights r (the CPU reference
-// shoots its shadow ray there; gather_vpl in shaders/gather.frag takes the cluster's visibility,
+// shoots its shadow ray there; gather_vpl in shaders/gather.glsl takes the cluster's visibility,
 // known before). Returns the luminance added to the shadowed irradiance (0: none).
 template <class Visible>
 float gather_vpl(const VplRecord& vpl, const Receiver& r, Visible&& visible, GatherSum& sum) {

@@ -54,6 +54,16 @@ TEST_F(PassesTest, ShadersBindWhereTheTableSays) {
   EXPECT_EQ(sampler_unit(gather, "u_voxels"), bind::TEX_VOXELS);
   EXPECT_EQ(sampler_unit(gather, "u_occupancy"), bind::TEX_OCCUPANCY);
   EXPECT_EQ(storage_binding(gather, "Vpls"), bind::SSBO_VPLS);
+  const gl::Program& compute_gather =
+      programs.get({"gather.comp"}, {"VISIBILITY", "VOXEL_WORLD", "MARCH_DDA"});
+  EXPECT_EQ(sampler_unit(compute_gather, "u_specular_out"), bind::IMG_GATHERED_SPECULAR);
+  EXPECT_EQ(sampler_unit(compute_gather, "u_voxels"), bind::TEX_VOXELS);
+  EXPECT_EQ(storage_binding(compute_gather, "Vpls"), bind::SSBO_VPLS);
+  EXPECT_EQ(storage_binding(compute_gather, "MarkedTexels"), bind::SSBO_MARKED_TEXELS);
+  EXPECT_EQ(storage_binding(compute_gather, "MarkedCounts"), bind::SSBO_MARKED_COUNTS);
+  const gl::Program& refine = programs.get({"fullscreen.vert", "refine.frag"}, {"MARKED_LIST"});
+  EXPECT_EQ(storage_binding(refine, "MarkedTexels"), bind::SSBO_MARKED_TEXELS);
+  EXPECT_EQ(storage_binding(refine, "MarkedCounts"), bind::SSBO_MARKED_COUNTS);
   const gl::Program& reduce = programs.get({"discontinuity_reduce.comp"});
   EXPECT_EQ(sampler_unit(reduce, "u_marks_out"), bind::IMG_MARKS_OUT);
   EXPECT_EQ(sampler_unit(reduce, "u_nmax_in"), bind::IMG_NORMAL_MAX_IN);
