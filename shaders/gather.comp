@@ -14,7 +14,7 @@ layout(rgba32f, binding = IMG_GATHERED_SPECULAR) uniform image2D u_specular_out;
 void main() {
   uint i = (gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x) * GATHER_GROUP +
            gl_LocalInvocationIndex;
-  if (i >= marked_count) return;
+  if (i >= min(marked_count, uint(texels.length()))) return;
   uint entry = texels[i];
   ivec2 p = marked_texel(entry);
   int level = marked_level(entry);
