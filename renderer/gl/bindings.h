@@ -62,8 +62,14 @@
   X(SSBO_VOXEL_INDICES, 2)                                                                         \
   X(SSBO_VOXEL_LARGE, 3)                                                                           \
   X(SSBO_VOXEL_DRAW, 4)                                                                            \
-  /* Shader storage: the VPLs (common.glsl's Vpl), the frustum grid's depth range. */           \
+  /* Images: the compute gather's lighting targets (gather.comp). */                             \
+  X(IMG_GATHERED_IRRADIANCE, 0)                                                                    \
+  X(IMG_GATHERED_SPECULAR, 1)                                                                      \
+  /* Shader storage: the VPLs (common.glsl's Vpl), the compacted list of marked texels and its   \
+     counts (marked_list.glsl), the frustum grid's depth range. */                               \
   X(SSBO_VPLS, 0)                                                                                  \
+  X(SSBO_MARKED_TEXELS, 1)                                                                         \
+  X(SSBO_MARKED_COUNTS, 2)                                                                         \
   X(SSBO_SLICE_RANGE, 7)
 // clang-format on
 
