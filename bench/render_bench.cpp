@@ -490,8 +490,9 @@ void bench_rows(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const Opt
   }
 }
 
-// The stencil is what skips the work: the gather's time against the share of marked texels, the
-// share set by the coarsest level (levels 0: every pixel marked at level 0).
+// The gather's time against the share of marked texels (the GL gather shades only the texels the
+// refinement lists), the share set by the coarsest level (levels 0: every pixel marked at level 0).
+// Named "stencil" (the flag, the JSON) after the stencil gather it first measured.
 void bench_stencil(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const Options& o, nlohmann::json& out) {
   RenderSettings rs;
   rs.width = o.sizes.empty() ? 256 : o.sizes.back().w;
@@ -499,7 +500,7 @@ void bench_stencil(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const 
   rs.coarsest_texels = 1;  // the level count alone sets the coarsest level
   rs.vpls = 256;
   rs.visibility = Visibility::none;
-  rs.backend = Backend::gl;  // the stencil is the GL pipeline's
+  rs.backend = Backend::gl;  // the marked list is the GL pipeline's
   const Camera cam = bench_camera(scene);
   std::printf("\ngather time against marked texels (%dx%d, 256 VPLs, no visibility)\n", rs.width, rs.height);
   std::printf("%-7s %10s %10s %14s\n", "levels", "marked", "gather_ms", "ms_per_marked%");

@@ -57,7 +57,7 @@ void cluster_visibility(const FrameState& f, const Clusters& cl, glm::vec3 x, gl
   s.batch.clear();
   for (std::size_t c = 0; c < cl.first.size(); ++c) {
     const VplRecord& head = vpls[std::size_t(cl.first[c])];
-    // A punctual light is a cluster of one, tested towards its target (shaders/gather.frag).
+    // A punctual light is a cluster of one, tested towards its target (shaders/gather.glsl).
     const bool punctual = is_punctual(head);
     const glm::vec3 target = punctual ? vpl_target(head, x) : cl.centre[std::size_t(cl.first[c])];
     const glm::vec3 dc = target - x;
