@@ -33,7 +33,8 @@
  * @typedef {{id: string, name: string, triangles: number, vertices: number, lights: Object[],
  *   punctual_lights: PunctualLight[],
  *   cameras: Object[], animations: Object[], bounds: {min: Vec3, max: Vec3}, warnings: string[],
- *   ignored_extensions: string[], bytes: number, gpu_bytes: number}} Scene
+ *   ignored_extensions: string[], bytes: number, gpu_bytes: number,
+ *   cpu_backend_bytes: number}} Scene
  * @typedef {{id: string, scene: string, start: number, duration: number,
  *   keyframes: number|null, animation: string|null, stream: string}} CameraPathInfo
  * @typedef {{time: number, eye: Vec3, target: Vec3, up?: Vec3, fov?: number}} Keyframe

@@ -153,4 +153,8 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
   return frame;
 }
 
+std::size_t cpu_scene_bytes(const RayScene& rays, const Scene& scene) {
+  return rays.bytes() + scene.triangle_count() * kEmbreeBytesPerTriangle;
+}
+
 }  // namespace arealight

@@ -59,4 +59,11 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
                  std::shared_ptr<RayScene>* cache = nullptr, int threads = 0,
                  CpuFrameInfo* info = nullptr);
 
+// Bytes the CPU backend holds for one scene (`rays`, render_cpu's cache for `scene`), for a
+// memory budget: the textures' mip chains and the triangle map (RayScene::bytes) plus Embree's
+// BVH, which Embree does not report per scene: kEmbreeBytesPerTriangle a triangle (Embree 3.13
+// holds about 80 after building a triangle mesh, 110-130 at its build's peak).
+inline constexpr std::size_t kEmbreeBytesPerTriangle = 96;
+std::size_t cpu_scene_bytes(const RayScene& rays, const Scene& scene);
+
 }  // namespace arealight

@@ -5,7 +5,9 @@
 #include <map>
 #include <stdexcept>
 
+#include "renderer/cpu/cpu_pipeline.h"
 #include "renderer/gl/context.h"
+#include "renderer/gl/gpu_scene.h"
 #include "renderer/log.h"
 #include "renderer/scene/pose.h"
 
@@ -245,9 +247,15 @@ void RenderQueue::render(RenderJob& job) {
     uploaded = true;
   }
   job.frame = gpu_->pipeline->render(*copy.gpu, drawn, job.camera, job.settings);
-  // The posed copy counts with the GPU copy in the scene's share of the budget.
+  // The posed copy counts with the GPU copy in the scene's share of the budget; the CPU
+  // backend's Embree copy (built by its first CPU frame, kept with the GPU copy) beside them.
+  const std::size_t before = entry.gpu_bytes + entry.cpu_backend_bytes;
   entry.gpu_bytes = gpu_bytes(*copy.gpu) + copy.poser.bytes();
-  if (uploaded && on_upload) on_upload(entry);
+  const std::shared_ptr<RayScene>& rays = copy.gpu->ray_scene();
+  entry.cpu_backend_bytes = rays ? cpu_scene_bytes(*rays, drawn) : 0;
+  // Grown (an upload, a first CPU frame, a posed copy): the budget is checked again.
+  if ((uploaded || entry.gpu_bytes + entry.cpu_backend_bytes > before) && on_upload)
+    on_upload(entry);
 }
 
 }  // namespace arealight::daemon

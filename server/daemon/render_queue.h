@@ -76,7 +76,8 @@ class RenderQueue {
   const GlInfo& gl() const { return gl_; }
   std::size_t depth() const;
   int capacity() const { return capacity_; }
-  // Called on the render thread after a scene's GPU copy is (re)built, to re-check the budget.
+  // Called on the render thread after a scene's copies (GPU, posed, CPU backend) were built or
+  // grew, to re-check the budget.
   std::function<void(SceneEntry&)> on_upload;
 
  private:

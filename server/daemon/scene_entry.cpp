@@ -115,7 +115,7 @@ void SceneEntry::recount_locked() {
 }
 
 void SceneEntry::check_fits_locked(std::size_t extra, std::size_t budget) const {
-  const std::size_t need = cpu_bytes + gpu_bytes + frame_copy_bytes + extra;
+  const std::size_t need = held() + extra;
   if (need > budget) {
     throw StoreError(StoreError::Kind::over_budget,
                      "the scene would need " + std::to_string(need >> 20) +
@@ -126,7 +126,7 @@ void SceneEntry::check_fits_locked(std::size_t extra, std::size_t budget) const 
 
 namespace {
 std::size_t room_in(const SceneEntry& e, std::size_t budget) {
-  const std::size_t held = e.cpu_bytes + e.gpu_bytes + e.frame_copy_bytes;
+  const std::size_t held = e.held();
   return budget > held ? budget - held : 0;
 }
 }  // namespace

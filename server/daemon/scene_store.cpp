@@ -274,7 +274,7 @@ void SceneStore::enforce_budget(const std::string& keep) {
 void SceneStore::evict_locked(const std::string& keep) {
   auto total = [&] {
     std::size_t n = 0;
-    for (const auto& [id, e] : scenes_) n += e->cpu_bytes + e->gpu_bytes + e->frame_copy_bytes;
+    for (const auto& [id, e] : scenes_) n += e->held();
     return n;
   };
   while (total() > budget_) {
@@ -293,14 +293,14 @@ void SceneStore::evict_locked(const std::string& keep) {
 }
 
 std::size_t SceneStore::room(const SceneEntry& e) const {
-  const std::size_t held = e.cpu_bytes + e.gpu_bytes + e.frame_copy_bytes;
+  const std::size_t held = e.held();
   return budget_ > held ? budget_ - held : 0;
 }
 
 std::size_t SceneStore::bytes_held() const {
   std::lock_guard lock(mu_);
   std::size_t n = 0;
-  for (const auto& [id, e] : scenes_) n += e->cpu_bytes + e->gpu_bytes + e->frame_copy_bytes;
+  for (const auto& [id, e] : scenes_) n += e->held();
   return n;
 }
 

@@ -116,7 +116,10 @@ struct SceneEntry {
   // Bumped on every change a frame would show (textures, lights): live sessions re-render.
   std::atomic<std::uint64_t> content_version{1};
   std::atomic<std::size_t> cpu_bytes{0};
-  std::atomic<std::size_t> gpu_bytes{0};
+  std::atomic<std::size_t> gpu_bytes{0};  // the render thread's GPU copy and posed copy
+  // The CPU backend's copy (Embree's BVH, the textures' mips: cpu_scene_bytes), from its first
+  // frame on the CPU backend; the render thread's.
+  std::atomic<std::size_t> cpu_backend_bytes{0};
   std::atomic<bool> dropped{false};  // evicted, deleted or replaced
   std::uint64_t last_used = 0;       // store's clock, under the store's lock
   bool persisted = false;            // kept in --store (set before the entry is shared)
@@ -128,6 +131,11 @@ struct SceneEntry {
   std::vector<std::string> warnings;
   std::vector<std::string> ignored_extensions;
 
+  // What the entry holds in the budget: the scene, its copies (GPU, posed, CPU backend) and the
+  // snapshot a frame still draws from after an edit copied the scene.
+  std::size_t held() const {
+    return cpu_bytes + gpu_bytes + cpu_backend_bytes + frame_copy_bytes;
+  }
   // Recounts cpu_bytes from the scene and videos; call with `mu` held.
   void recount_locked();
 

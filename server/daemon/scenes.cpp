@@ -109,7 +109,8 @@ json scene_json_locked(const SceneEntry& e) {
           {"warnings", e.warnings},
           {"ignored_extensions", e.ignored_extensions},
           {"bytes", e.cpu_bytes.load()},
-          {"gpu_bytes", e.gpu_bytes.load()}};
+          {"gpu_bytes", e.gpu_bytes.load()},
+          {"cpu_backend_bytes", e.cpu_backend_bytes.load()}};
 }
 
 json scene_json(const SceneEntry& e) { return e.read(scene_json_locked); }
@@ -292,6 +293,7 @@ void Daemon::list_scenes(const httplib::Request&, httplib::Response& res, const 
       json j = l.meta->summary;  // not loaded here yet: as it was written
       j["id"] = l.meta->id;
       j["gpu_bytes"] = 0;
+      j["cpu_backend_bytes"] = 0;
       list.push_back(j);
     }
   }
