@@ -290,6 +290,15 @@ void Daemon::install_routes() {
       });
   svr.set_logger(
       [this](const httplib::Request& req, const httplib::Response& res) { log_request(req, res); });
+  // Refused by GuardedServer before any route (431): an id of its own (the client's, in the
+  // headers it refused, is not read), the replica, and its access-log line.
+  server_->on_refused = [this](const httplib::Request& req, httplib::Response& res) {
+    const std::string id = random_id();
+    set_log_request_id(id);
+    res.set_header("X-Request-Id", id);
+    if (!options_.replica.empty()) res.set_header("X-Arealight-Replica", options_.replica);
+    log_request(req, res);
+  };
   for (const Route& r : route_table()) register_route(r);
 }
 

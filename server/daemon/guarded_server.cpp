@@ -238,19 +238,42 @@ void GuardedServer::to_reader(Conn c) {
 
 namespace {
 
-// The answer to a request whose line and headers outgrow --max-header-kb.
-const std::string& header_refusal() {
+// The JSON error body of a request whose line and headers outgrow --max-header-kb.
+const std::string& header_refusal_body() {
   static const std::string body =
       R"({"error":{"code":"header_too_large","message":"the request line )"
       R"(and headers exceed the daemon's --max-header-kb","field":"headers"}})";
-  static const std::string refusal =
-      "HTTP/1.1 431 Request Header Fields Too Large\r\nContent-Type: application/json\r\n"
-      "Connection: close\r\nContent-Length: " +
-      std::to_string(body.size()) + "\r\n\r\n" + body;
-  return refusal;
+  return body;
+}
+
+// What the request line of `buf` says (method and path, each cut short), for the log.
+void request_line_of(const std::string& buf, httplib::Request& req) {
+  const std::string line = buf.substr(0, std::min(buf.find("\r\n"), std::size_t(512)));
+  const std::size_t sp = line.find(' ');
+  req.method = line.substr(0, std::min(sp, std::size_t(16)));
+  if (sp == std::string::npos) return;
+  const std::string target = line.substr(sp + 1, line.find(' ', sp + 1) - sp - 1);
+  req.path = target.substr(0, target.find('?'));
 }
 
 }  // namespace
+
+void GuardedServer::refuse_headers(const Conn& c) {
+  httplib::Request req;
+  request_line_of(c.buf, req);
+  sockaddr_storage ss{};
+  socklen_t len = sizeof ss;
+  if (getpeername(c.fd, reinterpret_cast<sockaddr*>(&ss), &len) == 0)
+    address_of(ss, req.remote_addr, req.remote_port);
+  httplib::Response res;
+  res.status = 431;
+  res.set_content(header_refusal_body(), "application/json");
+  if (on_refused) on_refused(req, res);
+  std::string out = "HTTP/1.1 431 Request Header Fields Too Large\r\n";
+  for (const auto& [name, value] : res.headers) out += name + ": " + value + "\r\n";
+  out += "Connection: close\r\nContent-Length: " + std::to_string(res.body.size()) + "\r\n\r\n";
+  send_now(c.fd, out + res.body);
+}
 
 void GuardedServer::sweep(std::list<Conn>& conns, Clock::time_point& next) {
   const auto now = Clock::now();
@@ -259,7 +282,7 @@ void GuardedServer::sweep(std::list<Conn>& conns, Clock::time_point& next) {
     if (end != std::string::npos || it->buf.size() > limits_.max_header_bytes) {
       if (end == std::string::npos || end + 4 > limits_.max_header_bytes) {
         ++refused_headers_;
-        send_now(it->fd, header_refusal());
+        refuse_headers(*it);
         close_conn(*it);
       } else {
         dispatch(std::move(*it));

@@ -15,6 +15,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstddef>
+#include <functional>
 #include <list>
 #include <memory>
 #include <mutex>
@@ -48,6 +49,11 @@ class GuardedServer : public httplib::Server {
   bool nearly_full() const { return busy_.load() > limits_.threads - limits_.reserve; }
   std::size_t refused_headers() const { return refused_headers_.load(); }
   std::size_t timed_out() const { return timed_out_.load(); }
+  // Called on the reader thread with a request refused before any route (431: its line and
+  // headers outgrew max_header_bytes): `req` holds its method, path and peer as far as they
+  // arrived, `res` the status and JSON error body; it may add headers (the daemon's request id)
+  // and log the answer. Set before listening.
+  std::function<void(const httplib::Request&, httplib::Response&)> on_refused;
 
   // A connection between requests: what it sent so far and its deadline.
   struct Conn {
@@ -78,6 +84,8 @@ class GuardedServer : public httplib::Server {
   // Serves one request on a worker, then gives the connection back to the reader.
   void serve(Conn c, bool main_pool);
   void close_conn(Conn& c);
+  // Answers 431 on `c` (on_refused fills in and logs the answer); the caller closes it.
+  void refuse_headers(const Conn& c);
 
   ConnectionLimits limits_;
   const std::atomic<bool>& stopping_;

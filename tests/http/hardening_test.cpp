@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "support.h"
@@ -226,6 +227,44 @@ TEST(HttpHardening, AHeaderLineIsCutOffAtTheHeaderLimit) {
   EXPECT_EQ(answer.rfind("HTTP/1.1 431", 0), 0u) << answer.substr(0, 80);
   EXPECT_NE(answer.find("\"field\":\"headers\""), std::string::npos) << answer;
   EXPECT_EQ(d.client()->Get("/v1/health")->status, 200);
+}
+
+// The 431, answered before any route, is an answer like the others: the JSON error body, a
+// request id of its own (the one in the refused headers is not read), its access-log line.
+TEST(HttpHardening, TheHeaderRefusalHasARequestIdAJsonBodyAndALogLine) {
+  DaemonProcess d({"--max-header-kb", "4"});
+  ASSERT_TRUE(d.ok());
+  Raw big(d.port());
+  ASSERT_TRUE(big.ok());
+  big.send_all("GET /v1/scenes?x=1 HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Request-Id: mine-431\r\n"
+               "X-Big: " + std::string(5 << 10, 'b') + "\r\n\r\n");
+  const std::string answer = big.read_all();
+  ASSERT_EQ(answer.rfind("HTTP/1.1 431", 0), 0u) << answer.substr(0, 80);
+  const std::size_t head_end = answer.find("\r\n\r\n");
+  ASSERT_NE(head_end, std::string::npos) << answer;
+  const std::string head = answer.substr(0, head_end + 2);
+  const json body = json::parse(answer.substr(head_end + 4));
+  EXPECT_EQ(body["error"]["code"], "header_too_large");
+  EXPECT_EQ(body["error"]["field"], "headers");
+  EXPECT_NE(head.find("Content-Type: application/json\r\n"), std::string::npos) << head;
+  const std::size_t at = head.find("X-Request-Id: ");
+  ASSERT_NE(at, std::string::npos) << head;
+  const std::string id = head.substr(at + 14, head.find("\r\n", at) - at - 14);
+  EXPECT_FALSE(id.empty());
+  EXPECT_NE(id, "mine-431");
+  // The daemon serves the next request, with an id of its own again.
+  auto next = d.client()->Get("/v1/health");
+  ASSERT_TRUE(next);
+  EXPECT_EQ(next->status, 200);
+  EXPECT_NE(next->get_header_value("X-Request-Id"), id);
+  ASSERT_EQ(d.terminate(), 0);
+  std::string line;
+  std::istringstream log(read_file(d.log_path()));
+  for (std::string l; std::getline(log, l);)
+    if (l.find("request_id=" + id) != std::string::npos) line = l;
+  EXPECT_NE(line.find("status=431"), std::string::npos) << line;
+  EXPECT_NE(line.find("path=/v1/scenes "), std::string::npos) << line;
+  EXPECT_NE(line.find("method=GET"), std::string::npos) << line;
 }
 
 TEST(HttpHardening, ManyRangesAreIgnored) {
