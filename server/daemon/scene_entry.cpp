@@ -248,6 +248,20 @@ std::shared_ptr<Session> SceneEntry::session(const std::string& id) const {
   return it->second;
 }
 
+Session::View Session::view() const {
+  std::lock_guard lock(mu_);
+  return view_;
+}
+
+Session::View Session::change(const std::function<void(View&)>& edit) {
+  std::lock_guard lock(mu_);
+  View next = view_;
+  edit(next);
+  ++next.version;
+  view_ = std::move(next);
+  return view_;
+}
+
 void SceneEntry::remove_session(const std::string& id) {
   std::unique_lock lock(mu);
   sessions.erase(id);

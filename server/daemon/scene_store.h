@@ -58,18 +58,37 @@ struct FrameRequest {
   double time = 0.0;  // scene time (plays light videos)
 };
 
-// A live viewer: a frame is rendered whenever `version` or the scene's content version moves.
-struct Session {
-  std::string id;
-  std::mutex mu;
-  FrameRequest request;
-  // VPLs of a frame right after a change (0: off); still views then refine up to request's.
-  int interactive_vpls = 0;
-  // Node animations play by the session's scene time (request.time plus wall time since the
-  // stream opened); false holds them at request.time (light videos play on).
-  bool animate = true;
-  std::uint64_t version = 1;
+// A live viewer: a frame is rendered whenever its view's version or the scene's content version
+// moves. The view is read and changed only through view() and change(), each under the session's
+// own lock, which nothing outside Session can take (as SceneEntry's edits take the entry's).
+class Session {
+ public:
+  // What the viewer asks for, read and changed as one.
+  struct View {
+    FrameRequest request;
+    // VPLs of a frame right after a change (0: off); still views then refine up to request's.
+    int interactive_vpls = 0;
+    // Node animations play by the session's scene time (request.time plus wall time since the
+    // stream opened); false holds them at request.time (light videos play on).
+    bool animate = true;
+    std::uint64_t version = 1;  // moves with every change
+  };
+
+  Session() = default;
+  explicit Session(View view) : view_(std::move(view)) {}
+
+  std::string id;  // set by SceneEntry::add_session before the session is shared
   std::atomic<bool> closed{false};
+
+  View view() const;
+  // Runs `edit` on a copy of the view with the lock held; when it returns, the copy is the view
+  // and its version moves (when it throws, nothing changed). Two clients' changes at once are
+  // each kept: the second edits what the first left. Returns the view as changed.
+  View change(const std::function<void(View&)>& edit);
+
+ private:
+  mutable std::mutex mu_;
+  View view_;
 };
 
 // A rectangular area light to add (POST /v1/scenes/{id}/lights), validated; its texture decoded.

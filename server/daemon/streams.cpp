@@ -233,18 +233,19 @@ std::string frame_part(const RenderJob& job, const StreamFormat& f, int index, d
   return format_frame(job.frame, enc.jpeg, f.ndjson, f.images, index, t, job.queue_ms, enc.ms, q);
 }
 
-json session_json(const SceneEntry& e, Session& s, const Camera& cam) {
-  return {{"id", s.id},
+json session_json(const SceneEntry& e, const std::string& id, const Session::View& v,
+                  const Camera& cam) {
+  return {{"id", id},
           {"scene", e.id},
-          {"stream", "/v1/scenes/" + e.id + "/sessions/" + s.id + "/stream"},
+          {"stream", "/v1/scenes/" + e.id + "/sessions/" + id + "/stream"},
           {"camera", camera_json(cam)},
-          {"width", s.request.settings.width},
-          {"height", s.request.settings.height},
-          {"view", to_string(s.request.settings.view)},
-          {"settings", settings_json(s.request.settings)},
-          {"interactive_vpls", s.interactive_vpls},
-          {"animate", s.animate},
-          {"quality_steps", vpl_ladder(s.request.settings.vpls, s.interactive_vpls).size()}};
+          {"width", v.request.settings.width},
+          {"height", v.request.settings.height},
+          {"view", to_string(v.request.settings.view)},
+          {"settings", settings_json(v.request.settings)},
+          {"interactive_vpls", v.interactive_vpls},
+          {"animate", v.animate},
+          {"quality_steps", vpl_ladder(v.request.settings.vpls, v.interactive_vpls).size()}};
 }
 
 }  // namespace
@@ -403,14 +404,14 @@ void Daemon::create_session(const httplib::Request& req, httplib::Response& res,
   json body = parse_json_body(req);
   const int interactive = take_interactive_vpls(body, 0, options_);
   const bool animate = take_animate(body, true);
-  const FrameRequest request = parse_frame_request(body, base, options_, nullptr);
-  auto s = std::make_shared<Session>();
-  s->request = request;
-  s->interactive_vpls = interactive;
-  s->animate = animate;
-  const Camera cam = request_camera(*e, request);
+  Session::View view;
+  view.request = parse_frame_request(body, base, options_, nullptr);
+  view.interactive_vpls = interactive;
+  view.animate = animate;
+  const Camera cam = request_camera(*e, view.request);
+  auto s = std::make_shared<Session>(view);
   e->add_session(s, options_.max_sessions);
-  const json out = session_json(*e, *s, cam);
+  const json out = session_json(*e, s->id, view, cam);
   res.set_header("Location", out["stream"].get<std::string>());
   send_json(res, out, 201);
 }
@@ -420,42 +421,23 @@ void Daemon::put_session_camera(const httplib::Request& req, httplib::Response& 
   auto e = store_.get(p.at("id"));
   auto s = e->session(p.at("session"));
   json body = parse_json_body(req);
-  FrameRequest current;
-  int interactive = 0;
-  bool animate = true;
-  {
-    std::lock_guard lock(s->mu);
-    current = s->request;
-    interactive = s->interactive_vpls;
-    animate = s->animate;
-  }
-  interactive = take_interactive_vpls(body, interactive, options_);
-  animate = take_animate(body, animate);
-  const FrameRequest next = parse_frame_request(body, current, options_, nullptr);
-  const Camera cam = request_camera(*e, next);
-  json out;
-  {
-    std::lock_guard lock(s->mu);
-    s->request = next;
-    s->interactive_vpls = interactive;
-    s->animate = animate;
-    ++s->version;
-    out = session_json(*e, *s, cam);
-  }
-  send_json(res, out);
+  // Read against the view as it is and written back as one: a change another client makes
+  // meanwhile waits, and is not lost. A body that fails changes nothing.
+  Camera cam;
+  const Session::View view = s->change([&](Session::View& v) {
+    v.interactive_vpls = take_interactive_vpls(body, v.interactive_vpls, options_);
+    v.animate = take_animate(body, v.animate);
+    v.request = parse_frame_request(body, v.request, options_, nullptr);
+    cam = request_camera(*e, v.request);
+  });
+  send_json(res, session_json(*e, s->id, view, cam));
 }
 
 void Daemon::get_session(const httplib::Request&, httplib::Response& res, const PathParams& p) {
   auto e = store_.get(p.at("id"));
   auto s = e->session(p.at("session"));
-  FrameRequest request;
-  {
-    std::lock_guard lock(s->mu);
-    request = s->request;
-  }
-  const Camera cam = request_camera(*e, request);
-  std::lock_guard lock(s->mu);
-  send_json(res, session_json(*e, *s, cam));
+  const Session::View view = s->view();
+  send_json(res, session_json(*e, s->id, view, request_camera(*e, view.request)));
 }
 
 void Daemon::delete_session(const httplib::Request&, httplib::Response& res, const PathParams& p) {
@@ -489,13 +471,11 @@ Daemon::StreamStep Daemon::await_session_change(SessionStream& st) {
   // still view by its next quality step.
   for (;;) {
     if (stopping_ || st.session->closed || st.entry->dropped) return StreamStep::end;
-    {
-      std::lock_guard lock(st.session->mu);
-      st.session_version = st.session->version;
-      st.request = st.session->request;
-      st.interactive = st.session->interactive_vpls;
-      st.animate = st.session->animate;
-    }
+    const Session::View view = st.session->view();
+    st.session_version = view.version;
+    st.request = view.request;
+    st.interactive = view.interactive_vpls;
+    st.animate = view.animate;
     st.content_version = st.entry->content_version;
     // A light video and animations advance by wall time: their next frame is a change.
     const double now = st.request.time + seconds_since(st.opened);

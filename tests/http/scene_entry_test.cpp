@@ -3,6 +3,10 @@
 // layer's http_error gives each kind the status and code the API documents.
 #include <gtest/gtest.h>
 
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
 #include "renderer/scene/demo.h"
 #include "server/daemon/api.h"
 #include "server/daemon/scene_store.h"
@@ -81,6 +85,50 @@ TEST(DaemonStore, PathsAndSessionsAreCountedAndFoundByTheEntry) {
             StoreError::Kind::too_many_sessions);
   e->remove_session(s->id);
   EXPECT_EQ(kind_of([&] { e->session(s->id); }), StoreError::Kind::not_found);
+}
+
+// Nothing outside Session can lock it: its lock is no member a handler can name.
+template <typename T>
+concept LockableFromOutside = requires(T& t) { t.mu; } || requires(T& t) { t.mu_; };
+static_assert(!LockableFromOutside<daemon::Session>, "only Session's own methods lock it");
+
+// Clients changing one session at once (PUT .../camera from several viewers): each change reads
+// the view as the one before left it, so none is lost, and each moves the version once.
+TEST(DaemonStore, ConcurrentChangesOfOneSessionAreEachKept) {
+  daemon::Session s;
+  constexpr int kThreads = 4, kChanges = 300;
+  std::vector<std::thread> clients;
+  for (int i = 0; i < kThreads; ++i) {
+    clients.emplace_back([&, i] {
+      for (int k = 0; k < kChanges; ++k) {
+        s.change([&](daemon::Session::View& v) {
+          const int vpls = v.interactive_vpls;
+          const double time = v.request.time;
+          std::this_thread::yield();  // a read and its write far apart: a race would show
+          if (i % 2 == 0) {
+            v.interactive_vpls = vpls + 1;
+          } else {
+            v.request.time = time + 1.0;
+          }
+        });
+        const daemon::Session::View seen = s.view();
+        EXPECT_GE(seen.version, std::uint64_t(k + 2));
+      }
+    });
+  }
+  for (std::thread& t : clients) t.join();
+  const daemon::Session::View v = s.view();
+  EXPECT_EQ(v.interactive_vpls, kThreads / 2 * kChanges);
+  EXPECT_EQ(v.request.time, double(kThreads / 2 * kChanges));
+  EXPECT_EQ(v.version, std::uint64_t(1 + kThreads * kChanges));
+  // A change that fails (a body the parser refuses) leaves the view as it was.
+  EXPECT_THROW(s.change([](daemon::Session::View& w) {
+    w.interactive_vpls = -1;
+    throw std::invalid_argument("refused");
+  }),
+               std::invalid_argument);
+  EXPECT_EQ(s.view().interactive_vpls, v.interactive_vpls);
+  EXPECT_EQ(s.view().version, v.version);
 }
 
 TEST(DaemonStore, TheStoreSaysNotFoundEvictedConflictAndStaleInItsOwnTerms) {
