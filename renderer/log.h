@@ -34,9 +34,9 @@ LogFormat log_format();
 void set_log_request_id(std::string_view id);
 const std::string& log_request_id();
 
-// From now on, what other code writes to stderr itself (libpng, ffmpeg, Mesa print there) is read
-// back line by line and logged as a warn line with `source=stderr`, so that with JSON every line
-// on stderr is JSON. The log keeps the real stderr. False (nothing changed) when it cannot.
+// From now on, what other code writes to stderr itself (libpng, ffmpeg, Mesa) is read back line
+// by line and logged as a warn line with `source=stderr` in the log's format (JSON, or text with
+// its time and level). The log keeps the real stderr. False (nothing changed) when it cannot.
 bool capture_stderr();
 
 // The JSON object of one line, without its newline (what the JSON format writes).

@@ -35,9 +35,10 @@ int main(int argc, char** argv) {
   sigaddset(&set, SIGTERM);
   sigaddset(&set, SIGINT);
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
-  // Libraries print to stderr themselves (libpng on a damaged upload): as JSON lines too. Its
-  // reader thread, like every other, blocks the signals.
-  if (options.log_format == arealight::LogFormat::json) arealight::capture_stderr();
+  // Libraries print to stderr themselves (libpng on a damaged upload, ffmpeg, Mesa): their lines
+  // are read back and logged in the log's format (a JSON line, or the text format's time and
+  // level). Its reader thread, like every other, blocks the signals.
+  arealight::capture_stderr();
 
   Daemon daemon(options);
   const int port = daemon.start(error);

@@ -2,6 +2,7 @@
 // --log-format json every line on stderr one JSON object.
 #include <gtest/gtest.h>
 
+#include <regex>
 #include <set>
 #include <sstream>
 
@@ -131,6 +132,31 @@ TEST(HttpLog, JsonFormatWritesOnlyJsonLinesWithTheDocumentedFields) {
       << "the newline is kept, escaped in the line";
   ASSERT_TRUE(by_id.count("json-bad-3"));
   EXPECT_EQ(by_id["json-bad-3"]["status"], 400);
+}
+
+// In the text format too, what a library prints to stderr itself (libpng here) comes back as a
+// line of the log: the time, the level, then its text, marked source=stderr.
+TEST(HttpLog, TextFormatGivesLibraryLinesTheTimeAndLevel) {
+  DaemonProcess d({"--quiet"});
+  ASSERT_TRUE(d.ok()) << d.log_path();
+  auto c = d.client();
+  std::string png = solid_png(4, 4, 255, 0, 0);
+  png.replace(16, 4, std::string("\x80\0\0\0", 4));  // width out of range: libpng says so
+  auto broken = c->Put("/v1/scenes/demo/lights/0/texture", png, "image/png");
+  ASSERT_TRUE(broken);
+  EXPECT_EQ(broken->status, 400);
+  ASSERT_EQ(d.terminate(), 0);
+  const std::regex head(R"(^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z (debug|info |warn |error) \S)");
+  bool foreign = false;
+  for (const std::string& l : log_lines(d)) {
+    EXPECT_TRUE(std::regex_search(l, head)) << "a line without the text format's time and level: " << l;
+    if (l.find("libpng") != std::string::npos) {
+      foreign = true;
+      EXPECT_NE(l.find(" warn  "), std::string::npos) << l;
+      EXPECT_NE(l.find("source=stderr"), std::string::npos) << l;
+    }
+  }
+  EXPECT_TRUE(foreign) << "libpng's own line is in the log";
 }
 
 TEST(HttpLog, LogFormatComesFromTheFlagOrTheEnvironment) {
