@@ -246,11 +246,14 @@ const std::string& header_refusal_body() {
   return body;
 }
 
-// What the request line of `buf` says (method and path, each cut short), for the log.
+// What the request line of `buf` says (a method the API has, else OTHER: the request metrics
+// are labelled by it; the path cut short), for the log.
 void request_line_of(const std::string& buf, httplib::Request& req) {
   const std::string line = buf.substr(0, std::min(buf.find("\r\n"), std::size_t(512)));
   const std::size_t sp = line.find(' ');
-  req.method = line.substr(0, std::min(sp, std::size_t(16)));
+  req.method = "OTHER";
+  for (const char* m : {"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"})
+    if (line.compare(0, sp, m) == 0) req.method = m;
   if (sp == std::string::npos) return;
   const std::string target = line.substr(sp + 1, line.find(' ', sp + 1) - sp - 1);
   req.path = target.substr(0, target.find('?'));

@@ -265,6 +265,18 @@ TEST(HttpHardening, TheHeaderRefusalHasARequestIdAJsonBodyAndALogLine) {
   EXPECT_NE(line.find("status=431"), std::string::npos) << line;
   EXPECT_NE(line.find("path=/v1/scenes "), std::string::npos) << line;
   EXPECT_NE(line.find("method=GET"), std::string::npos) << line;
+  // A method no route has is logged and counted as OTHER: the request metrics stay bounded.
+  DaemonProcess quiet({"--quiet", "--max-header-kb", "4"});
+  ASSERT_TRUE(quiet.ok());
+  for (const char* method : {"BREW1", "BREW2"}) {
+    Raw odd(quiet.port());
+    odd.send_all(std::string(method) + " / HTTP/1.1\r\nX-Big: " + std::string(5 << 10, 'b') +
+                 "\r\n\r\n");
+    EXPECT_EQ(odd.status(), 431);
+  }
+  const std::string metrics = quiet.client()->Get("/metrics")->body;
+  EXPECT_EQ(metrics.find("BREW"), std::string::npos);
+  EXPECT_NE(metrics.find("method=\"OTHER\""), std::string::npos) << metrics.substr(0, 2000);
 }
 
 TEST(HttpHardening, ManyRangesAreIgnored) {
