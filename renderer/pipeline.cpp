@@ -54,6 +54,7 @@ struct Pipeline::Impl {
   gl::StageTimers timers;
   Passes passes;
   bool reuse_world_voxels = true;
+  bool fuse_upsample = true;
   VplCache vpl_cache;                                   // what the light samples' buffer holds
   gl::VertexArray empty_vao = gl::make_vertex_array();  // core profile draws need a bound VAO
 };
@@ -64,6 +65,8 @@ Pipeline::Pipeline(gl::Context& context)
 Pipeline::~Pipeline() = default;
 
 void Pipeline::reuse_world_voxels(bool on) { impl_->reuse_world_voxels = on; }
+
+void Pipeline::fuse_upsample(bool on) { impl_->fuse_upsample = on; }
 
 int Pipeline::voxel_builds() const { return impl_->passes.voxelize.grid.builds; }
 
@@ -185,6 +188,7 @@ class FrameRun {
     GLuint empty_vao = 0;
     bool software = false;
     bool reuse_world_voxels = true;
+    bool fuse_upsample = true;
   };
   FrameRun(const Context& c, GpuScene& gpu, const Scene& scene, const Camera& camera,
            const RenderSettings& settings)
@@ -201,11 +205,14 @@ class FrameRun {
         // Anti-aliasing averages the final image's radiance; the debug views show one sample.
         samples_(settings.view == View::final ? settings.samples : 1),
         // A full-resolution frame has no refinement to show: that view shows the final image.
-        view_(!multires_ && settings.view == View::refinement ? View::final : settings.view) {}
+        view_(!multires_ && settings.view == View::refinement ? View::final : settings.view),
+        // The debug views read the full-resolution lighting as a named output: they keep upsample.
+        fused_upsample_(multires_ && view_ == View::final && c.fuse_upsample) {}
 
   bool multires() const { return multires_; }
   bool voxels() const { return voxels_; }
   int samples() const { return samples_; }
+  bool fused_upsample() const { return fused_upsample_; }
 
   void light_samples(VplCache& cache);
   void begin_sample(int k);
@@ -216,6 +223,7 @@ class FrameRun {
   void gather();
   void upsample();
   void compose();
+  void upsample_compose();
   Frame finish();
 
  private:
@@ -240,6 +248,7 @@ class FrameRun {
   const bool multires_, voxels_;
   const int samples_;
   const View view_;  // what compose shows
+  const bool fused_upsample_;
   Frame frame_;
   const LightSampling* sampling_ = nullptr;
   MultiresLayout layout_;
@@ -361,6 +370,24 @@ void FrameRun::compose() {
   }
 }
 
+void FrameRun::upsample_compose() {
+  // One stage, compose (stages.h): upsample's draws of the coarse levels, then compose upsampling
+  // level 0 as it shades each pixel, and the anti-aliasing's sum.
+  gl::StageTimers::Scope t(c_.timers, ComposePass::name);
+  const PyramidInputs hierarchy{layout_, p_.discontinuity.pyramid, settings_.normal_spread};
+  p_.upsample.run(c_.programs, {hierarchy, p_.gather.lighting, /*finest=*/1});
+  const UpsampledLighting lighting{hierarchy, p_.gather.lighting, p_.upsample.lighting};
+  ComposePass::Inputs in{gb(), 0, 0, settings_.exposure};
+  in.upsampled = &lighting;
+  p_.compose.run(c_.programs, in);
+  shown_ = &p_.compose.composed;
+  if (samples_ > 1) {
+    const bool last = k_ == samples_ - 1;
+    p_.accumulate.run(c_.programs, {p_.compose.composed, k_ == 0, 1.0f / float(samples_),
+                                    last ? &p_.compose.composed : nullptr, settings_.exposure});
+  }
+}
+
 void FrameRun::read_level_stats() {
   if (gather_queries_.empty()) return;
   const std::vector<std::uint64_t> counts = gathered_counts(gather_queries_);
@@ -406,7 +433,7 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
   gpu.sync(scene);
   glBindVertexArray(s.empty_vao.id());
   FrameRun frame({s.passes, s.programs, s.timers, s.empty_vao.id(), context_.info().software,
-                  s.reuse_world_voxels},
+                  s.reuse_world_voxels, s.fuse_upsample},
                  gpu, scene, camera, settings);
   frame.light_samples(s.vpl_cache);
   for (int k = 0; k < frame.samples(); ++k) {
@@ -416,12 +443,14 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
     if (frame.multires()) {
       frame.discontinuity();
       frame.refine();
-      frame.gather();
-      frame.upsample();
-    } else {
-      frame.gather();
     }
-    frame.compose();
+    frame.gather();
+    if (frame.fused_upsample()) {
+      frame.upsample_compose();
+    } else {
+      if (frame.multires()) frame.upsample();
+      frame.compose();
+    }
   }
   return frame.finish();
 }

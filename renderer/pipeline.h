@@ -39,6 +39,11 @@ class Pipeline {
   // Whether a world voxel grid built from unchanged geometry is kept between frames (the default).
   // Off, every frame rebuilds it, as a scene whose geometry moves every frame does (benchmarks).
   void reuse_world_voxels(bool on);
+  // Whether a multiresolution frame's final image upsamples level 0 inside compose (the default:
+  // one `compose` stage, no `upsample`) rather than writing the full-resolution lighting first, as
+  // the debug views of the lighting do (an `upsample` stage, then `compose`). Off for comparisons
+  // (tests, benchmarks): the image is the same.
+  void fuse_upsample(bool on);
   // Voxelizations run so far, either grid (tests).
   int voxel_builds() const;
 

@@ -12,6 +12,9 @@ inline constexpr const char* discontinuity = "discontinuity";
 inline constexpr const char* refine = "refine";
 inline constexpr const char* gather = "gather";
 inline constexpr const char* upsample = "upsample";
+// The GL backend's multiresolution final image fuses upsample into compose: the coarse levels'
+// upsampling, then level 0 interpolated at each pixel as it is shaded, are all `compose` there (no
+// `upsample` stage). Its debug views of the lighting, full resolution and the CPU backend keep both.
 inline constexpr const char* compose = "compose";
 inline constexpr const char* readback = "readback";
 // The CPU backend's reuse of the previous frame's lighting (settings.temporal).

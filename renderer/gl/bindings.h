@@ -24,15 +24,15 @@
   X(TEX_OCCLUSION, 4)                                                                              \
   X(TEX_LIGHT, 0)                                                                                  \
   /* The discontinuity pyramid (multires.glsl). */                                               \
-  X(TEX_MARKS, 3)                                                                                  \
-  X(TEX_NORMAL_MIN, 4)                                                                             \
-  X(TEX_NORMAL_MAX, 5)                                                                             \
+  X(TEX_MARKS, 10)                                                                                 \
+  X(TEX_NORMAL_MIN, 11)                                                                            \
+  X(TEX_NORMAL_MAX, 12)                                                                            \
   /* Full-resolution lighting (compose). */                                                      \
   X(TEX_IRRADIANCE, 4)                                                                             \
   X(TEX_SPECULAR, 5)                                                                               \
   /* The upsampling: the gathered flattened buffer, and the levels already upsampled. */         \
-  X(TEX_GATHERED_IRRADIANCE, 0)                                                                    \
-  X(TEX_GATHERED_SPECULAR, 1)                                                                      \
+  X(TEX_GATHERED_IRRADIANCE, 13)                                                                   \
+  X(TEX_GATHERED_SPECULAR, 14)                                                                     \
   X(TEX_UPSAMPLED_IRRADIANCE, 6)                                                                   \
   X(TEX_UPSAMPLED_SPECULAR, 7)                                                                     \
   /* A debug view's named outputs (view.frag), and the anti-aliasing's radiance (accumulate). */ \

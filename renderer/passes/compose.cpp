@@ -2,7 +2,9 @@
 
 #include "renderer/gl/program.h"
 #include "renderer/gl/bindings.h"
+#include "renderer/passes/gather.h"
 #include "renderer/passes/gbuffer.h"
+#include "renderer/passes/refine.h"
 
 namespace arealight {
 
@@ -19,13 +21,23 @@ void ComposePass::run(gl::ProgramCache& programs, const Inputs& in) {
   composed.resize(in.gbuffer.width, in.gbuffer.height);
   glBindFramebuffer(GL_FRAMEBUFFER, composed.fbo.id());
   glViewport(0, 0, composed.width, composed.height);
-  gl::Program& prog = programs.get({"fullscreen.vert", "compose.frag"});
+  const UpsampledLighting* up = in.upsampled;
+  gl::Program& prog = up != nullptr ? programs.get({"fullscreen.vert", "compose.frag"}, {"UPSAMPLE"})
+                                    : programs.get({"fullscreen.vert", "compose.frag"});
   prog.use();
   glBindTextureUnit(bind::TEX_POSITION, in.gbuffer.position.id());
   glBindTextureUnit(bind::TEX_ALBEDO, in.gbuffer.albedo.id());
   glBindTextureUnit(bind::TEX_EMISSION, in.gbuffer.emission.id());
-  glBindTextureUnit(bind::TEX_IRRADIANCE, in.irradiance);
-  glBindTextureUnit(bind::TEX_SPECULAR, in.specular);
+  if (up != nullptr) {
+    bind_pyramid(prog, up->hierarchy);
+    glBindTextureUnit(bind::TEX_GATHERED_IRRADIANCE, up->gathered.irradiance.id());
+    glBindTextureUnit(bind::TEX_GATHERED_SPECULAR, up->gathered.specular.id());
+    glBindTextureUnit(bind::TEX_UPSAMPLED_IRRADIANCE, up->upsampled.irradiance.id());
+    glBindTextureUnit(bind::TEX_UPSAMPLED_SPECULAR, up->upsampled.specular.id());
+  } else {
+    glBindTextureUnit(bind::TEX_IRRADIANCE, in.irradiance);
+    glBindTextureUnit(bind::TEX_SPECULAR, in.specular);
+  }
   glUniform1f(prog.uniform("u_exposure"), in.exposure);
   glDrawArrays(GL_TRIANGLES, 0, 3);
 }

@@ -10,6 +10,8 @@
 namespace arealight {
 
 struct GBuffer;
+struct LightingTargets;
+struct PyramidInputs;
 namespace gl {
 class ProgramCache;
 }
@@ -22,6 +24,14 @@ struct ComposeTargets {
   void resize(int w, int h);
 };
 
+// The multiresolution lighting, for compose to upsample at level 0 itself: the gathered flattened
+// buffer and the coarser levels already upsampled (UpsamplePass with finest = 1).
+struct UpsampledLighting {
+  const PyramidInputs& hierarchy;
+  const LightingTargets& gathered;
+  const LightingTargets& upsampled;
+};
+
 // The final image: the full-resolution lighting shaded with the G-buffer, tone mapped.
 struct ComposePass {
   static constexpr const char* name = stage::compose;
@@ -30,6 +40,9 @@ struct ComposePass {
     unsigned irradiance = 0;  // full-resolution lighting (gathered or upsampled)
     unsigned specular = 0;
     float exposure = 1.0f;
+    // Instead of irradiance and specular: level 0 upsampled at each pixel (shaders/compose.frag,
+    // UPSAMPLE), the same interpolation as UpsamplePass's (shaders/upsample.glsl).
+    const UpsampledLighting* upsampled = nullptr;
   };
   ComposeTargets composed;  // outputs: radiance, display
 

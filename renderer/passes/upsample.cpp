@@ -22,7 +22,8 @@ void UpsamplePass::run(gl::ProgramCache& programs, const Inputs& in) {
   // blocks, and a texture barrier makes each level's writes visible to the next draw.
   glBindTextureUnit(bind::TEX_UPSAMPLED_IRRADIANCE, out.irradiance.id());
   glBindTextureUnit(bind::TEX_UPSAMPLED_SPECULAR, out.specular.id());
-  for (int L = layout.levels() - 1; L >= 0; --L) {
+  finest = in.finest;
+  for (int L = layout.levels() - 1; L >= in.finest; --L) {
     select_level(prog.id(), layout, L);
     glDrawArrays(GL_TRIANGLES, 0, 3);
     glTextureBarrier();
@@ -31,6 +32,9 @@ void UpsamplePass::run(gl::ProgramCache& programs, const Inputs& in) {
   glBindTextureUnit(bind::TEX_UPSAMPLED_SPECULAR, 0);
 }
 
-NamedOutputs UpsamplePass::outputs() const { return lighting.named("irradiance", "specular"); }
+NamedOutputs UpsamplePass::outputs() const {
+  if (finest > 0) return {};  // no full-resolution lighting
+  return lighting.named("irradiance", "specular");
+}
 
 }  // namespace arealight

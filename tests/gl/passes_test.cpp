@@ -78,9 +78,10 @@ TEST_F(PassesTest, AFrameIsTimedByItsStagesNamesInOrder) {
   std::vector<std::string> names;
   for (const StageTiming& t : pipeline().render(s, s.cameras[0], rs).timings)
     names.push_back(t.name);
+  // The final image upsamples inside compose: no upsample stage (ComposeTest has the views').
   const std::vector<std::string> multires = {stage::light_samples, stage::gbuffer, stage::voxelize,
                                              stage::discontinuity, stage::refine,  stage::gather,
-                                             stage::upsample,      stage::compose, stage::readback};
+                                             stage::compose,       stage::readback};
   EXPECT_EQ(names, multires);
 
   rs.mode = RenderMode::full;
