@@ -22,8 +22,9 @@ void ComposePass::run(gl::ProgramCache& programs, const Inputs& in) {
   glBindFramebuffer(GL_FRAMEBUFFER, composed.fbo.id());
   glViewport(0, 0, composed.width, composed.height);
   const UpsampledLighting* up = in.upsampled;
-  gl::Program& prog = up != nullptr ? programs.get({"fullscreen.vert", "compose.frag"}, {"UPSAMPLE"})
-                                    : programs.get({"fullscreen.vert", "compose.frag"});
+  gl::Program& prog = up != nullptr
+                          ? programs.get({"fullscreen.vert", "compose.frag"}, {"UPSAMPLE"})
+                          : programs.get({"fullscreen.vert", "compose.frag"});
   prog.use();
   glBindTextureUnit(bind::TEX_POSITION, in.gbuffer.position.id());
   glBindTextureUnit(bind::TEX_ALBEDO, in.gbuffer.albedo.id());

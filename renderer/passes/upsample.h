@@ -1,6 +1,6 @@
 // Upsampling: from the coarsest level to the finest, each texel not gathered at its own level
-// takes the renormalised bilinear blend of the valid coarser texels (shaders/upsample.glsl). Level 0
-// of the output (at the flattened buffer's origin) is then the full-resolution lighting. A
+// takes the renormalised bilinear blend of the valid coarser texels (shaders/upsample.glsl). Level
+// 0 of the output (at the flattened buffer's origin) is then the full-resolution lighting. A
 // multiresolution frame's final image draws only the coarser levels here (finest = 1): compose
 // upsamples level 0 itself as it shades each pixel (ComposePass::Inputs::upsampled), so no
 // full-resolution lighting is written; the debug views that show the lighting take all levels.

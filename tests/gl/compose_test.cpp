@@ -21,7 +21,8 @@ class ComposeTest : public testing::GlTest {
   void TearDown() override { pipeline().fuse_upsample(true); }
 
   // The frame rendered with the passes fused, then apart.
-  std::pair<Frame, Frame> fused_and_apart(const Scene& s, const Camera& cam, const RenderSettings& rs) {
+  std::pair<Frame, Frame> fused_and_apart(const Scene& s, const Camera& cam,
+                                          const RenderSettings& rs) {
     pipeline().fuse_upsample(true);
     Frame fused = pipeline().render(s, cam, rs);
     pipeline().fuse_upsample(false);
@@ -61,7 +62,8 @@ void expect_same_image(const Frame& fused, const Frame& apart, const std::string
   EXPECT_EQ(radiance_off, 0u) << what << ": largest radiance difference " << worst;
   int worst_step = 0;
   for (std::size_t i = 0; i < fused.image.rgba8.size(); ++i) {
-    worst_step = std::max(worst_step, std::abs(int(fused.image.rgba8[i]) - int(apart.image.rgba8[i])));
+    worst_step =
+        std::max(worst_step, std::abs(int(fused.image.rgba8[i]) - int(apart.image.rgba8[i])));
   }
   EXPECT_LE(worst_step, kDisplaySteps) << what;
 }
@@ -83,8 +85,9 @@ TEST_F(ComposeTest, FusedUpsampleGivesTheImageOfTheTwoPassesApart) {
     const Scene& scene;
     Camera camera;
   };
-  const Case cases[] = {{"demo", demo, demo.cameras[0]},
-                        {"cornell", box, box.cameras.empty() ? frame_bounds(box.bounds) : box.cameras[0]}};
+  const Case cases[] = {
+      {"demo", demo, demo.cameras[0]},
+      {"cornell", box, box.cameras.empty() ? frame_bounds(box.bounds) : box.cameras[0]}};
   for (const Case& c : cases) {
     for (Visibility vis : {Visibility::none, Visibility::voxel}) {
       for (int samples : {1, 4}) {
@@ -112,14 +115,14 @@ TEST_F(ComposeTest, AFusedFrameNamesNoUpsampleStage) {
   const Scene s = make_demo_scene();
   RenderSettings rs = testing::small_settings(64, 16);
   rs.visibility = Visibility::none;
-  const std::vector<std::string> fused = {stage::light_samples, stage::gbuffer, stage::discontinuity,
-                                          stage::refine,        stage::gather,  stage::compose,
-                                          stage::readback};
+  const std::vector<std::string> fused = {
+      stage::light_samples, stage::gbuffer, stage::discontinuity, stage::refine,
+      stage::gather,        stage::compose, stage::readback};
   EXPECT_EQ(stage_names(pipeline().render(s, s.cameras[0], rs)), fused);
   // A view of the lighting reads the full-resolution lighting: upsample runs apart.
-  const std::vector<std::string> apart = {stage::light_samples, stage::gbuffer, stage::discontinuity,
-                                          stage::refine,        stage::gather,  stage::upsample,
-                                          stage::compose,       stage::readback};
+  const std::vector<std::string> apart = {
+      stage::light_samples, stage::gbuffer,  stage::discontinuity, stage::refine,
+      stage::gather,        stage::upsample, stage::compose,       stage::readback};
   for (View v : {View::irradiance, View::visibility}) {
     rs.view = v;
     EXPECT_EQ(stage_names(pipeline().render(s, s.cameras[0], rs)), apart) << to_string(v);
