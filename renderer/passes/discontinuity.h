@@ -47,7 +47,10 @@ struct VisibilityRefinement {
 };
 
 // Marks the G-buffer's discontinuities into `pyramid`, `levels` levels deep, and the visibility
-// edges at the visibility level.
+// edges at the visibility level. Each level is reduced by a dispatch of its own: level 1 reduced in
+// the marks' dispatch (an invocation per level-1 texel marking its footprint) measured slower on
+// llvmpipe (4.2 against 3.5 ms at 256x256, 44 against 37 ms at 512x512), and every level written
+// takes three image units where GL promises a compute shader eight.
 struct DiscontinuityPass {
   static constexpr const char* name = stage::discontinuity;
   struct Inputs {
