@@ -43,6 +43,11 @@ class Pipeline {
   // projection are voxelized by a compute pass (kWorldComputePixels); 0 rasterises every one
   // (benchmarks compare the two).
   void world_voxel_compute_pixels(int pixels);
+  // Whether a multiresolution frame's final image upsamples level 0 inside compose (the default:
+  // one `compose` stage, no `upsample`) rather than writing the full-resolution lighting first, as
+  // the debug views of the lighting do (an `upsample` stage, then `compose`). Off for comparisons
+  // (tests, benchmarks): the image is the same.
+  void fuse_upsample(bool on);
   // Voxelizations run so far, either grid (tests).
   int voxel_builds() const;
 
