@@ -40,6 +40,7 @@
 #include <string>
 #include <vector>
 
+#include "renderer/frame.h"
 #include "renderer/gl/context.h"
 #include "renderer/pipeline.h"
 #include "renderer/passes/voxelize.h"
@@ -769,6 +770,7 @@ void write_json(const nlohmann::json& out, const std::string& path) {
 
 int main(int argc, char** argv) {
   using namespace arealight;
+  keep_freed_frame_memory();
   Options o;
   if (!parse_options(argc, argv, o)) return 2;
   Scene scene;

@@ -38,3 +38,15 @@ struct Frame {
 };
 
 }  // namespace arealight
+
+namespace arealight {
+
+// Keeps the memory of freed frames in the process for the next ones (glibc's malloc: blocks up to
+// its largest mmap threshold, 32 MiB, come from the heap, and up to 256 MiB of freed heap is kept
+// rather than given back). Every frame allocates its image and radiance anew (5 MiB at 512²);
+// given back to the kernel after each frame, they are faulted in page by page on the next, which
+// doubled the CPU backend's compose at 512² (19 against 8 ms). The programs call it first thing;
+// it does nothing elsewhere than glibc. Returns whether the thresholds were set.
+bool keep_freed_frame_memory();
+
+}  // namespace arealight

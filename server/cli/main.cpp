@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "renderer/frame.h"
 #include "renderer/cpu/cpu_pipeline.h"
 #include "renderer/gl/context.h"
 #include "renderer/log.h"
@@ -333,6 +334,7 @@ int cmd_info(const std::vector<std::string>& args) {
 
 int main(int argc, char** argv) {
   using namespace arealight;
+  keep_freed_frame_memory();
   std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty() || args[0] == "-h" || args[0] == "--help" || args[0] == "help") {
     std::cout << usage();

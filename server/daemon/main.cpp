@@ -8,10 +8,12 @@
 #include <iostream>
 #include <thread>
 
+#include "renderer/frame.h"
 #include "renderer/log.h"
 #include "server/daemon/daemon.h"
 
 int main(int argc, char** argv) {
+  arealight::keep_freed_frame_memory();
   using namespace arealight::daemon;
   Options options;
   std::string error;
