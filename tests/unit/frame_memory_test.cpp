@@ -13,8 +13,18 @@
 namespace arealight {
 namespace {
 
+// AddressSanitizer's allocator replaces glibc's (its mallopt does nothing): the CI's sanitizer
+// stage skips this test.
+#if defined(__SANITIZE_ADDRESS__)
+#define AREALIGHT_GLIBC_MALLOC 0
+#elif defined(__GLIBC__)
+#define AREALIGHT_GLIBC_MALLOC 1
+#else
+#define AREALIGHT_GLIBC_MALLOC 0
+#endif
+
 TEST(FrameMemory, AFreedFrameSizedBlockStaysInTheHeap) {
-#if defined(__GLIBC__)
+#if AREALIGHT_GLIBC_MALLOC
   ASSERT_TRUE(keep_freed_frame_memory());
   const std::size_t frame_bytes = std::size_t(512) * 512 * 16;  // 512² RGBA32F radiance
   for (int i = 0; i < 3; ++i) {
@@ -25,7 +35,7 @@ TEST(FrameMemory, AFreedFrameSizedBlockStaysInTheHeap) {
   // Freed, it is kept in the heap for the next frame, not trimmed away.
   EXPECT_GE(mallinfo2().fordblks, frame_bytes);
 #else
-  GTEST_SKIP() << "not glibc";
+  GTEST_SKIP() << "not glibc's allocator";
 #endif
 }
 
