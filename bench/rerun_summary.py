@@ -129,8 +129,13 @@ def printed(out, name, title):
     path = os.path.join(out, f"{name}.log")
     if not os.path.exists(path):
         return []
+    # Paths of this checkout and of the output folder are written relative, so the summary can be
+    # committed without the machine's paths.
+    root = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")) + os.sep
+    out_dir = os.path.abspath(out) + os.sep
     with open(path) as f:
-        text = [l.rstrip() for l in f if " info " not in l and "GL context" not in l]
+        text = [l.rstrip().replace(out_dir, "OUT/").replace(root, "")
+                for l in f if " info " not in l and "GL context" not in l]
     return [f"### {title} (as printed)", "", "```"] + text + ["```", ""]
 
 

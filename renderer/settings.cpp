@@ -267,8 +267,9 @@ bool parse(const std::string& s, Backend& out) { return value_of(kBackends, s, o
 
 Backend resolve_backend(const RenderSettings& s, bool software_gl) {
   if (s.backend != Backend::automatic) return s.backend;
-  // docs/benchmarks.md: on llvmpipe the CPU backend is 2.4-5.4x faster with shadows; without,
-  // neither wins clearly (0.76-1.07: its G-buffer of primary rays is what is left to pay).
+  // docs/benchmarks.md: on llvmpipe the CPU backend is 4.7-7.5x faster with shadows, and now
+  // 2.3-3.1x without them too; frames without shadows stay on GL until the debug views and the
+  // anti-aliasing of the two backends have been compared there.
   return software_gl && s.samples == 1 && s.visibility == Visibility::voxel ? Backend::cpu : Backend::gl;
 }
 
