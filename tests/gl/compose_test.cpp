@@ -16,6 +16,8 @@
 namespace arealight {
 namespace {
 
+using testing::cornell_box;
+
 class ComposeTest : public testing::GlTest {
  protected:
   void TearDown() override { pipeline().fuse_upsample(true); }
@@ -66,14 +68,6 @@ void expect_same_image(const Frame& fused, const Frame& apart, const std::string
         std::max(worst_step, std::abs(int(fused.image.rgba8[i]) - int(apart.image.rgba8[i])));
   }
   EXPECT_LE(worst_step, kDisplaySteps) << what;
-}
-
-Scene cornell_box() {
-  Scene s;
-  const GltfResult r = load_gltf_file(
-      std::string(AREALIGHT_SHARED_SCENES) + "/cornell-box-original/CornellBox-Original.glb", s);
-  EXPECT_TRUE(r.ok) << r.error;
-  return s;
 }
 
 TEST_F(ComposeTest, FusedUpsampleGivesTheImageOfTheTwoPassesApart) {

@@ -18,21 +18,11 @@
 namespace arealight {
 namespace {
 
+using testing::cornell_box;
+using testing::first_camera;
 using testing::GlTest;
 
 class CpuBackendTest : public GlTest {};
-
-Scene cornell_box() {
-  Scene s;
-  const GltfResult r = load_gltf_file(
-      std::string(AREALIGHT_SHARED_SCENES) + "/cornell-box-original/CornellBox-Original.glb", s);
-  EXPECT_TRUE(r.ok) << r.error;
-  return s;
-}
-
-Camera first_camera(const Scene& s) {
-  return s.cameras.empty() ? frame_bounds(s.bounds) : s.cameras[0];
-}
 
 // PSNR of linear radiance over the lit surfaces: pixels whose emission view is black in `emission`
 // and in its 8-neighbourhood (at emitters' edges rasterisation and ray casting differ by a pixel of

@@ -31,21 +31,11 @@
 namespace arealight {
 namespace {
 
+using testing::cornell_box;
+using testing::first_camera;
 using testing::GlTest;
 
 class GatherTest : public GlTest {};
-
-Scene cornell_box() {
-  Scene s;
-  const GltfResult r = load_gltf_file(
-      std::string(AREALIGHT_SHARED_SCENES) + "/cornell-box-original/CornellBox-Original.glb", s);
-  EXPECT_TRUE(r.ok) << r.error;
-  return s;
-}
-
-Camera first_camera(const Scene& s) {
-  return s.cameras.empty() ? frame_bounds(s.bounds) : s.cameras[0];
-}
 
 // What a RefinedFrame differs in from the default settings.
 struct FrameOptions {

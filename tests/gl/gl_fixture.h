@@ -4,11 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <memory>
+#include <string>
 
 #include "renderer/gl/context.h"
 #include "renderer/technique/multires_layout.h"
 #include "renderer/pipeline.h"
 #include "renderer/scene/build.h"
+#include "renderer/scene/gltf.h"
 #include "renderer/scene/scene.h"
 
 namespace arealight::testing {
@@ -29,6 +31,19 @@ class GlTest : public ::testing::Test {
   static inline std::unique_ptr<gl::Context> context_;
   static inline std::unique_ptr<Pipeline> pipeline_;
 };
+
+// The shared Cornell box (../shared/scenes), the scene most GL tests check besides the demo; a
+// failed load fails the test that asked for it.
+inline Scene cornell_box() {
+  Scene s;
+  const GltfResult r = load_gltf_file(
+      std::string(AREALIGHT_SHARED_SCENES) + "/cornell-box-original/CornellBox-Original.glb", s);
+  EXPECT_TRUE(r.ok) << r.error;
+  return s;
+}
+
+// The scene's first camera, or one framing its bounds.
+inline Camera first_camera(const Scene& s) { return s.cameras.empty() ? frame_bounds(s.bounds) : s.cameras[0]; }
 
 // RGB of pixel (x, y) (top-left origin) of a float or 8-bit image.
 inline glm::vec3 pixel(const Image& im, int x, int y) {

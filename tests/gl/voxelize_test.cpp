@@ -14,7 +14,6 @@
 #include "renderer/gl/program.h"
 #include "renderer/passes/voxelize.h"
 #include "renderer/scene/demo.h"
-#include "renderer/scene/gltf.h"
 #include "renderer/technique/camera.h"
 
 namespace arealight {
@@ -115,11 +114,7 @@ TEST_F(VoxelizeTest, TheComputePathSetsTheVoxelsTheRasteriserSets) {
   EXPECT_LT(hybrid.rasterised, field.indices.size() / 3 / 10) << "most of the field's triangles are small";
   EXPECT_GT(hybrid.rasterised, 0u) << "the walls are large: rasterised";
   expect_same_voxels(programs, make_demo_scene(), 128, "demo");
-  Scene cornell;
-  const GltfResult r = load_gltf_file(
-      std::string(AREALIGHT_SHARED_SCENES) + "/cornell-box-original/CornellBox-Original.glb", cornell);
-  ASSERT_TRUE(r.ok) << r.error;
-  expect_same_voxels(programs, cornell, 128, "Cornell box");
+  expect_same_voxels(programs, testing::cornell_box(), 128, "Cornell box");
 }
 
 // The compute path's storage blocks sit where the binding table says (renderer/gl/bindings.h).
