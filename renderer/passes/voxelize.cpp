@@ -184,15 +184,22 @@ void build_frustum(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, V
   glDisable(GL_COLOR_LOGIC_OP);
 }
 
-// The world grid's rasterising program, bound, with the grid's placement.
-gl::Program& use_world_raster(gl::ProgramCache& programs, const VoxelGrid& grid) {
-  gl::Program& prog =
-      programs.get({"voxelize_world.vert", "voxelize_world.geom", "voxelize_world.frag"});
+// Binds one of the world grid's voxelizing programs (rasterising or compute), with the grid's
+// placement: the uniforms both read.
+gl::Program& use_world_program(gl::ProgramCache& programs, const std::vector<std::string>& stages,
+                               const VoxelGrid& grid) {
+  gl::Program& prog = programs.get(stages);
   prog.use();
   glUniform3fv(prog.uniform("u_grid_min"), 1, glm::value_ptr(grid.grid_min));
   glUniform3fv(prog.uniform("u_grid_size"), 1, glm::value_ptr(grid.grid_size));
   glUniform1i(prog.uniform("u_voxel_res"), grid.res);
   return prog;
+}
+
+// The world grid's rasterising program, bound, with the grid's placement.
+gl::Program& use_world_raster(gl::ProgramCache& programs, const VoxelGrid& grid) {
+  return use_world_program(programs, {"voxelize_world.vert", "voxelize_world.geom", "voxelize_world.frag"},
+                           grid);
 }
 
 // The compute path (shaders/voxelize_world.comp): small triangles set their voxels in a compute
@@ -209,11 +216,7 @@ void voxelize_small_triangles(gl::ProgramCache& programs, const VoxelizePass::In
   const GLuint command[5] = {0, 1, 0, 0, 0};  // count, instances, first index, base vertex, base instance
   if (!grid.large_draw) grid.large_draw = gl::make_buffer(sizeof command, nullptr, GL_DYNAMIC_STORAGE_BIT);
   glNamedBufferSubData(grid.large_draw.id(), 0, sizeof command, command);
-  gl::Program& prog = programs.get({"voxelize_world.comp"});
-  prog.use();
-  glUniform3fv(prog.uniform("u_grid_min"), 1, glm::value_ptr(grid.grid_min));
-  glUniform3fv(prog.uniform("u_grid_size"), 1, glm::value_ptr(grid.grid_size));
-  glUniform1i(prog.uniform("u_voxel_res"), grid.res);
+  gl::Program& prog = use_world_program(programs, {"voxelize_world.comp"}, grid);
   glUniform1ui(prog.uniform("u_triangles"), GLuint(triangles));
   glUniform1i(prog.uniform("u_max_pixels"), in.compute_pixels);
   glUniform1i(prog.uniform("u_vertex_floats"), GLint(sizeof(Vertex) / sizeof(float)));
