@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -215,29 +216,37 @@ StencilMarks expect_list_is_the_stencil(const RefinedFrame& f) {
   return stencil;
 }
 
-TEST_F(GatherTest, TheRefinementListsExactlyTheStencilMarkedTexelsOnce) {
+// Runs `check` on the demo and the Cornell box, each without and with voxel visibility, each case
+// traced by its name.
+void for_each_scene_and_visibility(const std::function<void(const Scene&, bool)>& check) {
   const Scene demo = make_demo_scene(), box = cornell_box();
   for (const Scene* s : {&demo, &box}) {
     for (const bool visibility : {false, true}) {
       SCOPED_TRACE(std::string(s == &demo ? "demo" : "cornell box") +
                    (visibility ? ", voxel visibility" : ", no visibility"));
-      FrameOptions o;
-      o.visibility = visibility;
-      RefinedFrame f(*s, o);
-      const StencilMarks stencil = expect_list_is_the_stencil(f);
-      // Not a trivial refinement: some texels marked, at three levels or more, most not.
-      EXPECT_GE(f.layout.levels(), 4);
-      EXPECT_GT(stencil.count, 0u);
-      EXPECT_LT(stencil.count, level_texels(f.layout) / 2);
-      EXPECT_GE(std::count_if(stencil.per_level.begin(), stencil.per_level.end(),
-                              [](std::uint64_t n) { return n > 0; }),
-                3);
-      // The compute gather reports the same counts, level by level.
-      GatherPass pass;
-      f.gather(pass, GatherPath::compacted);
-      EXPECT_EQ(gathered_counts(pass.counts), stencil.per_level);
+      check(*s, visibility);
     }
   }
+}
+
+TEST_F(GatherTest, TheRefinementListsExactlyTheStencilMarkedTexelsOnce) {
+  for_each_scene_and_visibility([&](const Scene& scene, bool visibility) {
+    FrameOptions o;
+    o.visibility = visibility;
+    RefinedFrame f(scene, o);
+    const StencilMarks stencil = expect_list_is_the_stencil(f);
+    // Not a trivial refinement: some texels marked, at three levels or more, most not.
+    EXPECT_GE(f.layout.levels(), 4);
+    EXPECT_GT(stencil.count, 0u);
+    EXPECT_LT(stencil.count, level_texels(f.layout) / 2);
+    EXPECT_GE(std::count_if(stencil.per_level.begin(), stencil.per_level.end(),
+                            [](std::uint64_t n) { return n > 0; }),
+              3);
+    // The compute gather reports the same counts, level by level.
+    GatherPass pass;
+    f.gather(pass, GatherPath::compacted);
+    EXPECT_EQ(gathered_counts(pass.counts), stencil.per_level);
+  });
 }
 
 TEST_F(GatherTest, AListSizedForASmallerFrameIsResizedForALargerOne) {
@@ -309,41 +318,36 @@ double max_relative_difference(const std::vector<float>& a, const std::vector<fl
 // the same lighting at every texel of the flattened buffer to float rounding (relative 1e-5; the
 // two stages may round a sum differently), zero where nothing is marked, and the same final image.
 TEST_F(GatherTest, ComputeGatherEqualsTheFragmentGatherAndTheFinalImagesMatch) {
-  const Scene demo = make_demo_scene(), box = cornell_box();
-  for (const Scene* s : {&demo, &box}) {
-    for (const bool visibility : {false, true}) {
-      SCOPED_TRACE(std::string(s == &demo ? "demo" : "cornell box") +
-                   (visibility ? ", voxel visibility" : ", no visibility"));
-      FrameOptions o;
-      o.vpls = 128;
-      o.visibility = visibility;
-      RefinedFrame f(*s, o);
-      // Several VPL runs, as llvmpipe's loop limit splits them: each run adds to the ones before.
-      f.runs = vpl_runs(f.sampling, visibility ? 2000 : 48,
-                        march_bound(visibility ? &f.voxelize.grid : nullptr, f.settings.march,
-                                    f.settings.march_samples));
-      ASSERT_GE(f.runs.size(), 2u);
-      GatherPass compute, fragment;
-      f.gather(compute, GatherPath::compacted);
-      f.gather(fragment, GatherPath::stencil);
-      EXPECT_EQ(gathered_counts(compute.counts), gathered_counts(fragment.counts));
-      const int w = f.layout.width, h = f.layout.height;
-      const std::vector<float> ci = read_rgba32f(compute.lighting.irradiance, w, h);
-      const std::vector<float> fi = read_rgba32f(fragment.lighting.irradiance, w, h);
-      const std::vector<float> cs = read_rgba32f(compute.lighting.specular, w, h);
-      const std::vector<float> fs = read_rgba32f(fragment.lighting.specular, w, h);
-      std::size_t lit = 0;
-      for (std::size_t i = 0; i < ci.size(); i += 4) lit += ci[i] + ci[i + 1] + ci[i + 2] > 0.0f;
-      EXPECT_GT(lit, 100u) << "the gather lit texels";
-      std::size_t differing = 0;
-      EXPECT_LE(max_relative_difference(ci, fi, &differing), 1e-5) << differing << " values differ";
-      EXPECT_LE(max_relative_difference(cs, fs, &differing), 1e-5) << differing << " values differ";
-      const std::vector<float> compute_image = f.compose(compute),
-                               fragment_image = f.compose(fragment);
-      EXPECT_LE(max_relative_difference(compute_image, fragment_image, &differing), 1e-5)
-          << differing << " values differ";
-    }
-  }
+  for_each_scene_and_visibility([&](const Scene& scene, bool visibility) {
+    FrameOptions o;
+    o.vpls = 128;
+    o.visibility = visibility;
+    RefinedFrame f(scene, o);
+    // Several VPL runs, as llvmpipe's loop limit splits them: each run adds to the ones before.
+    f.runs = vpl_runs(f.sampling, visibility ? 2000 : 48,
+                      march_bound(visibility ? &f.voxelize.grid : nullptr, f.settings.march,
+                                  f.settings.march_samples));
+    ASSERT_GE(f.runs.size(), 2u);
+    GatherPass compute, fragment;
+    f.gather(compute, GatherPath::compacted);
+    f.gather(fragment, GatherPath::stencil);
+    EXPECT_EQ(gathered_counts(compute.counts), gathered_counts(fragment.counts));
+    const int w = f.layout.width, h = f.layout.height;
+    const std::vector<float> ci = read_rgba32f(compute.lighting.irradiance, w, h);
+    const std::vector<float> fi = read_rgba32f(fragment.lighting.irradiance, w, h);
+    const std::vector<float> cs = read_rgba32f(compute.lighting.specular, w, h);
+    const std::vector<float> fs = read_rgba32f(fragment.lighting.specular, w, h);
+    std::size_t lit = 0;
+    for (std::size_t i = 0; i < ci.size(); i += 4) lit += ci[i] + ci[i + 1] + ci[i + 2] > 0.0f;
+    EXPECT_GT(lit, 100u) << "the gather lit texels";
+    std::size_t differing = 0;
+    EXPECT_LE(max_relative_difference(ci, fi, &differing), 1e-5) << differing << " values differ";
+    EXPECT_LE(max_relative_difference(cs, fs, &differing), 1e-5) << differing << " values differ";
+    const std::vector<float> compute_image = f.compose(compute),
+                             fragment_image = f.compose(fragment);
+    EXPECT_LE(max_relative_difference(compute_image, fragment_image, &differing), 1e-5)
+        << differing << " values differ";
+  });
 }
 
 }  // namespace
