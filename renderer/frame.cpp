@@ -1,5 +1,7 @@
 #include "renderer/frame.h"
 
+#include <algorithm>
+
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
@@ -10,6 +12,16 @@ double Frame::total_ms() const {
   double t = 0.0;
   for (const StageTiming& s : timings) t += s.ms;
   return t;
+}
+
+std::vector<StageTiming> merge_stage_timings(const std::vector<StageTiming>& in) {
+  std::vector<StageTiming> out;
+  for (const StageTiming& t : in) {
+    auto it = std::find_if(out.begin(), out.end(), [&](const StageTiming& o) { return o.name == t.name; });
+    if (it == out.end()) out.push_back(t);
+    else it->ms += t.ms;
+  }
+  return out;
 }
 
 }  // namespace arealight

@@ -37,6 +37,10 @@ struct Frame {
   double total_ms() const;
 };
 
+// Stages run once per anti-aliasing sample reported once each, in first-run order, their times
+// summed.
+std::vector<StageTiming> merge_stage_timings(const std::vector<StageTiming>& in);
+
 }  // namespace arealight
 
 namespace arealight {

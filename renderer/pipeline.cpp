@@ -109,56 +109,6 @@ Image read_f32(GLuint tex, int w, int h) {
   return im;
 }
 
-// Sub-pixel offsets of the anti-aliasing samples, in pixels from the centre. The pixel filter is
-// a Blackman-Harris window 3 px wide: each axis maps a Halton (2, 3) point through the window's
-// inverse CDF, so the samples' plain mean is the filtered pixel. The width was measured against
-// Cycles' default filter (Blackman-Harris, "width 1.5"): on the Cornell box at 16 samples, windows
-// of 1.5, 2, 2.5, 3 and 3.5 px scored 37.4, 37.7, 37.9, 38.1 and 38.1 dB, a box 37.8
-// (docs/validation.md). The points are the same every frame, so edges do not crawl as the camera
-// moves.
-constexpr float kFilterWidth = 3.0f;
-
-// The Blackman-Harris window's CDF over t in [0, 1] (t = x / width + 1/2), normalised to 1 at t = 1.
-double blackman_harris_cdf(double t) {
-  constexpr double a0 = 0.35875, a1 = 0.48829, a2 = 0.14128, a3 = 0.01168;
-  constexpr double two_pi = 6.283185307179586;
-  const double integral = a0 * t - a1 * std::sin(two_pi * t) / two_pi +
-                          a2 * std::sin(2.0 * two_pi * t) / (2.0 * two_pi) -
-                          a3 * std::sin(3.0 * two_pi * t) / (3.0 * two_pi);
-  return integral / a0;
-}
-
-// The offset in pixels whose filter CDF is u (bisection: the CDF is monotonic).
-float filter_offset(double u) {
-  double lo = 0.0, hi = 1.0;
-  for (int i = 0; i < 40; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    (blackman_harris_cdf(mid) < u ? lo : hi) = mid;
-  }
-  return float((0.5 * (lo + hi) - 0.5) * kFilterWidth);
-}
-
-glm::vec2 sample_offset(int k, int samples) {
-  if (samples <= 1) return glm::vec2(0.0f);
-  auto halton = [](int i, int base) {
-    double f = 1.0, r = 0.0;
-    for (; i > 0; i /= base) {
-      f /= double(base);
-      r += f * double(i % base);
-    }
-    return r;
-  };
-  return {filter_offset(halton(k + 1, 2)), filter_offset(halton(k + 1, 3))};
-}
-
-// The camera's projection moved by `offset` pixels (a shear of clip x, y by a constant NDC step).
-CameraMatrices jittered(CameraMatrices cam, glm::vec2 offset, int w, int h) {
-  cam.proj[2][0] += 2.0f * offset.x / float(w);
-  cam.proj[2][1] += 2.0f * offset.y / float(h);
-  cam.view_proj = cam.proj * cam.view;
-  return cam;
-}
-
 // The VPLs' view depths, which the frustum grid's slices must reach.
 DepthRange vpl_depths(const LightSampling& sampling, const glm::mat4& view) {
   DepthRange r;
@@ -167,17 +117,6 @@ DepthRange vpl_depths(const LightSampling& sampling, const glm::mat4& view) {
     r.add(-(view * glm::vec4(glm::vec3(v.position_area), 1.0f)).z);
   }
   return r;
-}
-
-// Stages run once per anti-aliasing sample are reported once, with their times summed.
-std::vector<StageTiming> merge_by_name(const std::vector<StageTiming>& in) {
-  std::vector<StageTiming> out;
-  for (const StageTiming& t : in) {
-    auto it = std::find_if(out.begin(), out.end(), [&](const StageTiming& o) { return o.name == t.name; });
-    if (it == out.end()) out.push_back(t);
-    else it->ms += t.ms;
-  }
-  return out;
 }
 
 // What one frame's stages share: the settings resolved for it, the VPLs, the layout, the current
@@ -286,7 +225,7 @@ void FrameRun::light_samples(VplCache& cache) {
 
 void FrameRun::begin_sample(int k) {
   k_ = k;
-  cam_ = jittered(base_cam_, sample_offset(k, samples_), w_, h_);
+  cam_ = jittered(base_cam_, aa_sample_offset(k, samples_), w_, h_);
   outputs_.clear();
 }
 
@@ -420,7 +359,7 @@ Frame FrameRun::finish() {
   }
   read_level_stats();
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
-  frame_.timings = merge_by_name(c_.timers.collect());
+  frame_.timings = merge_stage_timings(c_.timers.collect());
   const GLenum err = glGetError();
   if (err != GL_NO_ERROR) {
     throw std::runtime_error("GL error " + std::to_string(err) + " during the frame");

@@ -60,13 +60,6 @@ bool value_of(const Named<E> (&table)[N], const std::string& s, E& out) {
   return false;
 }
 
-bool cpu_supports(const RenderSettings& s, std::string& field, std::string& message) {
-  if (s.backend != Backend::cpu || s.samples == 1) return true;
-  field = "samples";
-  message = "backend cpu renders 1 sample per pixel; samples > 1 needs backend gl or auto";
-  return false;
-}
-
 // An integer or float member in [lo, hi], or with `positive` any finite number > lo (no maximum).
 template <typename T>
 SettingInfo number_row(const char* name, const char* flag, T RenderSettings::*m, double lo, double hi,
@@ -145,8 +138,8 @@ std::vector<SettingInfo> make_table() {
       int_row("visibility_samples", "--visibility-samples", &S::visibility_samples, 0, limits::kMaxVpls,
               "visibility directions per light: blocks of its VPLs share one test towards the block's centre; 0 tests every VPL"),
       choice_row("backend", "--backend", &S::backend, kBackends,
-                 "gl: the GL pipeline; cpu: the same hierarchy on the CPU with Embree shadow rays (samples 1); "
-                 "auto: cpu on software GL with voxel visibility and one sample, else gl"),
+                 "gl: the GL pipeline; cpu: the same hierarchy on the CPU with Embree shadow rays; "
+                 "auto: cpu on software GL, else gl"),
       choice_row("temporal", "--temporal", &S::temporal, kOnOff,
                  "on: the CPU backend reuses the previous frame's lighting where its depth and normal agree, "
                  "and gathers only the rest"),
@@ -243,7 +236,7 @@ bool validate(const RenderSettings& s, std::string& field, std::string& message)
     if (i.type == SettingInfo::Type::integer) message += ", got " + format_number(i.number(s));
     return false;
   }
-  return cpu_supports(s, field, message);
+  return true;
 }
 
 std::vector<std::string> view_names() {
@@ -267,10 +260,10 @@ bool parse(const std::string& s, Backend& out) { return value_of(kBackends, s, o
 
 Backend resolve_backend(const RenderSettings& s, bool software_gl) {
   if (s.backend != Backend::automatic) return s.backend;
-  // docs/benchmarks.md: on llvmpipe the CPU backend is 4.7-7.5x faster with shadows, and now
-  // 2.3-3.1x without them too; frames without shadows stay on GL until the debug views and the
-  // anti-aliasing of the two backends have been compared there.
-  return software_gl && s.samples == 1 && s.visibility == Visibility::voxel ? Backend::cpu : Backend::gl;
+  // docs/benchmarks.md: on llvmpipe the CPU backend is faster on every frame, with shadows or
+  // without, one sample or several, and no further from the exact reference; its debug views show
+  // what GL's do (CpuBackendTest.EveryViewAgreesWithTheGlPipelinesWithoutShadows).
+  return software_gl ? Backend::cpu : Backend::gl;
 }
 
 }  // namespace arealight

@@ -67,8 +67,8 @@ struct RenderSettings {
   // costs about a frame without voxelization; docs/validation.md measured the default.
   int samples = 1;
   View view = View::final;
-  // auto: the CPU pipeline on software GL for frames with shadows (docs/benchmarks.md measured it
-  // faster and closer to Cycles than llvmpipe there), the GL pipeline otherwise and on a GPU.
+  // auto: the CPU pipeline on software GL (docs/benchmarks.md measured it faster than llvmpipe on
+  // every frame, and closer to Cycles with shadows), the GL pipeline on a GPU.
   Backend backend = Backend::automatic;
   // Temporal reuse (CPU backend): a texel whose surface the previous frame saw at the same depth
   // and normal (renderer/cpu/cpu_pipeline.h's thresholds) takes that frame's lighting instead of
@@ -78,8 +78,7 @@ struct RenderSettings {
 };
 
 // The backend a frame with settings `s` runs on: s.backend itself, or for auto the one that wins on
-// this context (`software_gl`: llvmpipe or another software rasteriser): cpu for frames with
-// shadows and one sample per pixel (the CPU pipeline renders one), else gl.
+// this context (`software_gl`: llvmpipe or another software rasteriser): cpu there, else gl.
 Backend resolve_backend(const RenderSettings& s, bool software_gl);
 
 namespace limits {

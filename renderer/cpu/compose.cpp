@@ -156,4 +156,28 @@ void compose(FrameState& f, Frame& frame) {
     compose_pixels(f, frame);
 }
 
+void accumulate(const FrameState& f, Frame& frame, int k, int samples, Image& sum) {
+  const int w = f.w, h = f.h;
+  if (k == 0) sum = Image::make_f32(w, h);
+  const float weight = 1.0f / float(samples);
+  const bool last = k == samples - 1;
+  if (last) frame.image = Image::make_u8(w, h);
+  const float* r = frame.radiance.rgba32f.data();
+  float* s = sum.rgba32f.data();
+  std::uint8_t* image = frame.image.rgba8.data();
+  const Srgb8Encoder& srgb8 = srgb8_encoder();
+  const float exposure = f.settings.exposure;
+  parallel_for(h, f.threads, 32, [&](int y0, int y1) {
+    for (std::size_t i = std::size_t(y0) * std::size_t(w) * 4;
+         i < std::size_t(y1) * std::size_t(w) * 4; i += 4) {
+      for (std::size_t c = 0; c < 4; ++c) s[i + c] += r[i + c] * weight;
+      if (!last) continue;
+      const glm::vec3 d = reference::tonemap_aces(glm::vec3(s[i], s[i + 1], s[i + 2]) * exposure);
+      for (std::size_t c = 0; c < 3; ++c) image[i + c] = srgb8(d[int(c)]);
+      image[i + 3] = 255;
+    }
+  });
+  if (last) frame.radiance = std::move(sum);
+}
+
 }  // namespace arealight::cpu

@@ -6,6 +6,7 @@
 #include "renderer/cpu/frame_state.h"
 #include "renderer/cpu/worker_pool.h"
 #include "renderer/stages.h"
+#include "renderer/technique/camera.h"
 
 namespace arealight {
 
@@ -84,31 +85,9 @@ void frame_stats(const FrameState& f, Frame& frame, CpuFrameInfo* info) {
   }
 }
 
-}  // namespace
-
-}  // namespace cpu
-
-Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings& settings,
-                 std::shared_ptr<RayScene>* cache, int threads, CpuFrameInfo* info) {
-  using namespace cpu;
-  Frame frame;
-  frame.backend = Backend::cpu;
-  std::vector<StageTiming>& t = frame.timings;
-  thread_local Workspace ws;
-  FrameState f{scene, settings, ws};
-  f.w = settings.width;
-  f.h = settings.height;
-  f.threads = threads > 0 ? threads : std::max(1, int(std::thread::hardware_concurrency()));
-  f.multires = settings.mode == RenderMode::multires;
-  f.visibility = settings.visibility == Visibility::voxel;
-  f.upsample_level0 = info && info->separate_upsample;
-  std::shared_ptr<RayScene> local;
-  {
-    StageTimer st{t, stage::light_samples};
-    place_light_samples(f, cache ? *cache : local, frame);
-  }
-  frame_geometry(f, camera);
-  begin_temporal(f, frame.stats.vpls_reused);
+// One anti-aliasing sample (the whole frame, with one), from the G-buffer to compose, on the
+// camera frame_geometry and the sample's offset set.
+void render_sample(FrameState& f, Frame& frame, std::vector<StageTiming>& t) {
   {
     StageTimer st{t, stage::gbuffer};
     trace_gbuffer(f);
@@ -124,23 +103,63 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
     mark_every_pixel(f);
   }
   clear_lighting_planes(f);
-  if (settings.temporal) {
+  if (f.settings.temporal) {
     StageTimer st{t, stage::reproject};
     reproject(f);
   }
   {
     StageTimer st{t, stage::gather};
-    gather(f, settings.temporal ? ws.fresh : ws.texels);
+    gather(f, f.settings.temporal ? f.ws.fresh : f.ws.texels);
   }
   if (f.multires) {
     StageTimer st{t, stage::upsample};
     upsample(f);
   }
+  StageTimer st{t, stage::compose};
+  compose(f, frame);
+}
+
+}  // namespace
+
+}  // namespace cpu
+
+Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings& settings,
+                 std::shared_ptr<RayScene>* cache, int threads, CpuFrameInfo* info) {
+  using namespace cpu;
+  Frame frame;
+  frame.backend = Backend::cpu;
+  std::vector<StageTiming> t;
+  thread_local Workspace ws;
+  // Anti-aliasing samples, as the GL pipeline takes them: the final view only. Temporal reuse
+  // reprojects from frame to frame; within an anti-aliased frame it is off.
+  const int samples = settings.view == View::final ? std::max(1, settings.samples) : 1;
+  RenderSettings rs = settings;
+  if (samples > 1) rs.temporal = false;
+  FrameState f{scene, rs, ws};
+  f.w = settings.width;
+  f.h = settings.height;
+  f.threads = threads > 0 ? threads : std::max(1, int(std::thread::hardware_concurrency()));
+  f.multires = settings.mode == RenderMode::multires;
+  f.visibility = settings.visibility == Visibility::voxel;
+  f.upsample_level0 = info && info->separate_upsample;
+  std::shared_ptr<RayScene> local;
   {
-    StageTimer st{t, stage::compose};
-    compose(f, frame);
+    StageTimer st{t, stage::light_samples};
+    place_light_samples(f, cache ? *cache : local, frame);
+  }
+  Image sum;
+  for (int k = 0; k < samples; ++k) {
+    frame_geometry(f, camera);
+    f.cam = jittered(f.cam, aa_sample_offset(k, samples), f.w, f.h);
+    if (k == 0) begin_temporal(f, frame.stats.vpls_reused);
+    render_sample(f, frame, t);
+    if (samples > 1) {
+      StageTimer st{t, stage::compose};
+      accumulate(f, frame, k, samples, sum);
+    }
   }
   end_temporal(f);
+  frame.timings = merge_stage_timings(t);
   frame_stats(f, frame, info);
   return frame;
 }

@@ -54,8 +54,9 @@ struct CpuFrameInfo {
   std::vector<Level> levels;
 };
 
-// Renders `scene` from `camera` like Pipeline::render (settings must have passed validate();
-// settings.samples must be 1). `cache` holds the scene's Embree copy between frames: null, or
+// Renders `scene` from `camera` like Pipeline::render (settings must have passed validate()),
+// anti-aliasing samples included: each is the hierarchy on the camera jittered by
+// aa_sample_offset, their linear radiance averaged, as on GL. `cache` holds the scene's Embree copy between frames: null, or
 // empty, builds one (kept in *cache when given); it is rebuilt where the scene's geometry or
 // texture versions changed. `threads` 0: one per core. Throws std::runtime_error if Embree fails.
 Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings& settings,

@@ -173,6 +173,10 @@ void upsample(FrameState& f);               // coarsest to finest, into up_irr a
 // Upsampled level L at (x, y), from level L + 1's upsampled planes (lighting.cpp).
 Lighting upsampled_texel(const FrameState& f, int L, int x, int y);
 void compose(FrameState& f, Frame& frame);  // the requested view into frame.image (and radiance)
+// Anti-aliasing (compose.cpp; shaders/accumulate.frag): sample k of `samples` adds its radiance,
+// weighted 1/samples, into `sum`; the last moves the sum into frame.radiance and tone maps it into
+// frame.image.
+void accumulate(const FrameState& f, Frame& frame, int k, int samples, Image& sum);
 
 // Temporal reuse (renderer/cpu/temporal.cpp). begin_temporal, before the G-buffer: swaps the
 // previous frame's planes into ws.history and decides whether it may be reused (f.reuse).

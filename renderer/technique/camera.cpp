@@ -28,4 +28,51 @@ CameraMatrices camera_matrices(const Camera& camera, const Bounds& bounds, float
   return m;
 }
 
+namespace {
+
+// aa_sample_offset's filter width, in pixels.
+constexpr float kFilterWidth = 3.0f;
+
+// The Blackman-Harris window's CDF over t in [0, 1] (t = x / width + 1/2), normalised to 1 at t = 1.
+double blackman_harris_cdf(double t) {
+  constexpr double a0 = 0.35875, a1 = 0.48829, a2 = 0.14128, a3 = 0.01168;
+  constexpr double two_pi = 6.283185307179586;
+  const double integral = a0 * t - a1 * std::sin(two_pi * t) / two_pi +
+                          a2 * std::sin(2.0 * two_pi * t) / (2.0 * two_pi) -
+                          a3 * std::sin(3.0 * two_pi * t) / (3.0 * two_pi);
+  return integral / a0;
+}
+
+// The offset in pixels whose filter CDF is u (bisection: the CDF is monotonic).
+float filter_offset(double u) {
+  double lo = 0.0, hi = 1.0;
+  for (int i = 0; i < 40; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (blackman_harris_cdf(mid) < u ? lo : hi) = mid;
+  }
+  return float((0.5 * (lo + hi) - 0.5) * kFilterWidth);
+}
+
+}  // namespace
+
+glm::vec2 aa_sample_offset(int k, int samples) {
+  if (samples <= 1) return glm::vec2(0.0f);
+  auto halton = [](int i, int base) {
+    double f = 1.0, r = 0.0;
+    for (; i > 0; i /= base) {
+      f /= double(base);
+      r += f * double(i % base);
+    }
+    return r;
+  };
+  return {filter_offset(halton(k + 1, 2)), filter_offset(halton(k + 1, 3))};
+}
+
+CameraMatrices jittered(CameraMatrices cam, glm::vec2 offset, int w, int h) {
+  cam.proj[2][0] += 2.0f * offset.x / float(w);
+  cam.proj[2][1] += 2.0f * offset.y / float(h);
+  cam.view_proj = cam.proj * cam.view;
+  return cam;
+}
+
 }  // namespace arealight

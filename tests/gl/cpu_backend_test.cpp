@@ -14,6 +14,7 @@
 #include "renderer/reference/reference.h"
 #include "renderer/scene/demo.h"
 #include "renderer/scene/gltf.h"
+#include "renderer/technique/brdf.h"
 
 namespace arealight {
 namespace {
@@ -62,14 +63,21 @@ std::vector<bool> marked_texels(const Image& view) {
   return m;
 }
 
+// Runs `check` on the Cornell box and on the demo, each from its first camera, traced by name.
+template <typename Check>
+void for_cornell_and_demo(const Check& check) {
+  for (const bool cornell : {true, false}) {
+    SCOPED_TRACE(cornell ? "cornell box" : "demo");
+    const Scene s = cornell ? cornell_box() : make_demo_scene();
+    check(s, first_camera(s));
+  }
+}
+
 TEST_F(CpuBackendTest, AgreesWithTheExactReferenceAndTheGlPipeline) {
   // Both scenes at 128^2, 256 VPLs, shadows on: the CPU hierarchy against the same VPLs with a
   // shadow ray per pixel and VPL (its error is the hierarchy's and the clustered visibility's),
   // and against the GL pipeline (voxel visibility) on the same frame.
-  for (const bool cornell : {true, false}) {
-    SCOPED_TRACE(cornell ? "cornell box" : "demo");
-    const Scene s = cornell ? cornell_box() : make_demo_scene();
-    const Camera cam = first_camera(s);
+  for_cornell_and_demo([&](const Scene& s, const Camera& cam) {
     RenderSettings rs = testing::small_settings(128, 256);
     rs.backend = Backend::cpu;
     const Frame cpu = pipeline().render(s, cam, rs);
@@ -95,7 +103,7 @@ TEST_F(CpuBackendTest, AgreesWithTheExactReferenceAndTheGlPipeline) {
     const Frame cpu_open = pipeline().render(s, cam, rs);
     EXPECT_GE(psnr_lit(cpu_open.radiance, gl_open.radiance, emission),
               44.0);  // measured 48.5, 47.0
-  }
+  });
 }
 
 TEST_F(CpuBackendTest, GathersOnlyAtTheTexelsTheRefinementMarks) {
@@ -157,8 +165,8 @@ TEST_F(CpuBackendTest, MarksTheTexelsTheGlRefinementMarks) {
 }
 
 TEST_F(CpuBackendTest, AutoPicksTheCpuOnSoftwareGl) {
-  // docs/benchmarks.md measured the CPU backend faster with shadows and closer to Cycles than
-  // llvmpipe on the same frames: auto picks it on a software context, and GL on a GPU.
+  // docs/benchmarks.md measured the CPU backend faster than llvmpipe on the same frames, and closer
+  // to Cycles with shadows: auto picks it on a software context, and GL on a GPU.
   ASSERT_TRUE(context().info().software) << "these tests run on llvmpipe";
   const Scene s = make_demo_scene();
   RenderSettings rs;
@@ -176,14 +184,14 @@ TEST_F(CpuBackendTest, AutoPicksTheCpuOnSoftwareGl) {
   EXPECT_TRUE(gathered);
   rs.backend = Backend::gl;
   EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::gl);
-  // Anti-aliasing samples are the GL pipeline's, and without shadows neither backend wins clearly:
-  // auto keeps those frames on GL.
+  // Anti-aliased frames and frames without shadows are the CPU's too: it was measured faster on
+  // them as well (docs/benchmarks.md).
   rs.backend = Backend::automatic;
   rs.samples = 2;
-  EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::gl);
+  EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::cpu);
   rs.samples = 1;
   rs.visibility = Visibility::none;
-  EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::gl);
+  EXPECT_EQ(pipeline().render(s, first_camera(s), rs).backend, Backend::cpu);
 }
 
 // The backend keeps its planes from frame to frame (and clears only what the last frame wrote):
@@ -402,6 +410,87 @@ TEST_F(CpuBackendTest, TwoRenderThreadsAtOnceGiveTheFramesEachGivesAlone) {
     EXPECT_EQ(b[std::size_t(k)].image.rgba8, box_ref.image.rgba8);
     EXPECT_EQ(b[std::size_t(k)].radiance.rgba32f, box_ref.radiance.rgba32f);
   }
+}
+
+// PSNR of two RGBA8 images' colour over every pixel (peak 255).
+double psnr_u8(const Image& a, const Image& b) {
+  double se = 0.0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < a.rgba8.size(); ++i) {
+    if (i % 4 == 3) continue;
+    const double d = double(a.rgba8[i]) - double(b.rgba8[i]);
+    se += d * d;
+    ++n;
+  }
+  if (se <= 0.0) return std::numeric_limits<double>::infinity();
+  return 10.0 * std::log10(255.0 * 255.0 / (se / double(n)));
+}
+
+TEST_F(CpuBackendTest, AntiAliasingSamplesTheGlPipelinesSubPixelOffsets) {
+  // Both backends jitter the camera by the same sub-pixel offsets and average linear radiance.
+  // Without shadows they compute the same sums, so what differs between the CPU's anti-aliased
+  // frame and GL's is rasterisation against ray casting; an unjittered CPU frame differs from GL's
+  // at every edge as well.
+  for_cornell_and_demo([&](const Scene& s, const Camera& cam) {
+    RenderSettings rs = testing::small_settings(128, 64);
+    rs.visibility = Visibility::none;
+    rs.backend = Backend::cpu;
+    const Frame cpu1 = pipeline().render(s, cam, rs);
+    rs.samples = 4;
+    const Frame cpu4 = pipeline().render(s, cam, rs);
+    rs.backend = Backend::gl;
+    const Frame gl4 = pipeline().render(s, cam, rs);
+    ASSERT_EQ(cpu4.backend, Backend::cpu);
+    const double aa = psnr_u8(cpu4.image, gl4.image), plain = psnr_u8(cpu1.image, gl4.image);
+    std::printf("cpu 4 samples against gl 4: %.2f dB; cpu 1 sample against gl 4: %.2f dB\n", aa, plain);
+    EXPECT_GE(aa, plain + 3.0) << "the CPU's samples fall where GL's do";
+    EXPECT_GE(aa, 36.0);  // measured 49.9 (cornell box), 38.8 (demo)
+    // The radiance is the samples' mean, and its display their tone mapped mean, as on GL.
+    for (const Frame* f : {&cpu4, &gl4}) {
+      ASSERT_EQ(f->radiance.width, 128);
+      const glm::vec3 r = testing::pixel(f->radiance, 64, 64);
+      const glm::vec3 d = testing::pixel(f->image, 64, 64);
+      const glm::vec3 c = brdf::tonemap_aces(r * rs.exposure);
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(d[k], linear_to_srgb(c[k]), 1.0 / 255.0 + 1e-4);
+    }
+    int gbuffers = 0;
+    for (const StageTiming& t : cpu4.timings) gbuffers += t.name == "gbuffer";
+    EXPECT_EQ(gbuffers, 1) << "each stage is reported once, its samples' times summed";
+  });
+}
+
+TEST_F(CpuBackendTest, EveryViewAgreesWithTheGlPipelinesWithoutShadows) {
+  // auto renders every frame on the CPU backend on software GL: each debug view must show there
+  // what it shows on GL. Without shadows both backends compute the same sums on nearly the same
+  // G-buffer; what differs is rasterisation against ray casting at edges that fall on pixel
+  // centres, and the textured screen's filtering. Measured at 128^2, 64 VPLs: on the Cornell box
+  // at most 12 pixels off by more than 16/255 (41-64 dB, or equal), on the demo at most 100 (0.6%;
+  // 30.8-48.6 dB). Drawn upside down, every view fails (10-22 dB) but visibility, which is
+  // uniform without shadows.
+  for_cornell_and_demo([&](const Scene& s, const Camera& cam) {
+    RenderSettings rs = testing::small_settings(128, 64);
+    rs.visibility = Visibility::none;
+    for (const std::string& name : view_names()) {
+      SCOPED_TRACE(name);
+      ASSERT_TRUE(parse(name, rs.view));
+      rs.backend = Backend::gl;
+      const Frame gl = pipeline().render(s, cam, rs);
+      rs.backend = Backend::cpu;
+      const Frame cpu = pipeline().render(s, cam, rs);
+      ASSERT_EQ(cpu.image.width, gl.image.width);
+      ASSERT_EQ(cpu.image.height, gl.image.height);
+      const double db = psnr_u8(cpu.image, gl.image);
+      int off = 0;
+      for (int y = 0; y < gl.image.height; ++y)
+        for (int x = 0; x < gl.image.width; ++x) {
+          const glm::vec3 d = glm::abs(testing::pixel(cpu.image, x, y) - testing::pixel(gl.image, x, y));
+          off += std::max(d.r, std::max(d.g, d.b)) > 16.0f / 255.0f;
+        }
+      std::printf("view %-16s cpu against gl: %.2f dB, %d pixels off\n", name.c_str(), db, off);
+      EXPECT_LE(off, 128 * 128 / 100);
+      EXPECT_GE(db, 30.0);
+    }
+  });
 }
 
 }  // namespace

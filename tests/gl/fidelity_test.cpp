@@ -205,9 +205,10 @@ TEST_F(FidelityTest, AntiAliasingGivesEdgePixelsIntermediateValues) {
                    {1.0f, 1.0f}, glm::vec3(1.0f), 1.0f);
   s.finalize();
   const Camera cam = look_at({0.0f, 0.0f, 3.0f}, {0.0f, 0.0f, 0.0f}, 40.0f);
-  auto intermediate = [&](int samples) {
+  auto intermediate = [&](int samples, Backend backend) {
     RenderSettings r = testing::small_settings(64, 16);
     r.samples = samples;
+    r.backend = backend;
     const Frame f = pipeline().render(s, cam, r);
     int n = 0;
     for (int y = 0; y < 64; ++y) {
@@ -218,8 +219,11 @@ TEST_F(FidelityTest, AntiAliasingGivesEdgePixelsIntermediateValues) {
     }
     return n;
   };
-  EXPECT_EQ(intermediate(1), 0);
-  EXPECT_GE(intermediate(8), 40);  // the four edges are about 4 x 30 pixels long
+  for (const Backend b : {Backend::gl, Backend::cpu}) {
+    SCOPED_TRACE(to_string(b));
+    EXPECT_EQ(intermediate(1, b), 0);
+    EXPECT_GE(intermediate(8, b), 40);  // the four edges are about 4 x 30 pixels long
+  }
 }
 
 TEST_F(FidelityTest, ThePixelFilterIsABlackmanHarrisWindowThreePixelsWide) {
@@ -231,25 +235,30 @@ TEST_F(FidelityTest, ThePixelFilterIsABlackmanHarrisWindowThreePixelsWide) {
   s.add_rect_light("panel", {1.0f, 0.0f, 0.0f}, {0, 0, 1}, {0, 1, 0}, {2.0f, 4.0f}, glm::vec3(1.0f), 1.0f);
   s.finalize();
   const Camera cam = look_at({0.0f, 0.0f, 3.0f}, {0.0f, 0.0f, 0.0f}, 2.0f * glm::degrees(std::atan(1.0f / 3.0f)));
-  RenderSettings r = testing::small_settings(64, 16);
   auto column = [&](const Frame& f, int x) {
     double sum = 0.0;
     for (int y = 8; y < 56; ++y) sum += testing::pixel(f.radiance, x, y).g;
     return sum / 48.0;
   };
-  const Frame one = pipeline().render(s, cam, r);
-  const double e = column(one, 48);
-  ASSERT_GT(e, 0.0);
-  EXPECT_LT(column(one, 31), 0.01 * e);
-  EXPECT_GT(column(one, 32), 0.99 * e);
-  r.samples = 16;
-  const Frame aa = pipeline().render(s, cam, r);
-  EXPECT_NEAR(column(aa, 48), e, 0.01 * e) << "the filter's weights sum to one";
-  EXPECT_GT(column(aa, 31), 0.06 * e);
-  EXPECT_LT(column(aa, 31), 0.2 * e);
-  EXPECT_GT(column(aa, 32), 0.8 * e);
-  EXPECT_LT(column(aa, 32), 0.94 * e);
-  EXPECT_LT(column(aa, 29), 0.01 * e) << "column 29's centre is 2.5 px from the edge";
+  // Both backends sample the same filter.
+  for (const Backend b : {Backend::gl, Backend::cpu}) {
+    SCOPED_TRACE(to_string(b));
+    RenderSettings r = testing::small_settings(64, 16);
+    r.backend = b;
+    const Frame one = pipeline().render(s, cam, r);
+    const double e = column(one, 48);
+    ASSERT_GT(e, 0.0);
+    EXPECT_LT(column(one, 31), 0.01 * e);
+    EXPECT_GT(column(one, 32), 0.99 * e);
+    r.samples = 16;
+    const Frame aa = pipeline().render(s, cam, r);
+    EXPECT_NEAR(column(aa, 48), e, 0.01 * e) << "the filter's weights sum to one";
+    EXPECT_GT(column(aa, 31), 0.06 * e);
+    EXPECT_LT(column(aa, 31), 0.2 * e);
+    EXPECT_GT(column(aa, 32), 0.8 * e);
+    EXPECT_LT(column(aa, 32), 0.94 * e);
+    EXPECT_LT(column(aa, 29), 0.01 * e) << "column 29's centre is 2.5 px from the edge";
+  }
 }
 
 }  // namespace

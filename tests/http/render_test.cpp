@@ -110,11 +110,14 @@ TEST(HttpRender, HealthAndEveryFrameNameTheBackend) {
   ASSERT_TRUE(bad);
   EXPECT_EQ(bad->status, 400);
   EXPECT_EQ(json::parse(bad->body)["error"]["field"], "settings.backend");
-  auto aa = c->Post("/v1/scenes/demo/render", R"({"width":32,"height":32,"settings":{"backend":"cpu","samples":4}})",
+  // The CPU backend anti-aliases as GL does.
+  auto aa = c->Post("/v1/scenes/demo/render?timings=json",
+                    R"({"width":32,"height":32,"settings":{"vpls":16,"backend":"cpu","samples":4}})",
                     "application/json");
   ASSERT_TRUE(aa);
-  EXPECT_EQ(aa->status, 400);
-  EXPECT_EQ(json::parse(aa->body)["error"]["field"], "settings.samples");
+  ASSERT_EQ(aa->status, 200) << aa->body;
+  EXPECT_EQ(json::parse(aa->body)["backend"], "cpu");
+  EXPECT_EQ(json::parse(aa->body)["settings"]["samples"], 4);
 }
 
 // Temporal reuse through the daemon: the second of two equal frames on the CPU backend takes its

@@ -103,28 +103,22 @@ TEST(Settings, BackendNamesAndTheAutoRule) {
   EXPECT_EQ(resolve_backend(s, true), Backend::cpu) << "software GL: the CPU pipeline";
   EXPECT_EQ(resolve_backend(s, false), Backend::gl) << "a GPU: the GL pipeline";
   s.samples = 4;
-  EXPECT_EQ(resolve_backend(s, true), Backend::gl) << "anti-aliasing is the GL pipeline's";
+  EXPECT_EQ(resolve_backend(s, true), Backend::cpu) << "the CPU backend anti-aliases too";
+  EXPECT_EQ(resolve_backend(s, false), Backend::gl);
   s.samples = 1;
   s.visibility = Visibility::none;
-  EXPECT_EQ(resolve_backend(s, true), Backend::gl) << "without shadows neither wins clearly";
+  EXPECT_EQ(resolve_backend(s, true), Backend::cpu) << "and wins without shadows too";
+  EXPECT_EQ(resolve_backend(s, false), Backend::gl);
   s.visibility = Visibility::voxel;
+  std::string field, message;
+  s.backend = Backend::cpu;
+  s.samples = 4;
+  EXPECT_TRUE(validate(s, field, message)) << field << ": " << message;
+  s.samples = 1;
   s.backend = Backend::gl;
   EXPECT_EQ(resolve_backend(s, true), Backend::gl);
   s.backend = Backend::cpu;
   EXPECT_EQ(resolve_backend(s, false), Backend::cpu);
-}
-
-TEST(Settings, CpuBackendRefusesAntiAliasingSamples) {
-  RenderSettings s;
-  s.backend = Backend::cpu;
-  std::string field, message;
-  EXPECT_TRUE(validate(s, field, message)) << message;
-  s.samples = 2;
-  EXPECT_FALSE(validate(s, field, message));
-  EXPECT_EQ(field, "samples");
-  EXPECT_NE(message.find("cpu"), std::string::npos) << message;
-  s.backend = Backend::automatic;
-  EXPECT_TRUE(validate(s, field, message)) << message;
 }
 
 }  // namespace
