@@ -11,9 +11,9 @@
 //                                      with its compute path for triangles of at most
 //                                      [--voxel-compute-pixels N] pixels, default 16)
 //                [--no-full] (multires only) [--no-stencil] (skip the gather-against-marked study)
-//                [--temporal-path N] (fps along an N-frame camera path on the CPU backend with and
-//                                      without temporal reuse, PSNR against the fresh frames;
-//                                      default 60, 0 skips)
+//                [--temporal-path N] (fps along an N-frame camera path with and without temporal
+//                                      reuse, PSNR against the fresh frames, on the backend of
+//                                      --backend (auto: cpu, then gl); default 60, 0 skips)
 //                and settings every row starts from: [--march M]
 //                [--voxels G] [--voxel-res N] [--visibility-level N] [--visibility-samples N]
 //                [--samples N] [--coarsest-texels N]
@@ -678,7 +678,10 @@ PathRun run_path(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, RenderSe
                  float degrees_per_frame) {
   const Camera start = bench_camera(scene);
   RenderSettings warm = rs;
-  warm.temporal = false;  // warms the caches and leaves no history for the path's first frame
+  // A frame with reuse on compiles the reproject stage's shader (GL); one with it off warms the
+  // caches and leaves no history for the path's first frame.
+  if (rs.temporal) pipeline.render(gpu, scene, start, warm);
+  warm.temporal = false;
   pipeline.render(gpu, scene, start, warm);
   PathRun run;
   double reused = 0.0, marked = 0.0;
@@ -699,19 +702,22 @@ PathRun run_path(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, RenderSe
   return run;
 }
 
-// Temporal reuse along a camera path, frame by frame against fresh frames (temporal off) of the
-// same cameras: the CPU backend, the first size, the first VPL count, shadows.
-void bench_temporal(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const Options& o, nlohmann::json& out) {
+// Temporal reuse along a camera path on one backend, frame by frame against fresh frames (temporal
+// off) of the same cameras and backend: the first size, the first VPL count, shadows.
+void bench_temporal_on(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const Options& o, Backend backend,
+                       nlohmann::json& out) {
   const Size size = o.sizes.empty() ? Size{256, 256} : o.sizes.front();
   RenderSettings rs = row_settings(o.base, size, o.vpl_counts.empty() ? 256 : o.vpl_counts.front(), Visibility::voxel);
-  rs.backend = Backend::cpu;  // temporal reuse is the CPU backend's
-  const float step = 0.25f;   // degrees per frame: 15 over 60 frames
-  std::printf("\ntemporal reuse along a %d-frame camera path (%s, %d VPLs, cpu backend, voxel visibility, orbit %.2f deg/frame)\n",
-              o.temporal_frames, size.label().c_str(), rs.vpls, double(step));
+  rs.backend = backend;
+  const float step = 0.25f;  // degrees per frame: 15 over 60 frames
+  std::printf("\ntemporal reuse along a %d-frame camera path (%s, %d VPLs, %s backend, voxel visibility, orbit %.2f deg/frame)\n",
+              o.temporal_frames, size.label().c_str(), rs.vpls, to_string(backend), double(step));
   std::printf("%-9s %10s %10s %8s %8s %13s %12s  %s\n", "temporal", "mean_ms", "median_ms", "fps", "reused",
               "psnr_mean_db", "psnr_min_db", "stages (ms, medians)");
-  out["temporal"] = {{"size", size.w}, {"height", size.h}, {"vpls", rs.vpls}, {"frames", o.temporal_frames},
-                     {"degrees_per_frame", step}, {"rows", nlohmann::json::array()}};
+  if (!out.contains("temporal")) {
+    out["temporal"] = {{"size", size.w}, {"height", size.h}, {"vpls", rs.vpls}, {"frames", o.temporal_frames},
+                       {"degrees_per_frame", step}, {"rows", nlohmann::json::array()}};
+  }
   rs.temporal = false;
   const PathRun fresh = run_path(pipeline, gpu, scene, rs, o.temporal_frames, step);
   rs.temporal = true;
@@ -737,11 +743,20 @@ void bench_temporal(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const
     std::printf("%-9s %10.2f %10.2f %8.2f %7.1f%% %13.2f %12.2f  %s\n", on ? "on" : "off", mean_ms, median(r->ms),
                 1000.0 / std::max(mean_ms, 1e-6), 100.0 * r->reused_share, mean_db, min_db,
                 stage_list(r->stages).c_str());
-    out["temporal"]["rows"].push_back({{"temporal", on ? "on" : "off"}, {"mean_ms", mean_ms}, {"median_ms", median(r->ms)},
+    out["temporal"]["rows"].push_back({{"backend", to_string(backend)}, {"temporal", on ? "on" : "off"},
+                                       {"mean_ms", mean_ms}, {"median_ms", median(r->ms)},
                                        {"fps", 1000.0 / std::max(mean_ms, 1e-6)}, {"reused_share", r->reused_share},
                                        {"stages_ms", stage_json(r->stages)}, {"frame_ms", r->ms}, {"psnr_db", db}});
   }
   std::fflush(stdout);
+}
+
+// The temporal study on the backend --backend names, or for auto on both (cpu, then gl).
+void bench_temporal(Pipeline& pipeline, GpuScene& gpu, const Scene& scene, const Options& o, nlohmann::json& out) {
+  const std::vector<Backend> backends =
+      o.base.backend == Backend::automatic ? std::vector<Backend>{Backend::cpu, Backend::gl}
+                                           : std::vector<Backend>{o.base.backend};
+  for (Backend b : backends) bench_temporal_on(pipeline, gpu, scene, o, b, out);
 }
 
 // The scene of --scene, or the demo; false (with a message) if the file does not load.

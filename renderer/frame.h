@@ -24,7 +24,7 @@ struct FrameStats {
   double marked_fraction = 0.0;        // marked texels of the multiresolution buffer / (W x H)
   std::vector<double> level_fraction;  // share of pixels whose lighting came from each level
   bool vpls_reused = false;  // the VPL set of an earlier frame (nothing it depends on changed)
-  // Marked texels whose lighting the previous frame gave (settings.temporal, CPU backend).
+  // Marked texels whose lighting the previous frame gave (settings.temporal).
   std::uint64_t texels_reused = 0;
 };
 

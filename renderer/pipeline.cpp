@@ -19,11 +19,13 @@
 #include "renderer/passes/light_samples_pass.h"
 #include "renderer/passes/multires.h"
 #include "renderer/passes/refine.h"
+#include "renderer/passes/temporal.h"
 #include "renderer/passes/upsample.h"
 #include "renderer/passes/view.h"
 #include "renderer/passes/voxelize.h"
 #include "renderer/scene/demo.h"
 #include "renderer/stages.h"
+#include "renderer/technique/temporal.h"
 #include "renderer/technique/vpl_cache.h"
 
 namespace arealight {
@@ -39,6 +41,7 @@ struct Passes {
   VoxelizePass voxelize;
   DiscontinuityPass discontinuity;
   RefinePass refine;
+  TemporalPass temporal;  // reproject
   GatherPass gather;
   UpsamplePass upsample;
   ComposePass compose;
@@ -56,6 +59,7 @@ struct Pipeline::Impl {
   bool reuse_world_voxels = true;
   int world_compute_pixels = kWorldComputePixels;
   bool fuse_upsample = true;
+  TemporalInfo* temporal_info = nullptr;
   VplCache vpl_cache;                                   // what the light samples' buffer holds
   gl::VertexArray empty_vao = gl::make_vertex_array();  // core profile draws need a bound VAO
 };
@@ -70,6 +74,8 @@ void Pipeline::reuse_world_voxels(bool on) { impl_->reuse_world_voxels = on; }
 void Pipeline::world_voxel_compute_pixels(int pixels) { impl_->world_compute_pixels = std::max(0, pixels); }
 
 void Pipeline::fuse_upsample(bool on) { impl_->fuse_upsample = on; }
+
+void Pipeline::keep_temporal_info(TemporalInfo* info) { impl_->temporal_info = info; }
 
 int Pipeline::voxel_builds() const { return impl_->passes.voxelize.grid.builds; }
 
@@ -193,6 +199,7 @@ class FrameRun {
     bool reuse_world_voxels = true;
     int world_compute_pixels = kWorldComputePixels;
     bool fuse_upsample = true;
+    TemporalInfo* temporal_info = nullptr;
   };
   FrameRun(const Context& c, GpuScene& gpu, const Scene& scene, const Camera& camera,
            const RenderSettings& settings)
@@ -224,6 +231,7 @@ class FrameRun {
   void voxelize();
   void discontinuity();
   void refine();
+  void reproject();
   void gather();
   void upsample();
   void compose();
@@ -240,7 +248,8 @@ class FrameRun {
   }
   const VoxelGrid* grid() const { return voxels_ ? &p_.voxelize.grid : nullptr; }
   const GBuffer& gb() const { return p_.gbuffer.gbuffer; }
-  void read_level_stats();
+  std::uint64_t read_level_stats();
+  void end_temporal(std::uint64_t marked);
 
   Context c_;
   Passes& p_;
@@ -260,7 +269,9 @@ class FrameRun {
   // VPL runs of the gather (set once the grid is built).
   std::vector<int> subset_;
   std::vector<std::pair<int, int>> runs_;
-  GatherCounts gather_counts_;  // multires: texels gathered per level (first sample)
+  GatherCounts gather_counts_;  // multires: texels marked per level (first sample)
+  bool temporal_on_ = false;    // settings.temporal on a frame that can reuse (light_samples)
+  bool temporal_ran_ = false;   // the reproject stage ran: the gather shades its fresh list
   int k_ = 0;                   // the anti-aliasing sample
   CameraMatrices cam_;
   NamedOutputs outputs_;
@@ -282,6 +293,13 @@ void FrameRun::light_samples(VplCache& cache) {
   frame_.stats.vpl_count = int(sampling_->vpls.size());
   layout_ = make_multires_layout(w_, h_, settings_.levels, settings_.coarsest_texels);
   if (multires_ && voxels_) subset_ = refinement_subset(*sampling_);
+  // Temporal reuse covers multiresolution frames of one sample a pixel (an anti-aliased frame's
+  // samples see different G-buffers). The history's texture sets swap with the frame's here.
+  const bool on = settings_.temporal && multires_ && samples_ == 1;
+  std::vector<std::uint64_t> key;
+  if (on) key = temporal_history_key(scene_, settings_);
+  temporal_on_ = p_.temporal.begin(on, std::move(key), frame_.stats.vpls_reused, p_.gbuffer.gbuffer,
+                                   p_.gather.lighting);
 }
 
 void FrameRun::begin_sample(int k) {
@@ -327,6 +345,14 @@ void FrameRun::refine() {
   run(p_.refine, {layout_, p_.discontinuity.pyramid, settings_.normal_spread});
 }
 
+void FrameRun::reproject() {
+  if (!temporal_on_ || !p_.refine.list.valid) return;
+  const float pixel_per_depth = 2.0f / (cam_.proj[1][1] * float(h_));
+  run(p_.temporal, {layout_, gb(), p_.refine.list, p_.gather.lighting, p_.refine.stencil.id(), cam_,
+                    pixel_per_depth});
+  temporal_ran_ = true;
+}
+
 void FrameRun::gather() {
   // A GPU gathers every VPL in one draw; llvmpipe in draws within its loop limit.
   if (k_ == 0) {
@@ -345,8 +371,14 @@ void FrameRun::gather() {
     in.stencil = p_.refine.stencil.id();
     in.list = &p_.refine.list;
   }
+  if (temporal_ran_) {
+    in.list = &p_.temporal.fresh;
+    in.keep_targets = true;
+  }
   run(p_.gather, in);
-  if (multires_ && k_ == 0) gather_counts_ = std::move(p_.gather.counts);
+  if (multires_ && k_ == 0) {
+    gather_counts_ = std::move(temporal_ran_ ? p_.temporal.marked_counts : p_.gather.counts);
+  }
   if (!multires_) {
     frame_.stats.marked_fraction = 1.0;
     frame_.stats.level_fraction = {1.0};
@@ -394,8 +426,8 @@ void FrameRun::upsample_compose() {
   }
 }
 
-void FrameRun::read_level_stats() {
-  if (gather_counts_.empty()) return;
+std::uint64_t FrameRun::read_level_stats() {
+  if (gather_counts_.empty()) return 0;
   const std::vector<std::uint64_t> counts = gathered_counts(gather_counts_);
   double marked = 0.0, pixels = 0.0;
   for (std::size_t L = 0; L < counts.size(); ++L) {
@@ -406,6 +438,22 @@ void FrameRun::read_level_stats() {
   for (std::size_t L = 0; L < counts.size(); ++L) {
     frame_.stats.level_fraction.push_back(
         pixels > 0.0 ? double(counts[L]) * double(1ull << (2 * L)) / pixels : 0.0);
+  }
+  return std::uint64_t(marked);
+}
+
+void FrameRun::end_temporal(std::uint64_t marked) {
+  p_.temporal.end(temporal_ran_, cam_);
+  frame_.stats.texels_reused = temporal_ran_ ? p_.temporal.reused(marked) : 0;
+  TemporalInfo* info = c_.temporal_info;
+  if (info == nullptr) return;
+  info->ran = temporal_ran_;
+  info->marked = marked;
+  info->reused = frame_.stats.texels_reused;
+  info->levels.clear();
+  if (multires_ && p_.refine.list.valid) {
+    const MarkedList* fresh = temporal_ran_ ? &p_.temporal.fresh : nullptr;
+    read_temporal_levels(gb(), layout_, p_.refine.list, fresh, *info);
   }
 }
 
@@ -418,7 +466,7 @@ Frame FrameRun::finish() {
       frame_.radiance = read_f32(shown_->radiance.id(), shown_->width, shown_->height);
     }
   }
-  read_level_stats();
+  end_temporal(read_level_stats());
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   frame_.timings = merge_by_name(c_.timers.collect());
   const GLenum err = glGetError();
@@ -439,7 +487,7 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
   gpu.sync(scene);
   glBindVertexArray(s.empty_vao.id());
   FrameRun frame({s.passes, s.programs, s.timers, s.empty_vao.id(), context_.info().software,
-                  s.reuse_world_voxels, s.world_compute_pixels, s.fuse_upsample},
+                  s.reuse_world_voxels, s.world_compute_pixels, s.fuse_upsample, s.temporal_info},
                  gpu, scene, camera, settings);
   frame.light_samples(s.vpl_cache);
   for (int k = 0; k < frame.samples(); ++k) {
@@ -449,6 +497,7 @@ Frame Pipeline::render(GpuScene& gpu, const Scene& scene, const Camera& camera,
     if (frame.multires()) {
       frame.discontinuity();
       frame.refine();
+      frame.reproject();
     }
     frame.gather();
     if (frame.fused_upsample()) {

@@ -17,6 +17,7 @@ class Context;
 // GPU copies of one scene's geometry, materials and textures. Created by Pipeline::upload;
 // refreshed by Pipeline::render when the scene's geometry or texture versions change.
 class GpuScene;
+struct TemporalInfo;  // renderer/passes/temporal.h
 
 class Pipeline {
  public:
@@ -48,6 +49,9 @@ class Pipeline {
   // the debug views of the lighting do (an `upsample` stage, then `compose`). Off for comparisons
   // (tests, benchmarks): the image is the same.
   void fuse_upsample(bool on);
+  // Set, every later frame fills *info with what its temporal reuse did (settings.temporal) and
+  // each level's G-buffer and reuse state (tests); null stops.
+  void keep_temporal_info(TemporalInfo* info);
   // Voxelizations run so far, either grid (tests).
   int voxel_builds() const;
 

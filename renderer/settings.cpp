@@ -148,8 +148,8 @@ std::vector<SettingInfo> make_table() {
                  "gl: the GL pipeline; cpu: the same hierarchy on the CPU with Embree shadow rays (samples 1); "
                  "auto: cpu on software GL with voxel visibility and one sample, else gl"),
       choice_row("temporal", "--temporal", &S::temporal, kOnOff,
-                 "on: the CPU backend reuses the previous frame's lighting where its depth and normal agree, "
-                 "and gathers only the rest"),
+                 "on: reuses the previous frame's lighting where its depth and normal agree, and gathers only "
+                 "the rest (gl: multires frames of 1 sample)"),
   };
 }
 

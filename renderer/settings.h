@@ -70,10 +70,12 @@ struct RenderSettings {
   // auto: the CPU pipeline on software GL for frames with shadows (docs/benchmarks.md measured it
   // faster and closer to Cycles than llvmpipe there), the GL pipeline otherwise and on a GPU.
   Backend backend = Backend::automatic;
-  // Temporal reuse (CPU backend): a texel whose surface the previous frame saw at the same depth
-  // and normal (renderer/cpu/cpu_pipeline.h's thresholds) takes that frame's lighting instead of
+  // Temporal reuse: a texel whose surface the previous frame saw at the same depth and normal
+  // (renderer/technique/temporal.h's rule and thresholds) takes that frame's lighting instead of
   // being gathered again, while the lights, textures, geometry and other settings are unchanged.
-  // Off by default: docs/benchmarks.md measured what it costs in dB along a camera path.
+  // Both backends; on GL, multiresolution frames of one sample a pixel only (full resolution and
+  // anti-aliased frames ignore it). Off by default: docs/benchmarks.md measured what it costs in
+  // dB along a camera path.
   bool temporal = false;
 };
 

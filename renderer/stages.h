@@ -17,7 +17,7 @@ inline constexpr const char* upsample = "upsample";
 // `upsample` stage). Its debug views of the lighting, full resolution and the CPU backend keep both.
 inline constexpr const char* compose = "compose";
 inline constexpr const char* readback = "readback";
-// The CPU backend's reuse of the previous frame's lighting (settings.temporal).
+// The reuse of the previous frame's lighting (settings.temporal), before the gather.
 inline constexpr const char* reproject = "reproject";
 
 }  // namespace arealight::stage

@@ -70,7 +70,20 @@
   X(SSBO_VPLS, 0)                                                                                  \
   X(SSBO_MARKED_TEXELS, 1)                                                                         \
   X(SSBO_MARKED_COUNTS, 2)                                                                         \
-  X(SSBO_SLICE_RANGE, 7)
+  X(SSBO_SLICE_RANGE, 7)                                                                           \
+  /* Temporal reuse (reproject.comp): the previous frame's G-buffer, lighting, and where and       \
+     from which eye direction each of its values was gathered; this frame's origins and eye        \
+     directions; the marked texels left to gather (a MarkedList) and their counts. */              \
+  X(TEX_PREV_POSITION, 15)                                                                         \
+  X(TEX_PREV_NORMAL, 16)                                                                           \
+  X(TEX_PREV_IRRADIANCE, 17)                                                                       \
+  X(TEX_PREV_SPECULAR, 18)                                                                         \
+  X(TEX_PREV_ORIGIN, 19)                                                                           \
+  X(TEX_PREV_EYE_DIR, 20)                                                                          \
+  X(IMG_ORIGIN, 2)                                                                                 \
+  X(IMG_EYE_DIR, 3)                                                                                \
+  X(SSBO_FRESH_TEXELS, 5)                                                                          \
+  X(SSBO_FRESH_COUNTS, 6)
 // clang-format on
 
 namespace arealight::bind {

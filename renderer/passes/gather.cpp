@@ -154,7 +154,7 @@ void GatherPass::run(gl::ProgramCache& programs, const Inputs& in) {
   }
   glBindFramebuffer(GL_FRAMEBUFFER, lighting.fbo.id());
   glViewport(0, 0, lighting.width, lighting.height);
-  clear_lighting();
+  if (!in.keep_targets) clear_lighting();
   if (!multires) {
     draw_vpl_runs(bind_gather(programs, in, {"fullscreen.vert", "gather.frag"}, false), in);
   } else if (in.path == GatherPath::stencil || in.list == nullptr || !in.list->valid) {

@@ -86,6 +86,9 @@ struct GatherPass {
     unsigned stencil = 0;                     // multiresolution: the refinement's stencil
     const MarkedList* list = nullptr;         // compacted: the refinement's (invalid: stencil)
     GatherPath path = GatherPath::compacted;  // multiresolution: how the marked texels are reached
+    // Temporal reuse: the targets hold this frame's reused texels, the rest cleared (reproject,
+    // renderer/passes/temporal.h), and `list` is the fresh one: the gather clears nothing.
+    bool keep_targets = false;
   };
   // Outputs: irradiance and specular (full resolution), or gathered_irradiance and
   // gathered_specular (the flattened buffer).
