@@ -32,7 +32,8 @@ file(GLOB AREALIGHT_RENDERER_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/gl/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/passes/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/cpu/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/pipeline.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/pipeline.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/frame_bytes.cpp)
 add_library(arealight_renderer STATIC ${AREALIGHT_RENDERER_SOURCES})
 # The CPU gather's VPL loop runs over SIMD lanes: square roots need no errno and a division may
 # be computed in a lane whose result a select then drops. Neither changes a result.

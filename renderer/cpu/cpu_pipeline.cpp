@@ -150,3 +150,35 @@ std::size_t cpu_scene_bytes(const RayScene& rays, const Scene& scene) {
 }
 
 }  // namespace arealight
+
+namespace arealight {
+
+std::size_t cpu_frame_bytes(const RenderSettings& s) {
+  const int w = std::max(1, s.width), h = std::max(1, s.height);
+  const bool multires = s.mode == RenderMode::multires;
+  const int levels =
+      multires ? make_multires_layout(w, h, s.levels, s.coarsest_texels).levels() : 1;
+  const std::size_t pixels = std::size_t(w) * std::size_t(h);
+  std::size_t texels = 0;  // of every level
+  for (int L = 0; L < levels; ++L)
+    texels += std::size_t(std::max(1, w >> L)) * std::size_t(std::max(1, h >> L));
+  // Planes of one vec4 per texel: the G-buffer's four, irradiance and specular.
+  std::size_t planes = 6 * texels;
+  // The discontinuity pyramid's three; the upsampled lighting's two above level 0 (compose
+  // blends level 0 as it writes it).
+  if (multires) planes += 3 * texels + 2 * (texels - pixels);
+  // Temporal reuse: origin and eye direction, and the history's G-buffer, lighting, origin and
+  // eye direction (swapped with the frame's, so both sets are held).
+  if (s.temporal) planes += 2 * texels + 8 * texels;
+  std::size_t bytes = planes * sizeof(glm::vec4);
+  // The texel lists (at most one texel per pixel: the refinement's texels tile the image), each
+  // up to twice its length by growth: the frame's and the last frame's, with temporal reuse the
+  // fresh ones and the history's.
+  const std::size_t lists = s.temporal ? 4 : 2;
+  bytes += lists * 2 * pixels * sizeof(cpu::Texel);
+  // The frame: RGBA8 image and RGBA32F radiance.
+  bytes += pixels * (4 + 4 * sizeof(float));
+  return bytes;
+}
+
+}  // namespace arealight
