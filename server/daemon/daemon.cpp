@@ -191,6 +191,8 @@ int Daemon::start(std::string& error) {
     if (gethostname(name, sizeof name - 1) == 0) options_.replica = name;
   }
   queue_.start();
+  // Frames are sized on the backend `auto` picks on this context (a failed one renders nothing).
+  options_.software_gl = !queue_.gl().ok || queue_.gl().software;
   bool replaced = false;
   store_.put("demo", make_demo_scene(), replaced);
   install_routes();

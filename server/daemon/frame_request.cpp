@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "renderer/frame_bytes.h"
+
 namespace arealight::daemon {
 
 namespace {
@@ -61,6 +63,34 @@ void parse_camera_fields(const json& obj, CameraSpec& spec, const std::string& p
   }
 }
 
+// The setting to name when a frame needs more working memory than allowed: the one whose default
+// (or smallest) value would make it fit, on the same backend; else the frame's size.
+std::string frame_memory_field(const RenderSettings& s, bool software_gl, std::size_t limit) {
+  RenderSettings t = s;
+  t.backend = resolve_backend(s, software_gl);
+  auto fits = [&](const RenderSettings& x) { return frame_bytes(x, software_gl) <= limit; };
+  if (s.temporal) {
+    t.temporal = false;
+    if (fits(t)) return "settings.temporal";
+    t.temporal = s.temporal;
+  }
+  if (s.samples > 1) {
+    t.samples = 1;
+    if (fits(t)) return "settings.samples";
+    t.samples = s.samples;
+  }
+  if (s.view != View::final) {
+    t.view = View::final;
+    if (fits(t)) return "settings.view";
+    t.view = s.view;
+  }
+  if (s.visibility == Visibility::voxel && s.voxel_res > limits::kMinVoxelRes) {
+    t.voxel_res = limits::kMinVoxelRes;
+    if (fits(t)) return "settings.voxel_res";
+  }
+  return "width";
+}
+
 std::string field_path(const std::string& f) {
   if (f.empty() || f == "width" || f == "height" || f == "view") return f;
   return "settings." + f;
@@ -89,6 +119,19 @@ void check_frame_limits(const RenderSettings& s, const Options& limits) {
                   "daemon's --max-frame-cost %lld",
                   cost, limits.max_frame_cost);
     bad_request("settings.vpls", msg);
+  }
+  const std::size_t memory_limit = limits.frame_memory_mb << 20;
+  const std::size_t memory = frame_bytes(s, limits.software_gl);
+  if (memory > memory_limit) {
+    const Backend backend = resolve_backend(s, limits.software_gl);
+    bad_request(frame_memory_field(s, limits.software_gl, memory_limit),
+                "the frame needs " + std::to_string(memory) + " bytes of working memory on the " +
+                    to_string(backend) + " backend (" + std::to_string(s.width) + " x " +
+                    std::to_string(s.height) + ", voxel_res " + std::to_string(s.voxel_res) +
+                    ", samples " + std::to_string(s.samples) + (s.temporal ? ", temporal" : "") +
+                    "), more than this daemon's --frame-memory-mb " +
+                    std::to_string(limits.frame_memory_mb) + " (" + std::to_string(memory_limit) +
+                    " bytes)");
   }
 }
 

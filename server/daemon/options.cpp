@@ -33,6 +33,8 @@ std::string usage() {
          "  --max-vpls N          most virtual point lights per frame (default 4096)\n"
          "  --max-scenes-mb N     memory for scenes and their GPU copies, LRU beyond (default "
          "2048)\n"
+         "  --frame-memory-mb N   most working memory one frame may need on its backend\n"
+         "                        (G-buffer, lighting, voxel grid...); more is 400 (default 2048)\n"
          "  --queue N             render jobs allowed to wait; more answer 429 (default 16)\n"
          "  --threads N           HTTP worker threads (default 64)\n"
          "  --max-frame-cost N    largest width x height x VPLs x march samples of a frame\n"
@@ -78,6 +80,7 @@ const char* const kValueOptions[] = {"--host",
                                      "--max-pixels",
                                      "--max-vpls",
                                      "--max-scenes-mb",
+                                     "--frame-memory-mb",
                                      "--queue",
                                      "--threads",
                                      "--max-frame-cost",
@@ -175,6 +178,7 @@ const NumberOption kNumberOptions[] = {
     {"--max-pixels", &Options::max_pixels, 1, 8192LL * 8192LL},
     {"--max-vpls", &Options::max_vpls, 1, 1 << 16},
     {"--max-scenes-mb", &Options::max_scenes_mb, 1, 1 << 20},
+    {"--frame-memory-mb", &Options::frame_memory_mb, 1, 1 << 20},
     {"--queue", &Options::queue, 1, 1 << 16},
     {"--threads", &Options::threads, 4, 4096},
     {"--max-frame-cost", &Options::max_frame_cost, 1, 1LL << 50},

@@ -29,6 +29,9 @@ struct Options {
   std::vector<std::string> tokens;  // --tokens FILE: each token owns the scenes it creates
   bool insecure = false;       // allow no token on a non-loopback address
   std::size_t max_scenes_mb = 2048;  // scenes plus their GPU copies, LRU evicted beyond it
+  // One frame's working memory on the backend that renders it (renderer/frame_bytes.h), checked
+  // before it is queued; the render thread keeps it (each backend its own) beside the scenes'.
+  std::size_t frame_memory_mb = 2048;
   int queue = 16;                    // render jobs waiting; more answer 429
   int threads = 64;   // HTTP workers: open streams plus idle keep-alive connections hold one each
   std::string token;  // bearer token; empty: no authentication (--token, --token-file or
@@ -40,6 +43,10 @@ struct Options {
   std::string store;              // --store DIR: scenes kept on disk; empty: in memory only
   std::size_t max_store_mb = 0;   // the most --store may hold; 0: the file system's room
   std::string replica;            // named in X-Arealight-Replica; empty: the host name
+  // Not an option: set by the daemon from its GL context before it serves (software GL: `auto`
+  // sends frames with shadows to the CPU backend), so the frame memory check sizes the frame on
+  // the backend resolve_backend picks.
+  bool software_gl = true;
 };
 
 // Parses the environment (AREALIGHT_PORT=8080 for --port 8080, AREALIGHT_MAX_UPLOAD_MB for

@@ -1,0 +1,133 @@
+// --frame-memory-mb over real HTTP: a frame whose working memory (renderer/frame_bytes.h) is over
+// the limit is refused before it is queued, naming the setting and the bytes, on every route that
+// takes frame settings; the daemon goes on serving and a frame under the limit renders.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "renderer/cpu/cpu_pipeline.h"
+#include "renderer/frame_bytes.h"
+#include "support.h"
+
+namespace arealight::test {
+namespace {
+
+constexpr std::size_t kLimitMb = 4;
+constexpr std::size_t kLimit = kLimitMb << 20;
+
+RenderSettings frame(int w, int h) {
+  RenderSettings s;
+  s.width = w;
+  s.height = h;
+  s.vpls = 16;
+  return s;
+}
+
+std::string body(int w, int h, const std::string& settings = {}) {
+  return R"({"width":)" + std::to_string(w) + R"(,"height":)" + std::to_string(h) +
+         R"(,"settings":{"vpls":16)" + (settings.empty() ? "" : "," + settings) + "}}";
+}
+
+TEST(HttpFrameMemory, AFrameOverTheLimitIsRefusedNamingTheFieldAndTheNextOneRenders) {
+  DaemonProcess d({"--frame-memory-mb", std::to_string(kLimitMb), "--quiet"});
+  ASSERT_TRUE(d.ok()) << d.log_path();
+  auto c = d.client();
+  auto health = c->Get("/v1/health");
+  ASSERT_EQ(health->status, 200);
+  const bool software = json::parse(health->body)["gl"]["software"].get<bool>();
+
+  // The narrowest frame 64 rows high that needs more than the limit, on the backend auto picks.
+  int w = 64;
+  while (frame_bytes(frame(w, 64), software) <= kLimit) ++w;
+  const std::size_t need = frame_bytes(frame(w, 64), software);
+  auto over = c->Post("/v1/scenes/demo/render", body(w, 64), "application/json");
+  ASSERT_TRUE(over);
+  ASSERT_EQ(over->status, 400) << over->body;
+  const json err = json::parse(over->body);
+  std::vector<std::string> errors;
+  EXPECT_TRUE(matches_contract("POST", "/v1/scenes/{id}/render", 400, err, errors))
+      << testing::PrintToString(errors);
+  EXPECT_EQ(err["error"]["field"], "width");
+  const std::string message = err["error"]["message"];
+  EXPECT_NE(message.find(std::to_string(need) + " bytes"), std::string::npos) << message;
+  EXPECT_NE(message.find("--frame-memory-mb " + std::to_string(kLimitMb)), std::string::npos)
+      << message;
+  EXPECT_NE(message.find(std::to_string(kLimit) + " bytes"), std::string::npos) << message;
+
+  // One column less fits, and renders.
+  auto under = c->Post("/v1/scenes/demo/render", body(w - 1, 64), "application/json");
+  ASSERT_TRUE(under);
+  ASSERT_EQ(under->status, 200) << under->body;
+  const Image im = decode(under->body);
+  EXPECT_EQ(im.width, w - 1);
+  EXPECT_EQ(im.height, 64);
+
+  // What makes the frame too large is named when the frame would fit without it: temporal reuse
+  // (the CPU backend's history), the voxel grid's resolution (the GL backend's grid).
+  RenderSettings temporal = frame(w - 1, 64);
+  temporal.temporal = true;
+  temporal.backend = Backend::cpu;
+  ASSERT_GT(frame_bytes(temporal, software), kLimit);
+  auto t = c->Post("/v1/scenes/demo/render", body(w - 1, 64, R"("backend":"cpu","temporal":"on")"),
+                   "application/json");
+  EXPECT_EQ(t->status, 400);
+  EXPECT_EQ(json::parse(t->body)["error"]["field"], "settings.temporal") << t->body;
+  EXPECT_NE(t->body.find("working memory"), std::string::npos) << t->body;
+  RenderSettings voxels = frame(64, 64);
+  voxels.backend = Backend::gl;
+  voxels.voxel_res = 512;
+  ASSERT_GT(frame_bytes(voxels, software), kLimit);
+  auto v = c->Post("/v1/scenes/demo/render", body(64, 64, R"("backend":"gl","voxel_res":512)"),
+                   "application/json");
+  EXPECT_EQ(v->status, 400);
+  EXPECT_EQ(json::parse(v->body)["error"]["field"], "settings.voxel_res") << v->body;
+  EXPECT_NE(v->body.find("working memory on the gl backend"), std::string::npos) << v->body;
+
+  // Sessions and path streams check the same.
+  auto session = c->Post("/v1/scenes/demo/sessions", body(w, 64), "application/json");
+  EXPECT_EQ(session->status, 400) << session->body;
+  EXPECT_EQ(json::parse(session->body)["error"]["field"], "width");
+  EXPECT_NE(session->body.find("--frame-memory-mb"), std::string::npos) << session->body;
+  auto ok_session = c->Post("/v1/scenes/demo/sessions", body(w - 1, 64), "application/json");
+  ASSERT_EQ(ok_session->status, 201) << ok_session->body;
+  const std::string sid = json::parse(ok_session->body)["id"];
+  auto moved = c->Put(("/v1/scenes/demo/sessions/" + sid + "/camera").c_str(),
+                      R"({"width":)" + std::to_string(w) + "}", "application/json");
+  EXPECT_EQ(moved->status, 400) << moved->body;
+  EXPECT_NE(moved->body.find("--frame-memory-mb"), std::string::npos) << moved->body;
+  auto path = c->Post("/v1/scenes/demo/paths",
+                      R"({"keyframes":[{"time":0,"eye":[0,1,3],"target":[0,0.9,0]},)"
+                      R"({"time":1,"eye":[0.5,1,3],"target":[0,0.9,0]}]})",
+                      "application/json");
+  ASSERT_EQ(path->status, 201) << path->body;
+  const std::string stream = json::parse(path->body)["stream"];
+  auto s = c->Get((stream + "?frames=2&vpls=16&size=" + std::to_string(w) + "x64").c_str());
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->status, 400) << s->body;
+  EXPECT_EQ(json::parse(s->body)["error"]["field"], "width");
+  EXPECT_NE(s->body.find("--frame-memory-mb"), std::string::npos) << s->body;
+
+  // Nothing was lost: the daemon still answers and renders.
+  EXPECT_EQ(c->Get("/v1/health")->status, 200);
+  EXPECT_EQ(c->Post("/v1/scenes/demo/render", body(64, 64), "application/json")->status, 200);
+}
+
+TEST(HttpFrameMemory, TheDefaultLimitRefusesTheLargestFramesWithTemporalReuse) {
+  DaemonProcess& d = shared_daemon();
+  ASSERT_TRUE(d.ok());
+  auto c = d.client();
+  // 4096^2 on the CPU backend with temporal reuse needs over 6 GiB: past the 2 GiB default, and
+  // refused before anything is allocated.
+  auto r = c->Post("/v1/scenes/demo/render",
+                   R"({"width":4096,"height":4096,"settings":{"backend":"cpu","temporal":"on"}})",
+                   "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 400) << r->body;
+  EXPECT_NE(
+      json::parse(r->body)["error"]["message"].get<std::string>().find("--frame-memory-mb 2048"),
+      std::string::npos);
+  EXPECT_EQ(c->Post("/v1/scenes/demo/render", body(64, 64), "application/json")->status, 200);
+}
+
+}  // namespace
+}  // namespace arealight::test
