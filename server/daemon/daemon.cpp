@@ -564,6 +564,10 @@ void Daemon::metrics(const httplib::Request&, httplib::Response& res, const Path
   g.scenes = store_.count();
   g.bytes_held = store_.bytes_held();
   g.evictions = store_.evictions();
+  const RenderQueue::FrameHeld frames = queue_.frame_held();
+  g.frame_bytes_cpu = frames.cpu;
+  g.frame_bytes_gl = frames.gl;
+  g.frame_memory_limit = options_.frame_memory_mb << 20;
   g.open_streams = open_streams_;
   const GlInfo& gl = queue_.gl();
   g.gl_ok = gl.ok;

@@ -134,6 +134,13 @@ std::string Metrics::render(const Gauges& g) const {
        "\n";
   o += "# TYPE arealight_scene_evictions_total counter\narealight_scene_evictions_total " +
        std::to_string(g.evictions) + "\n";
+  o += "# HELP arealight_frame_bytes Frames' working memory the render thread holds, by backend.\n";
+  o += "# TYPE arealight_frame_bytes gauge\narealight_frame_bytes{backend=\"cpu\"} " +
+       std::to_string(g.frame_bytes_cpu) + "\narealight_frame_bytes{backend=\"gl\"} " +
+       std::to_string(g.frame_bytes_gl) + "\n";
+  o += "# HELP arealight_frame_memory_limit_bytes The most working memory one frame may need.\n";
+  o += "# TYPE arealight_frame_memory_limit_bytes gauge\narealight_frame_memory_limit_bytes " +
+       std::to_string(g.frame_memory_limit) + "\n";
   o += "# TYPE arealight_open_streams gauge\narealight_open_streams " +
        std::to_string(g.open_streams) + "\n";
   o += "# TYPE arealight_uptime_seconds gauge\narealight_uptime_seconds " + num(g.uptime_s) + "\n";

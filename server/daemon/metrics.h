@@ -33,6 +33,9 @@ struct Gauges {
   std::size_t scenes = 0;
   std::size_t bytes_held = 0;
   std::size_t evictions = 0;
+  // Frames' working memory: the render thread's by backend (RenderQueue::frame_held), and the
+  // most one frame may need (--frame-memory-mb).
+  std::size_t frame_bytes_cpu = 0, frame_bytes_gl = 0, frame_memory_limit = 0;
   int open_streams = 0;
   // The GL device frames render on (GlInfo): a GPU's, or llvmpipe (software).
   std::string gl_platform, gl_device, gl_vendor, gl_renderer;

@@ -1,11 +1,13 @@
 // The only daemon source that includes a GL header: the context lives and dies on this thread.
 #include "server/daemon/render_queue.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <stdexcept>
 
 #include "renderer/cpu/cpu_pipeline.h"
+#include "renderer/frame_bytes.h"
 #include "renderer/gl/context.h"
 #include "renderer/gl/gpu_scene.h"
 #include "renderer/log.h"
@@ -247,6 +249,12 @@ void RenderQueue::render(RenderJob& job) {
     uploaded = true;
   }
   job.frame = gpu_->pipeline->render(*copy.gpu, drawn, job.camera, job.settings);
+  // The frame's working memory stays with the backend that drew it (render_queue.h).
+  if (job.frame.backend == Backend::cpu) {
+    cpu_frame_held_ = std::max(cpu_frame_held_.load(), cpu_frame_bytes(job.settings));
+  } else {
+    gl_frame_held_ = gl_frame_bytes(job.settings);
+  }
   // The posed copy counts with the GPU copy in the scene's share of the budget; the CPU
   // backend's Embree copy (built by its first CPU frame, kept with the GPU copy) beside them.
   const std::size_t before = entry.gpu_bytes + entry.cpu_backend_bytes;

@@ -2,6 +2,7 @@
 // queue of jobs. HTTP threads submit jobs and wait; nothing here exposes a GL type.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -74,6 +75,15 @@ class RenderQueue {
                        const std::function<bool()>& keep_waiting);
 
   const GlInfo& gl() const { return gl_; }
+  // The frames' working memory the render thread holds now (renderer/frame_bytes.h), by backend:
+  // the CPU backend's planes stay at the largest frame it rendered (its vectors keep their
+  // capacity); the GL pipeline's targets follow the last GL frame (each pass reallocates its own
+  // to the frame's size; one a frame skips keeps the size of the last frame that ran it, so this
+  // is an estimate).
+  struct FrameHeld {
+    std::size_t cpu = 0, gl = 0;
+  };
+  FrameHeld frame_held() const { return {cpu_frame_held_.load(), gl_frame_held_.load()}; }
   std::size_t depth() const;
   int capacity() const { return capacity_; }
   // Called on the render thread after a scene's copies (GPU, posed, CPU backend) were built or
@@ -85,6 +95,7 @@ class RenderQueue {
   void render(RenderJob& job);
   struct Gpu;  // the context, the pipeline and the GPU scene copies
   std::unique_ptr<Gpu> gpu_;
+  std::atomic<std::size_t> cpu_frame_held_{0}, gl_frame_held_{0};
   int capacity_;
   int gpu_index_;
   GlInfo gl_;

@@ -129,5 +129,51 @@ TEST(HttpFrameMemory, TheDefaultLimitRefusesTheLargestFramesWithTemporalReuse) {
   EXPECT_EQ(c->Post("/v1/scenes/demo/render", body(64, 64), "application/json")->status, 200);
 }
 
+// The value of a gauge line `name` (with its labels) in /metrics; -1 when absent.
+double gauge(httplib::Client& c, const std::string& name) {
+  auto r = c.Get("/metrics");
+  if (!r || r->status != 200) return -1.0;
+  const std::size_t at = r->body.find("\n" + name + " ");
+  if (at == std::string::npos) return -1.0;
+  return std::stod(r->body.substr(at + name.size() + 2));
+}
+
+// The render thread's frames hold their working memory on their backend: the CPU backend's stays
+// at its largest frame, the GL pipeline's follows its last frame.
+TEST(HttpFrameMemory, TheRenderThreadsFrameMemoryIsCountedByBackend) {
+  DaemonProcess d({"--quiet"});
+  ASSERT_TRUE(d.ok()) << d.log_path();
+  auto c = d.client();
+  const std::string cpu_gauge = "arealight_frame_bytes{backend=\"cpu\"}";
+  const std::string gl_gauge = "arealight_frame_bytes{backend=\"gl\"}";
+  EXPECT_EQ(gauge(*c, "arealight_frame_memory_limit_bytes"), double(std::size_t(2048) << 20));
+
+  RenderSettings big = frame(96, 64), small = frame(32, 32);
+  big.backend = small.backend = Backend::cpu;
+  ASSERT_EQ(
+      c->Post("/v1/scenes/demo/render", body(96, 64, R"("backend":"cpu")"), "application/json")
+          ->status,
+      200);
+  EXPECT_EQ(gauge(*c, cpu_gauge), double(cpu_frame_bytes(big)));
+  ASSERT_EQ(
+      c->Post("/v1/scenes/demo/render", body(32, 32, R"("backend":"cpu")"), "application/json")
+          ->status,
+      200);
+  EXPECT_EQ(gauge(*c, cpu_gauge), double(cpu_frame_bytes(big))) << "the planes keep their size";
+
+  RenderSettings gl_big = frame(96, 64), gl_small = frame(32, 32);
+  gl_big.backend = gl_small.backend = Backend::gl;
+  ASSERT_EQ(c->Post("/v1/scenes/demo/render", body(96, 64, R"("backend":"gl")"), "application/json")
+                ->status,
+            200);
+  EXPECT_EQ(gauge(*c, gl_gauge), double(gl_frame_bytes(gl_big)));
+  ASSERT_EQ(c->Post("/v1/scenes/demo/render", body(32, 32, R"("backend":"gl")"), "application/json")
+                ->status,
+            200);
+  EXPECT_EQ(gauge(*c, gl_gauge), double(gl_frame_bytes(gl_small)))
+      << "the targets follow the frame";
+  EXPECT_EQ(gauge(*c, cpu_gauge), double(cpu_frame_bytes(big)));
+}
+
 }  // namespace
 }  // namespace arealight::test
