@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <regex>
 
 #include "renderer/log.h"
@@ -538,6 +539,38 @@ void Daemon::record_frame(const RenderJob& job, double encode_ms) {
   metrics_.observe_frame(job.queue_ms, encode_ms);
 }
 
+namespace {
+
+// The process' resident set (/proc/self/statm's second field, in pages); 0 where unreadable.
+std::size_t resident_bytes() {
+  std::ifstream statm("/proc/self/statm");
+  std::size_t size = 0, resident = 0;
+  if (!(statm >> size >> resident)) return 0;
+  const long page = sysconf(_SC_PAGESIZE);
+  return resident * std::size_t(page > 0 ? page : 4096);
+}
+
+}  // namespace
+
+json Daemon::memory_json() const {
+  const SceneStore::Held h = store_.held_by();
+  const RenderQueue::FrameHeld frames = queue_.frame_held();
+  const std::size_t frame_limit = options_.frame_memory_mb << 20;
+  return {{"budget", store_.budget()},
+          {"held", h.scene + h.gpu + h.posed + h.cpu_backend + h.frame_copies},
+          {"scenes",
+           {{"scene", h.scene},
+            {"gpu", h.gpu},
+            {"posed", h.posed},
+            {"cpu_backend", h.cpu_backend},
+            {"frame_copies", h.frame_copies}}},
+          {"frame_limit", frame_limit},
+          // One working set per backend on the render thread, each at most one frame's.
+          {"frame_reserved", 2 * frame_limit},
+          {"frames", {{"cpu", frames.cpu}, {"gl", frames.gl}}},
+          {"resident", resident_bytes()}};
+}
+
 void Daemon::health(const httplib::Request&, httplib::Response& res, const PathParams&) {
   const GlInfo& gl = queue_.gl();
   json g = gl.ok
@@ -552,7 +585,8 @@ void Daemon::health(const httplib::Request&, httplib::Response& res, const PathP
                // What a frame with the default backend (auto) runs on here.
                {"backend", to_string(resolve_backend(RenderSettings{}, gl.ok && gl.software))},
                {"queue", {{"depth", queue_.depth()}, {"capacity", queue_.capacity()}}},
-               {"scenes", store_.count()}};
+               {"scenes", store_.count()},
+               {"memory", memory_json()}};
   send_json(res, body, gl.ok ? 200 : 503);
 }
 

@@ -148,6 +148,9 @@ class Daemon {
   bool await_frame(RenderJob& job, int fd);
   void record_frame(const RenderJob& job, double encode_ms);
   double uptime_s() const;
+  // /v1/health's "memory": the scene budget and what holds it, the frames' limit and what the
+  // render thread holds, the process' resident size.
+  json memory_json() const;
   std::string web_dir() const;
 
   Options options_;

@@ -258,6 +258,7 @@ void RenderQueue::render(RenderJob& job) {
   // The posed copy counts with the GPU copy in the scene's share of the budget; the CPU
   // backend's Embree copy (built by its first CPU frame, kept with the GPU copy) beside them.
   const std::size_t before = entry.gpu_bytes + entry.cpu_backend_bytes;
+  entry.posed_bytes = copy.poser.bytes();
   entry.gpu_bytes = gpu_bytes(*copy.gpu) + copy.poser.bytes();
   const std::shared_ptr<RayScene>& rays = copy.gpu->ray_scene();
   entry.cpu_backend_bytes = rays ? cpu_scene_bytes(*rays, drawn) : 0;

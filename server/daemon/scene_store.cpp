@@ -304,6 +304,20 @@ std::size_t SceneStore::bytes_held() const {
   return n;
 }
 
+SceneStore::Held SceneStore::held_by() const {
+  std::lock_guard lock(mu_);
+  Held h;
+  for (const auto& [id, e] : scenes_) {
+    const std::size_t gpu = e->gpu_bytes, posed = std::min<std::size_t>(e->posed_bytes, gpu);
+    h.scene += e->cpu_bytes;
+    h.gpu += gpu - posed;
+    h.posed += posed;
+    h.cpu_backend += e->cpu_backend_bytes;
+    h.frame_copies += e->frame_copy_bytes;
+  }
+  return h;
+}
+
 std::size_t SceneStore::count() const {
   std::lock_guard lock(mu_);
   return scenes_.size();

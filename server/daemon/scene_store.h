@@ -136,6 +136,7 @@ struct SceneEntry {
   std::atomic<std::uint64_t> content_version{1};
   std::atomic<std::size_t> cpu_bytes{0};
   std::atomic<std::size_t> gpu_bytes{0};  // the render thread's GPU copy and posed copy
+  std::atomic<std::size_t> posed_bytes{0};  // of gpu_bytes, the posed copy's (moving geometry)
   // The CPU backend's copy (Embree's BVH, the textures' mips: cpu_scene_bytes), from its first
   // frame on the CPU backend; the render thread's.
   std::atomic<std::size_t> cpu_backend_bytes{0};
@@ -275,6 +276,15 @@ class SceneStore {
   std::size_t room(const SceneEntry& e) const;
   std::size_t budget() const { return budget_; }
   std::size_t bytes_held() const;
+  // bytes_held by what holds them (SceneEntry's counts summed over the scenes in memory).
+  struct Held {
+    std::size_t scene = 0;         // the scenes (cpu_bytes): geometry, textures, videos, paths
+    std::size_t gpu = 0;           // their GPU copies (gpu_bytes less the posed copies)
+    std::size_t posed = 0;         // their posed copies (posed_bytes)
+    std::size_t cpu_backend = 0;   // the CPU backend's Embree copies (cpu_backend_bytes)
+    std::size_t frame_copies = 0;  // snapshots frames still draw from after an edit
+  };
+  Held held_by() const;
   std::size_t count() const;
   std::size_t evictions() const { return evictions_.load(); }
 

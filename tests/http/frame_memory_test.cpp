@@ -175,5 +175,67 @@ TEST(HttpFrameMemory, TheRenderThreadsFrameMemoryIsCountedByBackend) {
   EXPECT_EQ(gauge(*c, cpu_gauge), double(cpu_frame_bytes(big)));
 }
 
+// /v1/health's memory: the budget and the scenes' parts move when a scene is uploaded, drawn and
+// deleted; the frames' limit and working memory, and the resident size, are there.
+TEST(HttpFrameMemory, HealthReportsMemoryThatMovesWithTheScenes) {
+  DaemonProcess d({"--quiet", "--max-scenes-mb", "512", "--frame-memory-mb", "300"});
+  ASSERT_TRUE(d.ok()) << d.log_path();
+  auto c = d.client();
+  auto memory = [&] {
+    auto r = c->Get("/v1/health");
+    EXPECT_EQ(r->status, 200);
+    const json j = json::parse(r->body);
+    std::vector<std::string> errors;
+    EXPECT_TRUE(matches_contract("GET", "/v1/health", 200, j, errors))
+        << testing::PrintToString(errors);
+    return j["memory"];
+  };
+  auto n = [](const json& j) { return j.get<std::size_t>(); };
+  const json before = memory();
+  EXPECT_EQ(n(before["budget"]), std::size_t(512) << 20);
+  EXPECT_EQ(n(before["frame_limit"]), std::size_t(300) << 20);
+  EXPECT_EQ(n(before["frame_reserved"]), std::size_t(600) << 20);
+  EXPECT_GT(n(before["resident"]), std::size_t(1) << 20);
+  const json& s0 = before["scenes"];
+  EXPECT_EQ(n(before["held"]), n(s0["scene"]) + n(s0["gpu"]) + n(s0["posed"]) +
+                                   n(s0["cpu_backend"]) + n(s0["frame_copies"]));
+
+  const std::string glb =
+      read_file(AREALIGHT_SHARED_SCENES "/cornell-box-original/CornellBox-Original.glb");
+  auto up = c->Put("/v1/scenes/box", glb, "model/gltf-binary");
+  ASSERT_EQ(up->status, 201) << up->body;
+  const std::size_t bytes = json::parse(up->body)["bytes"].get<std::size_t>();
+  ASSERT_GT(bytes, 0u);
+  const json uploaded = memory();
+  EXPECT_EQ(n(uploaded["scenes"]["scene"]), n(s0["scene"]) + bytes);
+  EXPECT_EQ(n(uploaded["held"]), n(before["held"]) + bytes);
+
+  // Drawn on both backends: its GPU copy and the CPU backend's copy join it, and the frames'.
+  ASSERT_EQ(c->Post("/v1/scenes/box/render", body(48, 48, R"("backend":"gl")"), "application/json")
+                ->status,
+            200);
+  ASSERT_EQ(c->Post("/v1/scenes/box/render", body(48, 48, R"("backend":"cpu")"), "application/json")
+                ->status,
+            200);
+  const json drawn = memory();
+  const json info = json::parse(c->Get("/v1/scenes/box")->body);
+  EXPECT_EQ(n(drawn["scenes"]["gpu"]) + n(drawn["scenes"]["posed"]),
+            n(s0["gpu"]) + n(s0["posed"]) + info["gpu_bytes"].get<std::size_t>());
+  EXPECT_EQ(n(drawn["scenes"]["cpu_backend"]),
+            n(s0["cpu_backend"]) + info["cpu_backend_bytes"].get<std::size_t>());
+  EXPECT_GT(n(drawn["scenes"]["cpu_backend"]), n(s0["cpu_backend"]));
+  EXPECT_GE(n(drawn["frames"]["cpu"]), cpu_frame_bytes(frame(48, 48)));
+  RenderSettings gl = frame(48, 48);
+  gl.backend = Backend::gl;
+  EXPECT_EQ(n(drawn["frames"]["gl"]), gl_frame_bytes(gl));
+
+  // Deleted: the scene and its copies leave the budget.
+  ASSERT_EQ(c->Delete("/v1/scenes/box")->status, 204);
+  const json deleted = memory();
+  EXPECT_EQ(n(deleted["scenes"]["scene"]), n(s0["scene"]));
+  EXPECT_EQ(n(deleted["scenes"]["cpu_backend"]), n(s0["cpu_backend"]));
+  EXPECT_EQ(n(deleted["held"]), n(before["held"]));
+}
+
 }  // namespace
 }  // namespace arealight::test
