@@ -46,9 +46,12 @@ std::size_t gl_frame_bytes(const RenderSettings& s) {
   // emission (RGBA16F), and a depth-stencil at level 0.
   int gb_levels = 1;
   while ((w >> gb_levels) > 0 || (h >> gb_levels) > 0) ++gb_levels;
-  std::size_t bytes =
+  const std::size_t gbuffer =
       chain_texels(w, h, gb_levels) * (kRgba32f + 3 * kRgba16f) + pixels * kDepthStencil;
+  std::size_t bytes = gbuffer;
   std::size_t lighting_texels = pixels;  // the buffer the gather writes
+  // Anti-aliasing samples: the final view's only (pipeline.cpp).
+  const int samples = s.view == View::final ? s.samples : 1;
   if (multires) {
     const MultiresLayout layout = make_multires_layout(w, h, s.levels, s.coarsest_texels);
     const int levels = layout.levels();
@@ -64,6 +67,11 @@ std::size_t gl_frame_bytes(const RenderSettings& s) {
     bytes += lighting_texels * kDepthStencil + chain_texels(w, h, levels) * 4;
     // Upsampled lighting (irradiance and specular, RGBA32F) over the buffer.
     bytes += lighting_texels * 2 * kRgba32f;
+    if (s.temporal && samples == 1) {
+      // Temporal reuse (passes/temporal.*): the history's G-buffer and lighting, the frame's and
+      // the history's origins and eye directions (RGBA32F each), and the list of fresh texels.
+      bytes += gbuffer + lighting_texels * (2 + 4) * kRgba32f + chain_texels(w, h, levels) * 4;
+    }
   }
   // Gathered lighting: irradiance and specular.
   bytes += lighting_texels * 2 * kRgba32f;
@@ -73,7 +81,7 @@ std::size_t gl_frame_bytes(const RenderSettings& s) {
     // Composed: radiance (RGBA32F) and display (RGBA8); the anti-aliasing's sum, the same again.
     const std::size_t composed = pixels * (kRgba32f + kRgba8);
     bytes += composed;
-    if (s.samples > 1) bytes += composed;
+    if (samples > 1) bytes += composed;
     // Read back: the image and its radiance.
     bytes += pixels * (kRgba8 + kRgba32f);
   } else {

@@ -178,6 +178,9 @@ std::size_t cpu_frame_bytes(const RenderSettings& s) {
   const int levels =
       multires ? make_multires_layout(w, h, s.levels, s.coarsest_texels).levels() : 1;
   const std::size_t pixels = std::size_t(w) * std::size_t(h);
+  // Anti-aliasing (the final view's): temporal reuse is off within such a frame (render_cpu).
+  const bool aa = s.view == View::final && s.samples > 1;
+  const bool temporal = s.temporal && !aa;
   std::size_t texels = 0;  // of every level
   for (int L = 0; L < levels; ++L)
     texels += std::size_t(std::max(1, w >> L)) * std::size_t(std::max(1, h >> L));
@@ -188,15 +191,17 @@ std::size_t cpu_frame_bytes(const RenderSettings& s) {
   if (multires) planes += 3 * texels + 2 * (texels - pixels);
   // Temporal reuse: origin and eye direction, and the history's G-buffer, lighting, origin and
   // eye direction (swapped with the frame's, so both sets are held).
-  if (s.temporal) planes += 2 * texels + 8 * texels;
+  if (temporal) planes += 2 * texels + 8 * texels;
   std::size_t bytes = planes * sizeof(glm::vec4);
   // The texel lists (at most one texel per pixel: the refinement's texels tile the image), each
   // up to twice its length by growth: the frame's and the last frame's, with temporal reuse the
   // fresh ones and the history's.
-  const std::size_t lists = s.temporal ? 4 : 2;
+  const std::size_t lists = temporal ? 4 : 2;
   bytes += lists * 2 * pixels * sizeof(cpu::Texel);
-  // The frame: RGBA8 image and RGBA32F radiance.
+  // The frame: RGBA8 image and RGBA32F radiance; with anti-aliasing also the samples' sum and the
+  // last sample's image while the resolved one is written (cpu::accumulate).
   bytes += pixels * (4 + 4 * sizeof(float));
+  if (aa) bytes += pixels * (4 + 4 * sizeof(float));
   return bytes;
 }
 

@@ -76,21 +76,24 @@ TEST_F(FrameBytes, TheCpuBackendsFrameIsWhatItsWorkspaceHolds) {
     int w, h;
     bool temporal;
     RenderMode mode;
+    int samples;
   };
   for (const Case c :
-       {Case{128, 128, false, RenderMode::multires}, Case{256, 160, false, RenderMode::multires},
-        Case{256, 160, true, RenderMode::multires}, Case{160, 96, false, RenderMode::full}}) {
+       {Case{128, 128, false, RenderMode::multires, 1}, Case{256, 160, false, RenderMode::multires, 1},
+        Case{256, 160, true, RenderMode::multires, 1}, Case{160, 96, false, RenderMode::full, 1},
+        Case{256, 160, false, RenderMode::multires, 4}}) {
     RenderSettings s;
     s.backend = Backend::cpu;
     s.width = c.w;
     s.height = c.h;
     s.temporal = c.temporal;
     s.mode = c.mode;
+    s.samples = c.samples;
     s.vpls = 64;
     const std::size_t measured = cpu_frame_growth(scene, s, c.temporal ? 3 : 1);
     const std::size_t bound = cpu_frame_bytes(s);
     SCOPED_TRACE(std::to_string(c.w) + "x" + std::to_string(c.h) + (c.temporal ? " temporal" : "") +
-                 (c.mode == RenderMode::full ? " full" : ""));
+                 (c.mode == RenderMode::full ? " full" : "") + " samples " + std::to_string(c.samples));
     EXPECT_GE(bound, measured);
     EXPECT_LE(double(bound), 1.3 * double(measured));
     EXPECT_EQ(frame_bytes(s, true), bound);
@@ -141,12 +144,14 @@ TEST_F(FrameBytes, TheGlPipelinesFrameIsWhatItsTargetsHold) {
     int samples;
     RenderMode mode;
     View view;
+    bool temporal = false;
   };
   for (const Case c : {Case{128, 128, VoxelSpace::world, 1, RenderMode::multires, View::final},
                        Case{256, 160, VoxelSpace::frustum, 2, RenderMode::multires, View::final},
                        Case{256, 160, VoxelSpace::world, 1, RenderMode::multires, View::refinement},
                        Case{128, 96, VoxelSpace::world, 1, RenderMode::multires, View::irradiance},
-                       Case{160, 96, VoxelSpace::world, 1, RenderMode::full, View::final}}) {
+                       Case{160, 96, VoxelSpace::world, 1, RenderMode::full, View::final},
+                       Case{256, 160, VoxelSpace::world, 1, RenderMode::multires, View::final, true}}) {
     RenderSettings s;
     s.backend = Backend::gl;
     s.width = c.w;
@@ -156,16 +161,20 @@ TEST_F(FrameBytes, TheGlPipelinesFrameIsWhatItsTargetsHold) {
     s.samples = c.samples;
     s.mode = c.mode;
     s.view = c.view;
+    s.temporal = c.temporal;
     s.vpls = 64;
     SCOPED_TRACE(std::to_string(c.w) + "x" + std::to_string(c.h) + " samples " +
-                 std::to_string(c.samples) + " view " + to_string(c.view));
+                 std::to_string(c.samples) + " view " + to_string(c.view) +
+                 (c.temporal ? " temporal" : ""));
     glFinish();
     const std::size_t before = gl_held_bytes();
     std::size_t measured = 0;
     {
       Pipeline pipeline(context());
       std::shared_ptr<GpuScene> gpu = pipeline.upload(scene);
-      const Frame f = pipeline.render(*gpu, scene, first_camera(scene), s);
+      Frame f = pipeline.render(*gpu, scene, first_camera(scene), s);
+      // Temporal reuse holds the last frame's set beside the frame's from the second frame on.
+      if (c.temporal) f = pipeline.render(*gpu, scene, first_camera(scene), s);
       ASSERT_FALSE(f.image.rgba8.empty());
       glFinish();
       const std::size_t held = gl_held_bytes() - before;
