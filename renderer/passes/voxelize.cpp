@@ -39,6 +39,9 @@ void allocate(VoxelGrid& grid, VoxelSpace space, int res) {
     glTextureParameteri(occ, GL_TEXTURE_MIN_FILTER, GL_NEAREST_MIPMAP_NEAREST);
     glTextureParameteri(occ, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     grid.occupancy = gl::Texture(occ);
+    grid.brick_counts = glm::ivec3((res + 31) / 32, (res + 31) / 32, (res + 31) / 32);
+    const std::vector<GLuint> dirty(std::size_t(grid.brick_counts.x * grid.brick_counts.y * grid.brick_counts.z), 1u);
+    grid.bricks = gl::make_buffer(GLsizeiptr(dirty.size() * sizeof(GLuint)), dirty.data(), GL_DYNAMIC_STORAGE_BIT);
   }
   glTextureParameteri(id, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
   glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
@@ -58,6 +61,31 @@ void allocate(VoxelGrid& grid, VoxelSpace space, int res) {
   }
 }
 
+// Every brick marked set, so that the next pyramid by bricks rewrites them all (after a pyramid
+// built level by level, which keeps no marks).
+void mark_every_brick(const VoxelGrid& grid) {
+  const GLuint one = 1;
+  glClearNamedBufferData(grid.bricks.id(), GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &one);
+}
+
+// The occupancy pyramid in one dispatch, a workgroup per brick (shaders/voxel_bricks.comp).
+void build_occupancy_by_bricks(gl::ProgramCache& programs, const VoxelGrid& grid) {
+  gl::Program& prog = programs.get({"voxel_bricks.comp"});
+  prog.use();
+  glUniform1i(prog.uniform("u_levels"), grid.occupancy_levels);
+  glBindImageTexture(bind::IMG_OCCUPANCY_BELOW, grid.texture.id(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_R32UI);
+  for (int m = 0; m < 4; ++m) {  // levels past the grid's last bind its last (never stored)
+    glBindImageTexture(GLuint(bind::IMG_OCCUPANCY_LEVEL + m), grid.occupancy.id(),
+                       std::min(m, grid.occupancy_levels - 1), GL_TRUE, 0, GL_WRITE_ONLY, GL_R8UI);
+  }
+  // The brick marks sit past the voxelizer's own storage blocks (voxel_bricks.comp).
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_DRAW + 1, grid.bricks.id());
+  glDispatchCompute(GLuint(grid.brick_counts.x), GLuint(grid.brick_counts.y), GLuint(grid.brick_counts.z));
+  glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT);
+}
+
+// The occupancy pyramid level by level, one dispatch each (shaders/voxel_mip.comp): the reference
+// for the one above.
 void build_occupancy(gl::ProgramCache& programs, const VoxelGrid& grid) {
   for (int m = 0; m < grid.occupancy_levels; ++m) {
     gl::Program& prog = programs.get({"voxel_mip.comp"}, m == 0 ? std::vector<std::string>{"FROM_BITS"}
@@ -230,8 +258,14 @@ void voxelize_small_triangles(gl::ProgramCache& programs, const VoxelizePass::In
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_COMMAND_BARRIER_BIT |
                   GL_ELEMENT_ARRAY_BARRIER_BIT);
   set_uv_uniforms(use_world_raster(programs, grid).id(), Material{});  // no alpha mask
-  const gl::VertexArray vao = gpu.make_vertex_array(grid.large_indices.id());
-  glBindVertexArray(vao.id());
+  if (!grid.large_vao || grid.large_vao_scene.lock() != gpu.identity() ||
+      grid.large_vao_vertices != gpu.vertex_buffer() || grid.large_vao_elements != grid.large_indices.id()) {
+    grid.large_vao = gpu.make_vertex_array(grid.large_indices.id());
+    grid.large_vao_scene = gpu.identity();
+    grid.large_vao_vertices = gpu.vertex_buffer();
+    grid.large_vao_elements = grid.large_indices.id();
+  }
+  glBindVertexArray(grid.large_vao.id());
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, grid.large_draw.id());
   glDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, nullptr);
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, 0);
@@ -254,7 +288,12 @@ void build_world(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, Vox
     draw_scene(use_world_raster(programs, grid).id(), in.draw.scene, in.draw.gpu);
   }
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
-  build_occupancy(programs, grid);
+  if (in.by_bricks) {
+    build_occupancy_by_bricks(programs, grid);
+  } else {
+    build_occupancy(programs, grid);
+    mark_every_brick(grid);
+  }
   glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
 }
 

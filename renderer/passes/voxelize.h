@@ -49,6 +49,16 @@ struct VoxelGrid {
   // (room for every triangle of the scene) and their indirect draw command.
   gl::Buffer large_indices, large_draw;
   std::size_t large_capacity = 0;
+  // Their vertex array (the scene's vertices, `large_indices` as elements), made once per
+  // GpuScene vertex buffer and index list, not on every rebuild.
+  gl::VertexArray large_vao;
+  std::weak_ptr<const int> large_vao_scene;
+  GLuint large_vao_vertices = 0, large_vao_elements = 0;
+  // World grid, per brick of 32^3 voxels (shaders/voxel_bricks.comp): 1 where the last build set
+  // any voxel of it (all 1 after allocation: the pyramid's content is undefined), so the next
+  // pyramid rewrites only those bricks and the ones it sets.
+  gl::Buffer bricks;
+  glm::ivec3 brick_counts{0};
 
   int layers() const { return (res + 127) / 128; }
 };
@@ -84,6 +94,10 @@ struct VoxelizePass {
     // World grid, a scene without alpha masks: triangles covering at most this many pixel centres
     // go through the compute path (0: every triangle is rasterised).
     int compute_pixels = kWorldComputePixels;
+    // World grid: build the occupancy pyramid in one dispatch by bricks, only where voxels were or
+    // are set (shaders/voxel_bricks.comp). False: level by level over the whole grid
+    // (shaders/voxel_mip.comp), the same bits: the reference the tests hold it to.
+    bool by_bricks = true;
   };
   VoxelGrid grid;  // the output: read through bind_voxel_grid (a 3D grid: no view shows it)
 

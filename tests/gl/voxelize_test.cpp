@@ -1,7 +1,10 @@
 // The world grid's compute path (shaders/voxelize_world.comp) against the rasterising path it
-// stands in for: the same voxels, up to the rasteriser's own rounding at triangle edges.
+// stands in for: the same voxels, up to the rasteriser's own rounding at triangle edges. Its upkeep
+// by bricks (shaders/voxel_bricks.comp) against the whole-grid clear and the level-by-level
+// pyramid: the same bits, on every level, frame after frame of moving geometry.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <bit>
 #include <cstdint>
 #include <string>
@@ -13,6 +16,7 @@
 #include "renderer/gl/gpu_scene.h"
 #include "renderer/gl/program.h"
 #include "renderer/passes/voxelize.h"
+#include "renderer/scene/build.h"
 #include "renderer/scene/demo.h"
 #include "renderer/technique/camera.h"
 
@@ -149,6 +153,127 @@ TEST_F(VoxelizeTest, AnAlphaMaskedSceneIsRasterised) {
   GpuScene gpu(s);
   const Built b = build_world_grid(programs, s, gpu, 64, kWorldComputePixels);
   EXPECT_EQ(b.rasterised, s.indices.size() / 3);
+}
+
+
+// The grid's words and every level of its occupancy pyramid, as read back.
+struct GridBits {
+  std::vector<std::uint32_t> words;
+  std::vector<std::vector<std::uint8_t>> levels;
+};
+
+GridBits read_grid(const VoxelGrid& grid) {
+  glMemoryBarrier(GL_ALL_BARRIER_BITS);
+  GridBits g;
+  const int res = grid.res, depth = (res + 31) / 32;
+  g.words.resize(std::size_t(res) * std::size_t(res) * std::size_t(depth));
+  glGetTextureImage(grid.texture.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, GLsizei(g.words.size() * 4),
+                    g.words.data());
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);  // rows of one byte a cell, unpadded
+  for (int m = 0; m < grid.occupancy_levels; ++m) {
+    const std::size_t n = std::size_t(std::max(1, (res / 2) >> m));
+    g.levels.emplace_back(n * n * n, std::uint8_t(7));  // not a cell value: a level left unread shows
+    glGetTextureImage(grid.occupancy.id(), m, GL_RED_INTEGER, GL_UNSIGNED_BYTE, GLsizei(n * n * n),
+                      g.levels.back().data());
+  }
+  glPixelStorei(GL_PACK_ALIGNMENT, 4);
+  EXPECT_EQ(glGetError(), GLenum(GL_NO_ERROR));
+  return g;
+}
+
+std::size_t set_cells(const std::vector<std::uint8_t>& level) {
+  std::size_t n = 0;
+  for (std::uint8_t c : level) n += c != 0;
+  return n;
+}
+
+// Builds `pass`'s world grid from the scene's current geometry by bricks or by the whole-grid path.
+GridBits voxelize(gl::ProgramCache& programs, VoxelizePass& pass, const Scene& scene, GpuScene& gpu, int res,
+                  bool by_bricks) {
+  const CameraMatrices cam = camera_matrices(testing::first_camera(scene), scene.bounds, 1.0f);
+  VoxelizePass::Inputs in{{scene, gpu, cam}, 1.0f, 0, {}, VoxelSpace::world, res, false, kWorldComputePixels,
+                          by_bricks};
+  pass.run(programs, in);
+  return read_grid(pass.grid);
+}
+
+void expect_same_bits(const GridBits& bricks, const GridBits& whole, const std::string& what) {
+  SCOPED_TRACE(what);
+  ASSERT_EQ(bricks.levels.size(), whole.levels.size());
+  EXPECT_TRUE(bricks.words == whole.words) << "the grid's bits differ";
+  for (std::size_t m = 0; m < whole.levels.size(); ++m) {
+    EXPECT_GT(set_cells(whole.levels[m]), 0u) << "level " << m + 1;
+    EXPECT_TRUE(std::all_of(whole.levels[m].begin(), whole.levels[m].end(), [](std::uint8_t c) { return c <= 1; }))
+        << "level " << m + 1 << " holds cells that are neither 0 nor 1";
+    EXPECT_TRUE(bricks.levels[m] == whole.levels[m]) << "occupancy level " << m + 1 << " differs";
+  }
+}
+
+// The upkeep by bricks gives the whole-grid path's bits on every level, from a fresh grid (every
+// brick marked) and when rebuilt into its own last build, at a size that is a multiple of the
+// brick and at sizes that leave partial bricks.
+TEST_F(VoxelizeTest, TheBrickUpkeepBuildsTheWholeGridsBits) {
+  gl::ProgramCache programs;
+  const std::pair<Scene, std::string> scenes[] = {{make_demo_scene(), "demo"},
+                                                  {testing::cornell_box(), "Cornell box"},
+                                                  {make_sphere_field(10000), "sphere field"}};
+  for (const auto& [scene, name] : scenes) {
+    GpuScene gpu(scene);
+    for (int res : {128, 80, 50}) {
+      const std::string what = name + ", res " + std::to_string(res);
+      VoxelizePass whole_pass, brick_pass;
+      const GridBits whole = voxelize(programs, whole_pass, scene, gpu, res, false);
+      ASSERT_FALSE(whole.levels.empty()) << what;
+      expect_same_bits(voxelize(programs, brick_pass, scene, gpu, res, true), whole, what + ", fresh");
+      expect_same_bits(voxelize(programs, brick_pass, scene, gpu, res, true), whole, what + ", rebuilt");
+      // After a whole-grid build into the same grid, the bricks' marks are renewed.
+      voxelize(programs, brick_pass, scene, gpu, res, false);
+      expect_same_bits(voxelize(programs, brick_pass, scene, gpu, res, true), whole, what + ", after whole");
+    }
+  }
+}
+
+// Moving geometry: a small box crosses an otherwise empty space (two posts at its corners hold
+// the grid's bounds still), frame by frame, into bricks that held nothing and out of bricks it
+// leaves empty. The grid kept and rebuilt by bricks equals a fresh whole-grid build of the same
+// frame on every level: a clear that missed a word the last frame set, or the pyramid of a brick
+// the box left kept stale, would differ.
+TEST_F(VoxelizeTest, AMovedObjectLeavesNoStaleBits) {
+  gl::ProgramCache programs;
+  Scene s;
+  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
+  add_box(s, "post", white, {-2.0f, -2.0f}, {0.1f, 0.1f}, 2.0f, 0.0f);
+  add_box(s, "post", white, {2.0f, 2.0f}, {0.1f, 0.1f}, 2.0f, 0.0f);
+  const std::size_t first = s.vertices.size();
+  add_box(s, "mover", white, {0.0f, 0.0f}, {0.1f, 0.1f}, 0.2f, 0.0f);
+  const std::size_t last = s.vertices.size();
+  s.finalize();
+  const Bounds still = s.bounds;
+  GpuScene gpu(s);
+  const int res = 128;  // bricks of about 1 x 0.5 x 1 here
+  VoxelizePass kept;
+  GridBits before;
+  for (int frame = 0; frame < 8; ++frame) {
+    // Diagonally across, 0.45 a frame in x and z (a brick every two or three frames), and up.
+    const float t = float(frame) / 7.0f;
+    const glm::vec3 at(-1.6f + 3.2f * t, 0.2f + 1.4f * t, -1.6f + 3.2f * t);
+    glm::vec3 centre(0.0f);
+    for (std::size_t v = first; v < last; ++v) centre += s.vertices[v].position / float(last - first);
+    for (std::size_t v = first; v < last; ++v) s.vertices[v].position += at - centre;
+    s.finalize();
+    ASSERT_TRUE(s.bounds.min == still.min && s.bounds.max == still.max) << "the grid's placement holds";
+    ++s.geometry_version;
+    gpu.sync(s);
+    const std::string what = "frame " + std::to_string(frame);
+    VoxelizePass fresh;
+    const GridBits whole = voxelize(programs, fresh, s, gpu, res, false);
+    const GridBits bricks = voxelize(programs, kept, s, gpu, res, true);
+    expect_same_bits(bricks, whole, what);
+    if (frame > 0) {
+      EXPECT_FALSE(whole.words == before.words) << what << ": the box did not move";
+    }
+    before = whole;
+  }
 }
 
 }  // namespace
