@@ -258,18 +258,16 @@ void voxelize_small_triangles(gl::ProgramCache& programs, const VoxelizePass::In
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_COMMAND_BARRIER_BIT |
                   GL_ELEMENT_ARRAY_BARRIER_BIT);
   set_uv_uniforms(use_world_raster(programs, grid).id(), Material{});  // no alpha mask
-  if (!grid.large_vao || grid.large_vao_scene.lock() != gpu.identity() ||
-      grid.large_vao_vertices != gpu.vertex_buffer() || grid.large_vao_elements != grid.large_indices.id()) {
-    grid.large_vao = gpu.make_vertex_array(grid.large_indices.id());
-    grid.large_vao_scene = gpu.identity();
-    grid.large_vao_vertices = gpu.vertex_buffer();
-    grid.large_vao_elements = grid.large_indices.id();
-  }
-  glBindVertexArray(grid.large_vao.id());
+  if (!grid.large_vao) grid.large_vao = gpu.make_vertex_array(grid.large_indices.id());
+  const GLuint vao = grid.large_vao.id();
+  glVertexArrayVertexBuffer(vao, 0, gpu.vertex_buffer(), 0, sizeof(Vertex));
+  glVertexArrayElementBuffer(vao, grid.large_indices.id());  // it may have grown
+  glBindVertexArray(vao);
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, grid.large_draw.id());
   glDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, nullptr);
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, 0);
   glBindVertexArray(0);
+  glVertexArrayVertexBuffer(vao, 0, 0, 0, sizeof(Vertex));
 }
 
 void build_world(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, VoxelGrid& grid) {

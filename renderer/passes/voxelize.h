@@ -49,11 +49,10 @@ struct VoxelGrid {
   // (room for every triangle of the scene) and their indirect draw command.
   gl::Buffer large_indices, large_draw;
   std::size_t large_capacity = 0;
-  // Their vertex array (the scene's vertices, `large_indices` as elements), made once per
-  // GpuScene vertex buffer and index list, not on every rebuild.
+  // Their vertex array (Vertex records, `large_indices` as elements), made once; each build binds
+  // the scene's vertex buffer for its draw and unbinds it after, so the grid holds no scene's
+  // buffer alive.
   gl::VertexArray large_vao;
-  std::weak_ptr<const int> large_vao_scene;
-  GLuint large_vao_vertices = 0, large_vao_elements = 0;
   // World grid, per brick of 32^3 voxels (shaders/voxel_bricks.comp): 1 where the last build set
   // any voxel of it (all 1 after allocation: the pyramid's content is undefined), so the next
   // pyramid rewrites only those bricks and the ones it sets.

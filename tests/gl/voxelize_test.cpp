@@ -210,13 +210,14 @@ void expect_same_bits(const GridBits& bricks, const GridBits& whole, const std::
 }
 
 // The upkeep by bricks gives the whole-grid path's bits on every level, from a fresh grid (every
-// brick marked) and when rebuilt into its own last build, at a size that is a multiple of the
-// brick and at sizes that leave partial bricks.
+// brick marked), when rebuilt into its own last build and into a grid that last held another
+// scene, at a size that is a multiple of the brick and at sizes that leave partial bricks.
 TEST_F(VoxelizeTest, TheBrickUpkeepBuildsTheWholeGridsBits) {
   gl::ProgramCache programs;
   const std::pair<Scene, std::string> scenes[] = {{make_demo_scene(), "demo"},
                                                   {testing::cornell_box(), "Cornell box"},
                                                   {make_sphere_field(10000), "sphere field"}};
+  VoxelizePass across;  // one grid through every scene: its vertex array follows the scene drawn
   for (const auto& [scene, name] : scenes) {
     GpuScene gpu(scene);
     for (int res : {128, 80, 50}) {
@@ -229,6 +230,9 @@ TEST_F(VoxelizeTest, TheBrickUpkeepBuildsTheWholeGridsBits) {
       // After a whole-grid build into the same grid, the bricks' marks are renewed.
       voxelize(programs, brick_pass, scene, gpu, res, false);
       expect_same_bits(voxelize(programs, brick_pass, scene, gpu, res, true), whole, what + ", after whole");
+      if (res == 128) {
+        expect_same_bits(voxelize(programs, across, scene, gpu, res, true), whole, what + ", after another scene");
+      }
     }
   }
 }
