@@ -91,6 +91,9 @@ if wanted temporal; then
     run_rb "temporal_$s" new --sizes $s --vpls 256 --visibility voxel --backend cpu --no-full --no-stencil \
       --reference-size 0 --voxel-scaling "" --chart "" --frames 3 --warmup 1 --temporal-path $PATHN
   done
+  # The GL pipeline's reuse (llvmpipe here: what a GPU runs), the smaller size.
+  run_rb "temporal_gl_$S256" new --sizes $S256 --vpls 256 --visibility voxel --backend gl --no-full \
+    --no-stencil --reference-size 0 --voxel-scaling "" --chart "" --frames 3 --warmup 1 --temporal-path $PATHN
 fi
 if wanted backends; then  # gl against cpu on the same frames, with the error against the exact reference
   for b in $(builds); do

@@ -194,7 +194,8 @@ def main():
     md += daemon_rows(out)
     for name, title in [("table_new", "Main table"), ("big_new", "1024²"), ("voxel_new", "Voxelization"),
                         ("moving_new", "Moving geometry"), ("temporal_256_new", "Temporal path 256²"),
-                        ("temporal_512_new", "Temporal path 512²"), ("backends_demo_old", "Backends, demo, old"),
+                        ("temporal_512_new", "Temporal path 512²"),
+                        ("temporal_gl_256_new", "Temporal path 256², GL"), ("backends_demo_old", "Backends, demo, old"),
                         ("backends_demo_new", "Backends, demo, new"), ("backends_cornell_new", "Backends, Cornell"),
                         ("backends_atrium_new", "Backends, atrium"), ("light_old", "Light samples, old"),
                         ("light_new", "Light samples, new"), ("validation", "Validation against Cycles"),
