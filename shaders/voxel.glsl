@@ -137,14 +137,20 @@ bool segment_visible(vec3 a, vec3 b, uint seed) {
   int budget = march_bound();
   for (int i = 0; i < budget && t < t_end; ++i) {
     ivec3 v = clamp(ivec3(floor(ga + t * d + nudge)), ivec3(0), ivec3(u_voxel_res - 1));
-    bool occupied = level == 0 ? voxel_set(v) : texelFetch(u_occupancy, v >> level, level - 1).r != 0u;
+    // The pyramid's levels round down: at a voxel_res that is not a power of two a coarse level
+    // does not cover the grid's last voxels. A cell past its level's end is taken as occupied, so
+    // the walk goes down to a level that covers them.
+    ivec3 cell = v >> level;
+    bool occupied = level == 0 ? voxel_set(v)
+                    : any(greaterThanEqual(cell, textureSize(u_occupancy, level - 1))) ||
+                          texelFetch(u_occupancy, cell, level - 1).r != 0u;
     if (occupied) {
       if (level == 0) return false;
       --level;
       continue;
     }
     float size = float(1 << level);
-    vec3 far_face = (floor(vec3(v >> level)) + ahead) * size;
+    vec3 far_face = (floor(vec3(cell)) + ahead) * size;
     vec3 tf = (far_face - ga) * inv;
     tf = mix(tf, vec3(1e30), lessThan(abs(d), vec3(1e-9)));
     t = min(min(tf.x, tf.y), tf.z);

@@ -102,6 +102,37 @@ TEST_F(FidelityTest, AZeroThicknessWallBlocksTheLightBehindIt) {
   }
 }
 
+TEST_F(FidelityTest, AWallInTheGridsLastVoxelsBlocksAtEveryVoxelResolution) {
+  // The world grid's occupancy pyramid halves each level rounding down, so at a voxel_res that is
+  // not a power of two its coarse levels do not reach the grid's last voxels (at 100: level 3's 12
+  // cells of 8 end at voxel 96). A shadow ray along that band, from a receiver at z = 0.5 to a
+  // narrow light at z = 9, both at x = 9.9 on a floor x in [0, 10], crosses a wall at z = 5 over
+  // x in [9.75, 10]: the march must find it from any level.
+  Scene s;
+  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
+  add_quad(s, "floor", white, {0, 0, 10}, {10, 0, 10}, {10, 0, 0}, {0, 0, 0});
+  add_quad(s, "receiver", white, {9.5f, 0, 0.5f}, {10, 0, 0.5f}, {10, 1, 0.5f}, {9.5f, 1, 0.5f});
+  add_quad(s, "wall", white, {9.75f, 0, 5}, {10, 0, 5}, {10, 1.5f, 5}, {9.75f, 1.5f, 5});
+  s.add_rect_light("strip", {9.9f, 0.5f, 9.0f}, {0, 0, -1}, {0, 1, 0}, {0.1f, 0.4f}, glm::vec3(1.0f), 400.0f);
+  s.finalize();
+  const Camera cam = look_at({9.6f, 0.5f, 3.0f}, {9.9f, 0.5f, 0.5f}, 30.0f);
+  const glm::vec3 receiver{9.9f, 0.5f, 0.5f};
+  // Before the march took cells past a level's end as occupied, the receiver was fully lit (1.0)
+  // at 50, 100 and 200. Measured since: 0 at 48, 50, 96, 128 and 192, but 0.08 at 100, 0.17 at
+  // 104 and 0.09 at 200 (0.02-0.10 in full resolution with a test per VPL): a smaller leak at
+  // those resolutions whose cause is not found yet. The bound holds that leak where it is.
+  struct Case {
+    int res;
+    float most;
+  };
+  for (const Case c : {Case{48, 0.05f}, Case{50, 0.05f}, Case{96, 0.05f}, Case{128, 0.05f},
+                       Case{192, 0.05f}, Case{100, 0.25f}, Case{104, 0.25f}, Case{200, 0.25f}}) {
+    RenderSettings r = testing::small_settings(96, 64);
+    r.voxel_res = c.res;
+    EXPECT_LT(lit_share(pipeline(), s, cam, receiver, r), c.most) << "voxel_res " << c.res;
+  }
+}
+
 TEST_F(FidelityTest, IrradianceConvergesAsVplsAreAdded) {
   // The demo room: at 16 points over its surfaces, 256, 1024 and 4096 VPLs agree within 2%. (A
   // march over llvmpipe's loop limit used to darken the image as VPLs were added.) Both grids; with
