@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "renderer/image/image.h"
+#include "renderer/reference/raycast_groups.h"
 
 namespace arealight {
 
@@ -242,7 +243,8 @@ void RayScene::mask_filter(const RTCFilterFunctionNArguments* args) {
   const auto& self = *static_cast<const RayScene*>(args->geometryUserPtr);
   for (unsigned i = 0; i < args->N; ++i) {
     if (args->valid[i] == 0) continue;
-    const std::uint32_t tri = RTCHitN_primID(args->hit, args->N, i);
+    const std::uint32_t tri = self.triangle(RTCHitN_instID(args->hit, args->N, i, 0),
+                                            RTCHitN_primID(args->hit, args->N, i));
     if (self.masked_out(tri, RTCHitN_u(args->hit, args->N, i), RTCHitN_v(args->hit, args->N, i))) {
       args->valid[i] = 0;
     }
@@ -267,62 +269,17 @@ RayScene::RayScene(const Scene& scene) {
 }
 
 RayScene::~RayScene() {
-  if (scene_) rtcReleaseScene(scene_);
+  drop_geometry();
   if (device_) rtcReleaseDevice(device_);
 }
 
-void RayScene::build_geometry(const Scene& scene) {
-  if (scene_) rtcReleaseScene(scene_);
-  scene_ = rtcNewScene(device_);
-  if (scene_ == nullptr) throw std::runtime_error("Embree: rtcNewScene failed");
-  const std::size_t tris = scene.triangle_count();
-  if (tris > 0) {
-    RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                               scene.vertices.data(), 0, sizeof(Vertex), scene.vertices.size());
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, scene.indices.data(),
-                               0, 3 * sizeof(std::uint32_t), tris);
-    if (masks_) {
-      rtcSetGeometryUserData(g, this);
-      rtcSetGeometryIntersectFilterFunction(g, &RayScene::mask_filter);
-      rtcSetGeometryOccludedFilterFunction(g, &RayScene::mask_filter);
-    }
-    rtcCommitGeometry(g);
-    rtcAttachGeometry(scene_, g);
-    rtcReleaseGeometry(g);
-  }
-  rtcCommitScene(scene_);
-  if (rtcGetDeviceError(device_) != RTC_ERROR_NONE)
-    throw std::runtime_error("Embree: building the scene failed");
-  // Triangle -> primitive, for materials.
-  prim_of_.assign(tris, -1);
-  for (std::size_t p = 0; p < scene.primitives.size(); ++p) {
-    const Primitive& pr = scene.primitives[p];
-    for (std::uint32_t t = pr.first_index / 3;
-         t < (pr.first_index + pr.index_count) / 3 && t < tris; ++t) {
-      prim_of_[t] = int(p);
-    }
-  }
-  const float scene_size = std::max(glm::length(scene.bounds.extent()), 1e-3f);
-  eps_ = 1e-4f * scene_size;
-  geometry_version_ = scene.geometry_version;
-  vertices_ = scene.vertices.data();
-  indices_ = scene.indices.data();
-  vertex_count_ = scene.vertices.size();
-  index_count_ = scene.indices.size();
+std::uint32_t RayScene::triangle(unsigned instance, unsigned prim) const {
+  if (instance == RTC_INVALID_GEOMETRY_ID) return prim;
+  return groups_[instance]->triangles[prim];
 }
 
 void RayScene::sync(const Scene& scene) {
-  // The vertex and index buffers are shared with Embree, not copied: rebuilt when the geometry
-  // version changes or the arrays moved.
-  // A scene that gains or loses its alpha masks is rebuilt too (the filter is set per geometry).
-  const bool masks = scene.has_alpha_mask();
-  if (!scene_ || masks != masks_ || geometry_version_ != scene.geometry_version || vertices_ != scene.vertices.data() ||
-      indices_ != scene.indices.data() || vertex_count_ != scene.vertices.size() ||
-      index_count_ != scene.indices.size()) {
-    masks_ = masks;
-    build_geometry(scene);
-  }
+  sync_geometry(scene);
   mask_scene_ = &scene;
   std::vector<bool> used(scene.textures.size(), false);
   for (const Material& m : scene.materials) {
@@ -345,7 +302,7 @@ void RayScene::sync(const Scene& scene) {
 }
 
 std::size_t RayScene::bytes() const {
-  std::size_t b = prim_of_.size() * sizeof(int);
+  std::size_t b = geometry_bytes();
   for (const auto& m : mips_) {
     if (!m) continue;
     for (const auto& l : m->chain.levels) b += l.texels.size() * sizeof(glm::vec4);
@@ -372,11 +329,12 @@ bool RayScene::primary(const Scene& scene, const PixelRays& rays, float px, floa
     rh.ray.tfar = std::numeric_limits<float>::infinity();
     rh.ray.mask = 0xFFFFFFFFu;
     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
     rtcInitIntersectContext(&ctx);
     rtcIntersect1(scene_, &ctx, &rh);
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
-    if (surface_at(scene, rays, px, py, org, dir, rh.ray.tfar, rh.hit.primID, rh.hit.u, rh.hit.v,
-                   out))
+    if (surface_at(scene, rays, px, py, org, dir, rh.ray.tfar,
+                   triangle(rh.hit.instID[0], rh.hit.primID), rh.hit.u, rh.hit.v, out))
       return true;
     tnear = rh.ray.tfar + eps_;
   }
@@ -405,6 +363,7 @@ void RayScene::primary8(const Scene& scene, const PixelRays& rays, const float* 
     rh.ray.id[i] = 0;
     rh.ray.flags[i] = 0;
     rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
   }
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
@@ -418,7 +377,7 @@ void RayScene::primary8(const Scene& scene, const PixelRays& rays, const float* 
     const bool clear = rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID &&
                        std::min(std::min(u, v), 1.0f - u - v) > 1e-4f;
     hit[i] = clear ? surface_at(scene, rays, px[i], py[i], org[i], dir[i], rh.ray.tfar[i],
-                                rh.hit.primID[i], u, v, out[i]) ||
+                                triangle(rh.hit.instID[0][i], rh.hit.primID[i]), u, v, out[i]) ||
                          primary(scene, rays, px[i], py[i], out[i])
                    : primary(scene, rays, px[i], py[i], out[i]);
   }

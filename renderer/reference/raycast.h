@@ -35,15 +35,25 @@ struct SurfacePoint {
   float dielectric_f0 = 0.04f;
 };
 
+// A scene at rest is one Embree geometry over all its triangles. A posed copy (Scene::motions) is
+// two levels: one BVH per group of primitives that move together (one per moving node, one for
+// everything at rest), built over the rest positions, each placed by an instance carrying its
+// motion. A frame that only moves nodes sets the instances' transforms and rebuilds the top level;
+// a node that starts or stops moving rebuilds its group's BVH and the rest group's.
 class RayScene {
  public:
+  // What one group's instance and its Embree scene hold besides the BVH's nodes (an estimate:
+  // Embree does not report it).
+  static constexpr std::size_t kEmbreeBytesPerInstance = 4096;
+
   // Builds the BVH and the textures' mips. Throws std::runtime_error if Embree fails.
   explicit RayScene(const Scene& scene);
   ~RayScene();
   RayScene(const RayScene&) = delete;
   RayScene& operator=(const RayScene&) = delete;
 
-  // Rebuilds what changed since the last build (geometry version, texture versions).
+  // Rebuilds what changed since the last build (geometry version, texture versions): for a posed
+  // copy of the same shape, only the groups whose primitives changed and the top level.
   void sync(const Scene& scene);
 
   // The first surface along pixel (px, py)'s ray that the GPU's rasteriser would draw (single-sided
@@ -63,11 +73,35 @@ class RayScene {
 
   // A length small against the scene (offsets that stop a surface shadowing itself).
   float epsilon() const { return eps_; }
+  // Bytes it holds besides Embree's BVHs: the textures' mips, the triangle maps and the groups'
+  // index buffers (the rest positions belong to the posed copy: ScenePoser::bytes).
   std::size_t bytes() const;
+  // The BVHs it holds now (one for a scene at rest, one per group for a posed copy), and how many
+  // it has built since it was made, top levels of instances aside (tests).
+  std::size_t bvh_count() const;
+  std::size_t bvh_builds() const { return bvh_builds_; }
 
  private:
   struct Mips;
+  struct Group;
+  struct GroupKey;
+  static std::vector<GroupKey> group_keys(const Scene& scene);
+  // The triangles' BVHs: built, or synced to the scene's new pose.
+  void sync_geometry(const Scene& scene);
+  std::size_t geometry_bytes() const;
+  // One geometry over every triangle, sharing the scene's arrays.
   void build_geometry(const Scene& scene);
+  // Releases the BVHs (the top level first).
+  void drop_geometry();
+  // Triangle -> primitive, and the triangles no primitive owns.
+  void map_triangles(const Scene& scene);
+  // The groups of a posed copy: their BVHs (kept where a group holds the same primitives as
+  // before) and the top level of instances.
+  void build_groups(const Scene& scene, std::vector<GroupKey> keys);
+  void build_group_bvh(const Scene& scene, Group& g);
+  void build_top_level();
+  // The scene triangle of a hit: its instance's group's triangle, or the flat geometry's.
+  std::uint32_t triangle(unsigned instance, unsigned prim) const;
   // The G-buffer's values where pixel (px, py)'s ray (org, dir) meets triangle `tri` at
   // `distance`, barycentrics (u, v); false on a single-sided back face (the rasteriser culls it).
   bool surface_at(const Scene& scene, const PixelRays& rays, float px, float py, glm::vec3 org,
@@ -76,8 +110,13 @@ class RayScene {
   bool masked_out(std::uint32_t tri, float u, float v) const;
   static void mask_filter(const RTCFilterFunctionNArguments* args);
   RTCDevice device_ = nullptr;
-  RTCScene scene_ = nullptr;
+  RTCScene scene_ = nullptr;  // the flat geometry, or the top level of instances
   std::vector<int> prim_of_;  // triangle -> primitive
+  std::vector<std::uint32_t> loose_;  // triangles no primitive owns (they stay at rest)
+  bool instanced_ = false;
+  std::vector<std::unique_ptr<Group>> groups_;  // instanced: instance i places groups_[i]
+  std::shared_ptr<const std::vector<glm::vec3>> rest_;  // the posed copy's rest positions
+  std::size_t bvh_builds_ = 0;
   std::vector<std::unique_ptr<Mips>> mips_;
   std::vector<std::uint64_t> texture_versions_;
   std::uint64_t geometry_version_ = 0;

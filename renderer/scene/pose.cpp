@@ -186,6 +186,9 @@ void ScenePoser::rebuild(const Scene& scene) {
   posed_.vertices = scene.vertices;
   posed_.indices = scene.indices;
   posed_.textures = scene.textures;
+  auto rest = std::make_shared<std::vector<glm::vec3>>(scene.vertices.size() + 1, glm::vec3(0.0f));
+  for (std::size_t v = 0; v < scene.vertices.size(); ++v) (*rest)[v] = scene.vertices[v].position;
+  posed_.rest_positions = std::move(rest);
   copy_ = true;
   source_ = &scene;
   source_version_ = scene.geometry_version;
@@ -312,6 +315,9 @@ const Scene& ScenePoser::pose(const Scene& scene, double t) {
   move_punctual_lights(rest, now, posed_.punctual_lights);
   if (changed) {
     posed_.geometry_version = next_posed_version(shape_);
+    posed_.motions.resize(scene.primitives.size());
+    for (std::size_t p = 0; p < scene.primitives.size(); ++p)
+      posed_.motions[p] = applied_[p].value_or(glm::mat4(1.0f));
     // Bounds and the lights' areas (a scaled emitter's area scales) follow the posed vertices.
     posed_.finalize();
   }

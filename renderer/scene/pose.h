@@ -49,9 +49,10 @@ class ScenePoser {
   // The scene as it stands at scene time `t`: `scene` itself when every primitive and punctual
   // light is in its rest pose (so a scene that does not move renders exactly as before), else the
   // posed copy (valid until the next call), whose geometry_version changes whenever its vertices
-  // did. Only primitives whose transform changed since the last call are transformed again.
+  // did. Only primitives whose transform changed since the last call are transformed again. The
+  // copy carries the rest positions and each primitive's transform from them (Scene::motions).
   const Scene& pose(const Scene& scene, double t);
-  // Bytes the posed copy holds (vertices, indices, textures).
+  // Bytes the posed copy holds (vertices, indices, textures, rest positions).
   std::size_t bytes() const { return copy_ ? posed_.byte_size() : 0; }
   // Drops the posed copy.
   void clear();

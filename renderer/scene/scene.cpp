@@ -103,6 +103,8 @@ int Scene::add_rect_light(const std::string& light_name, glm::vec3 center, glm::
   const int prim_index = int(primitives.size());
   primitives.push_back(prim);
   ++geometry_version;  // GPU copies re-upload the vertices and indices
+  rest_positions.reset();  // a posed copy's rest pose no longer covers every vertex
+  motions.clear();
 
   finalize();
   for (std::size_t i = 0; i < lights.size(); ++i) {
@@ -125,6 +127,8 @@ glm::mat4 Scene::node_world_matrix(int node) const {
 
 std::size_t Scene::byte_size() const {
   std::size_t bytes = vertices.size() * sizeof(Vertex) + indices.size() * sizeof(std::uint32_t);
+  if (rest_positions) bytes += rest_positions->size() * sizeof(glm::vec3);
+  bytes += motions.size() * sizeof(glm::mat4);
   for (const Texture& t : textures) {
     bytes += t.image.rgba8.size() + t.image.rgba32f.size() * sizeof(float);
   }

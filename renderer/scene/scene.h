@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -200,6 +201,13 @@ struct Scene {
   // Bumped whenever vertices, indices, primitives or materials change (add_rect_light bumps it),
   // so GPU copies can refresh.
   std::uint64_t geometry_version = 1;
+  // Set on posed copies only (renderer/scene/pose.h), else empty: the rest pose's vertex positions
+  // (shared, never written; one more element than `vertices`, so the last can be read as 16
+  // bytes), and per primitive the transform that moved its vertices from there (identity at
+  // rest), so a ray caster may keep a hierarchy per moving node built once at rest. Whoever edits
+  // a posed copy's vertices, indices or primitives resets both.
+  std::shared_ptr<const std::vector<glm::vec3>> rest_positions;
+  std::vector<glm::mat4> motions;
 
   std::size_t triangle_count() const { return indices.size() / 3; }
   // Whether any material is alpha-masked (its holes then leave the G-buffer, voxels and rays).
