@@ -123,6 +123,34 @@ TEST(Pose, PlacedNodeWinsOverItsAnimationAndResetReturnsTheScene) {
   EXPECT_NE(p.pose(s, 1.0).geometry_version, v1);
 }
 
+TEST(Pose, APosedCopyCarriesItsRestPositionsAndEachPrimitivesMotion) {
+  // What a ray caster builds its moving BVHs from: the posed vertices are each primitive's motion
+  // applied to the rest positions, which stay as the scene had them.
+  Scene s = load(animated_quad("LINEAR", {0, 0, 0, 2, 0, 0, 4, 0, 0}));
+  EXPECT_FALSE(s.rest_positions);
+  EXPECT_TRUE(s.motions.empty());
+  ScenePoser p;
+  for (double t : {0.5, 1.25}) {
+    const Scene& posed = p.pose(s, t);
+    ASSERT_NE(&posed, &s);
+    ASSERT_TRUE(posed.rest_positions);
+    ASSERT_EQ(posed.rest_positions->size(), s.vertices.size() + 1) << "padded by one";
+    ASSERT_EQ(posed.motions.size(), s.primitives.size());
+    const glm::mat4& m = posed.motions[0];
+    EXPECT_NEAR(m[3].x, t <= 1.0 ? 2.0f * float(t) : 2.0f + 2.0f * float(t - 1.0), 1e-5f);
+    for (std::size_t v = 0; v < s.vertices.size(); ++v) {
+      EXPECT_EQ((*posed.rest_positions)[v], s.vertices[v].position) << "vertex " << v;
+      EXPECT_EQ(posed.vertices[v].position, glm::vec3(m * glm::vec4((*posed.rest_positions)[v], 1.0f)))
+          << "vertex " << v;
+    }
+  }
+  // An edit of the posed copy's geometry drops them (they no longer cover its vertices).
+  Scene edited = p.pose(s, 0.5);
+  edited.add_rect_light("lamp", {0, 2, 0}, {0, -1, 0}, {0, 0, 1}, {1, 1}, glm::vec3(1.0f), 1.0f);
+  EXPECT_FALSE(edited.rest_positions);
+  EXPECT_TRUE(edited.motions.empty());
+}
+
 TEST(Pose, ASceneThatDoesNotMoveIsItselfAtEveryTime) {
   GltfBuilder b;
   const int node = b.add_node({{"mesh", b.add_quad_mesh()}, {"translation", {1.0, 2.0, 3.0}}});
