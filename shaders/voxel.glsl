@@ -140,9 +140,11 @@ bool segment_visible(vec3 a, vec3 b, uint seed) {
     // The pyramid's levels round down: at a voxel_res that is not a power of two a coarse level
     // does not cover the grid's last voxels. A cell past its level's end is taken as occupied, so
     // the walk goes down to a level that covers them.
+    // (Level L >= 1 is mip L - 1 of a res / 2 texture: max(1, (res / 2) >> (L - 1)) cells a side.
+    // Integer arithmetic: textureSize in this loop doubled the march's time on llvmpipe.)
     ivec3 cell = v >> level;
     bool occupied = level == 0 ? voxel_set(v)
-                    : any(greaterThanEqual(cell, textureSize(u_occupancy, level - 1))) ||
+                    : any(greaterThanEqual(cell, ivec3(max(1, (u_voxel_res >> 1) >> (level - 1))))) ||
                           texelFetch(u_occupancy, cell, level - 1).r != 0u;
     if (occupied) {
       if (level == 0) return false;
