@@ -1,45 +1,14 @@
 // Temporal reuse on the CPU backend: the marked texels whose surface the previous frame saw at
 // the same depth and normal take its lighting (cpu_pipeline.h states the rule); the gather shades
 // the others.
-#include <bit>
 #include <cmath>
-#include <functional>
 
 #include "renderer/cpu/frame_state.h"
+#include "renderer/technique/temporal.h"
 
 namespace arealight::cpu {
 
 namespace {
-
-// What a texel's lighting depends on beyond its G-buffer, its view and the VPL set (VplCache's
-// key: lights, light textures, geometry, VPL count): every texture's version, the materials'
-// factors, the size, and every setting but exposure.
-std::vector<std::uint64_t> history_key(const FrameState& f) {
-  std::vector<std::uint64_t> k;
-  auto add = [&](float v) { k.push_back(std::bit_cast<std::uint32_t>(v)); };
-  k.push_back(f.scene.geometry_version);
-  k.push_back(std::uint64_t(f.w) << 32 | std::uint64_t(f.h));
-  k.push_back(f.scene.textures.size());
-  for (const Texture& t : f.scene.textures) k.push_back(t.version);
-  k.push_back(f.scene.materials.size());
-  for (const Material& m : f.scene.materials) {
-    for (int c = 0; c < 4; ++c) add(m.base_color_factor[c]);
-    for (float v : {m.metallic, m.roughness, m.dielectric_f0, m.normal_scale, m.occlusion_strength,
-                    m.alpha_cutoff})
-      add(v);
-    for (int t : {m.base_color_texture, m.metallic_roughness_texture, m.normal_texture,
-                  m.occlusion_texture, m.alpha_mask ? 1 : 0})
-      k.push_back(std::uint64_t(std::int64_t(t)));
-  }
-  for (const SettingInfo& i : setting_table()) {
-    if (i.name == "exposure") continue;
-    if (i.type == SettingInfo::Type::choice)
-      k.push_back(std::hash<std::string>{}(i.choice(f.settings)));
-    else
-      k.push_back(std::bit_cast<std::uint64_t>(i.number(f.settings)));
-  }
-  return k;
-}
 
 void shape_levels(std::vector<Plane>& planes, const FrameState& f) {
   planes.resize(std::size_t(f.levels));
@@ -99,7 +68,9 @@ void begin_temporal(FrameState& f, bool vpls_reused) {
   std::swap(ws.origin, h.origin);
   std::swap(ws.eye_dir, h.eye_dir);
   std::swap(ws.last_texels, h.texels);
-  std::vector<std::uint64_t> key = history_key(f);
+  // What a texel's lighting depends on beyond its G-buffer, its view and the VPL set (VplCache's
+  // key): renderer/technique/temporal.h, shared with the GL pipeline's reuse.
+  std::vector<std::uint64_t> key = temporal_history_key(f.scene, f.settings);
   // The VPL set reused means the same scene copy as the last frame, its lights and geometry.
   f.reuse = h.valid && vpls_reused && key == h.key && has_level_shape(h.irr, f) &&
             h.gb.size() == std::size_t(f.levels);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <thread>
 
+#include "gl/reuse_edits.h"
 #include "renderer/cpu/cpu_pipeline.h"
 #include "renderer/passes/gbuffer.h"
 #include "renderer/reference/raycast.h"
@@ -144,25 +145,7 @@ TEST(CpuTemporal, LightTextureMaterialAndGeometryEditsDisableReuseForThatFrame) 
     EXPECT_EQ(edited.radiance.rgba32f, fresh_frame(s, cam, rs).radiance.rgba32f);
     EXPECT_GT(reused(), 0u) << "nothing changed since the edit";
   };
-  ASSERT_FALSE(s.lights.empty());
-  Material& light = s.materials[std::size_t(s.primitives[std::size_t(s.lights[0].primitive)].material)];
-  light.emissive_strength *= 2.0f;
-  check_edit("light strength");
-  ASSERT_FALSE(s.textures.empty());
-  ++s.textures.back().version;
-  check_edit("texture version");
-  ASSERT_GE(s.materials.size(), 2u);
-  s.materials[0].roughness = s.materials[0].roughness > 0.5f ? 0.2f : 0.8f;
-  check_edit("material roughness");
-  for (Vertex& v : s.vertices) v.position.y += 0.05f;
-  s.finalize();
-  ++s.geometry_version;
-  check_edit("geometry");
-  rs.vpls = 32;
-  check_edit("VPL count");
-  rs.normal_spread = 0.3f;
-  check_edit("a setting");
-  rs.exposure = 2.0f;
+  testing::for_each_reuse_breaking_edit(s, rs, check_edit);
   EXPECT_GT(reused(), 0u) << "exposure is applied after the lighting";
 }
 

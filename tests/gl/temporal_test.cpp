@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "gl_fixture.h"
+#include "reuse_edits.h"
 #include "renderer/scene/demo.h"
 #include "renderer/technique/temporal.h"
 
@@ -197,26 +198,7 @@ TEST_F(GlTemporalTest, LightTextureMaterialAndGeometryEditsDisableReuseForThatFr
     EXPECT_LE(relative_difference(edited.radiance, fresh_frame(s, cam, rs).radiance), kSameFrame);
     EXPECT_GT(reused(), 0u) << "nothing changed since the edit";
   };
-  ASSERT_FALSE(s.lights.empty());
-  Material& light =
-      s.materials[std::size_t(s.primitives[std::size_t(s.lights[0].primitive)].material)];
-  light.emissive_strength *= 2.0f;
-  check_edit("light strength");
-  ASSERT_FALSE(s.textures.empty());
-  ++s.textures.back().version;
-  check_edit("texture version");
-  ASSERT_GE(s.materials.size(), 2u);
-  s.materials[0].roughness = s.materials[0].roughness > 0.5f ? 0.2f : 0.8f;
-  check_edit("material roughness");
-  for (Vertex& v : s.vertices) v.position.y += 0.05f;
-  s.finalize();
-  ++s.geometry_version;
-  check_edit("geometry");
-  rs.vpls = 32;
-  check_edit("VPL count");
-  rs.normal_spread = 0.3f;
-  check_edit("a setting");
-  rs.exposure = 2.0f;
+  testing::for_each_reuse_breaking_edit(s, rs, check_edit);
   EXPECT_GT(reused(), 0u) << "exposure is applied after the lighting";
 }
 
