@@ -118,18 +118,13 @@ TEST_F(FidelityTest, AWallInTheGridsLastVoxelsBlocksAtEveryVoxelResolution) {
   const Camera cam = look_at({9.6f, 0.5f, 3.0f}, {9.9f, 0.5f, 0.5f}, 30.0f);
   const glm::vec3 receiver{9.9f, 0.5f, 0.5f};
   // Before the march took cells past a level's end as occupied, the receiver was fully lit (1.0)
-  // at 50, 100 and 200. Measured since: 0 at 48, 50, 96, 128 and 192, but 0.08 at 100, 0.17 at
-  // 104 and 0.09 at 200 (0.02-0.10 in full resolution with a test per VPL): a smaller leak at
-  // those resolutions whose cause is not found yet. The bound holds that leak where it is.
-  struct Case {
-    int res;
-    float most;
-  };
-  for (const Case c : {Case{48, 0.05f}, Case{50, 0.05f}, Case{96, 0.05f}, Case{128, 0.05f},
-                       Case{192, 0.05f}, Case{100, 0.25f}, Case{104, 0.25f}, Case{200, 0.25f}}) {
+  // at 50, 100 and 200. After it, the pyramid built by bricks still let 8-17% through at 100, 104
+  // and 200 (their last brick 4 to 8 voxels thick); the level-by-level pyramid, which those
+  // resolutions now use, stops it at every resolution here (under 5%).
+  for (int res : {48, 50, 96, 100, 104, 128, 192, 200}) {
     RenderSettings r = testing::small_settings(96, 64);
-    r.voxel_res = c.res;
-    EXPECT_LT(lit_share(pipeline(), s, cam, receiver, r), c.most) << "voxel_res " << c.res;
+    r.voxel_res = res;
+    EXPECT_LT(lit_share(pipeline(), s, cam, receiver, r), 0.05f) << "voxel_res " << res;
   }
 }
 

@@ -211,7 +211,8 @@ void expect_same_bits(const GridBits& bricks, const GridBits& whole, const std::
 
 // The upkeep by bricks gives the whole-grid path's bits on every level, from a fresh grid (every
 // brick marked), when rebuilt into its own last build and into a grid that last held another
-// scene, at a size that is a multiple of the brick and at sizes that leave partial bricks.
+// scene, at sizes that are multiples of the brick (the only ones the bricks build: at others,
+// such as 100, their pyramid let light through a wall, FidelityTest.AWallInTheGrids...).
 TEST_F(VoxelizeTest, TheBrickUpkeepBuildsTheWholeGridsBits) {
   gl::ProgramCache programs;
   const std::pair<Scene, std::string> scenes[] = {{make_demo_scene(), "demo"},
@@ -220,7 +221,7 @@ TEST_F(VoxelizeTest, TheBrickUpkeepBuildsTheWholeGridsBits) {
   VoxelizePass across;  // one grid through every scene: its vertex array follows the scene drawn
   for (const auto& [scene, name] : scenes) {
     GpuScene gpu(scene);
-    for (int res : {128, 80, 50}) {
+    for (int res : {128, 96, 64}) {
       const std::string what = name + ", res " + std::to_string(res);
       VoxelizePass whole_pass, brick_pass;
       const GridBits whole = voxelize(programs, whole_pass, scene, gpu, res, false);
