@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "renderer/cpu/cpu_pipeline.h"
+#include "renderer/cpu/frame_state.h"
 #include "renderer/technique/multires_layout.h"
 
 namespace arealight {
@@ -93,6 +93,37 @@ std::size_t gl_frame_bytes(const RenderSettings& s) {
     if (view == View::irradiance || view == View::visibility) bytes += shown * kRgba32f;
   }
   if (s.visibility == Visibility::voxel) bytes += voxel_grid_bytes(s);
+  return bytes;
+}
+
+std::size_t cpu_frame_bytes(const RenderSettings& s) {
+  const int w = std::max(1, s.width), h = std::max(1, s.height);
+  const bool multires = s.mode == RenderMode::multires;
+  const int levels =
+      multires ? make_multires_layout(w, h, s.levels, s.coarsest_texels).levels() : 1;
+  const std::size_t pixels = std::size_t(w) * std::size_t(h);
+  // Anti-aliasing (the final view's): temporal reuse is off within such a frame (render_cpu).
+  const bool aa = s.view == View::final && s.samples > 1;
+  const bool temporal = s.temporal && !aa;
+  const std::size_t texels = chain_texels(w, h, levels);  // of every level
+  // Planes of one vec4 per texel: the G-buffer's four, irradiance and specular.
+  std::size_t planes = 6 * texels;
+  // The discontinuity pyramid's three; the upsampled lighting's two above level 0 (compose
+  // blends level 0 as it writes it).
+  if (multires) planes += 3 * texels + 2 * (texels - pixels);
+  // Temporal reuse: origin and eye direction, and the history's G-buffer, lighting, origin and
+  // eye direction (swapped with the frame's, so both sets are held).
+  if (temporal) planes += 2 * texels + 8 * texels;
+  std::size_t bytes = planes * sizeof(glm::vec4);
+  // The texel lists (at most one texel per pixel: the refinement's texels tile the image), each
+  // up to twice its length by growth: the frame's and the last frame's, with temporal reuse the
+  // fresh ones and the history's.
+  const std::size_t lists = temporal ? 4 : 2;
+  bytes += lists * 2 * pixels * sizeof(cpu::Texel);
+  // The frame: RGBA8 image and RGBA32F radiance; with anti-aliasing also the samples' sum and the
+  // last sample's image while the resolved one is written (cpu::accumulate).
+  bytes += pixels * (4 + 4 * sizeof(float));
+  if (aa) bytes += pixels * (4 + 4 * sizeof(float));
   return bytes;
 }
 

@@ -55,15 +55,3 @@ inline constexpr std::size_t kEmbreeBytesPerTriangle = 96;
 std::size_t cpu_scene_bytes(const RayScene& rays, const Scene& scene);
 
 }  // namespace arealight
-
-namespace arealight {
-
-// Bytes of working memory render_cpu holds on its thread for one frame of `settings` (validated):
-// the Workspace's planes (G-buffer, discontinuity pyramid, lighting and upsampled lighting, one
-// vec4 a texel of every level), with `temporal` the reuse planes and the history (a second
-// G-buffer and lighting), the texel lists (growth's slack included), and the frame's image and
-// radiance. An upper bound that the daemon checks (--frame-memory) before a frame is queued; the
-// scene's own copy is cpu_scene_bytes'.
-std::size_t cpu_frame_bytes(const RenderSettings& settings);
-
-}  // namespace arealight

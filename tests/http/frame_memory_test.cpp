@@ -5,7 +5,6 @@
 
 #include <string>
 
-#include "renderer/cpu/cpu_pipeline.h"
 #include "renderer/frame_bytes.h"
 #include "support.h"
 
