@@ -129,13 +129,19 @@ void gather_compacted(gl::ProgramCache& programs, const GatherPass::Inputs& in,
   glBindBuffer(GL_DISPATCH_INDIRECT_BUFFER, 0);
   glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_FRAMEBUFFER_BARRIER_BIT);
   // The per-level counts outlive the list (the next anti-aliasing sample's refinement rebuilds it).
-  counts.levels = gl::make_buffer(sizeof(MarkedCounts::level), nullptr, 0);
-  glCopyNamedBufferSubData(list.counts.id(), counts.levels.id(), offsetof(MarkedCounts, level), 0,
-                           sizeof(MarkedCounts::level));
-  counts.level_count = layout.levels();
+  counts = level_counts(list, layout.levels());
 }
 
 }  // namespace
+
+GatherCounts level_counts(const MarkedList& list, int levels) {
+  GatherCounts counts;
+  counts.levels = gl::make_buffer(sizeof(MarkedCounts::level), nullptr, 0);
+  glCopyNamedBufferSubData(list.counts.id(), counts.levels.id(), offsetof(MarkedCounts, level), 0,
+                           sizeof(MarkedCounts::level));
+  counts.level_count = levels;
+  return counts;
+}
 
 int march_bound(const VoxelGrid* voxels, March march, int march_samples) {
   if (voxels == nullptr) return 0;

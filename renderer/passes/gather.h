@@ -67,6 +67,9 @@ struct GatherCounts {
   bool empty() const { return level_count == 0; }
 };
 
+// A copy of `list`'s per-level counts (its first `levels`), which outlives the list's next use.
+GatherCounts level_counts(const MarkedList& list, int levels);
+
 // Full resolution (no layout): every pixel, into a target sized like the G-buffer. Multiresolution:
 // the texels of the flattened buffer whose stencil (the refinement's) equals 1, by `path`.
 struct GatherPass {

@@ -99,11 +99,7 @@ void TemporalPass::run(gl::ProgramCache& programs, const Inputs& in) {
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_TEXTURE_FETCH_BARRIER_BIT);
   fresh.end(programs);
   // The frame's marks for its statistics: the gather counts only the fresh ones.
-  marked_counts = GatherCounts();
-  marked_counts.levels = gl::make_buffer(sizeof(MarkedCounts::level), nullptr, 0);
-  glCopyNamedBufferSubData(in.marked.counts.id(), marked_counts.levels.id(),
-                           offsetof(MarkedCounts, level), 0, sizeof(MarkedCounts::level));
-  marked_counts.level_count = layout.levels();
+  marked_counts = level_counts(in.marked, layout.levels());
 }
 
 void TemporalPass::end(bool ran, const CameraMatrices& cam) {
