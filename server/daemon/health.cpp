@@ -27,7 +27,7 @@ json Daemon::memory_json() const {
   const RenderQueue::FrameHeld frames = queue_.frame_held();
   const std::size_t frame_limit = options_.frame_memory_mb << 20;
   return {{"budget", store_.budget()},
-          {"held", h.scene + h.gpu + h.posed + h.cpu_backend + h.frame_copies},
+          {"held", h.total()},
           {"scenes",
            {{"scene", h.scene},
             {"gpu", h.gpu},

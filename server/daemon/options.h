@@ -44,8 +44,8 @@ struct Options {
   std::size_t max_store_mb = 0;   // the most --store may hold; 0: the file system's room
   std::string replica;            // named in X-Arealight-Replica; empty: the host name
   // Not an option: set by the daemon from its GL context before it serves (software GL: `auto`
-  // sends frames with shadows to the CPU backend), so the frame memory check sizes the frame on
-  // the backend resolve_backend picks.
+  // sends every frame to the CPU backend), so the frame memory check sizes the frame on the
+  // backend resolve_backend picks.
   bool software_gl = true;
 };
 

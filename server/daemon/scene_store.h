@@ -283,6 +283,7 @@ class SceneStore {
     std::size_t posed = 0;         // their posed copies (posed_bytes)
     std::size_t cpu_backend = 0;   // the CPU backend's Embree copies (cpu_backend_bytes)
     std::size_t frame_copies = 0;  // snapshots frames still draw from after an edit
+    std::size_t total() const { return scene + gpu + posed + cpu_backend + frame_copies; }
   };
   Held held_by() const;
   std::size_t count() const;
