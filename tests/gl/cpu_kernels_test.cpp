@@ -9,6 +9,7 @@
 #include <limits>
 #include <random>
 
+#include "gl/pixel_packets.h"
 #include "renderer/cpu/kernels.h"
 #include "renderer/image/image.h"
 #include "renderer/technique/light_sampling.h"
@@ -158,35 +159,27 @@ TEST(CpuKernels, RayPacketsFindTheSurfacesOfSingleRays) {
     RayScene rs(s);
     const int w = view.w, h = view.h;
     const PixelRays rays(camera_matrices(view.camera, s.bounds, float(w) / float(h)), w, h);
-    for (int y = 0; y < h; ++y) {
-      for (int x0 = 0; x0 < w; x0 += 8) {
-        const int n = std::min(8, w - x0);
-        float px[8], py[8];
-        SurfacePoint got[8];
-        bool hit[8];
-        for (int i = 0; i < n; ++i) {
-          px[i] = float(x0 + i) + 0.5f;
-          py[i] = float(y) + 0.5f;
-        }
-        rs.primary8(s, rays, px, py, n, got, hit);
-        for (int i = 0; i < n; ++i) {
-          SurfacePoint want;
-          const bool want_hit = rs.primary(s, rays, px[i], py[i], want);
-          ASSERT_EQ(hit[i], want_hit) << "pixel " << x0 + i << ", " << y;
-          misses += !want_hit;
-          if (!want_hit) continue;
-          glm::vec3 org, dir;
-          rays.ray(px[i], py[i], org, dir);
-          stepped += rs.occluded(org, dir, glm::length(want.position - org) * 0.999f);
-          const float scale = glm::length(s.bounds.extent());
-          EXPECT_LT(glm::length(got[i].position - want.position), 1e-5f * scale);
-          EXPECT_LT(glm::length(got[i].normal - want.normal), 1e-4f);
-          EXPECT_LT(glm::length(got[i].base_color - want.base_color), 1e-4f);
-          EXPECT_LT(glm::length(got[i].emission - want.emission),
-                    1e-4f * (1.0f + glm::length(want.emission)));
-          EXPECT_EQ(got[i].metallic, want.metallic);
-          EXPECT_NEAR(got[i].roughness, want.roughness, 1e-5f);
-        }
+    for (const testing::PixelPacket& p : testing::pixel_packets(w, h)) {
+      SurfacePoint got[8];
+      bool hit[8];
+      rs.primary8(s, rays, p.px, p.py, p.n, got, hit);
+      for (int i = 0; i < p.n; ++i) {
+        SurfacePoint want;
+        const bool want_hit = rs.primary(s, rays, p.px[i], p.py[i], want);
+        ASSERT_EQ(hit[i], want_hit) << "pixel " << p.x0 + i << ", " << p.y;
+        misses += !want_hit;
+        if (!want_hit) continue;
+        glm::vec3 org, dir;
+        rays.ray(p.px[i], p.py[i], org, dir);
+        stepped += rs.occluded(org, dir, glm::length(want.position - org) * 0.999f);
+        const float scale = glm::length(s.bounds.extent());
+        EXPECT_LT(glm::length(got[i].position - want.position), 1e-5f * scale);
+        EXPECT_LT(glm::length(got[i].normal - want.normal), 1e-4f);
+        EXPECT_LT(glm::length(got[i].base_color - want.base_color), 1e-4f);
+        EXPECT_LT(glm::length(got[i].emission - want.emission),
+                  1e-4f * (1.0f + glm::length(want.emission)));
+        EXPECT_EQ(got[i].metallic, want.metallic);
+        EXPECT_NEAR(got[i].roughness, want.roughness, 1e-5f);
       }
     }
   }

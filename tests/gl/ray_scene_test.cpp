@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "gl/gl_fixture.h"
+#include "gl/pixel_packets.h"
 #include "renderer/cpu/cpu_pipeline.h"
 #include "renderer/reference/raycast.h"
 #include "renderer/scene/build.h"
@@ -73,25 +74,17 @@ Hits cast(const RayScene& rs, const Scene& s, const Camera& cam, int w, int h, b
   Hits out;
   out.hit.assign(std::size_t(w) * std::size_t(h), false);
   out.at.resize(out.hit.size());
-  for (int y = 0; y < h; ++y) {
-    for (int x0 = 0; x0 < w; x0 += 8) {
-      const int n = std::min(8, w - x0);
-      float px[8], py[8];
-      SurfacePoint got[8];
-      bool hit[8];
-      for (int i = 0; i < n; ++i) {
-        px[i] = float(x0 + i) + 0.5f;
-        py[i] = float(y) + 0.5f;
-      }
-      if (packets) {
-        rs.primary8(s, rays, px, py, n, got, hit);
-      } else {
-        for (int i = 0; i < n; ++i) hit[i] = rs.primary(s, rays, px[i], py[i], got[i]);
-      }
-      for (int i = 0; i < n; ++i) {
-        out.hit[std::size_t(y) * std::size_t(w) + std::size_t(x0 + i)] = hit[i];
-        out.at[std::size_t(y) * std::size_t(w) + std::size_t(x0 + i)] = got[i];
-      }
+  for (const testing::PixelPacket& p : testing::pixel_packets(w, h)) {
+    SurfacePoint got[8];
+    bool hit[8];
+    if (packets) {
+      rs.primary8(s, rays, p.px, p.py, p.n, got, hit);
+    } else {
+      for (int i = 0; i < p.n; ++i) hit[i] = rs.primary(s, rays, p.px[i], p.py[i], got[i]);
+    }
+    for (int i = 0; i < p.n; ++i) {
+      out.hit[std::size_t(p.y) * std::size_t(w) + std::size_t(p.x0 + i)] = hit[i];
+      out.at[std::size_t(p.y) * std::size_t(w) + std::size_t(p.x0 + i)] = got[i];
     }
   }
   const glm::vec3 lamp(0.0f, s.bounds.max.y - 0.05f, 0.0f);
