@@ -20,6 +20,9 @@ services:
       # nginx passes the upstream's name as Host; the health check asks 127.0.0.1.
       AREALIGHT_ALLOW_HOST: "arealight localhost 127.0.0.1"
       AREALIGHT_MAX_SCENES_MB: "2048"
+      # The most working memory one frame may need (a bigger request is 400); the render thread
+      # holds one such working set per backend, so host memory needs scenes + 2 x this.
+      AREALIGHT_FRAME_MEMORY_MB: "2048"
       AREALIGHT_QUEUE: "16"
     volumes:
       - store:/var/lib/arealight/store

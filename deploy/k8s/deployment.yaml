@@ -54,6 +54,11 @@ spec:
               value: "*"
             - name: AREALIGHT_MAX_SCENES_MB
               value: "8192"
+            # The most working memory one frame may need (a bigger request is 400). The render
+            # thread holds one such working set per backend: the memory limit below covers the
+            # scenes' budget plus two of them (tests/deploy/check_deploy.py checks it).
+            - name: AREALIGHT_FRAME_MEMORY_MB
+              value: "2048"
             - name: AREALIGHT_QUEUE
               value: "16"
             # The root file system is read-only: GL drivers keep their shader caches in /tmp.

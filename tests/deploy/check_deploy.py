@@ -82,6 +82,16 @@ def dockerfile_stages(text):
     return stages
 
 
+def quantity_mb(q):
+    """A Kubernetes memory quantity ("16Gi", "512Mi", "2G", plain bytes) in MiB."""
+    m = re.fullmatch(r"(\d+)(Ki|Mi|Gi|Ti|k|M|G|T)?", str(q))
+    if not m:
+        raise ValueError(f"not a memory quantity: {q!r}")
+    scale = {None: 1, "Ki": 2**10, "Mi": 2**20, "Gi": 2**30, "Ti": 2**40,
+             "k": 10**3, "M": 10**6, "G": 10**9, "T": 10**12}[m.group(2)]
+    return int(m.group(1)) * scale / 2**20
+
+
 def nginx_map(text):
     """The `map $uri $scene_key {...}` block, whitespace normalized."""
     m = re.search(r"map\s+\$uri\s+\$scene_key\s*\{[^}]*\}", text)
@@ -213,6 +223,12 @@ class Cluster(unittest.TestCase):
         env = {e["name"]: e for e in c["env"]}
         self.assertEqual(env["AREALIGHT_STORE"]["value"], STORE)
         self.assertIn("secretKeyRef", env["AREALIGHT_TOKEN"]["valueFrom"])
+        # The scenes' budget and two frame working sets (/v1/health's frame_reserved) fit the
+        # container's memory limit, with a quarter of it left for the rest of the process.
+        held_mb = int(env["AREALIGHT_MAX_SCENES_MB"]["value"]) + 2 * int(env["AREALIGHT_FRAME_MEMORY_MB"]["value"])
+        self.assertLessEqual(held_mb, 0.75 * quantity_mb(c["resources"]["limits"]["memory"]))
+        self.assertLessEqual(quantity_mb(c["resources"]["requests"]["memory"]),
+                             quantity_mb(c["resources"]["limits"]["memory"]))
         claim = next(v for v in pod["volumes"] if v["name"] == "store")["persistentVolumeClaim"]
         pvc = one("PersistentVolumeClaim", docs)
         self.assertEqual(claim["claimName"], pvc["metadata"]["name"])
