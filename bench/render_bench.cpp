@@ -23,8 +23,8 @@
 //                [--compare-backends] (gl against cpu on the same frames, back to back: time and
 //                                      error against the exact reference, then exit)
 //                [--moving 10000,100000,1000000] (frame time with moving geometry against static
-//                                      geometry per triangle count, GL and CPU backends, measured
-//                                      back to back; then exit)
+//                                      geometry per triangle count, on the backend of --backend
+//                                      (auto: gl, then cpu), measured back to back; then exit)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -175,8 +175,8 @@ Run measure(Pipeline& p, GpuScene& gpu, const Scene& scene, const Camera& cam,
 // Moving geometry against static geometry: the sphere field with all its spheres on one node that
 // a client places elsewhere every frame (every sphere's vertices move, as an animation moves
 // them), against the same field standing still, back to back per triangle count and backend.
-int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, int warmup,
-                 int frames, const std::string& json_path) {
+int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, arealight::Backend only,
+                 int warmup, int frames, const std::string& json_path) {
   using namespace arealight;
   using Clock = std::chrono::steady_clock;
   auto ms = [](Clock::time_point t0) {
@@ -197,6 +197,7 @@ int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, 
     for (Primitive& p : field.primitives)
       if (p.name.rfind("sphere_", 0) == 0) p.node = node;
     for (Backend backend : {Backend::gl, Backend::cpu}) {
+      if (only != Backend::automatic && backend != only) continue;
       RenderSettings rs;
       rs.width = rs.height = 256;
       rs.vpls = 256;
@@ -795,7 +796,7 @@ int main(int argc, char** argv) {
   Pipeline pipeline(*ctx);
   std::shared_ptr<GpuScene> gpu = pipeline.upload(scene);
   const gl::ContextInfo& info = ctx->info();
-  if (!o.moving.empty()) return bench_moving(pipeline, o.moving, o.warmup, o.frames, o.json_path);
+  if (!o.moving.empty()) return bench_moving(pipeline, o.moving, o.base.backend, o.warmup, o.frames, o.json_path);
 
   nlohmann::json out;
   out["device"] = {{"vendor", info.vendor}, {"renderer", info.renderer}, {"version", info.version},
