@@ -262,7 +262,8 @@ void PixelRays::ray(float px, float py, glm::vec3& org, glm::vec3& dir) const {
   dir = glm::normalize(glm::vec3(b) / b.w - org);
 }
 
-RayScene::RayScene(const Scene& scene) {
+RayScene::RayScene(const Scene& scene, std::size_t flat_rebuild_triangles)
+    : flat_rebuild_triangles_(flat_rebuild_triangles) {
   device_ = rtcNewDevice(nullptr);
   if (device_ == nullptr) throw std::runtime_error("Embree: rtcNewDevice failed");
   sync(scene);

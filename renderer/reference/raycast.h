@@ -35,19 +35,25 @@ struct SurfacePoint {
   float dielectric_f0 = 0.04f;
 };
 
-// A scene at rest is one Embree geometry over all its triangles. A posed copy (Scene::motions) is
-// two levels: one BVH per group of primitives that move together (one per moving node, one for
-// everything at rest), built over the rest positions, each placed by an instance carrying its
-// motion. A frame that only moves nodes sets the instances' transforms and rebuilds the top level;
-// a node that starts or stops moving rebuilds its group's BVH and the rest group's.
+// A scene at rest is one Embree geometry over all its triangles. A posed copy (Scene::motions) of
+// more than `flat_rebuild_triangles` triangles is two levels: one BVH per group of primitives that
+// move together (one per moving node, one for everything at rest), built over the rest positions,
+// each placed by an instance carrying its motion. A frame that only moves nodes sets the
+// instances' transforms and rebuilds the top level; a node that starts or stops moving rebuilds its
+// group's BVH and the rest group's. A smaller posed copy is one geometry over its posed vertices,
+// rebuilt whenever they move: there the rebuild costs less than the rays lose to two levels.
 class RayScene {
  public:
   // What one group's instance and its Embree scene hold besides the BVH's nodes (an estimate:
   // Embree does not report it).
   static constexpr std::size_t kEmbreeBytesPerInstance = 4096;
+  // Measured here (render_bench --moving, 256², 256 VPLs, 2 cores, loaded): one geometry rebuilt
+  // every frame cost +8% at 11k triangles and +21-27% at 28k against +26-36% and +33% on two
+  // levels, about the same at 47k, and +78-94% against +30-38% at 97k (docs/benchmarks.md).
+  static constexpr std::size_t kFlatRebuildTriangles = 50000;
 
   // Builds the BVH and the textures' mips. Throws std::runtime_error if Embree fails.
-  explicit RayScene(const Scene& scene);
+  explicit RayScene(const Scene& scene, std::size_t flat_rebuild_triangles = kFlatRebuildTriangles);
   ~RayScene();
   RayScene(const RayScene&) = delete;
   RayScene& operator=(const RayScene&) = delete;
@@ -114,6 +120,7 @@ class RayScene {
   std::vector<int> prim_of_;  // triangle -> primitive
   std::vector<std::uint32_t> loose_;  // triangles no primitive owns (they stay at rest)
   bool instanced_ = false;
+  std::size_t flat_rebuild_triangles_ = kFlatRebuildTriangles;
   std::vector<std::unique_ptr<Group>> groups_;  // instanced: instance i places groups_[i]
   std::shared_ptr<const std::vector<glm::vec3>> rest_;  // the posed copy's rest positions
   std::size_t bvh_builds_ = 0;

@@ -211,8 +211,9 @@ void RayScene::sync_geometry(const Scene& scene) {
   // version changes or the arrays moved. A posed copy of the same shape and rest positions keeps
   // its groups' BVHs (they read the rest positions) and moves their instances.
   // A scene that gains or loses its alpha masks is rebuilt too (the filter is set per geometry).
+  // A posed copy of few triangles is one geometry over its posed vertices, rebuilt as they move.
   const bool masks = scene.has_alpha_mask();
-  const bool posed = carries_motions(scene);
+  const bool posed = carries_motions(scene) && scene.triangle_count() > flat_rebuild_triangles_;
   const bool same_arrays = scene_ && masks == masks_ && posed == instanced_ &&
                            vertices_ == scene.vertices.data() &&
                            indices_ == scene.indices.data() &&

@@ -144,7 +144,7 @@ TEST(RaycastTest, APosedCopyFindsTheSurfacesOfOneGeometryOverItsPosedVertices) {
   ASSERT_NE(&posed, &s);
   ASSERT_TRUE(posed.rest_positions);
   const Scene flat_scene = flattened(posed);
-  const RayScene instanced(posed), flat(flat_scene);
+  const RayScene instanced(posed, 0), flat(flat_scene);
   EXPECT_EQ(instanced.bvh_count(), 3u) << "the rest, the spheres' node, the demo's box";
   EXPECT_EQ(flat.bvh_count(), 1u);
   const int w = 96, h = 96;
@@ -184,13 +184,13 @@ TEST(RaycastTest, MovingANodeRebuildsNoBvhAndStartingToMoveRebuildsItsGroupAndTh
     if (s.nodes[n].name == "moving_box") box = int(n);
   ASSERT_GE(box, 0);
   const Camera cam = field_camera();
-  RayScene kept(s);
+  RayScene kept(s, 0);  // two levels however few the triangles
   EXPECT_EQ(kept.bvh_builds(), 1u);
   ScenePoser poser;
   auto check = [&](const char* what) {
     const Scene& posed = poser.pose(s, 0.0);
     kept.sync(posed);
-    const RayScene fresh(posed);
+    const RayScene fresh(posed, 0);
     expect_same_hits(cast(kept, posed, cam, 64, 64, false), cast(fresh, posed, cam, 64, 64, false),
                      what);
     return kept.bvh_builds();
@@ -215,6 +215,31 @@ TEST(RaycastTest, MovingANodeRebuildsNoBvhAndStartingToMoveRebuildsItsGroupAndTh
   EXPECT_EQ(kept.bvh_count(), 1u);
   expect_same_hits(cast(kept, s, cam, 64, 64, false), cast(RayScene(s), s, cam, 64, 64, false),
                    "at rest");
+}
+
+TEST(RaycastTest, ASmallPosedCopyIsOneGeometryRebuiltWhenItMoves) {
+  int node = -1;
+  Scene s = field_on_a_node(node);
+  s.animations.clear();
+  ASSERT_LE(s.triangle_count(), RayScene::kFlatRebuildTriangles);
+  const Camera cam = field_camera();
+  RayScene kept(s);
+  ScenePoser poser;
+  std::size_t builds = kept.bvh_builds();
+  for (float x : {0.1f, 0.12f, -0.05f}) {
+    place(s, node, x, 40.0f * x);
+    const Scene& posed = poser.pose(s, 0.0);
+    ASSERT_TRUE(posed.rest_positions);
+    kept.sync(posed);
+    EXPECT_EQ(kept.bvh_count(), 1u) << "x = " << x << ": one geometry over the posed vertices";
+    EXPECT_EQ(kept.bvh_builds(), ++builds) << "x = " << x << ": rebuilt, as the vertices moved";
+    const Scene flat_scene = flattened(posed);
+    expect_same_hits(cast(kept, posed, cam, 64, 64, false), cast(RayScene(flat_scene), flat_scene, cam, 64, 64, false),
+                     "one geometry");
+  }
+  // Above the bound the same copy is two levels: the rest and the spheres' node.
+  RayScene large(poser.pose(s, 0.0), s.triangle_count() - 1);
+  EXPECT_EQ(large.bvh_count(), 2u);
 }
 
 bool same_frame(const Frame& a, const Frame& b) {
@@ -247,8 +272,11 @@ TEST(RaycastTest, TheCpuBackendRendersMovingGeometryAsARaySceneBuiltAfreshEachFr
   for (int i = 0; i < 4; ++i) {
     place(s, node, 0.05f * float(i + 1), 6.0f * float(i));
     const Scene& posed = poser.pose(s, 0.0);
+      // Two levels, as a scene of more than RayScene::kFlatRebuildTriangles has.
+    if (!field_cache) field_cache = std::make_shared<RayScene>(posed, 0);
     const Frame kept = render_cpu(posed, field_camera(), rs, &field_cache);
-    const Frame fresh = render_cpu(posed, field_camera(), rs);
+    std::shared_ptr<RayScene> fresh_copy = std::make_shared<RayScene>(posed, 0);
+    const Frame fresh = render_cpu(posed, field_camera(), rs, &fresh_copy);
     EXPECT_TRUE(same_frame(kept, fresh)) << "placement " << i;
     if (i > 0) {
       EXPECT_FALSE(same_frame(kept, previous)) << "placement " << i << ": the spheres moved";
@@ -264,7 +292,7 @@ TEST(RaycastTest, BytesCountTheGroupsTriangleMapsAndIndices) {
   ScenePoser poser;
   const Scene& posed = poser.pose(s, 0.0);
   const Scene flat_scene = flattened(posed);
-  const RayScene instanced(posed), flat(flat_scene);
+  const RayScene instanced(posed, 0), flat(flat_scene);
   // Each triangle: its group's map entry and its three corners, besides the flat triangle map.
   EXPECT_GE(instanced.bytes(), flat.bytes() + posed.triangle_count() * 4 * sizeof(std::uint32_t));
   EXPECT_GE(cpu_scene_bytes(instanced, posed),
