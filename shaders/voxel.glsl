@@ -141,7 +141,12 @@ bool segment_visible(vec3 a, vec3 b, uint seed) {
     // does not cover the grid's last voxels. A cell past its level's end is taken as occupied, so
     // the walk goes down to a level that covers them.
     // (Level L >= 1 is mip L - 1 of a res / 2 texture: max(1, (res / 2) >> (L - 1)) cells a side.
-    // Integer arithmetic: textureSize in this loop doubled the march's time on llvmpipe.)
+    // Integer arithmetic: textureSize in this loop doubled the march's time on llvmpipe, and was
+    // wrong there: llvmpipe (Mesa 22.3) answers textureSize(sampler, lod) for a batch of
+    // invocations with the size of the lod its first one asks, so a segment at another level got
+    // that level's end, and a cell past its own level's end was fetched (found empty) instead of
+    // taken as occupied: 8-17% of the light through FidelityTest.AWallInTheGridsLastVoxels... at
+    // 100, 104 and 200, with either pyramid.)
     ivec3 cell = v >> level;
     bool occupied = level == 0 ? voxel_set(v)
                     : any(greaterThanEqual(cell, ivec3(max(1, (u_voxel_res >> 1) >> (level - 1))))) ||

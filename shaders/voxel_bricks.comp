@@ -26,9 +26,11 @@ uint brick_index() {
   return (gl_WorkGroupID.z * gl_NumWorkGroups.y + gl_WorkGroupID.y) * gl_NumWorkGroups.x + gl_WorkGroupID.x;
 }
 
-// The cells of one column of a level, `cells` along z as bits, stored where the level has them
-// (a grid whose size is not a multiple of 32 has partial bricks: stores outside an image are
-// dropped).
+// The cells of one column of a level, `cells` along z as bits, stored where the level has them:
+// a grid whose size is not a multiple of 32 has a partial last brick, whose cells past a level's
+// end (the levels halve rounding down) fall outside that mip's image, and a store to a texel
+// outside an image has no effect (GL 4.5, 8.26: an invalid texel). VoxelizeTest holds every level
+// to voxel_mip.comp's, bit for bit, at such sizes.
 #define STORE_COLUMN(image, xy, z0, cells, n)                                 \
   for (int k = 0; k < (n); ++k) imageStore(image, ivec3(xy, (z0) + k), uvec4(((cells) >> uint(k)) & 1u))
 

@@ -286,10 +286,7 @@ void build_world(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, Vox
     draw_scene(use_world_raster(programs, grid).id(), in.draw.scene, in.draw.gpu);
   }
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
-  // The bricks only where they tile the grid: at 100, 104 and 200 (a last brick 4 to 8 voxels
-  // thick) their pyramid let light through a wall the level-by-level one stops
-  // (FidelityTest.AWallInTheGridsLastVoxelsBlocksAtEveryVoxelResolution); the cause is not found.
-  if (in.by_bricks && grid.res % 32 == 0) {
+  if (in.by_bricks) {
     build_occupancy_by_bricks(programs, grid);
   } else {
     build_occupancy(programs, grid);

@@ -94,9 +94,9 @@ struct VoxelizePass {
     // go through the compute path (0: every triangle is rasterised).
     int compute_pixels = kWorldComputePixels;
     // World grid: build the occupancy pyramid in one dispatch by bricks, only where voxels were or
-    // are set (shaders/voxel_bricks.comp), when voxel_res is a multiple of 32 (voxelize.cpp says
-    // why). False, or another voxel_res: level by level over the whole grid
-    // (shaders/voxel_mip.comp), the reference the tests hold the bricks to.
+    // are set (shaders/voxel_bricks.comp), at every voxel_res (a last brick may be partial). False:
+    // level by level over the whole grid (shaders/voxel_mip.comp), the same bits: the reference
+    // the tests hold it to.
     bool by_bricks = true;
   };
   VoxelGrid grid;  // the output: read through bind_voxel_grid (a 3D grid: no view shows it)

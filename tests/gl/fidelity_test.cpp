@@ -118,9 +118,10 @@ TEST_F(FidelityTest, AWallInTheGridsLastVoxelsBlocksAtEveryVoxelResolution) {
   const Camera cam = look_at({9.6f, 0.5f, 3.0f}, {9.9f, 0.5f, 0.5f}, 30.0f);
   const glm::vec3 receiver{9.9f, 0.5f, 0.5f};
   // Before the march took cells past a level's end as occupied, the receiver was fully lit (1.0)
-  // at 50, 100 and 200. After it, the pyramid built by bricks still let 8-17% through at 100, 104
-  // and 200 (their last brick 4 to 8 voxels thick); the level-by-level pyramid, which those
-  // resolutions now use, stops it at every resolution here (under 5%).
+  // at 50, 100 and 200. While the march asked textureSize for a level's end, 8-17% still came
+  // through at 100, 104 and 200, with either pyramid: llvmpipe answers textureSize with one lod
+  // for a whole batch of invocations (shaders/voxel.glsl). The pyramid by bricks serves every
+  // resolution here, partial last bricks (100, 104, 200) included.
   for (int res : {48, 50, 96, 100, 104, 128, 192, 200}) {
     RenderSettings r = testing::small_settings(96, 64);
     r.voxel_res = res;

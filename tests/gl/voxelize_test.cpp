@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -197,6 +198,32 @@ GridBits voxelize(gl::ProgramCache& programs, VoxelizePass& pass, const Scene& s
   return read_grid(pass.grid);
 }
 
+// The cells that differ between two reads of one level (every cell when their sizes differ), and
+// where the first of them is, so that a failure says how much and where.
+struct LevelDiff {
+  std::size_t cells = 0;
+  std::string first;
+};
+
+LevelDiff differing_cells(const std::vector<std::uint8_t>& bricks, const std::vector<std::uint8_t>& whole) {
+  LevelDiff d;
+  if (bricks.size() != whole.size()) {
+    d.cells = std::max(bricks.size(), whole.size());
+    d.first = "(the sizes differ)";
+    return d;
+  }
+  const std::size_t n = std::size_t(std::llround(std::cbrt(double(whole.size()))));  // cells a side
+  for (std::size_t i = 0; i < whole.size(); ++i) {
+    if (bricks[i] == whole[i]) continue;
+    if (d.cells++ == 0) {
+      d.first = "(" + std::to_string(i % n) + ", " + std::to_string(i / n % n) + ", " + std::to_string(i / (n * n)) +
+                ") of " + std::to_string(n) + " a side: " + std::to_string(bricks[i]) + " by bricks, " +
+                std::to_string(whole[i]) + " level by level";
+    }
+  }
+  return d;
+}
+
 void expect_same_bits(const GridBits& bricks, const GridBits& whole, const std::string& what) {
   SCOPED_TRACE(what);
   ASSERT_EQ(bricks.levels.size(), whole.levels.size());
@@ -205,23 +232,41 @@ void expect_same_bits(const GridBits& bricks, const GridBits& whole, const std::
     EXPECT_GT(set_cells(whole.levels[m]), 0u) << "level " << m + 1;
     EXPECT_TRUE(std::all_of(whole.levels[m].begin(), whole.levels[m].end(), [](std::uint8_t c) { return c <= 1; }))
         << "level " << m + 1 << " holds cells that are neither 0 nor 1";
-    EXPECT_TRUE(bricks.levels[m] == whole.levels[m]) << "occupancy level " << m + 1 << " differs";
+    const LevelDiff d = differing_cells(bricks.levels[m], whole.levels[m]);
+    EXPECT_EQ(d.cells, 0u) << "occupancy level " << m + 1 << " differs, first at " << d.first;
   }
+}
+
+// FidelityTest.AWallInTheGridsLastVoxelsBlocksAtEveryVoxelResolution's scene: a floor 10 x 10 with
+// a wall across its last x in [9.75, 10], in the grid's last voxels (and its last brick when
+// voxel_res is not a multiple of 32).
+Scene wall_in_the_last_voxels() {
+  Scene s;
+  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
+  add_quad(s, "floor", white, {0, 0, 10}, {10, 0, 10}, {10, 0, 0}, {0, 0, 0});
+  add_quad(s, "receiver", white, {9.5f, 0, 0.5f}, {10, 0, 0.5f}, {10, 1, 0.5f}, {9.5f, 1, 0.5f});
+  add_quad(s, "wall", white, {9.75f, 0, 5}, {10, 0, 5}, {10, 1.5f, 5}, {9.75f, 1.5f, 5});
+  s.add_rect_light("strip", {9.9f, 0.5f, 9.0f}, {0, 0, -1}, {0, 1, 0}, {0.1f, 0.4f}, glm::vec3(1.0f), 400.0f);
+  s.finalize();
+  return s;
 }
 
 // The upkeep by bricks gives the whole-grid path's bits on every level, from a fresh grid (every
 // brick marked), when rebuilt into its own last build and into a grid that last held another
-// scene, at sizes that are multiples of the brick (the only ones the bricks build: at others,
-// such as 100, their pyramid let light through a wall, FidelityTest.AWallInTheGrids...).
+// scene: at sizes that are multiples of the brick, and at sizes whose last brick is partial (100
+// and 104, whose last brick is 4 and 8 voxels thick, 200, 72, 40; 16 and 17, under one brick; 33,
+// a last brick of one voxel; 101 and 17, odd, whose level 1 already ends before the grid does),
+// where the partial brick's stores past each level's end must be dropped.
 TEST_F(VoxelizeTest, TheBrickUpkeepBuildsTheWholeGridsBits) {
   gl::ProgramCache programs;
-  const std::pair<Scene, std::string> scenes[] = {{make_demo_scene(), "demo"},
+  const std::pair<Scene, std::string> scenes[] = {{wall_in_the_last_voxels(), "wall in the last voxels"},
+                                                  {make_demo_scene(), "demo"},
                                                   {testing::cornell_box(), "Cornell box"},
                                                   {make_sphere_field(10000), "sphere field"}};
   VoxelizePass across;  // one grid through every scene: its vertex array follows the scene drawn
   for (const auto& [scene, name] : scenes) {
     GpuScene gpu(scene);
-    for (int res : {128, 96, 64}) {
+    for (int res : {128, 96, 64, 100, 104, 200, 72, 40, 16, 17, 33, 101}) {
       const std::string what = name + ", res " + std::to_string(res);
       VoxelizePass whole_pass, brick_pass;
       const GridBits whole = voxelize(programs, whole_pass, scene, gpu, res, false);
@@ -238,11 +283,23 @@ TEST_F(VoxelizeTest, TheBrickUpkeepBuildsTheWholeGridsBits) {
   }
 }
 
+// Whether any voxel of the box [lo, hi) is set in `g` (`res` voxels a side).
+bool any_voxel(const GridBits& g, int res, glm::ivec3 lo, glm::ivec3 hi) {
+  for (int z = lo.z; z < hi.z; ++z)
+    for (int y = lo.y; y < hi.y; ++y)
+      for (int x = lo.x; x < hi.x; ++x) {
+        const std::size_t w = (std::size_t(z >> 5) * std::size_t(res) + std::size_t(y)) * std::size_t(res) + std::size_t(x);
+        if ((g.words[w] >> (z & 31)) & 1u) return true;
+      }
+  return false;
+}
+
 // Moving geometry: a small box crosses an otherwise empty space (two posts at its corners hold
 // the grid's bounds still), frame by frame, into bricks that held nothing and out of bricks it
-// leaves empty. The grid kept and rebuilt by bricks equals a fresh whole-grid build of the same
-// frame on every level: a clear that missed a word the last frame set, or the pyramid of a brick
-// the box left kept stale, would differ.
+// leaves empty; then into the grid's last brick along x and y (a partial one at 100 and 72, which
+// held nothing), and back to its start. The grid kept and rebuilt by bricks equals a fresh
+// whole-grid build of the same frame on every level: a clear that missed a word the last frame
+// set, or the pyramid of a brick the box left kept stale, would differ.
 TEST_F(VoxelizeTest, AMovedObjectLeavesNoStaleBits) {
   gl::ProgramCache programs;
   Scene s;
@@ -255,29 +312,37 @@ TEST_F(VoxelizeTest, AMovedObjectLeavesNoStaleBits) {
   s.finalize();
   const Bounds still = s.bounds;
   GpuScene gpu(s);
-  const int res = 128;  // bricks of about 1 x 0.5 x 1 here
-  VoxelizePass kept;
-  GridBits before;
-  for (int frame = 0; frame < 8; ++frame) {
-    // Diagonally across, 0.45 a frame in x and z (a brick every two or three frames), and up.
-    const float t = float(frame) / 7.0f;
-    const glm::vec3 at(-1.6f + 3.2f * t, 0.2f + 1.4f * t, -1.6f + 3.2f * t);
-    glm::vec3 centre(0.0f);
-    for (std::size_t v = first; v < last; ++v) centre += s.vertices[v].position / float(last - first);
-    for (std::size_t v = first; v < last; ++v) s.vertices[v].position += at - centre;
-    s.finalize();
-    ASSERT_TRUE(s.bounds.min == still.min && s.bounds.max == still.max) << "the grid's placement holds";
-    ++s.geometry_version;
-    gpu.sync(s);
-    const std::string what = "frame " + std::to_string(frame);
-    VoxelizePass fresh;
-    const GridBits whole = voxelize(programs, fresh, s, gpu, res, false);
-    const GridBits bricks = voxelize(programs, kept, s, gpu, res, true);
-    expect_same_bits(bricks, whole, what);
-    if (frame > 0) {
-      EXPECT_FALSE(whole.words == before.words) << what << ": the box did not move";
+  // At 128 a brick is about 1 x 0.5 x 1 here; at 100 and 72 the last brick is 4 and 8 voxels thick.
+  for (int res : {128, 100, 72}) {
+    VoxelizePass kept;
+    GridBits before;
+    for (int frame = 0; frame < 9; ++frame) {
+      // Diagonally across, 0.45 a frame in x and z (a brick every two or three frames), and up; then
+      // to the far end of x and y at the middle of z, then back to the start.
+      const float t = frame < 7 ? float(frame) / 7.0f : 0.0f;
+      const glm::vec3 at = frame == 7 ? glm::vec3(1.98f, 1.88f, 0.0f)
+                                      : glm::vec3(-1.6f + 3.2f * t, 0.2f + 1.4f * t, -1.6f + 3.2f * t);
+      glm::vec3 centre(0.0f);
+      for (std::size_t v = first; v < last; ++v) centre += s.vertices[v].position / float(last - first);
+      for (std::size_t v = first; v < last; ++v) s.vertices[v].position += at - centre;
+      s.finalize();
+      ASSERT_TRUE(s.bounds.min == still.min && s.bounds.max == still.max) << "the grid's placement holds";
+      ++s.geometry_version;
+      gpu.sync(s);
+      const std::string what = "res " + std::to_string(res) + ", frame " + std::to_string(frame);
+      VoxelizePass fresh;
+      const GridBits whole = voxelize(programs, fresh, s, gpu, res, false);
+      const GridBits bricks = voxelize(programs, kept, s, gpu, res, true);
+      expect_same_bits(bricks, whole, what);
+      if (frame > 0) {
+        EXPECT_FALSE(whole.words == before.words) << what << ": the box did not move";
+      }
+      if (frame == 7) {  // the box is in the last brick along x and y, a middle one along z
+        const int b = (res - 1) / 32 * 32;
+        EXPECT_TRUE(any_voxel(whole, res, {b, b, res / 4}, {res, res, 3 * res / 4})) << what;
+      }
+      before = whole;
     }
-    before = whole;
   }
 }
 
