@@ -16,7 +16,7 @@
 //                                      --backend (auto: cpu, then gl); default 60, 0 skips)
 //                and settings every row starts from: [--march M]
 //                [--voxels G] [--voxel-res N] [--visibility-level N] [--visibility-samples N]
-//                [--samples N] [--coarsest-texels N]
+//                [--samples N] [--coarsest-texels N] [--interleave K]
 // Rows report frame_ms (the stages' sum: GPU timer queries on a GPU) and wall_ms (the wall time
 // of the whole render call), so the two can be compared on a GPU.
 //                [--backend auto|gl|cpu] (the rows' backend; default auto)
@@ -297,6 +297,7 @@ bool parse_base_setting(const std::string& a, const std::function<std::string()>
   else if (a == "--visibility-samples") base.visibility_samples = std::atoi(value().c_str());
   else if (a == "--samples") base.samples = std::max(1, std::atoi(value().c_str()));
   else if (a == "--coarsest-texels") base.coarsest_texels = std::atoi(value().c_str());
+  else if (a == "--interleave") base.interleave = std::max(1, std::atoi(value().c_str()));
   else return false;
   return true;
 }

@@ -143,6 +143,9 @@ std::vector<SettingInfo> make_table() {
       choice_row("temporal", "--temporal", &S::temporal, kOnOff,
                  "on: reuses the previous frame's lighting where its depth and normal agree, and gathers only "
                  "the rest (gl: multires frames of 1 sample)"),
+      int_row("interleave", "--interleave", &S::interleave, 1, limits::kMaxInterleave,
+              "cpu: each texel of a k x k block gathers one of k^2 VPL subsets, joined by a geometry-aware "
+              "filter; 1: off"),
   };
 }
 

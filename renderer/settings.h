@@ -77,6 +77,11 @@ struct RenderSettings {
   // anti-aliased frames ignore it). Off by default: docs/benchmarks.md measured what it costs in
   // dB along a camera path.
   bool temporal = false;
+  // Interleaved sampling (CPU backend; GL ignores it): the texels of each k x k block of a level
+  // gather one of k^2 subsets of the VPLs each, weighted k^2, and a geometry-aware filter over the
+  // block joins them (renderer/cpu/interleave.h). 1: off, every texel gathers every VPL. Off by
+  // default: docs/validation.md measured what it costs in dB for the time it saves.
+  int interleave = 1;
 };
 
 // The backend a frame with settings `s` runs on: s.backend itself, or for auto the one that wins on
@@ -91,6 +96,7 @@ inline constexpr int kMinVoxelRes = 16;
 inline constexpr int kMaxVoxelRes = 512;
 inline constexpr int kMaxMarchSamples = 64;
 inline constexpr int kMaxSamples = 16;
+inline constexpr int kMaxInterleave = 4;
 }  // namespace limits
 
 // One row per setting of the API's "settings" object: everything the JSON bodies and answers, the

@@ -81,6 +81,8 @@ void frame_stats(const FrameState& f, Frame& frame, CpuFrameInfo* info) {
     info->gathered = f.gathered;
     info->shadow_rays = f.rays_cast;
     info->reused = f.reused;
+    info->interleaved = f.interleaved;
+    info->regathered = f.regathered;
     if (info->keep_levels) keep_levels(f, *info);
   }
 }

@@ -23,6 +23,10 @@ struct CpuFrameInfo {
   std::uint64_t gathered = 0;         // texels the gather shaded
   std::uint64_t shadow_rays = 0;      // Embree occlusion rays, gather and visibility refinement
   std::uint64_t reused = 0;           // marked texels whose lighting the previous frame gave
+  // Interleaved sampling (RenderSettings::interleave): texels that gathered one VPL subset, and
+  // subsets the filter gathered again at a texel where its block neighbour's surface disagreed.
+  std::uint64_t interleaved = 0;
+  std::uint64_t regathered = 0;
   // Set before the call, the per-level G-buffer and reuse state below are filled (tests).
   bool keep_levels = false;
   // Set before the call: level 0 is upsampled into planes of its own which compose then reads,

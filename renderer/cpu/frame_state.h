@@ -89,7 +89,11 @@ struct Workspace {
   std::vector<Texel> last_texels;  // what the last frame gathered (the texels of irr and spec set)
   std::vector<Texel> fresh;        // with temporal reuse: the marked texels to gather
   History history;
-  VplArrays arrays;
+  // Interleaved sampling (lighting.cpp): per level, each texel's place in the gather's list (-1:
+  // none; only the listed entries are set back after a frame), and the filter's joined lighting
+  // per listed texel (irradiance, specular).
+  std::vector<std::vector<int>> slot;
+  std::vector<glm::vec4> joined;
   VplCache vpl_cache;
 };
 
@@ -111,6 +115,10 @@ struct FrameState {
   std::vector<std::uint64_t> marked;  // per level
   std::atomic<std::uint64_t> rays_cast{0};
   std::atomic<std::uint64_t> gathered{0};
+  // Interleaved sampling: texels that gathered one subset, and subsets the filter gathered again
+  // at a texel because the block texel that had gathered it failed the geometry test.
+  std::atomic<std::uint64_t> interleaved{0};
+  std::atomic<std::uint64_t> regathered{0};
   std::uint64_t reused = 0;
   bool reuse = false;  // temporal reuse from ws.history this frame
   // Upsample writes level 0 into ws.up_irr/up_spec[0] and compose reads them (the path the fused

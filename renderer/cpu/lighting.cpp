@@ -1,9 +1,11 @@
 // The CPU pipeline's lighting: the gather at the marked texels (one shadow ray per VPL cluster,
-// cast as a stream) and the upsampling of the levels, coarsest to finest (shaders/upsample.frag;
-// level 0 is blended by compose, pixel by pixel, through upsampled_texel).
+// cast as a stream; with interleaved sampling, one VPL subset a texel, joined by a geometry-aware
+// filter: renderer/cpu/interleave.h) and the upsampling of the levels, coarsest to finest
+// (shaders/upsample.frag; level 0 is blended by compose, pixel by pixel, through upsampled_texel).
 #include <cmath>
 
 #include "renderer/cpu/frame_state.h"
+#include "renderer/cpu/interleave.h"
 #include "renderer/reference/brdf.h"
 
 namespace arealight::cpu {
@@ -49,11 +51,20 @@ struct GatherScratch {
   std::uint64_t cast = 0;
 };
 
-// Per VPL of `vpls`, whether receiver (x, n) of `level` sees it: one shadow ray per cluster that
+// The VPLs one texel gathers: the frame's, or (interleaved sampling) one subset's, weighted;
+// their visibility clusters and SIMD arrays.
+struct VplSet {
+  std::vector<VplRecord> vpls;
+  Clusters clusters;
+  VplArrays arrays;
+};
+
+// Per VPL of `set`, whether receiver (x, n) of `level` sees it: one shadow ray per cluster that
 // faces the texel, cast together, into s.visible.
-void cluster_visibility(const FrameState& f, const Clusters& cl, glm::vec3 x, glm::vec3 n,
+void cluster_visibility(const FrameState& f, const VplSet& set, glm::vec3 x, glm::vec3 n,
                         float depth, int level, GatherScratch& s) {
-  const std::vector<VplRecord>& vpls = f.vpls();
+  const std::vector<VplRecord>& vpls = set.vpls;
+  const Clusters& cl = set.clusters;
   s.batch.clear();
   for (std::size_t c = 0; c < cl.first.size(); ++c) {
     const VplRecord& head = vpls[std::size_t(cl.first[c])];
@@ -77,23 +88,144 @@ void cluster_visibility(const FrameState& f, const Clusters& cl, glm::vec3 x, gl
     s.visible[k] = cl.cluster_of[k] >= 0 && !s.seen[std::size_t(cl.cluster_of[k])] ? 0.0f : 1.0f;
 }
 
-// Gathers texel tx into the irradiance and specular planes.
-void gather_one(FrameState& f, const Clusters& cl, const Texel& tx, GatherScratch& s) {
+// Texel tx's lighting from the VPLs of `set` (zero where the texel is background: alpha 0 is
+// not a value the upsampling may use).
+Lighting gather_one(const FrameState& f, const VplSet& set, const Texel& tx, GatherScratch& s) {
   const GLevel& g = f.ws.gb[std::size_t(tx.level)];
   const glm::vec4 pos = g.position.at(tx.x, tx.y);
-  if (pos.w <= 0.0f) return;  // alpha 0: not a value the upsampling may use
+  if (pos.w <= 0.0f) return {};
   const glm::vec4 nr = g.normal.at(tx.x, tx.y);
   const glm::vec4 alb = g.albedo.at(tx.x, tx.y);
   const glm::vec3 x = rgb(pos);
   const glm::vec3 n = glm::normalize(rgb(nr));
   const glm::vec3 v = glm::normalize(f.cam.eye - x);
   const glm::vec3 f0 = reference::specular_f0(rgb(alb), alb.a, g.emission.at(tx.x, tx.y).a);
-  if (f.visibility) cluster_visibility(f, cl, x, n, pos.w, tx.level, s);
+  if (f.visibility) cluster_visibility(f, set, x, n, pos.w, tx.level, s);
   const Receiver rcv{x, n, v, nr.w, f0};
-  const GatherSum sum = gather_texel(f.ws.arrays, f.vpls(), rcv,
+  const GatherSum sum = gather_texel(set.arrays, set.vpls, rcv,
                                      f.visibility ? s.visible.data() : nullptr, s.scratch);
-  f.ws.irr[std::size_t(tx.level)].at(tx.x, tx.y) = glm::vec4(sum.irradiance, 1.0f);
-  f.ws.spec[std::size_t(tx.level)].at(tx.x, tx.y) = glm::vec4(sum.specular, sum.unshadowed);
+  return {glm::vec4(sum.irradiance, 1.0f), glm::vec4(sum.specular, sum.unshadowed)};
+}
+
+void store(FrameState& f, const Texel& tx, const Lighting& l) {
+  f.ws.irr[std::size_t(tx.level)].at(tx.x, tx.y) = l.irr;
+  f.ws.spec[std::size_t(tx.level)].at(tx.x, tx.y) = l.spec;
+}
+
+GatherScratch make_scratch(const VplSet& all) {
+  GatherScratch s;
+  s.ray_of.assign(all.clusters.first.size(), -1);
+  s.seen.assign(all.clusters.first.size(), 1);
+  s.visible.assign(all.vpls.size(), 1.0f);
+  return s;
+}
+
+// The sets a frame gathers from: [0] every VPL; with interleaving (k > 1), [1 + s] subset s
+// weighted k^2 (renderer/cpu/interleave.h). Every subset's scratch fits the first's.
+std::vector<VplSet> vpl_sets(const FrameState& f, int k) {
+  std::vector<VplSet> sets(k > 1 ? std::size_t(1 + k * k) : 1);
+  sets[0].vpls = f.vpls();
+  if (k > 1) {
+    const std::vector<int> subsets = interleave_subsets(*f.sampling, k);
+    for (int s = 0; s < k * k; ++s)
+      sets[std::size_t(1 + s)].vpls = subset_vpls(f.vpls(), subsets, s, float(k * k));
+  }
+  for (VplSet& set : sets) {
+    set.clusters = find_clusters(set.vpls, f.visibility);
+    set.arrays.build(set.vpls);
+  }
+  return sets;
+}
+
+// Per listed texel, the subset it gathers (-1: every VPL): its place in its k x k block where
+// every texel of the block is listed. Fills f.ws.slot (each level's texels' places in the list).
+std::vector<int> texel_subsets(FrameState& f, const std::vector<Texel>& texels, int k) {
+  std::vector<std::vector<int>>& slot = f.ws.slot;
+  slot.resize(std::size_t(f.levels));
+  for (int L = 0; L < f.levels; ++L) {
+    const Plane& p = f.ws.irr[std::size_t(L)];
+    slot[std::size_t(L)].assign(std::size_t(p.w) * std::size_t(p.h), -1);
+  }
+  for (std::size_t i = 0; i < texels.size(); ++i) {
+    const Texel& t = texels[i];
+    slot[std::size_t(t.level)][std::size_t(t.y) * std::size_t(f.ws.irr[std::size_t(t.level)].w) +
+                               std::size_t(t.x)] = int(i);
+  }
+  std::vector<int> sub(texels.size(), -1);
+  for (std::size_t i = 0; i < texels.size(); ++i) {
+    const Texel& t = texels[i];
+    const std::vector<int>& ls = slot[std::size_t(t.level)];
+    const int w = f.ws.irr[std::size_t(t.level)].w, h = f.ws.irr[std::size_t(t.level)].h;
+    sub[i] = block_subset(t.x, t.y, w, h, k, [&](int qx, int qy) {
+      return ls[std::size_t(qy) * std::size_t(w) + std::size_t(qx)] >= 0;
+    });
+  }
+  return sub;
+}
+
+// The filter at interleaved texel t: the mean of the k^2 weighted subset sums, each taken from
+// the nearest texel that gathered it (interleave.h's join_candidates: its own block's, or a
+// neighbouring interleaved block's where that is nearer) and is joinable with t, else gathered at
+// t itself (counted in `again`).
+Lighting join_block(const FrameState& f, const std::vector<VplSet>& sets, const std::vector<int>& sub,
+                    const Texel& t, int k, GatherScratch& s, std::uint64_t& again) {
+  const GLevel& g = f.ws.gb[std::size_t(t.level)];
+  const Plane& irr = f.ws.irr[std::size_t(t.level)];
+  const Plane& spec = f.ws.spec[std::size_t(t.level)];
+  const std::vector<int>& slot = f.ws.slot[std::size_t(t.level)];
+  const glm::vec4 pa = g.position.at(t.x, t.y);
+  if (pa.w <= 0.0f) return {};
+  const glm::vec3 na = glm::normalize(rgb(g.normal.at(t.x, t.y)));
+  glm::vec3 si(0.0f);
+  glm::vec4 ss(0.0f);
+  for (int q = 0; q < k * k; ++q) {
+    bool found = false;
+    for (const glm::ivec2 d : join_candidates(t.x, t.y, q, k)) {
+      const int qx = t.x + d.x, qy = t.y + d.y;
+      if (qx < 0 || qy < 0 || qx >= irr.w || qy >= irr.h) continue;
+      const int i = slot[std::size_t(qy) * std::size_t(irr.w) + std::size_t(qx)];
+      if (i < 0 || sub[std::size_t(i)] != q) continue;
+      const glm::vec4 pb = g.position.at(qx, qy);
+      const bool own = d == glm::ivec2(0);
+      if (!own && !(pb.w > 0.0f && joinable(pa, na, pb, glm::normalize(rgb(g.normal.at(qx, qy))),
+                                            f.settings.depth_threshold,
+                                            f.settings.normal_threshold)))
+        continue;
+      si += rgb(irr.at(qx, qy));
+      ss += spec.at(qx, qy);
+      found = true;
+      break;
+    }
+    if (found) continue;
+    const Lighting part = gather_one(f, sets[std::size_t(1 + q)], t, s);
+    si += rgb(part.irr);
+    ss += part.spec;
+    ++again;
+  }
+  const float inv = 1.0f / float(k * k);
+  return {glm::vec4(si * inv, 1.0f), ss * inv};
+}
+
+// The filter over every interleaved texel, into f.ws.joined, then into the planes (it reads the
+// block's subset sums, so it writes none of them until every texel has been joined).
+void join_subsets(FrameState& f, const std::vector<VplSet>& sets, const std::vector<Texel>& texels,
+                  const std::vector<int>& sub, int k) {
+  std::vector<glm::vec4>& out = f.ws.joined;
+  out.resize(2 * texels.size());
+  parallel_for(int(texels.size()), f.threads, 64, [&](int b, int e) {
+    GatherScratch s = make_scratch(sets[0]);
+    std::uint64_t again = 0;
+    for (int i = b; i < e; ++i) {
+      if (sub[std::size_t(i)] < 0) continue;
+      const Lighting l = join_block(f, sets, sub, texels[std::size_t(i)], k, s, again);
+      out[2 * std::size_t(i)] = l.irr;
+      out[2 * std::size_t(i) + 1] = l.spec;
+    }
+    f.rays_cast += s.cast;
+    f.regathered += again;
+  });
+  for (std::size_t i = 0; i < texels.size(); ++i)
+    if (sub[i] >= 0) store(f, texels[i], {out[2 * i], out[2 * i + 1]});
 }
 
 void write_upsampled(const FrameState& f, int L, int x, int y) {
@@ -161,18 +293,23 @@ void clear_lighting_planes(FrameState& f) {
 }
 
 void gather(FrameState& f, const std::vector<Texel>& texels) {
-  const std::vector<VplRecord>& vpls = f.vpls();
-  const Clusters clusters = find_clusters(vpls, f.visibility);
-  f.ws.arrays.build(vpls);
+  const int k = std::max(1, f.settings.interleave);
+  const std::vector<VplSet> sets = vpl_sets(f, k);
+  const std::vector<int> sub = k > 1 ? texel_subsets(f, texels, k) : std::vector<int>{};
   parallel_for(int(texels.size()), f.threads, 64, [&](int b, int e) {
-    GatherScratch s;
-    s.ray_of.assign(clusters.first.size(), -1);
-    s.seen.assign(clusters.first.size(), 1);
-    s.visible.assign(vpls.size(), 1.0f);
-    for (int i = b; i < e; ++i) gather_one(f, clusters, texels[std::size_t(i)], s);
+    GatherScratch s = make_scratch(sets[0]);
+    std::uint64_t one_subset = 0;
+    for (int i = b; i < e; ++i) {
+      const int si = sub.empty() ? -1 : sub[std::size_t(i)];
+      one_subset += si >= 0 ? 1 : 0;
+      const Texel& tx = texels[std::size_t(i)];
+      store(f, tx, gather_one(f, sets[std::size_t(si + 1)], tx, s));
+    }
     f.rays_cast += s.cast;
     f.gathered += std::uint64_t(e - b);
+    f.interleaved += one_subset;
   });
+  if (k > 1) join_subsets(f, sets, texels, sub, k);
 }
 
 void upsample(FrameState& f) {

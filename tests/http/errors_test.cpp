@@ -49,6 +49,8 @@ TEST(HttpErrors, TableOfBadRequests) {
       {"POST", "/v1/scenes/demo/render", json_t, R"({"settings":{"levels":99}})", 400,
        "settings.levels"},
       {"POST", "/v1/scenes/demo/render", json_t, R"({"settings":{"vpl":16}})", 400, "settings.vpl"},
+      {"POST", "/v1/scenes/demo/render", json_t, R"({"settings":{"interleave":5}})", 400,
+       "settings.interleave"},
       {"POST", "/v1/scenes/demo/render", json_t, R"({"view":"xray"})", 400, "view"},
       {"POST", "/v1/scenes/demo/render", json_t, R"({"format":"gif"})", 400, "format"},
       {"POST", "/v1/scenes/demo/render", json_t, R"({"camera":"nope"})", 400, "camera"},

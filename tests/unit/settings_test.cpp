@@ -39,6 +39,8 @@ TEST(Settings, EachOutOfRangeFieldIsNamed) {
       {"march_samples", [](RenderSettings& s) { s.march_samples = limits::kMaxMarchSamples + 1; }},
       {"exposure", [](RenderSettings& s) { s.exposure = 0.0f; }},
       {"exposure", [nan](RenderSettings& s) { s.exposure = nan; }},
+      {"interleave", [](RenderSettings& s) { s.interleave = 0; }},
+      {"interleave", [](RenderSettings& s) { s.interleave = limits::kMaxInterleave + 1; }},
   };
   for (const Case& c : cases) {
     RenderSettings s;
@@ -55,6 +57,7 @@ TEST(Settings, EachOutOfRangeFieldIsNamed) {
   edge.levels = 0;
   edge.march_samples = limits::kMaxMarchSamples;
   edge.voxel_res = limits::kMaxVoxelRes;
+  edge.interleave = limits::kMaxInterleave;
   std::string field, message;
   EXPECT_TRUE(validate(edge, field, message)) << field;
 }
