@@ -109,7 +109,9 @@ TEST(CpuBackendInterleave, SubsetsPartitionEachLightAndCoverIt) {
 TEST(CpuBackendInterleave, StaysWithinTheStatedErrorOfThePlainGather) {
   // Demo and Cornell box at 128^2, 256 VPLs, shadows: interleaving over 2 x 2 and 4 x 4 blocks
   // against every texel gathering every VPL, on the same frame. Bound: 39 dB for 2 x 2, 35 for
-  // 4 x 4 over the surfaces (measured: Cornell box 43.8 and 40.9, demo 40.9 and 37.1).
+  // 4 x 4 over the surfaces (measured: Cornell box 43.8 and 40.9, demo 40.9 and 37.1). And
+  // against per-VPL visibility (a shadow ray per VPL, no clusters), the same bounds (measured:
+  // 43.8 and 40.9, 40.7 and 37.2; the clustered gather alone is 62.1 and 49.6 dB from it).
   for (const bool cornell : {true, false}) {
     SCOPED_TRACE(cornell ? "cornell box" : "demo");
     const Scene s = cornell ? cornell_box() : make_demo_scene();
@@ -119,6 +121,10 @@ TEST(CpuBackendInterleave, StaysWithinTheStatedErrorOfThePlainGather) {
     const Image emission = render_cpu(s, cam, rs).image;
     rs.view = View::final;
     const Frame plain = render_cpu(s, cam, rs);
+    rs.visibility_samples = 0;
+    const Frame per_vpl = render_cpu(s, cam, rs);
+    rs.visibility_samples = RenderSettings{}.visibility_samples;
+    const double clustered = psnr_unlit_emitters(plain.radiance, per_vpl.radiance, emission);
     for (const int k : {2, 4}) {
       SCOPED_TRACE(k);
       rs.interleave = k;
@@ -126,10 +132,14 @@ TEST(CpuBackendInterleave, StaysWithinTheStatedErrorOfThePlainGather) {
       const Frame f = render_cpu(s, cam, rs, nullptr, 0, &info);
       EXPECT_GT(info.interleaved, info.gathered / 4) << "interleaving was used";
       const double db = psnr_unlit_emitters(f.radiance, plain.radiance, emission);
+      const double db_per_vpl = psnr_unlit_emitters(f.radiance, per_vpl.radiance, emission);
       EXPECT_GE(db, k == 2 ? 39.0 : 35.0);
-      std::printf("interleave %d %s: %.2f dB, %llu of %llu texels, %llu regathered\n", k,
-                  cornell ? "cornell" : "demo", db, (unsigned long long)info.interleaved,
-                  (unsigned long long)info.gathered, (unsigned long long)info.regathered);
+      EXPECT_GE(db_per_vpl, k == 2 ? 39.0 : 35.0);
+      std::printf("interleave %d %s: %.2f dB (per-VPL visibility: %.2f, clustered alone %.2f), "
+                  "%llu of %llu texels, %llu regathered\n",
+                  k, cornell ? "cornell" : "demo", db, db_per_vpl, clustered,
+                  (unsigned long long)info.interleaved, (unsigned long long)info.gathered,
+                  (unsigned long long)info.regathered);
     }
   }
 }
