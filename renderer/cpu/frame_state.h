@@ -90,8 +90,8 @@ struct Workspace {
   std::vector<Texel> fresh;        // with temporal reuse: the marked texels to gather
   History history;
   // Interleaved sampling (lighting.cpp): per level, each texel's place in the gather's list (-1:
-  // none; only the listed entries are set back after a frame), and the filter's joined lighting
-  // per listed texel (irradiance, specular).
+  // none; refilled every frame), and the filter's joined lighting per listed texel (irradiance,
+  // specular).
   std::vector<std::vector<int>> slot;
   std::vector<glm::vec4> joined;
   VplCache vpl_cache;

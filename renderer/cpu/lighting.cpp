@@ -102,8 +102,8 @@ Lighting gather_one(const FrameState& f, const VplSet& set, const Texel& tx, Gat
   const glm::vec3 f0 = reference::specular_f0(rgb(alb), alb.a, g.emission.at(tx.x, tx.y).a);
   if (f.visibility) cluster_visibility(f, set, x, n, pos.w, tx.level, s);
   const Receiver rcv{x, n, v, nr.w, f0};
-  const GatherSum sum = gather_texel(set.arrays, set.vpls, rcv,
-                                     f.visibility ? s.visible.data() : nullptr, s.scratch);
+  const GatherSum sum =
+      gather_texel(set.arrays, set.vpls, rcv, f.visibility ? s.visible.data() : nullptr, s.scratch);
   return {glm::vec4(sum.irradiance, 1.0f), glm::vec4(sum.specular, sum.unshadowed)};
 }
 
@@ -167,8 +167,9 @@ std::vector<int> texel_subsets(FrameState& f, const std::vector<Texel>& texels, 
 // the nearest texel that gathered it (interleave.h's join_candidates: its own block's, or a
 // neighbouring interleaved block's where that is nearer) and is joinable with t, else gathered at
 // t itself (counted in `again`).
-Lighting join_block(const FrameState& f, const std::vector<VplSet>& sets, const std::vector<int>& sub,
-                    const Texel& t, int k, GatherScratch& s, std::uint64_t& again) {
+Lighting join_block(const FrameState& f, const std::vector<VplSet>& sets,
+                    const std::vector<int>& sub, const Texel& t, int k, GatherScratch& s,
+                    std::uint64_t& again) {
   const GLevel& g = f.ws.gb[std::size_t(t.level)];
   const Plane& irr = f.ws.irr[std::size_t(t.level)];
   const Plane& spec = f.ws.spec[std::size_t(t.level)];
@@ -187,9 +188,9 @@ Lighting join_block(const FrameState& f, const std::vector<VplSet>& sets, const 
       if (i < 0 || sub[std::size_t(i)] != q) continue;
       const glm::vec4 pb = g.position.at(qx, qy);
       const bool own = d == glm::ivec2(0);
-      if (!own && !(pb.w > 0.0f && joinable(pa, na, pb, glm::normalize(rgb(g.normal.at(qx, qy))),
-                                            f.settings.depth_threshold,
-                                            f.settings.normal_threshold)))
+      if (!own &&
+          !(pb.w > 0.0f && joinable(pa, na, pb, glm::normalize(rgb(g.normal.at(qx, qy))),
+                                    f.settings.depth_threshold, f.settings.normal_threshold)))
         continue;
       si += rgb(irr.at(qx, qy));
       ss += spec.at(qx, qy);

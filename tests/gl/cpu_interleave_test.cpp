@@ -12,8 +12,8 @@
 #include "renderer/cpu/cpu_pipeline.h"
 #include "renderer/cpu/interleave.h"
 #include "renderer/image/image.h"
-#include "renderer/scene/demo.h"
 #include "renderer/scene/build.h"
+#include "renderer/scene/demo.h"
 #include "renderer/technique/light_sampling.h"
 
 namespace arealight {
@@ -135,11 +135,12 @@ TEST(CpuBackendInterleave, StaysWithinTheStatedErrorOfThePlainGather) {
       const double db_per_vpl = psnr_unlit_emitters(f.radiance, per_vpl.radiance, emission);
       EXPECT_GE(db, k == 2 ? 39.0 : 35.0);
       EXPECT_GE(db_per_vpl, k == 2 ? 39.0 : 35.0);
-      std::printf("interleave %d %s: %.2f dB (per-VPL visibility: %.2f, clustered alone %.2f), "
-                  "%llu of %llu texels, %llu regathered\n",
-                  k, cornell ? "cornell" : "demo", db, db_per_vpl, clustered,
-                  (unsigned long long)info.interleaved, (unsigned long long)info.gathered,
-                  (unsigned long long)info.regathered);
+      std::printf(
+          "interleave %d %s: %.2f dB (per-VPL visibility: %.2f, clustered alone %.2f), "
+          "%llu of %llu texels, %llu regathered\n",
+          k, cornell ? "cornell" : "demo", db, db_per_vpl, clustered,
+          (unsigned long long)info.interleaved, (unsigned long long)info.gathered,
+          (unsigned long long)info.regathered);
     }
   }
 }
