@@ -25,34 +25,9 @@ using testing::GlTest;
 
 class CpuBackendTest : public GlTest {};
 
-// PSNR of linear radiance over the lit surfaces: pixels whose emission view is black in `emission`
-// and in its 8-neighbourhood (at emitters' edges rasterisation and ray casting differ by a pixel of
-// bright emission, which would drown the lighting's error); peak: the reference's largest kept
-// value.
+// PSNR of linear radiance over the lit surfaces: pixels with no emitter in their 8-neighbourhood.
 double psnr_lit(const Image& test, const Image& ref, const Image& emission) {
-  const int w = ref.width, h = ref.height;
-  double se = 0.0, peak = 0.0;
-  std::size_t n = 0;
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      bool near_emitter = false;
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          const glm::vec3 e =
-              testing::pixel(emission, std::clamp(x + dx, 0, w - 1), std::clamp(y + dy, 0, h - 1));
-          near_emitter = near_emitter || e.r + e.g + e.b > 0.0f;
-        }
-      if (near_emitter) continue;
-      const glm::vec3 a = testing::pixel(test, x, y), b = testing::pixel(ref, x, y);
-      for (int k = 0; k < 3; ++k) {
-        se += double(a[k] - b[k]) * double(a[k] - b[k]);
-        peak = std::max(peak, double(b[k]));
-      }
-      n += 3;
-    }
-  }
-  if (se <= 0.0) return std::numeric_limits<double>::infinity();
-  return 10.0 * std::log10(peak * peak / (se / double(n)));
+  return testing::psnr_away_from_emitters(test, ref, emission, 1);
 }
 
 // Texels drawn (not black) in a refinement view.

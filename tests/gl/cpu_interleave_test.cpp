@@ -23,24 +23,9 @@ using testing::cornell_box;
 using testing::first_camera;
 
 // PSNR of linear radiance over the pixels that show no emitter (emission is added after the
-// gather, the same in both); peak: the reference's largest kept value.
+// gather, the same in both).
 double psnr_unlit_emitters(const Image& test, const Image& ref, const Image& emission) {
-  double se = 0.0, peak = 0.0;
-  std::size_t n = 0;
-  for (int y = 0; y < ref.height; ++y) {
-    for (int x = 0; x < ref.width; ++x) {
-      const glm::vec3 e = testing::pixel(emission, x, y);
-      if (e.r + e.g + e.b > 0.0f) continue;
-      const glm::vec3 a = testing::pixel(test, x, y), b = testing::pixel(ref, x, y);
-      for (int k = 0; k < 3; ++k) {
-        se += double(a[k] - b[k]) * double(a[k] - b[k]);
-        peak = std::max(peak, double(b[k]));
-      }
-      n += 3;
-    }
-  }
-  if (se <= 0.0) return std::numeric_limits<double>::infinity();
-  return 10.0 * std::log10(peak * peak / (se / double(n)));
+  return testing::psnr_away_from_emitters(test, ref, emission, 0);
 }
 
 // Largest relative difference of the radiance's luminance over pixels that are lit in `ref`.
@@ -165,6 +150,26 @@ Camera from_under_the_light(float x) {
   return testing::look_at({x, 4.2f, 0.01f}, {x, 0.0f, 0.0f}, 50.0f, {0.0f, 0.0f, -1.0f});
 }
 
+// Frames of `rs` interleaved 2x2 and 4x4 against the plain gather: every texel interleaved, each
+// pixel within `bound2` / `bound4` (relative); with `none_regathered`, no subset gathered again.
+void expect_interleaving_within(const Scene& s, const Camera& cam, RenderSettings rs, const char* what,
+                                double bound2, double bound4, bool none_regathered) {
+  const Frame plain = render_cpu(s, cam, rs);
+  for (const int k : {2, 4}) {
+    SCOPED_TRACE(k);
+    rs.interleave = k;
+    CpuFrameInfo info;
+    const Frame f = render_cpu(s, cam, rs, nullptr, 0, &info);
+    EXPECT_EQ(info.interleaved, info.gathered);
+    if (none_regathered) {
+      EXPECT_EQ(info.regathered, 0u) << "the texels are all joinable";
+    }
+    const double worst = max_relative_difference(f.radiance, plain.radiance);
+    std::printf("%s, interleave %d: at most %.4f off\n", what, k, worst);
+    EXPECT_LT(worst, k == 2 ? bound2 : bound4);
+  }
+}
+
 TEST(CpuBackendInterleave, AFlatUniformlyLitFloorMatchesThePlainGather) {
   // Without shadows, each subset is a lattice over the light, so on a plane the joined subsets'
   // sum is the plain sum at points a texel or two apart: within 1% everywhere with k = 2, 2.5%
@@ -174,18 +179,7 @@ TEST(CpuBackendInterleave, AFlatUniformlyLitFloorMatchesThePlainGather) {
   const Camera cam = from_under_the_light(0.0f);
   RenderSettings rs = cpu_settings(128, 256);
   rs.visibility = Visibility::none;
-  const Frame plain = render_cpu(s, cam, rs);
-  for (const int k : {2, 4}) {
-    SCOPED_TRACE(k);
-    rs.interleave = k;
-    CpuFrameInfo info;
-    const Frame f = render_cpu(s, cam, rs, nullptr, 0, &info);
-    EXPECT_EQ(info.interleaved, info.gathered);
-    EXPECT_EQ(info.regathered, 0u) << "the plane's texels are all joinable";
-    const double worst = max_relative_difference(f.radiance, plain.radiance);
-    std::printf("plane, interleave %d: at most %.4f off\n", k, worst);
-    EXPECT_LT(worst, k == 2 ? 0.01 : 0.025);
-  }
+  expect_interleaving_within(s, cam, rs, "plane", 0.01, 0.025, true);
 }
 
 TEST(CpuBackendInterleave, TheFilterDoesNotBlendAcrossADepthDiscontinuity) {
@@ -199,17 +193,7 @@ TEST(CpuBackendInterleave, TheFilterDoesNotBlendAcrossADepthDiscontinuity) {
   RenderSettings rs = cpu_settings(96, 256);
   rs.mode = RenderMode::full;
   rs.visibility = Visibility::none;
-  const Frame plain = render_cpu(s, cam, rs);
-  for (const int k : {2, 4}) {
-    SCOPED_TRACE(k);
-    rs.interleave = k;
-    CpuFrameInfo info;
-    const Frame f = render_cpu(s, cam, rs, nullptr, 0, &info);
-    EXPECT_EQ(info.interleaved, info.gathered);
-    const double worst = max_relative_difference(f.radiance, plain.radiance);
-    std::printf("edge, interleave %d: at most %.4f off\n", k, worst);
-    EXPECT_LT(worst, k == 2 ? 0.01 : 0.02);
-  }
+  expect_interleaving_within(s, cam, rs, "edge", 0.01, 0.02, false);
 }
 
 }  // namespace

@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -50,6 +53,35 @@ inline glm::vec3 pixel(const Image& im, int x, int y) {
   const std::size_t i = (std::size_t(y) * std::size_t(im.width) + std::size_t(x)) * 4;
   if (im.is_float()) return {im.rgba32f[i], im.rgba32f[i + 1], im.rgba32f[i + 2]};
   return glm::vec3(im.rgba8[i], im.rgba8[i + 1], im.rgba8[i + 2]) / 255.0f;
+}
+
+// PSNR of linear radiance over the pixels that show no emitter within `margin` pixels in
+// `emission` (emission is added after the gather, the same in both; at emitters' edges
+// rasterisation and ray casting differ by a pixel of bright emission, which a margin of 1 leaves
+// out); peak: the reference's largest kept value. Infinite when the images agree.
+inline double psnr_away_from_emitters(const Image& test, const Image& ref, const Image& emission, int margin) {
+  const int w = ref.width, h = ref.height;
+  double se = 0.0, peak = 0.0;
+  std::size_t n = 0;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      bool near_emitter = false;
+      for (int dy = -margin; dy <= margin; ++dy)
+        for (int dx = -margin; dx <= margin; ++dx) {
+          const glm::vec3 e = pixel(emission, std::clamp(x + dx, 0, w - 1), std::clamp(y + dy, 0, h - 1));
+          near_emitter = near_emitter || e.r + e.g + e.b > 0.0f;
+        }
+      if (near_emitter) continue;
+      const glm::vec3 a = pixel(test, x, y), b = pixel(ref, x, y);
+      for (int k = 0; k < 3; ++k) {
+        se += double(a[k] - b[k]) * double(a[k] - b[k]);
+        peak = std::max(peak, double(b[k]));
+      }
+      n += 3;
+    }
+  }
+  if (se <= 0.0) return std::numeric_limits<double>::infinity();
+  return 10.0 * std::log10(peak * peak / (se / double(n)));
 }
 
 // Mean RGB over a rectangle.
