@@ -62,6 +62,10 @@
   X(SSBO_VOXEL_INDICES, 2)                                                                         \
   X(SSBO_VOXEL_LARGE, 3)                                                                           \
   X(SSBO_VOXEL_DRAW, 4)                                                                            \
+  /* The same vertices and indices as buffer textures, which the compute path reads unless the  \
+     buffers pass GL_MAX_TEXTURE_BUFFER_SIZE texels (voxelize_world.comp says why). */           \
+  X(TEX_VOXEL_VERTICES, 0)                                                                         \
+  X(TEX_VOXEL_INDICES, 1)                                                                          \
   /* Images: the compute gather's lighting targets (gather.comp). */                             \
   X(IMG_GATHERED_IRRADIANCE, 0)                                                                    \
   X(IMG_GATHERED_SPECULAR, 1)                                                                      \

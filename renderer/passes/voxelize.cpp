@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <glm/gtc/type_ptr.hpp>
 #include <string>
@@ -215,8 +216,8 @@ void build_frustum(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, V
 // Binds one of the world grid's voxelizing programs (rasterising or compute), with the grid's
 // placement: the uniforms both read.
 gl::Program& use_world_program(gl::ProgramCache& programs, const std::vector<std::string>& stages,
-                               const VoxelGrid& grid) {
-  gl::Program& prog = programs.get(stages);
+                               const VoxelGrid& grid, const std::vector<std::string>& defines = {}) {
+  gl::Program& prog = programs.get(stages, defines);
   prog.use();
   glUniform3fv(prog.uniform("u_grid_min"), 1, glm::value_ptr(grid.grid_min));
   glUniform3fv(prog.uniform("u_grid_size"), 1, glm::value_ptr(grid.grid_size));
@@ -228,6 +229,18 @@ gl::Program& use_world_program(gl::ProgramCache& programs, const std::vector<std
 gl::Program& use_world_raster(gl::ProgramCache& programs, const VoxelGrid& grid) {
   return use_world_program(programs, {"voxelize_world.vert", "voxelize_world.geom", "voxelize_world.frag"},
                            grid);
+}
+
+GLsizeiptr buffer_size(GLuint buffer) {
+  GLint64 size = 0;
+  glGetNamedBufferParameteri64v(buffer, GL_BUFFER_SIZE, &size);
+  return GLsizeiptr(size);
+}
+
+gl::Texture make_buffer_texture() {
+  GLuint id = 0;
+  glCreateTextures(GL_TEXTURE_BUFFER, 1, &id);
+  return gl::Texture(id);
 }
 
 // The compute path (shaders/voxelize_world.comp): small triangles set their voxels in a compute
@@ -244,12 +257,30 @@ void voxelize_small_triangles(gl::ProgramCache& programs, const VoxelizePass::In
   const GLuint command[5] = {0, 1, 0, 0, 0};  // count, instances, first index, base vertex, base instance
   if (!grid.large_draw) grid.large_draw = gl::make_buffer(sizeof command, nullptr, GL_DYNAMIC_STORAGE_BIT);
   glNamedBufferSubData(grid.large_draw.id(), 0, sizeof command, command);
-  gl::Program& prog = use_world_program(programs, {"voxelize_world.comp"}, grid);
+  // A vertex's position is the first RGB32F texel of its record.
+  static_assert(offsetof(Vertex, position) == 0 && sizeof(Vertex) % (3 * sizeof(float)) == 0);
+  const GLsizeiptr vertex_bytes = buffer_size(gpu.vertex_buffer());
+  GLint max_texels = 0;
+  glGetIntegerv(GL_MAX_TEXTURE_BUFFER_SIZE, &max_texels);
+  const bool texels = in.texel_reads && vertex_bytes / GLsizeiptr(3 * sizeof(float)) <= max_texels &&
+                      GLsizeiptr(triangles) <= max_texels;
+  const std::vector<std::string> reads = texels ? std::vector<std::string>{} : std::vector<std::string>{"VERTEX_STORAGE"};
+  gl::Program& prog = use_world_program(programs, {"voxelize_world.comp"}, grid, reads);
   glUniform1ui(prog.uniform("u_triangles"), GLuint(triangles));
   glUniform1i(prog.uniform("u_max_pixels"), in.compute_pixels);
   glUniform1i(prog.uniform("u_vertex_floats"), GLint(sizeof(Vertex) / sizeof(float)));
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_VERTICES, gpu.vertex_buffer());
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_INDICES, gpu.index_buffer());
+  if (texels) {
+    if (!grid.vertex_texels) grid.vertex_texels = make_buffer_texture();
+    if (!grid.index_texels) grid.index_texels = make_buffer_texture();
+    glTextureBufferRange(grid.vertex_texels.id(), GL_RGB32F, gpu.vertex_buffer(), 0, vertex_bytes);
+    glTextureBufferRange(grid.index_texels.id(), GL_RGB32UI, gpu.index_buffer(), 0,
+                         GLsizeiptr(triangles * 3 * sizeof(std::uint32_t)));
+    glBindTextureUnit(bind::TEX_VOXEL_VERTICES, grid.vertex_texels.id());
+    glBindTextureUnit(bind::TEX_VOXEL_INDICES, grid.index_texels.id());
+  } else {
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_VERTICES, gpu.vertex_buffer());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_INDICES, gpu.index_buffer());
+  }
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_LARGE, grid.large_indices.id());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_DRAW, grid.large_draw.id());
   const std::size_t groups = (triangles + 63) / 64;
@@ -257,6 +288,12 @@ void voxelize_small_triangles(gl::ProgramCache& programs, const VoxelizePass::In
   glDispatchCompute(gx, GLuint((groups + gx - 1) / gx), 1);
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_COMMAND_BARRIER_BIT |
                   GL_ELEMENT_ARRAY_BARRIER_BIT);
+  if (texels) {  // detached: the grid holds no scene's buffer alive
+    glBindTextureUnit(bind::TEX_VOXEL_VERTICES, 0);
+    glBindTextureUnit(bind::TEX_VOXEL_INDICES, 0);
+    glTextureBuffer(grid.vertex_texels.id(), GL_RGB32F, 0);
+    glTextureBuffer(grid.index_texels.id(), GL_RGB32UI, 0);
+  }
   set_uv_uniforms(use_world_raster(programs, grid).id(), Material{});  // no alpha mask
   if (!grid.large_vao) grid.large_vao = gpu.make_vertex_array(grid.large_indices.id());
   const GLuint vao = grid.large_vao.id();

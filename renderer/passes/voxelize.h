@@ -53,6 +53,9 @@ struct VoxelGrid {
   // the scene's vertex buffer for its draw and unbinds it after, so the grid holds no scene's
   // buffer alive.
   gl::VertexArray large_vao;
+  // The scene's vertex and index buffers seen as buffer textures (RGB32F, RGB32UI) by the compute
+  // path; like the vertex array, attached for a build and detached after.
+  gl::Texture vertex_texels, index_texels;
   // World grid, per brick of 32^3 voxels (shaders/voxel_bricks.comp): 1 where the last build set
   // any voxel of it (all 1 after allocation: the pyramid's content is undefined), so the next
   // pyramid rewrites only those bricks and the ones it sets.
@@ -98,6 +101,10 @@ struct VoxelizePass {
     // why). False, or another voxel_res: level by level over the whole grid
     // (shaders/voxel_mip.comp), the reference the tests hold the bricks to.
     bool by_bricks = true;
+    // The compute path reads the triangles through buffer textures (false: from storage blocks, as
+    // it does anyway for buffers past GL_MAX_TEXTURE_BUFFER_SIZE texels; the same bits, slower on
+    // llvmpipe: shaders/voxelize_world.comp).
+    bool texel_reads = true;
   };
   VoxelGrid grid;  // the output: read through bind_voxel_grid (a 3D grid: no view shows it)
 

@@ -121,25 +121,36 @@ TEST_F(VoxelizeTest, TheComputePathSetsTheVoxelsTheRasteriserSets) {
   expect_same_voxels(programs, testing::cornell_box(), 128, "Cornell box");
 }
 
-// The compute path's storage blocks sit where the binding table says (renderer/gl/bindings.h).
+// The compute path's storage blocks and buffer textures sit where the binding table says
+// (renderer/gl/bindings.h), in both ways of reading the triangles.
 TEST_F(VoxelizeTest, TheComputePathBindsWhereTheTableSays) {
   gl::ProgramCache programs;
-  const gl::Program& p = programs.get({"voxelize_world.comp"});
-  const std::pair<const char*, int> blocks[] = {{"Vertices", bind::SSBO_VOXEL_VERTICES},
-                                                {"Indices", bind::SSBO_VOXEL_INDICES},
-                                                {"Large", bind::SSBO_VOXEL_LARGE},
-                                                {"Draw", bind::SSBO_VOXEL_DRAW}};
-  for (const auto& [block, point] : blocks) {
+  auto expect_block = [](const gl::Program& p, const char* block, int point) {
     const GLuint index = glGetProgramResourceIndex(p.id(), GL_SHADER_STORAGE_BLOCK, block);
     ASSERT_NE(index, GL_INVALID_INDEX) << block;
     const GLenum prop = GL_BUFFER_BINDING;
     GLint binding = -1;
     glGetProgramResourceiv(p.id(), GL_SHADER_STORAGE_BLOCK, index, 1, &prop, 1, nullptr, &binding);
     EXPECT_EQ(binding, point) << block;
+  };
+  auto expect_unit = [](const gl::Program& p, const char* uniform, int unit) {
+    const GLint location = glGetUniformLocation(p.id(), uniform);
+    ASSERT_GE(location, 0) << uniform;
+    GLint bound = -1;
+    glGetUniformiv(p.id(), location, &bound);
+    EXPECT_EQ(bound, unit) << uniform;
+  };
+  const gl::Program& texels = programs.get({"voxelize_world.comp"});
+  const gl::Program& storage = programs.get({"voxelize_world.comp"}, {"VERTEX_STORAGE"});
+  expect_unit(texels, "u_vertex_texels", bind::TEX_VOXEL_VERTICES);
+  expect_unit(texels, "u_index_texels", bind::TEX_VOXEL_INDICES);
+  expect_block(storage, "Vertices", bind::SSBO_VOXEL_VERTICES);
+  expect_block(storage, "Indices", bind::SSBO_VOXEL_INDICES);
+  for (const gl::Program* p : {&texels, &storage}) {
+    expect_block(*p, "Large", bind::SSBO_VOXEL_LARGE);
+    expect_block(*p, "Draw", bind::SSBO_VOXEL_DRAW);
+    expect_unit(*p, "u_grid", bind::IMG_VOXEL_GRID);
   }
-  GLint unit = -1;
-  glGetUniformiv(p.id(), glGetUniformLocation(p.id(), "u_grid"), &unit);
-  EXPECT_EQ(unit, bind::IMG_VOXEL_GRID);
 }
 
 // An alpha-masked scene is rasterised whole: its holes need the texture per fragment.
@@ -188,11 +199,12 @@ std::size_t set_cells(const std::vector<std::uint8_t>& level) {
 }
 
 // Builds `pass`'s world grid from the scene's current geometry by bricks or by the whole-grid path.
+// `texel_reads`: the compute path reads the triangles through buffer textures, or storage blocks.
 GridBits voxelize(gl::ProgramCache& programs, VoxelizePass& pass, const Scene& scene, GpuScene& gpu, int res,
-                  bool by_bricks) {
+                  bool by_bricks, bool texel_reads = true) {
   const CameraMatrices cam = camera_matrices(testing::first_camera(scene), scene.bounds, 1.0f);
   VoxelizePass::Inputs in{{scene, gpu, cam}, 1.0f, 0, {}, VoxelSpace::world, res, false, kWorldComputePixels,
-                          by_bricks};
+                          by_bricks, texel_reads};
   pass.run(programs, in);
   return read_grid(pass.grid);
 }
@@ -238,6 +250,34 @@ TEST_F(VoxelizeTest, TheBrickUpkeepBuildsTheWholeGridsBits) {
   }
 }
 
+// The compute path reading its triangles through buffer textures sets the bits it sets reading
+// them from storage blocks, on every level, for small triangles (the sphere fields), a room's
+// large ones and the Cornell box; and a grid rebuilt into after either way keeps none of the
+// other's bits.
+TEST_F(VoxelizeTest, TheTexelReadsSetTheStorageReadsBits) {
+  gl::ProgramCache programs;
+  const std::pair<Scene, std::string> scenes[] = {{make_demo_scene(), "demo"},
+                                                  {testing::cornell_box(), "Cornell box"},
+                                                  {make_sphere_field(10000), "sphere field 10k"},
+                                                  {make_sphere_field(100000), "sphere field 100k"}};
+  for (const auto& [scene, name] : scenes) {
+    GpuScene gpu(scene);
+    for (int res : {128, 64}) {
+      const std::string what = name + ", res " + std::to_string(res);
+      VoxelizePass storage_pass, texel_pass;
+      const GridBits storage = voxelize(programs, storage_pass, scene, gpu, res, true, false);
+      EXPECT_FALSE(storage_pass.grid.vertex_texels) << what << ": the storage reads made buffer textures";
+      const GridBits texels = voxelize(programs, texel_pass, scene, gpu, res, true, true);
+      EXPECT_TRUE(texel_pass.grid.vertex_texels && texel_pass.grid.index_texels)
+          << what << ": the texel reads did not run";
+      expect_same_bits(texels, storage, what);
+      // The same grid, read the other way and back.
+      expect_same_bits(voxelize(programs, texel_pass, scene, gpu, res, true, false), storage, what + ", then storage");
+      expect_same_bits(voxelize(programs, texel_pass, scene, gpu, res, true, true), storage, what + ", then texels");
+    }
+  }
+}
+
 // Moving geometry: a small box crosses an otherwise empty space (two posts at its corners hold
 // the grid's bounds still), frame by frame, into bricks that held nothing and out of bricks it
 // leaves empty. The grid kept and rebuilt by bricks equals a fresh whole-grid build of the same
@@ -274,6 +314,10 @@ TEST_F(VoxelizeTest, AMovedObjectLeavesNoStaleBits) {
     const GridBits whole = voxelize(programs, fresh, s, gpu, res, false);
     const GridBits bricks = voxelize(programs, kept, s, gpu, res, true);
     expect_same_bits(bricks, whole, what);
+    // The kept grid's compute path reads its triangles through buffer textures; a fresh grid
+    // reading them from storage blocks sets the same bits.
+    VoxelizePass fresh_storage;
+    expect_same_bits(bricks, voxelize(programs, fresh_storage, s, gpu, res, false, false), what + ", storage reads");
     if (frame > 0) {
       EXPECT_FALSE(whole.words == before.words) << what << ": the box did not move";
     }
