@@ -28,6 +28,7 @@ layout(r32ui, binding = IMG_VOXEL_GRID) uniform coherent uimage3D u_grid;
 uniform vec3 u_grid_min;
 uniform vec3 u_grid_size;
 uniform int u_voxel_res;
+uniform uint u_first_triangle;  // this dispatch's triangles: [u_first_triangle, u_triangles)
 uniform uint u_triangles;
 uniform int u_max_pixels;
 uniform int u_vertex_floats;  // floats per vertex (position first; a multiple of 3 for the texels)
@@ -59,7 +60,7 @@ void set_voxel(ivec3 v) {
 float edge(vec2 a, vec2 b, vec2 c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); }
 
 void main() {
-  uint t = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * 64u;
+  uint t = u_first_triangle + gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * 64u;
   if (t >= u_triangles) return;
   uvec3 tri = triangle_indices(t);
   uint i0 = tri.x, i1 = tri.y, i2 = tri.z;

@@ -12,6 +12,7 @@
 #include "renderer/gl/program.h"
 #include "renderer/gl/bindings.h"
 #include "renderer/passes/gbuffer.h"
+#include "renderer/scene/pose.h"
 
 namespace arealight {
 namespace {
@@ -22,6 +23,9 @@ void allocate(VoxelGrid& grid, VoxelSpace space, int res) {
   if (grid.texture && grid.space == space && grid.res == res) return;
   grid.built_scene.reset();
   grid.built_geometry = grid.built_masks = 0;
+  grid.static_scene.reset();
+  grid.static_words.reset();
+  grid.static_built = false;
   grid.space = space;
   grid.res = res;
   GLuint id = 0;
@@ -243,13 +247,20 @@ gl::Texture make_buffer_texture() {
   return gl::Texture(id);
 }
 
-// The compute path (shaders/voxelize_world.comp): small triangles set their voxels in a compute
-// pass; the others are appended to `large_indices` and drawn by the rasteriser with an indirect
-// draw whose count the compute pass wrote, so nothing is read back.
+// A run of the scene's triangles: [first, first + count).
+struct TriangleRange {
+  std::size_t first = 0, count = 0;
+};
+
+// The compute path (shaders/voxelize_world.comp): small triangles of `ranges` set their voxels in
+// `target` (an R32UI 3D texture of the grid's size) in a compute pass; the others are appended to
+// `large_indices` and drawn by the rasteriser with an indirect draw whose count the compute pass
+// wrote, so nothing is read back.
 void voxelize_small_triangles(gl::ProgramCache& programs, const VoxelizePass::Inputs& in,
-                              VoxelGrid& grid) {
+                              VoxelGrid& grid, GLuint target, const std::vector<TriangleRange>& ranges) {
   const GpuScene& gpu = in.draw.gpu;
   const std::size_t triangles = gpu.index_count() / 3;
+  glBindImageTexture(bind::IMG_VOXEL_GRID, target, 0, GL_TRUE, 0, GL_READ_WRITE, GL_R32UI);
   if (grid.large_capacity < triangles * 3) {  // bounded by the scene's own index buffer
     grid.large_indices = gl::make_buffer(GLsizeiptr(triangles * 3 * sizeof(std::uint32_t)), nullptr, 0);
     grid.large_capacity = triangles * 3;
@@ -266,7 +277,6 @@ void voxelize_small_triangles(gl::ProgramCache& programs, const VoxelizePass::In
                       GLsizeiptr(triangles) <= max_texels;
   const std::vector<std::string> reads = texels ? std::vector<std::string>{} : std::vector<std::string>{"VERTEX_STORAGE"};
   gl::Program& prog = use_world_program(programs, {"voxelize_world.comp"}, grid, reads);
-  glUniform1ui(prog.uniform("u_triangles"), GLuint(triangles));
   glUniform1i(prog.uniform("u_max_pixels"), in.compute_pixels);
   glUniform1i(prog.uniform("u_vertex_floats"), GLint(sizeof(Vertex) / sizeof(float)));
   if (texels) {
@@ -283,9 +293,15 @@ void voxelize_small_triangles(gl::ProgramCache& programs, const VoxelizePass::In
   }
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_LARGE, grid.large_indices.id());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_DRAW, grid.large_draw.id());
-  const std::size_t groups = (triangles + 63) / 64;
-  const GLuint gx = GLuint(std::min<std::size_t>(groups, 65535));
-  glDispatchCompute(gx, GLuint((groups + gx - 1) / gx), 1);
+  for (const TriangleRange& r : ranges) {
+    const std::size_t first = std::min(r.first, triangles), end = std::min(r.first + r.count, triangles);
+    if (end <= first) continue;
+    glUniform1ui(prog.uniform("u_first_triangle"), GLuint(first));
+    glUniform1ui(prog.uniform("u_triangles"), GLuint(end));
+    const std::size_t groups = (end - first + 63) / 64;
+    const GLuint gx = GLuint(std::min<std::size_t>(groups, 65535));
+    glDispatchCompute(gx, GLuint((groups + gx - 1) / gx), 1);
+  }
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_COMMAND_BARRIER_BIT |
                   GL_ELEMENT_ARRAY_BARRIER_BIT);
   if (texels) {  // detached: the grid holds no scene's buffer alive
@@ -307,6 +323,96 @@ void voxelize_small_triangles(gl::ProgramCache& programs, const VoxelizePass::In
   glVertexArrayVertexBuffer(vao, 0, 0, 0, sizeof(Vertex));
 }
 
+// The ranges of the triangles of the primitives `take` selects (adjacent ones merged), or, with
+// `complement`, of every triangle outside them (so triangles of no primitive count as taken).
+std::vector<TriangleRange> primitive_ranges(const Scene& scene, const std::vector<bool>& take, bool complement) {
+  const std::size_t triangles = scene.indices.size() / 3;
+  std::vector<TriangleRange> picked;
+  for (std::size_t p = 0; p < scene.primitives.size() && p < take.size(); ++p) {
+    if (!take[p]) continue;
+    const Primitive& prim = scene.primitives[p];
+    const std::size_t first = std::min<std::size_t>(prim.first_index / 3, triangles);
+    const std::size_t count = std::min<std::size_t>(prim.index_count / 3, triangles - first);
+    if (count > 0) picked.push_back({first, count});
+  }
+  std::sort(picked.begin(), picked.end(),
+            [](const TriangleRange& a, const TriangleRange& b) { return a.first < b.first; });
+  std::vector<TriangleRange> merged;
+  for (const TriangleRange& r : picked) {
+    if (!merged.empty() && r.first <= merged.back().first + merged.back().count) {
+      merged.back().count = std::max(merged.back().count, r.first + r.count - merged.back().first);
+    } else {
+      merged.push_back(r);
+    }
+  }
+  if (!complement) return merged;
+  std::vector<TriangleRange> rest;
+  std::size_t at = 0;
+  for (const TriangleRange& r : merged) {
+    if (r.first > at) rest.push_back({at, r.first - at});
+    at = r.first + r.count;
+  }
+  if (at < triangles) rest.push_back({at, triangles - at});
+  return rest;
+}
+
+// A posed scene's world grid in two parts (VoxelGrid::static_words): whether this build may copy
+// the primitives that held still and voxelize only `moving`, (re)building the copy first where a
+// primitive of it moved. False: build the whole grid (a scene not posed, another scene, shape,
+// voxel_res or placement, the first build of one, or every primitive moving); that build's
+// motions are recorded, so the next knows which moved.
+bool static_part(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, VoxelGrid& grid,
+                 std::vector<TriangleRange>& moving) {
+  const Scene& scene = in.draw.scene;
+  const std::size_t n = scene.primitives.size();
+  if (n == 0 || scene.motions.size() != n) {
+    grid.static_scene.reset();
+    return false;
+  }
+  const std::uint64_t shape = geometry_shape(scene.geometry_version);
+  const bool same = grid.static_scene.lock() == in.draw.gpu.identity() && grid.static_shape == shape &&
+                    grid.static_res == grid.res && grid.static_min == grid.grid_min &&
+                    grid.static_size == grid.grid_size && grid.static_motions.size() == n;
+  if (!same) {
+    grid.static_scene = in.draw.gpu.identity();
+    grid.static_shape = shape;
+    grid.static_res = grid.res;
+    grid.static_min = grid.grid_min;
+    grid.static_size = grid.grid_size;
+    grid.static_motions = scene.motions;
+    grid.static_moving.assign(n, false);
+    grid.static_built = false;
+    return false;
+  }
+  bool rebuild = !grid.static_built;
+  for (std::size_t p = 0; p < n; ++p) {
+    if (!grid.static_moving[p] && scene.motions[p] != grid.static_motions[p]) {
+      grid.static_moving[p] = true;
+      rebuild = true;
+    }
+  }
+  const std::vector<TriangleRange> still = primitive_ranges(scene, grid.static_moving, true);
+  if (still.empty()) return false;  // everything moves: nothing to keep
+  if (rebuild) {
+    // The primitives still at their recorded motions, voxelized from their current vertices.
+    const int depth = (grid.res + 31) / 32;
+    if (!grid.static_words) {
+      GLuint id = 0;
+      glCreateTextures(GL_TEXTURE_3D, 1, &id);
+      glTextureStorage3D(id, 1, GL_R32UI, grid.res, grid.res, depth);
+      grid.static_words = gl::Texture(id);
+    }
+    const GLuint zero = 0;
+    glClearTexImage(grid.static_words.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
+    voxelize_small_triangles(programs, in, grid, grid.static_words.id(), still);
+    glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_TEXTURE_UPDATE_BARRIER_BIT);
+    grid.static_built = true;
+    ++grid.static_builds;
+  }
+  moving = primitive_ranges(scene, grid.static_moving, false);
+  return true;
+}
+
 void build_world(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, VoxelGrid& grid) {
   // A margin of one voxel keeps surfaces on the bounds inside the grid.
   const glm::vec3 ext = glm::max(in.draw.scene.bounds.extent(), glm::vec3(1e-3f));
@@ -314,12 +420,20 @@ void build_world(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, Vox
   grid.grid_min = in.draw.scene.bounds.min - margin;
   grid.grid_size = ext + 2.0f * margin;
   const GLuint zero = 0;
-  glClearTexImage(grid.texture.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
-  glBindImageTexture(bind::IMG_VOXEL_GRID, grid.texture.id(), 0, GL_TRUE, 0, GL_READ_WRITE,
-                     GL_R32UI);
-  if (in.compute_pixels > 0 && !in.draw.scene.has_alpha_mask() && in.draw.gpu.index_count() >= 3) {
-    voxelize_small_triangles(programs, in, grid);
+  const bool compute = in.compute_pixels > 0 && !in.draw.scene.has_alpha_mask() && in.draw.gpu.index_count() >= 3;
+  std::vector<TriangleRange> moving;
+  if (compute && in.reuse_world && static_part(programs, in, grid, moving)) {
+    // The primitives that held still from the kept copy; only the others are voxelized.
+    const int depth = (grid.res + 31) / 32;
+    glCopyImageSubData(grid.static_words.id(), GL_TEXTURE_3D, 0, 0, 0, 0, grid.texture.id(), GL_TEXTURE_3D, 0,
+                       0, 0, 0, grid.res, grid.res, depth);
+    if (!moving.empty()) voxelize_small_triangles(programs, in, grid, grid.texture.id(), moving);
+  } else if (compute) {
+    glClearTexImage(grid.texture.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
+    voxelize_small_triangles(programs, in, grid, grid.texture.id(), {{0, in.draw.gpu.index_count() / 3}});
   } else {
+    glClearTexImage(grid.texture.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
+    glBindImageTexture(bind::IMG_VOXEL_GRID, grid.texture.id(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_R32UI);
     draw_scene(use_world_raster(programs, grid).id(), in.draw.scene, in.draw.gpu);
   }
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);

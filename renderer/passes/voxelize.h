@@ -3,10 +3,13 @@
 // the camera with a bitwise-OR logic op, every frame (it follows the camera). World grid: the
 // scene's bounds, filled by rasterising each triangle along its dominant axis with atomic ORs, so
 // it holds occluders outside the view; it depends on the geometry alone, so it is rebuilt only when
-// the geometry (or an alpha-masked material's texture) changed since it was built.
+// the geometry (or an alpha-masked material's texture) changed since it was built, and of a posed
+// scene whose nodes move, only the moving primitives are voxelized again over a kept copy of the
+// others.
 #pragma once
 
 #include <memory>
+#include <vector>
 #include <glm/glm.hpp>
 
 #include "renderer/gl/objects.h"
@@ -56,6 +59,20 @@ struct VoxelGrid {
   // The scene's vertex and index buffers seen as buffer textures (RGB32F, RGB32UI) by the compute
   // path; like the vertex array, attached for a build and detached after.
   gl::Texture vertex_texels, index_texels;
+  // World grid of a posed scene (Scene::motions) whose primitives do not all move: the voxels of
+  // the ones that held still, kept, so that a build copies them and voxelizes only the others.
+  // `static_motions`: each primitive's motion when the last build recorded them (the copy holds
+  // those still at theirs); `static_moving`: the primitives left out of the copy (moved since).
+  // Valid for one GpuScene, shape (geometry_shape), voxel_res and grid placement.
+  gl::Texture static_words;  // R32UI 3D, as `texture`
+  bool static_built = false;
+  std::weak_ptr<const int> static_scene;
+  std::uint64_t static_shape = 0;
+  int static_res = 0;
+  glm::vec3 static_min{0.0f}, static_size{0.0f};
+  std::vector<glm::mat4> static_motions;
+  std::vector<bool> static_moving;
+  int static_builds = 0;  // builds of `static_words` (tests)
   // World grid, per brick of 32^3 voxels (shaders/voxel_bricks.comp): 1 where the last build set
   // any voxel of it (all 1 after allocation: the pyramid's content is undefined), so the next
   // pyramid rewrites only those bricks and the ones it sets.
@@ -82,7 +99,8 @@ inline constexpr int kWorldComputePixels = 16;
 
 // Builds the frame's voxel grid. `position` is the G-buffer's position texture (linear depth in
 // alpha), for the frustum grid's depth range. A world grid already built from this scene's current
-// geometry is kept unless `reuse_world` is false.
+// geometry is kept, and a posed scene's still primitives' voxels (VoxelGrid::static_words) are,
+// unless `reuse_world` is false.
 struct VoxelizePass {
   static constexpr const char* name = stage::voxelize;
   struct Inputs {

@@ -18,6 +18,7 @@
 #include "renderer/passes/voxelize.h"
 #include "renderer/scene/build.h"
 #include "renderer/scene/demo.h"
+#include "renderer/scene/pose.h"
 #include "renderer/technique/camera.h"
 
 namespace arealight {
@@ -200,10 +201,12 @@ std::size_t set_cells(const std::vector<std::uint8_t>& level) {
 
 // Builds `pass`'s world grid from the scene's current geometry by bricks or by the whole-grid path.
 // `texel_reads`: the compute path reads the triangles through buffer textures, or storage blocks.
+// `reuse`: the pass may keep what it built (the grid of unchanged geometry, a posed scene's still
+// primitives); else it builds the whole grid.
 GridBits voxelize(gl::ProgramCache& programs, VoxelizePass& pass, const Scene& scene, GpuScene& gpu, int res,
-                  bool by_bricks, bool texel_reads = true) {
+                  bool by_bricks, bool texel_reads = true, bool reuse = false) {
   const CameraMatrices cam = camera_matrices(testing::first_camera(scene), scene.bounds, 1.0f);
-  VoxelizePass::Inputs in{{scene, gpu, cam}, 1.0f, 0, {}, VoxelSpace::world, res, false, kWorldComputePixels,
+  VoxelizePass::Inputs in{{scene, gpu, cam}, 1.0f, 0, {}, VoxelSpace::world, res, reuse, kWorldComputePixels,
                           by_bricks, texel_reads};
   pass.run(programs, in);
   return read_grid(pass.grid);
@@ -322,6 +325,66 @@ TEST_F(VoxelizeTest, AMovedObjectLeavesNoStaleBits) {
       EXPECT_FALSE(whole.words == before.words) << what << ": the box did not move";
     }
     before = whole;
+  }
+}
+
+// A posed scene whose nodes move one by one: the posts stand still, one box moves from the second
+// frame, another from the fifth (a primitive of the kept copy that starts moving). The grid built
+// from the kept copy of the still primitives plus the moving ones equals a fresh whole build of
+// the same frame on every level: a copy that kept a moved box's old voxels, or one that missed a
+// still primitive, would differ. The copy is built twice: once the first box moves, again when
+// the second does.
+TEST_F(VoxelizeTest, TheStillPrimitivesKeptAndTheMovingOnesVoxelizedGiveTheWholeGridsBits) {
+  gl::ProgramCache programs;
+  Scene s;
+  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
+  add_box(s, "post", white, {-2.0f, -2.0f}, {0.1f, 0.1f}, 2.0f, 0.0f);
+  add_box(s, "post", white, {2.0f, 2.0f}, {0.1f, 0.1f}, 2.0f, 0.0f);
+  add_box(s, "first", white, {-1.0f, 0.0f}, {0.1f, 0.1f}, 0.2f, 0.0f);
+  const std::size_t first_box = s.primitives.size() - 1;
+  add_box(s, "second", white, {1.0f, 0.0f}, {0.1f, 0.1f}, 0.2f, 0.0f);
+  const std::size_t second_box = s.primitives.size() - 1;
+  for (const char* name : {"first", "second"}) {
+    Node n;
+    n.name = name;
+    s.nodes.push_back(n);
+  }
+  const int first_node = int(s.nodes.size()) - 2, second_node = int(s.nodes.size()) - 1;
+  s.primitives[first_box].node = first_node;
+  s.primitives[second_box].node = second_node;
+  s.finalize();
+  const Bounds still = s.bounds;
+  GpuScene gpu(s);
+  ScenePoser poser;
+  const int res = 128;
+  VoxelizePass kept;
+  GridBits before;
+  for (int frame = 0; frame < 8; ++frame) {
+    const float t = float(frame) / 7.0f;
+    if (frame >= 1) {
+      NodeTransform at;
+      at.translation = {2.0f * t, 1.0f * t, 0.5f * t};
+      s.nodes[std::size_t(first_node)].placed = at;
+    }
+    if (frame >= 4) {
+      NodeTransform at;
+      at.translation = {-1.5f * t, 0.3f, -1.0f * t};
+      s.nodes[std::size_t(second_node)].placed = at;
+    }
+    const Scene& posed = poser.pose(s, 0.0);
+    ASSERT_TRUE(posed.bounds.min == still.min && posed.bounds.max == still.max) << "the grid's placement holds";
+    ASSERT_EQ(posed.motions.empty(), frame == 0);
+    gpu.sync(posed);
+    const std::string what = "frame " + std::to_string(frame);
+    VoxelizePass fresh;
+    const GridBits whole = voxelize(programs, fresh, posed, gpu, res, false);
+    const GridBits parts = voxelize(programs, kept, posed, gpu, res, true, true, true);
+    expect_same_bits(parts, whole, what);
+    if (frame > 0) {
+      EXPECT_FALSE(whole.words == before.words) << what << ": nothing moved";
+    }
+    before = whole;
+    EXPECT_EQ(kept.grid.static_builds, frame < 2 ? 0 : (frame < 4 ? 1 : 2)) << what;
   }
 }
 
