@@ -279,14 +279,16 @@ void voxelize_small_triangles(gl::ProgramCache& programs, const VoxelizePass::In
   gl::Program& prog = use_world_program(programs, {"voxelize_world.comp"}, grid, reads);
   glUniform1i(prog.uniform("u_max_pixels"), in.compute_pixels);
   glUniform1i(prog.uniform("u_vertex_floats"), GLint(sizeof(Vertex) / sizeof(float)));
+  gl::Texture vertex_texels, index_texels;  // deleted when this pass is issued
   if (texels) {
-    if (!grid.vertex_texels) grid.vertex_texels = make_buffer_texture();
-    if (!grid.index_texels) grid.index_texels = make_buffer_texture();
-    glTextureBufferRange(grid.vertex_texels.id(), GL_RGB32F, gpu.vertex_buffer(), 0, vertex_bytes);
-    glTextureBufferRange(grid.index_texels.id(), GL_RGB32UI, gpu.index_buffer(), 0,
+    vertex_texels = make_buffer_texture();
+    index_texels = make_buffer_texture();
+    glTextureBufferRange(vertex_texels.id(), GL_RGB32F, gpu.vertex_buffer(), 0, vertex_bytes);
+    glTextureBufferRange(index_texels.id(), GL_RGB32UI, gpu.index_buffer(), 0,
                          GLsizeiptr(triangles * 3 * sizeof(std::uint32_t)));
-    glBindTextureUnit(bind::TEX_VOXEL_VERTICES, grid.vertex_texels.id());
-    glBindTextureUnit(bind::TEX_VOXEL_INDICES, grid.index_texels.id());
+    glBindTextureUnit(bind::TEX_VOXEL_VERTICES, vertex_texels.id());
+    glBindTextureUnit(bind::TEX_VOXEL_INDICES, index_texels.id());
+    ++grid.texel_passes;
   } else {
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_VERTICES, gpu.vertex_buffer());
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, bind::SSBO_VOXEL_INDICES, gpu.index_buffer());
@@ -304,11 +306,9 @@ void voxelize_small_triangles(gl::ProgramCache& programs, const VoxelizePass::In
   }
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_COMMAND_BARRIER_BIT |
                   GL_ELEMENT_ARRAY_BARRIER_BIT);
-  if (texels) {  // detached: the grid holds no scene's buffer alive
+  if (texels) {
     glBindTextureUnit(bind::TEX_VOXEL_VERTICES, 0);
     glBindTextureUnit(bind::TEX_VOXEL_INDICES, 0);
-    glTextureBuffer(grid.vertex_texels.id(), GL_RGB32F, 0);
-    glTextureBuffer(grid.index_texels.id(), GL_RGB32UI, 0);
   }
   set_uv_uniforms(use_world_raster(programs, grid).id(), Material{});  // no alpha mask
   if (!grid.large_vao) grid.large_vao = gpu.make_vertex_array(grid.large_indices.id());

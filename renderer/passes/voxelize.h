@@ -56,9 +56,10 @@ struct VoxelGrid {
   // the scene's vertex buffer for its draw and unbinds it after, so the grid holds no scene's
   // buffer alive.
   gl::VertexArray large_vao;
-  // The scene's vertex and index buffers seen as buffer textures (RGB32F, RGB32UI) by the compute
-  // path; like the vertex array, attached for a build and detached after.
-  gl::Texture vertex_texels, index_texels;
+  // Compute passes that read the triangles through buffer textures (tests): the textures are made
+  // for a pass and deleted after it, so that the grid holds no view of a scene's buffers (and the
+  // context no texture whose parameters cannot be queried).
+  int texel_passes = 0;
   // World grid of a posed scene (Scene::motions) whose primitives do not all move: the voxels of
   // the ones that held still, kept, so that a build copies them and voxelizes only the others.
   // `static_motions`: each primitive's motion when the last build recorded them (the copy holds

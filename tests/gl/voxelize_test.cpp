@@ -269,10 +269,9 @@ TEST_F(VoxelizeTest, TheTexelReadsSetTheStorageReadsBits) {
       const std::string what = name + ", res " + std::to_string(res);
       VoxelizePass storage_pass, texel_pass;
       const GridBits storage = voxelize(programs, storage_pass, scene, gpu, res, true, false);
-      EXPECT_FALSE(storage_pass.grid.vertex_texels) << what << ": the storage reads made buffer textures";
+      EXPECT_EQ(storage_pass.grid.texel_passes, 0) << what << ": the storage reads read texels";
       const GridBits texels = voxelize(programs, texel_pass, scene, gpu, res, true, true);
-      EXPECT_TRUE(texel_pass.grid.vertex_texels && texel_pass.grid.index_texels)
-          << what << ": the texel reads did not run";
+      EXPECT_EQ(texel_pass.grid.texel_passes, 1) << what << ": the texel reads did not run";
       expect_same_bits(texels, storage, what);
       // The same grid, read the other way and back.
       expect_same_bits(voxelize(programs, texel_pass, scene, gpu, res, true, false), storage, what + ", then storage");
