@@ -19,6 +19,7 @@
 #include "renderer/passes/voxelize.h"
 #include "renderer/scene/build.h"
 #include "renderer/scene/demo.h"
+#include "renderer/scene/pose.h"
 #include "renderer/technique/camera.h"
 
 namespace arealight {
@@ -122,25 +123,36 @@ TEST_F(VoxelizeTest, TheComputePathSetsTheVoxelsTheRasteriserSets) {
   expect_same_voxels(programs, testing::cornell_box(), 128, "Cornell box");
 }
 
-// The compute path's storage blocks sit where the binding table says (renderer/gl/bindings.h).
+// The compute path's storage blocks and buffer textures sit where the binding table says
+// (renderer/gl/bindings.h), in both ways of reading the triangles.
 TEST_F(VoxelizeTest, TheComputePathBindsWhereTheTableSays) {
   gl::ProgramCache programs;
-  const gl::Program& p = programs.get({"voxelize_world.comp"});
-  const std::pair<const char*, int> blocks[] = {{"Vertices", bind::SSBO_VOXEL_VERTICES},
-                                                {"Indices", bind::SSBO_VOXEL_INDICES},
-                                                {"Large", bind::SSBO_VOXEL_LARGE},
-                                                {"Draw", bind::SSBO_VOXEL_DRAW}};
-  for (const auto& [block, point] : blocks) {
+  auto expect_block = [](const gl::Program& p, const char* block, int point) {
     const GLuint index = glGetProgramResourceIndex(p.id(), GL_SHADER_STORAGE_BLOCK, block);
     ASSERT_NE(index, GL_INVALID_INDEX) << block;
     const GLenum prop = GL_BUFFER_BINDING;
     GLint binding = -1;
     glGetProgramResourceiv(p.id(), GL_SHADER_STORAGE_BLOCK, index, 1, &prop, 1, nullptr, &binding);
     EXPECT_EQ(binding, point) << block;
+  };
+  auto expect_unit = [](const gl::Program& p, const char* uniform, int unit) {
+    const GLint location = glGetUniformLocation(p.id(), uniform);
+    ASSERT_GE(location, 0) << uniform;
+    GLint bound = -1;
+    glGetUniformiv(p.id(), location, &bound);
+    EXPECT_EQ(bound, unit) << uniform;
+  };
+  const gl::Program& texels = programs.get({"voxelize_world.comp"});
+  const gl::Program& storage = programs.get({"voxelize_world.comp"}, {"VERTEX_STORAGE"});
+  expect_unit(texels, "u_vertex_texels", bind::TEX_VOXEL_VERTICES);
+  expect_unit(texels, "u_index_texels", bind::TEX_VOXEL_INDICES);
+  expect_block(storage, "Vertices", bind::SSBO_VOXEL_VERTICES);
+  expect_block(storage, "Indices", bind::SSBO_VOXEL_INDICES);
+  for (const gl::Program* p : {&texels, &storage}) {
+    expect_block(*p, "Large", bind::SSBO_VOXEL_LARGE);
+    expect_block(*p, "Draw", bind::SSBO_VOXEL_DRAW);
+    expect_unit(*p, "u_grid", bind::IMG_VOXEL_GRID);
   }
-  GLint unit = -1;
-  glGetUniformiv(p.id(), glGetUniformLocation(p.id(), "u_grid"), &unit);
-  EXPECT_EQ(unit, bind::IMG_VOXEL_GRID);
 }
 
 // An alpha-masked scene is rasterised whole: its holes need the texture per fragment.
@@ -189,11 +201,14 @@ std::size_t set_cells(const std::vector<std::uint8_t>& level) {
 }
 
 // Builds `pass`'s world grid from the scene's current geometry by bricks or by the whole-grid path.
+// `texel_reads`: the compute path reads the triangles through buffer textures, or storage blocks.
+// `reuse`: the pass may keep what it built (the grid of unchanged geometry, a posed scene's still
+// primitives); else it builds the whole grid.
 GridBits voxelize(gl::ProgramCache& programs, VoxelizePass& pass, const Scene& scene, GpuScene& gpu, int res,
-                  bool by_bricks) {
+                  bool by_bricks, bool texel_reads = true, bool reuse = false) {
   const CameraMatrices cam = camera_matrices(testing::first_camera(scene), scene.bounds, 1.0f);
-  VoxelizePass::Inputs in{{scene, gpu, cam}, 1.0f, 0, {}, VoxelSpace::world, res, false, kWorldComputePixels,
-                          by_bricks};
+  VoxelizePass::Inputs in{{scene, gpu, cam}, 1.0f, 0, {}, VoxelSpace::world, res, reuse, kWorldComputePixels,
+                          by_bricks, texel_reads};
   pass.run(programs, in);
   return read_grid(pass.grid);
 }
@@ -294,6 +309,33 @@ bool any_voxel(const GridBits& g, int res, glm::ivec3 lo, glm::ivec3 hi) {
   return false;
 }
 
+// The compute path reading its triangles through buffer textures sets the bits it sets reading
+// them from storage blocks, on every level, for small triangles (the sphere fields), a room's
+// large ones and the Cornell box; and a grid rebuilt into after either way keeps none of the
+// other's bits.
+TEST_F(VoxelizeTest, TheTexelReadsSetTheStorageReadsBits) {
+  gl::ProgramCache programs;
+  const std::pair<Scene, std::string> scenes[] = {{make_demo_scene(), "demo"},
+                                                  {testing::cornell_box(), "Cornell box"},
+                                                  {make_sphere_field(10000), "sphere field 10k"},
+                                                  {make_sphere_field(100000), "sphere field 100k"}};
+  for (const auto& [scene, name] : scenes) {
+    GpuScene gpu(scene);
+    for (int res : {128, 64}) {
+      const std::string what = name + ", res " + std::to_string(res);
+      VoxelizePass storage_pass, texel_pass;
+      const GridBits storage = voxelize(programs, storage_pass, scene, gpu, res, true, false);
+      EXPECT_EQ(storage_pass.grid.texel_passes, 0) << what << ": the storage reads read texels";
+      const GridBits texels = voxelize(programs, texel_pass, scene, gpu, res, true, true);
+      EXPECT_EQ(texel_pass.grid.texel_passes, 1) << what << ": the texel reads did not run";
+      expect_same_bits(texels, storage, what);
+      // The same grid, read the other way and back.
+      expect_same_bits(voxelize(programs, texel_pass, scene, gpu, res, true, false), storage, what + ", then storage");
+      expect_same_bits(voxelize(programs, texel_pass, scene, gpu, res, true, true), storage, what + ", then texels");
+    }
+  }
+}
+
 // Moving geometry: a small box crosses an otherwise empty space (two posts at its corners hold
 // the grid's bounds still), frame by frame, into bricks that held nothing and out of bricks it
 // leaves empty; then into the grid's last brick along x and y (a partial one at 100 and 72, which
@@ -334,6 +376,10 @@ TEST_F(VoxelizeTest, AMovedObjectLeavesNoStaleBits) {
       const GridBits whole = voxelize(programs, fresh, s, gpu, res, false);
       const GridBits bricks = voxelize(programs, kept, s, gpu, res, true);
       expect_same_bits(bricks, whole, what);
+      // The kept grid's compute path reads its triangles through buffer textures; a fresh grid
+      // reading them from storage blocks sets the same bits.
+      VoxelizePass fresh_storage;
+      expect_same_bits(bricks, voxelize(programs, fresh_storage, s, gpu, res, false, false), what + ", storage reads");
       if (frame > 0) {
         EXPECT_FALSE(whole.words == before.words) << what << ": the box did not move";
       }
@@ -343,6 +389,66 @@ TEST_F(VoxelizeTest, AMovedObjectLeavesNoStaleBits) {
       }
       before = whole;
     }
+  }
+}
+
+// A posed scene whose nodes move one by one: the posts stand still, one box moves from the second
+// frame, another from the fifth (a primitive of the kept copy that starts moving). The grid built
+// from the kept copy of the still primitives plus the moving ones equals a fresh whole build of
+// the same frame on every level: a copy that kept a moved box's old voxels, or one that missed a
+// still primitive, would differ. The copy is built twice: once the first box moves, again when
+// the second does.
+TEST_F(VoxelizeTest, TheStillPrimitivesKeptAndTheMovingOnesVoxelizedGiveTheWholeGridsBits) {
+  gl::ProgramCache programs;
+  Scene s;
+  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
+  add_box(s, "post", white, {-2.0f, -2.0f}, {0.1f, 0.1f}, 2.0f, 0.0f);
+  add_box(s, "post", white, {2.0f, 2.0f}, {0.1f, 0.1f}, 2.0f, 0.0f);
+  add_box(s, "first", white, {-1.0f, 0.0f}, {0.1f, 0.1f}, 0.2f, 0.0f);
+  const std::size_t first_box = s.primitives.size() - 1;
+  add_box(s, "second", white, {1.0f, 0.0f}, {0.1f, 0.1f}, 0.2f, 0.0f);
+  const std::size_t second_box = s.primitives.size() - 1;
+  for (const char* name : {"first", "second"}) {
+    Node n;
+    n.name = name;
+    s.nodes.push_back(n);
+  }
+  const int first_node = int(s.nodes.size()) - 2, second_node = int(s.nodes.size()) - 1;
+  s.primitives[first_box].node = first_node;
+  s.primitives[second_box].node = second_node;
+  s.finalize();
+  const Bounds still = s.bounds;
+  GpuScene gpu(s);
+  ScenePoser poser;
+  const int res = 128;
+  VoxelizePass kept;
+  GridBits before;
+  for (int frame = 0; frame < 8; ++frame) {
+    const float t = float(frame) / 7.0f;
+    if (frame >= 1) {
+      NodeTransform at;
+      at.translation = {2.0f * t, 1.0f * t, 0.5f * t};
+      s.nodes[std::size_t(first_node)].placed = at;
+    }
+    if (frame >= 4) {
+      NodeTransform at;
+      at.translation = {-1.5f * t, 0.3f, -1.0f * t};
+      s.nodes[std::size_t(second_node)].placed = at;
+    }
+    const Scene& posed = poser.pose(s, 0.0);
+    ASSERT_TRUE(posed.bounds.min == still.min && posed.bounds.max == still.max) << "the grid's placement holds";
+    ASSERT_EQ(posed.motions.empty(), frame == 0);
+    gpu.sync(posed);
+    const std::string what = "frame " + std::to_string(frame);
+    VoxelizePass fresh;
+    const GridBits whole = voxelize(programs, fresh, posed, gpu, res, false);
+    const GridBits parts = voxelize(programs, kept, posed, gpu, res, true, true, true);
+    expect_same_bits(parts, whole, what);
+    if (frame > 0) {
+      EXPECT_FALSE(whole.words == before.words) << what << ": nothing moved";
+    }
+    before = whole;
+    EXPECT_EQ(kept.grid.static_builds, frame < 2 ? 0 : (frame < 4 ? 1 : 2)) << what;
   }
 }
 
