@@ -24,7 +24,8 @@
 //                                      error against the exact reference, then exit)
 //                [--moving 10000,100000,1000000] (frame time with moving geometry against static
 //                                      geometry per triangle count, on the backend of --backend
-//                                      (auto: gl, then cpu), measured back to back; then exit)
+//                                      (auto: gl, then cpu), measured back to back, with the
+//                                      moving frame's voxelize time and share; then exit)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -185,8 +186,8 @@ int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, 
   nlohmann::json out = {{"moving", nlohmann::json::array()}};
   std::printf("moving geometry against static (256x256, 256 VPLs, multires, voxel visibility; wall ms, medians of %d)\n",
               frames);
-  std::printf("%-10s %-8s %10s %10s %9s %9s %11s\n", "triangles", "backend", "static_ms", "moving_ms", "pose_ms",
-              "overhead", "rebuild_ms");
+  std::printf("%-10s %-8s %10s %10s %9s %9s %11s %12s %10s\n", "triangles", "backend", "static_ms", "moving_ms",
+              "pose_ms", "overhead", "rebuild_ms", "voxelize_ms", "vox_share");
   for (int target : counts) {
     Scene field = make_sphere_field(target);
     field.animations.clear();  // the demo's own moving box holds still: only the node below moves
@@ -209,7 +210,7 @@ int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, 
       std::shared_ptr<GpuScene> moving_gpu = pipeline.upload(field);
       Pipeline moving_pipeline(pipeline.context());
       ScenePoser poser;
-      std::vector<double> still, moved, posing;
+      std::vector<double> still, moved, posing, voxelizing;
       double rebuild_ms = 0.0;
       for (int i = 0; i < warmup + frames; ++i) {
         field.nodes[std::size_t(node)].placed.reset();
@@ -222,8 +223,11 @@ int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, 
         t0 = Clock::now();
         const Scene& posed = poser.pose(field, 0.0);
         const double p_ms = ms(t0);
-        moving_pipeline.render(*moving_gpu, posed, field.cameras[0], rs);
+        const Frame mf = moving_pipeline.render(*moving_gpu, posed, field.cameras[0], rs);
         const double m_ms = ms(t0);
+        double vox_ms = 0.0;  // the moving frame's world grid (GL; the CPU backend has none)
+        for (const StageTiming& st : mf.timings)
+          if (st.name == stage::voxelize) vox_ms += st.ms;
         if (i == 0 && backend == Backend::gl) {
           // What a moving frame would pay to rebuild the whole GPU copy (closed surfaces
           // included) instead of rewriting its vertices.
@@ -235,15 +239,17 @@ int bench_moving(arealight::Pipeline& pipeline, const std::vector<int>& counts, 
         still.push_back(s_ms);
         moved.push_back(m_ms);
         posing.push_back(p_ms);
+        voxelizing.push_back(vox_ms);
       }
-      const double a = median(still), b = median(moved), c = median(posing);
-      std::printf("%-10zu %-8s %10.1f %10.1f %9.1f %8.1f%% %11s\n", field.triangle_count(),
+      const double a = median(still), b = median(moved), c = median(posing), v = median(voxelizing);
+      std::printf("%-10zu %-8s %10.1f %10.1f %9.1f %8.1f%% %11s %12.1f %9.1f%%\n", field.triangle_count(),
                   to_string(backend), a, b, c, 100.0 * (b - a) / std::max(a, 1e-9),
-                  backend == Backend::gl ? std::to_string(int(std::lround(rebuild_ms))).c_str() : "-");
+                  backend == Backend::gl ? std::to_string(int(std::lround(rebuild_ms))).c_str() : "-", v,
+                  100.0 * v / std::max(b, 1e-9));
       std::fflush(stdout);
       out["moving"].push_back({{"triangles", field.triangle_count()}, {"backend", to_string(backend)},
                                {"static_ms", a}, {"moving_ms", b}, {"pose_ms", c},
-                               {"gpu_rebuild_ms", rebuild_ms}});
+                               {"gpu_rebuild_ms", rebuild_ms}, {"voxelize_ms", v}});
     }
   }
   std::ofstream(json_path) << out.dump(2) << "\n";
