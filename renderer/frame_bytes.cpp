@@ -26,9 +26,11 @@ std::size_t voxel_grid_bytes(const RenderSettings& s) {
     // RGBA32UI layers of 128 slices (VoxelGrid::layers).
     return res * res * ((res + 127) / 128) * 16;
   }
-  // A bit a voxel in R32UI words, and the occupancy pyramid: R8UI levels from res / 2, at most 4,
-  // each at least 2 cells across (voxelize.cpp's allocate).
-  std::size_t bytes = res * res * ((res + 31) / 32) * kR32ui;
+  // A bit a voxel in R32UI words, twice: the grid, and the copy of a posed scene's still
+  // primitives' words (VoxelGrid::static_words; counted for every scene, since the estimate does
+  // not know whether the scene moves). Then the occupancy pyramid: R8UI levels from res / 2, at
+  // most 4, each at least 2 cells across (voxelize.cpp's allocate).
+  std::size_t bytes = 2 * res * res * ((res + 31) / 32) * kR32ui;
   for (int k = 0; k < 4 && (int(res) >> (k + 1)) >= 2; ++k) {
     const std::size_t side = std::max<std::size_t>(1, (res / 2) >> k);
     bytes += side * side * side;

@@ -13,7 +13,8 @@ namespace arealight {
 // discontinuity pyramid (and the visibility refinement's bits), the refinement's stencil and
 // compacted list, the gathered and upsampled lighting over the multiresolution buffer, the
 // composed image (and the anti-aliasing's sum, the debug view's target), the voxel grid at
-// voxel_res (the world grid's occupancy mips included), and the frame read back. Not the scene's
+// voxel_res (the world grid's occupancy mips and its copy of a posed scene's still primitives'
+// voxels included), and the frame read back. Not the scene's
 // GPU copy (gpu_bytes) nor buffers sized by the scene or the VPLs.
 std::size_t gl_frame_bytes(const RenderSettings& settings);
 

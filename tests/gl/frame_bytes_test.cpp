@@ -14,6 +14,7 @@
 #include "renderer/cpu/cpu_pipeline.h"
 #include "renderer/reference/raycast.h"
 #include "renderer/scene/demo.h"
+#include "renderer/scene/pose.h"
 
 #if defined(__SANITIZE_ADDRESS__)
 #define AREALIGHT_GLIBC_MALLOC 0
@@ -186,6 +187,38 @@ TEST_F(FrameBytes, TheGlPipelinesFrameIsWhatItsTargetsHold) {
     EXPECT_NEAR(double(estimate), double(measured), 0.05 * double(measured));
     EXPECT_EQ(frame_bytes(s, false), estimate);
   }
+}
+
+// A posed scene's world grid also holds the copy of its still primitives' voxels: the demo's box
+// moving through its animation, the rest kept. Without the copy counted the estimate falls short
+// by its bytes (a grid's words), beyond the tolerance.
+TEST_F(FrameBytes, APosedScenesFrameHoldsTheStillPrimitivesCopy) {
+  const Scene demo = make_demo_scene();
+  RenderSettings s;
+  s.backend = Backend::gl;
+  s.width = s.height = 128;
+  s.voxel_res = 256;
+  s.vpls = 64;
+  glFinish();
+  const std::size_t before = gl_held_bytes();
+  std::size_t measured = 0;
+  {
+    Pipeline pipeline(context());
+    std::shared_ptr<GpuScene> gpu = pipeline.upload(demo);
+    ScenePoser poser;
+    Frame f;
+    for (double t : {1.0, 1.5, 2.0}) {
+      const Scene& posed = poser.pose(demo, t);
+      ASSERT_NE(&posed, &demo) << "t = " << t << ": the box moves";
+      f = pipeline.render(*gpu, posed, first_camera(demo), s);
+    }
+    ASSERT_FALSE(f.image.rgba8.empty());
+    glFinish();
+    const std::size_t held = gl_held_bytes() - before;
+    ASSERT_GT(held, gpu_bytes(*gpu));
+    measured = held - gpu_bytes(*gpu) + f.image.rgba8.size() + f.radiance.rgba32f.size() * sizeof(float);
+  }
+  EXPECT_NEAR(double(gl_frame_bytes(s)), double(measured), 0.05 * double(measured));
 }
 
 // The estimates grow with the frame and the settings that size it.
