@@ -5,6 +5,7 @@
 
 #include "renderer/cpu/frame_state.h"
 #include "renderer/cpu/worker_pool.h"
+#include "renderer/frame_bytes.h"
 #include "renderer/stages.h"
 #include "renderer/technique/camera.h"
 
@@ -123,7 +124,21 @@ void render_sample(FrameState& f, Frame& frame, std::vector<StageTiming>& t) {
 
 }  // namespace
 
+thread_local std::size_t workspace_held = 0;
+
+// The calling thread's Workspace let go of before a frame that needs far less (cpu_pipeline.h).
+void keep_or_release(Workspace& ws, const RenderSettings& settings) {
+  const std::size_t need = cpu_frame_bytes(settings);
+  if (workspace_held > 2 * need && workspace_held - need >= kCpuWorkspaceSlack) {
+    ws = Workspace{};
+    workspace_held = 0;
+  }
+  workspace_held = std::max(workspace_held, need);
+}
+
 }  // namespace cpu
+
+std::size_t cpu_workspace_held() { return cpu::workspace_held; }
 
 Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings& settings,
                  std::shared_ptr<RayScene>* cache, int threads, CpuFrameInfo* info) {
@@ -132,6 +147,7 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
   frame.backend = Backend::cpu;
   std::vector<StageTiming> t;
   thread_local Workspace ws;
+  keep_or_release(ws, settings);
   // Anti-aliasing samples, as the GL pipeline takes them: the final view only. Temporal reuse
   // reprojects from frame to frame; within an anti-aliased frame it is off.
   const int samples = settings.view == View::final ? std::max(1, settings.samples) : 1;

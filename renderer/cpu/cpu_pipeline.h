@@ -51,6 +51,14 @@ Frame render_cpu(const Scene& scene, const Camera& camera, const RenderSettings&
                  std::shared_ptr<RayScene>* cache = nullptr, int threads = 0,
                  CpuFrameInfo* info = nullptr);
 
+// The working memory render_cpu keeps on the calling thread between frames (its planes keep their
+// capacity): cpu_frame_bytes of the largest frame since it last let go. A frame that needs under
+// half of that, and at least kCpuWorkspaceSlack less, lets go of it first (with the temporal
+// history and the kept VPL set, which a frame of another size would not reuse anyway), so one
+// large frame does not hold its memory for the life of a render thread.
+inline constexpr std::size_t kCpuWorkspaceSlack = std::size_t(64) << 20;
+std::size_t cpu_workspace_held();
+
 // Bytes the CPU backend holds for one scene (`rays`, render_cpu's cache for `scene`), for a
 // memory budget: the textures' mip chains and the triangle map (RayScene::bytes) plus Embree's
 // BVH, which Embree does not report per scene: kEmbreeBytesPerTriangle a triangle (Embree 3.13

@@ -251,7 +251,7 @@ void RenderQueue::render(RenderJob& job) {
   job.frame = gpu_->pipeline->render(*copy.gpu, drawn, job.camera, job.settings);
   // The frame's working memory stays with the backend that drew it (render_queue.h).
   if (job.frame.backend == Backend::cpu) {
-    cpu_frame_held_ = std::max(cpu_frame_held_.load(), cpu_frame_bytes(job.settings));
+    cpu_frame_held_ = cpu_workspace_held();
   } else {
     gl_frame_held_ = gl_frame_bytes(job.settings);
   }

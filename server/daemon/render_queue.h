@@ -76,8 +76,8 @@ class RenderQueue {
 
   const GlInfo& gl() const { return gl_; }
   // The frames' working memory the render thread holds now (renderer/frame_bytes.h), by backend:
-  // the CPU backend's planes stay at the largest frame it rendered (its vectors keep their
-  // capacity); the GL pipeline's targets follow the last GL frame (each pass reallocates its own
+  // the CPU backend's planes stay at the largest frame it rendered since a much smaller frame let
+  // them go (cpu_workspace_held, renderer/cpu/cpu_pipeline.h); the GL pipeline's targets follow the last GL frame (each pass reallocates its own
   // to the frame's size; one a frame skips keeps the size of the last frame that ran it, so this
   // is an estimate).
   struct FrameHeld {

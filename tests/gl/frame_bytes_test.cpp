@@ -137,6 +137,42 @@ std::size_t gl_held_bytes() {
 
 // The GL bound is what a fresh pipeline holds after the frame (less the scene's GPU copy), plus
 // the frame read back, within 5% (the VPL buffer and the small count buffers are not counted).
+// A render thread's CPU working memory follows its frames: a large frame's stays through frames a
+// little smaller, and a much smaller frame lets it go (the heap gives back at least half of it).
+TEST_F(FrameBytes, AMuchSmallerCpuFrameLetsALargeOnesWorkingMemoryGo) {
+#if AREALIGHT_GLIBC_MALLOC
+  const Scene scene = cornell_box();
+  auto settings = [](int size) {
+    RenderSettings s;
+    s.backend = Backend::cpu;
+    s.width = s.height = size;
+    s.vpls = 16;
+    s.visibility = Visibility::none;
+    return s;
+  };
+  const RenderSettings large = settings(1024), near = settings(800), small = settings(64);
+  ASSERT_GT(cpu_frame_bytes(large), 2 * cpu_frame_bytes(small) + kCpuWorkspaceSlack);
+  ASSERT_LT(cpu_frame_bytes(large), 2 * cpu_frame_bytes(near));
+  std::shared_ptr<RayScene> cache;
+  render_cpu(scene, first_camera(scene), small, &cache, 2);
+  std::thread t([&] {  // a thread of its own: its working memory starts empty
+    EXPECT_EQ(cpu_workspace_held(), 0u);
+    render_cpu(scene, first_camera(scene), large, &cache, 2);
+    EXPECT_EQ(cpu_workspace_held(), cpu_frame_bytes(large));
+    render_cpu(scene, first_camera(scene), near, &cache, 2);
+    EXPECT_EQ(cpu_workspace_held(), cpu_frame_bytes(large)) << "a frame a little smaller keeps it";
+    const std::size_t before = heap_in_use();
+    render_cpu(scene, first_camera(scene), small, &cache, 2);
+    EXPECT_EQ(cpu_workspace_held(), cpu_frame_bytes(small));
+    const std::size_t after = heap_in_use();
+    EXPECT_LT(after + cpu_frame_bytes(large) / 2, before) << "the heap holds the large frame's planes still";
+  });
+  t.join();
+#else
+  GTEST_SKIP() << "not glibc's allocator";
+#endif
+}
+
 TEST_F(FrameBytes, TheGlPipelinesFrameIsWhatItsTargetsHold) {
   const Scene scene = cornell_box();
   struct Case {
