@@ -108,13 +108,7 @@ TEST_F(FidelityTest, AWallInTheGridsLastVoxelsBlocksAtEveryVoxelResolution) {
   // cells of 8 end at voxel 96). A shadow ray along that band, from a receiver at z = 0.5 to a
   // narrow light at z = 9, both at x = 9.9 on a floor x in [0, 10], crosses a wall at z = 5 over
   // x in [9.75, 10]: the march must find it from any level.
-  Scene s;
-  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
-  add_quad(s, "floor", white, {0, 0, 10}, {10, 0, 10}, {10, 0, 0}, {0, 0, 0});
-  add_quad(s, "receiver", white, {9.5f, 0, 0.5f}, {10, 0, 0.5f}, {10, 1, 0.5f}, {9.5f, 1, 0.5f});
-  add_quad(s, "wall", white, {9.75f, 0, 5}, {10, 0, 5}, {10, 1.5f, 5}, {9.75f, 1.5f, 5});
-  s.add_rect_light("strip", {9.9f, 0.5f, 9.0f}, {0, 0, -1}, {0, 1, 0}, {0.1f, 0.4f}, glm::vec3(1.0f), 400.0f);
-  s.finalize();
+  const Scene s = testing::wall_in_the_last_voxels();
   const Camera cam = look_at({9.6f, 0.5f, 3.0f}, {9.9f, 0.5f, 0.5f}, 30.0f);
   const glm::vec3 receiver{9.9f, 0.5f, 0.5f};
   // Before the march took cells past a level's end as occupied, the receiver was fully lit (1.0)

@@ -45,6 +45,20 @@ inline Scene cornell_box() {
   return s;
 }
 
+// FidelityTest.AWallInTheGridsLastVoxelsBlocksAtEveryVoxelResolution's scene: a floor 10 x 10
+// with a wall across its last x in [9.75, 10], in the world grid's last voxels (and its last brick
+// when voxel_res is not a multiple of 32), between a receiver at z = 0.5 and a narrow light at z = 9.
+inline Scene wall_in_the_last_voxels() {
+  Scene s;
+  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
+  add_quad(s, "floor", white, {0, 0, 10}, {10, 0, 10}, {10, 0, 0}, {0, 0, 0});
+  add_quad(s, "receiver", white, {9.5f, 0, 0.5f}, {10, 0, 0.5f}, {10, 1, 0.5f}, {9.5f, 1, 0.5f});
+  add_quad(s, "wall", white, {9.75f, 0, 5}, {10, 0, 5}, {10, 1.5f, 5}, {9.75f, 1.5f, 5});
+  s.add_rect_light("strip", {9.9f, 0.5f, 9.0f}, {0, 0, -1}, {0, 1, 0}, {0.1f, 0.4f}, glm::vec3(1.0f), 400.0f);
+  s.finalize();
+  return s;
+}
+
 // The scene's first camera, or one framing its bounds.
 inline Camera first_camera(const Scene& s) { return s.cameras.empty() ? frame_bounds(s.bounds) : s.cameras[0]; }
 

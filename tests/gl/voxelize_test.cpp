@@ -252,19 +252,6 @@ void expect_same_bits(const GridBits& bricks, const GridBits& whole, const std::
   }
 }
 
-// FidelityTest.AWallInTheGridsLastVoxelsBlocksAtEveryVoxelResolution's scene: a floor 10 x 10 with
-// a wall across its last x in [9.75, 10], in the grid's last voxels (and its last brick when
-// voxel_res is not a multiple of 32).
-Scene wall_in_the_last_voxels() {
-  Scene s;
-  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
-  add_quad(s, "floor", white, {0, 0, 10}, {10, 0, 10}, {10, 0, 0}, {0, 0, 0});
-  add_quad(s, "receiver", white, {9.5f, 0, 0.5f}, {10, 0, 0.5f}, {10, 1, 0.5f}, {9.5f, 1, 0.5f});
-  add_quad(s, "wall", white, {9.75f, 0, 5}, {10, 0, 5}, {10, 1.5f, 5}, {9.75f, 1.5f, 5});
-  s.add_rect_light("strip", {9.9f, 0.5f, 9.0f}, {0, 0, -1}, {0, 1, 0}, {0.1f, 0.4f}, glm::vec3(1.0f), 400.0f);
-  s.finalize();
-  return s;
-}
 
 // The upkeep by bricks gives the whole-grid path's bits on every level, from a fresh grid (every
 // brick marked), when rebuilt into its own last build and into a grid that last held another
@@ -274,7 +261,7 @@ Scene wall_in_the_last_voxels() {
 // where the partial brick's stores past each level's end must be dropped.
 TEST_F(VoxelizeTest, TheBrickUpkeepBuildsTheWholeGridsBits) {
   gl::ProgramCache programs;
-  const std::pair<Scene, std::string> scenes[] = {{wall_in_the_last_voxels(), "wall in the last voxels"},
+  const std::pair<Scene, std::string> scenes[] = {{testing::wall_in_the_last_voxels(), "wall in the last voxels"},
                                                   {make_demo_scene(), "demo"},
                                                   {testing::cornell_box(), "Cornell box"},
                                                   {make_sphere_field(10000), "sphere field"}};
