@@ -122,6 +122,9 @@ std::size_t cpu_frame_bytes(const RenderSettings& s) {
   // fresh ones and the history's.
   const std::size_t lists = temporal ? 4 : 2;
   bytes += lists * 2 * pixels * sizeof(cpu::Texel);
+  // Interleaved sampling (lighting.cpp): each texel's place in the list, of every level, and the
+  // filter's joined irradiance and specular per listed texel.
+  if (s.interleave > 1) bytes += texels * sizeof(int) + 2 * pixels * sizeof(glm::vec4);
   // The frame: RGBA8 image and RGBA32F radiance; with anti-aliasing also the samples' sum and the
   // last sample's image while the resolved one is written (cpu::accumulate).
   bytes += pixels * (4 + 4 * sizeof(float));

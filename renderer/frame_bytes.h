@@ -22,7 +22,8 @@ std::size_t gl_frame_bytes(const RenderSettings& settings);
 // frame of `settings` (validated): the Workspace's planes (G-buffer, discontinuity pyramid,
 // lighting and upsampled lighting, one vec4 a texel of every level), with `temporal` the reuse
 // planes and the history (a second G-buffer and lighting), the texel lists (growth's slack
-// included), the frame's image and radiance, and with anti-aliasing the samples' sum. An upper
+// included), with interleaved sampling the filter's slots and joined lighting, the frame's image
+// and radiance, and with anti-aliasing the samples' sum. An upper
 // bound the daemon checks (--frame-memory-mb) before a frame is queued; the scene's own copy is
 // cpu_scene_bytes'.
 std::size_t cpu_frame_bytes(const RenderSettings& settings);

@@ -78,11 +78,12 @@ TEST_F(FrameBytes, TheCpuBackendsFrameIsWhatItsWorkspaceHolds) {
     bool temporal;
     RenderMode mode;
     int samples;
+    int interleave = 1;
   };
   for (const Case c :
        {Case{128, 128, false, RenderMode::multires, 1}, Case{256, 160, false, RenderMode::multires, 1},
         Case{256, 160, true, RenderMode::multires, 1}, Case{160, 96, false, RenderMode::full, 1},
-        Case{256, 160, false, RenderMode::multires, 4}}) {
+        Case{256, 160, false, RenderMode::multires, 4}, Case{256, 160, false, RenderMode::full, 1, 2}}) {
     RenderSettings s;
     s.backend = Backend::cpu;
     s.width = c.w;
@@ -90,11 +91,13 @@ TEST_F(FrameBytes, TheCpuBackendsFrameIsWhatItsWorkspaceHolds) {
     s.temporal = c.temporal;
     s.mode = c.mode;
     s.samples = c.samples;
+    s.interleave = c.interleave;
     s.vpls = 64;
     const std::size_t measured = cpu_frame_growth(scene, s, c.temporal ? 3 : 1);
     const std::size_t bound = cpu_frame_bytes(s);
     SCOPED_TRACE(std::to_string(c.w) + "x" + std::to_string(c.h) + (c.temporal ? " temporal" : "") +
-                 (c.mode == RenderMode::full ? " full" : "") + " samples " + std::to_string(c.samples));
+                 (c.mode == RenderMode::full ? " full" : "") + " samples " + std::to_string(c.samples) +
+                 " interleave " + std::to_string(c.interleave));
     EXPECT_GE(bound, measured);
     EXPECT_LE(double(bound), 1.3 * double(measured));
     EXPECT_EQ(frame_bytes(s, true), bound);
