@@ -97,6 +97,11 @@ class RayScene {
   std::size_t geometry_bytes() const;
   // One geometry over every triangle, sharing the scene's arrays.
   void build_geometry(const Scene& scene);
+  // A triangle geometry over shared arrays (`positions`: float3 every `stride` bytes; `corners`:
+  // three indices a triangle), with the alpha-mask filter where the scene has masks, attached to
+  // `into` (not committed).
+  void attach_triangles(RTCScene into, const void* positions, std::size_t stride,
+                        std::size_t vertex_count, const std::uint32_t* corners, std::size_t triangles);
   // Releases the BVHs (the top level first).
   void drop_geometry();
   // Triangle -> primitive, and the triangles no primitive owns.

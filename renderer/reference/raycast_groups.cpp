@@ -54,26 +54,31 @@ void RayScene::drop_geometry() {
   instanced_ = false;
 }
 
+void RayScene::attach_triangles(RTCScene into, const void* positions, std::size_t stride,
+                                std::size_t vertex_count, const std::uint32_t* corners,
+                                std::size_t triangles) {
+  RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+  rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, positions, 0, stride,
+                             vertex_count);
+  rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, corners, 0,
+                             3 * sizeof(std::uint32_t), triangles);
+  if (masks_) {
+    rtcSetGeometryUserData(g, this);
+    rtcSetGeometryIntersectFilterFunction(g, &RayScene::mask_filter);
+    rtcSetGeometryOccludedFilterFunction(g, &RayScene::mask_filter);
+  }
+  rtcCommitGeometry(g);
+  rtcAttachGeometry(into, g);
+  rtcReleaseGeometry(g);
+}
+
 void RayScene::build_geometry(const Scene& scene) {
   drop_geometry();
   scene_ = rtcNewScene(device_);
   if (scene_ == nullptr) throw std::runtime_error("Embree: rtcNewScene failed");
   const std::size_t tris = scene.triangle_count();
-  if (tris > 0) {
-    RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                               scene.vertices.data(), 0, sizeof(Vertex), scene.vertices.size());
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, scene.indices.data(),
-                               0, 3 * sizeof(std::uint32_t), tris);
-    if (masks_) {
-      rtcSetGeometryUserData(g, this);
-      rtcSetGeometryIntersectFilterFunction(g, &RayScene::mask_filter);
-      rtcSetGeometryOccludedFilterFunction(g, &RayScene::mask_filter);
-    }
-    rtcCommitGeometry(g);
-    rtcAttachGeometry(scene_, g);
-    rtcReleaseGeometry(g);
-  }
+  if (tris > 0)
+    attach_triangles(scene_, scene.vertices.data(), sizeof(Vertex), scene.vertices.size(), scene.indices.data(), tris);
   rtcCommitScene(scene_);
   ++bvh_builds_;
   if (rtcGetDeviceError(device_) != RTC_ERROR_NONE)
@@ -122,20 +127,9 @@ void RayScene::build_group_bvh(const Scene& scene, Group& g) {
   if (g.triangles.empty()) return;
   g.bvh = rtcNewScene(device_);
   if (g.bvh == nullptr) throw std::runtime_error("Embree: rtcNewScene failed");
-  RTCGeometry geo = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
   // The rest positions are padded by one element, so the last is read as 16 bytes safely.
-  rtcSetSharedGeometryBuffer(geo, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, rest_->data(), 0,
-                             sizeof(glm::vec3), scene.vertices.size());
-  rtcSetSharedGeometryBuffer(geo, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, g.corners.data(), 0,
-                             3 * sizeof(std::uint32_t), g.triangles.size());
-  if (masks_) {
-    rtcSetGeometryUserData(geo, this);
-    rtcSetGeometryIntersectFilterFunction(geo, &RayScene::mask_filter);
-    rtcSetGeometryOccludedFilterFunction(geo, &RayScene::mask_filter);
-  }
-  rtcCommitGeometry(geo);
-  rtcAttachGeometry(g.bvh, geo);
-  rtcReleaseGeometry(geo);
+  attach_triangles(g.bvh, rest_->data(), sizeof(glm::vec3), scene.vertices.size(), g.corners.data(),
+                   g.triangles.size());
   rtcCommitScene(g.bvh);
   ++bvh_builds_;
 }
