@@ -19,6 +19,14 @@ namespace {
 
 const float kNoDepth = 3.0e38f;  // the reduction's starting minimum when no VPL is in front
 
+// A world grid's bits: R32UI words over res x res x word_layers().
+GLuint new_word_grid(const VoxelGrid& grid) {
+  GLuint id = 0;
+  glCreateTextures(GL_TEXTURE_3D, 1, &id);
+  glTextureStorage3D(id, 1, GL_R32UI, grid.res, grid.res, grid.word_layers());
+  return id;
+}
+
 void allocate(VoxelGrid& grid, VoxelSpace space, int res) {
   if (grid.texture && grid.space == space && grid.res == res) return;
   grid.built_scene.reset();
@@ -33,8 +41,7 @@ void allocate(VoxelGrid& grid, VoxelSpace space, int res) {
     glCreateTextures(GL_TEXTURE_2D_ARRAY, 1, &id);
     glTextureStorage3D(id, 1, GL_RGBA32UI, res, res, grid.layers());
   } else {
-    glCreateTextures(GL_TEXTURE_3D, 1, &id);
-    glTextureStorage3D(id, 1, GL_R32UI, res, res, (res + 31) / 32);
+    id = new_word_grid(grid);
     // Levels 1 .. 4 (cells up to 16 voxels on a side), each at least 2 cells across.
     grid.occupancy_levels = 0;
     while (grid.occupancy_levels < 4 && (res >> (grid.occupancy_levels + 1)) >= 2) ++grid.occupancy_levels;
@@ -44,7 +51,7 @@ void allocate(VoxelGrid& grid, VoxelSpace space, int res) {
     glTextureParameteri(occ, GL_TEXTURE_MIN_FILTER, GL_NEAREST_MIPMAP_NEAREST);
     glTextureParameteri(occ, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     grid.occupancy = gl::Texture(occ);
-    grid.brick_counts = glm::ivec3((res + 31) / 32, (res + 31) / 32, (res + 31) / 32);
+    grid.brick_counts = glm::ivec3(grid.word_layers());
     const std::vector<GLuint> dirty(std::size_t(grid.brick_counts.x * grid.brick_counts.y * grid.brick_counts.z), 1u);
     grid.bricks = gl::make_buffer(GLsizeiptr(dirty.size() * sizeof(GLuint)), dirty.data(), GL_DYNAMIC_STORAGE_BIT);
   }
@@ -395,13 +402,7 @@ bool static_part(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, Vox
   if (still.empty()) return false;  // everything moves: nothing to keep
   if (rebuild) {
     // The primitives still at their recorded motions, voxelized from their current vertices.
-    const int depth = (grid.res + 31) / 32;
-    if (!grid.static_words) {
-      GLuint id = 0;
-      glCreateTextures(GL_TEXTURE_3D, 1, &id);
-      glTextureStorage3D(id, 1, GL_R32UI, grid.res, grid.res, depth);
-      grid.static_words = gl::Texture(id);
-    }
+    if (!grid.static_words) grid.static_words = gl::Texture(new_word_grid(grid));
     const GLuint zero = 0;
     glClearTexImage(grid.static_words.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
     voxelize_small_triangles(programs, in, grid, grid.static_words.id(), still);
@@ -424,9 +425,8 @@ void build_world(gl::ProgramCache& programs, const VoxelizePass::Inputs& in, Vox
   std::vector<TriangleRange> moving;
   if (compute && in.reuse_world && static_part(programs, in, grid, moving)) {
     // The primitives that held still from the kept copy; only the others are voxelized.
-    const int depth = (grid.res + 31) / 32;
     glCopyImageSubData(grid.static_words.id(), GL_TEXTURE_3D, 0, 0, 0, 0, grid.texture.id(), GL_TEXTURE_3D, 0,
-                       0, 0, 0, grid.res, grid.res, depth);
+                       0, 0, 0, grid.res, grid.res, grid.word_layers());
     if (!moving.empty()) voxelize_small_triangles(programs, in, grid, grid.texture.id(), moving);
   } else if (compute) {
     glClearTexImage(grid.texture.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);

@@ -81,6 +81,8 @@ struct VoxelGrid {
   glm::ivec3 brick_counts{0};
 
   int layers() const { return (res + 127) / 128; }
+  // World grid: its depth in R32UI words (32 voxels a word along z), and its bricks' along a side.
+  int word_layers() const { return (res + 31) / 32; }
 };
 
 // What the frustum grid's depth range must hold besides the surfaces seen: the view depths of the
