@@ -323,6 +323,16 @@ TEST_F(VoxelizeTest, TheTexelReadsSetTheStorageReadsBits) {
   }
 }
 
+// The moving-geometry tests' frame: two posts 2 high at the corners (-2, -2) and (2, 2), which hold
+// the grid's bounds still while boxes move between them; `white` is their material.
+Scene two_posts(int& white) {
+  Scene s;
+  white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
+  add_box(s, "post", white, {-2.0f, -2.0f}, {0.1f, 0.1f}, 2.0f, 0.0f);
+  add_box(s, "post", white, {2.0f, 2.0f}, {0.1f, 0.1f}, 2.0f, 0.0f);
+  return s;
+}
+
 // Moving geometry: a small box crosses an otherwise empty space (two posts at its corners hold
 // the grid's bounds still), frame by frame, into bricks that held nothing and out of bricks it
 // leaves empty; then into the grid's last brick along x and y (a partial one at 100 and 72, which
@@ -331,10 +341,8 @@ TEST_F(VoxelizeTest, TheTexelReadsSetTheStorageReadsBits) {
 // set, or the pyramid of a brick the box left kept stale, would differ.
 TEST_F(VoxelizeTest, AMovedObjectLeavesNoStaleBits) {
   gl::ProgramCache programs;
-  Scene s;
-  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
-  add_box(s, "post", white, {-2.0f, -2.0f}, {0.1f, 0.1f}, 2.0f, 0.0f);
-  add_box(s, "post", white, {2.0f, 2.0f}, {0.1f, 0.1f}, 2.0f, 0.0f);
+  int white = -1;
+  Scene s = two_posts(white);
   const std::size_t first = s.vertices.size();
   add_box(s, "mover", white, {0.0f, 0.0f}, {0.1f, 0.1f}, 0.2f, 0.0f);
   const std::size_t last = s.vertices.size();
@@ -387,10 +395,8 @@ TEST_F(VoxelizeTest, AMovedObjectLeavesNoStaleBits) {
 // the second does.
 TEST_F(VoxelizeTest, TheStillPrimitivesKeptAndTheMovingOnesVoxelizedGiveTheWholeGridsBits) {
   gl::ProgramCache programs;
-  Scene s;
-  const int white = add_material(s, "white", {0.8f, 0.8f, 0.8f}, 1.0f);
-  add_box(s, "post", white, {-2.0f, -2.0f}, {0.1f, 0.1f}, 2.0f, 0.0f);
-  add_box(s, "post", white, {2.0f, 2.0f}, {0.1f, 0.1f}, 2.0f, 0.0f);
+  int white = -1;
+  Scene s = two_posts(white);
   add_box(s, "first", white, {-1.0f, 0.0f}, {0.1f, 0.1f}, 0.2f, 0.0f);
   const std::size_t first_box = s.primitives.size() - 1;
   add_box(s, "second", white, {1.0f, 0.0f}, {0.1f, 0.1f}, 0.2f, 0.0f);
